@@ -1,0 +1,1 @@
+"""Data shipped with scoopjax: the SSG MJCF and the object meshes (found via importlib.resources)."""

@@ -1,0 +1,144 @@
+"""Frames and distances: plane frames from a normal, rigid transforms, point/segment distances.
+
+Everything here is pure JAX, works on one item (vmap for batches) and is NaN-safe: degenerate
+inputs (zero-length segments, parallel segments) return defined values.
+"""
+
+from __future__ import annotations
+
+import jax.numpy as jnp
+
+from scoopjax.types import Array
+
+_EPS = 1e-12
+
+
+def safe_norm(v: Array, axis: int = -1, keepdims: bool = False) -> Array:
+    """Euclidean norm whose gradient is finite at zero."""
+    sq = jnp.sum(v * v, axis=axis, keepdims=keepdims)
+    pos = sq > _EPS
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
+
+
+def normalize(v: Array, axis: int = -1) -> Array:
+    """``v`` scaled to unit length along ``axis`` (zero vectors stay zero)."""
+    n = safe_norm(v, axis=axis, keepdims=True)
+    return v / jnp.where(n > 0, n, 1.0)
+
+
+def rot_x(a: Array) -> Array:
+    """(3, 3) rotation by ``a`` rad about +x (right-hand rule)."""
+    c, s = jnp.cos(a), jnp.sin(a)
+    o, z = jnp.ones_like(a), jnp.zeros_like(a)
+    return jnp.stack([jnp.stack([o, z, z]), jnp.stack([z, c, -s]), jnp.stack([z, s, c])])
+
+
+def rot_y(a: Array) -> Array:
+    """(3, 3) rotation by ``a`` rad about +y (right-hand rule)."""
+    c, s = jnp.cos(a), jnp.sin(a)
+    o, z = jnp.ones_like(a), jnp.zeros_like(a)
+    return jnp.stack([jnp.stack([c, z, s]), jnp.stack([z, o, z]), jnp.stack([-s, z, c])])
+
+
+def rot_z(a: Array) -> Array:
+    """(3, 3) rotation by ``a`` rad about +z (right-hand rule)."""
+    c, s = jnp.cos(a), jnp.sin(a)
+    o, z = jnp.ones_like(a), jnp.zeros_like(a)
+    return jnp.stack([jnp.stack([c, -s, z]), jnp.stack([s, c, z]), jnp.stack([z, z, o])])
+
+
+def plane_frame(normal: Array, reference_axis: Array | None = None) -> Array:
+    """Rotation ``R_world_plane`` of the sliding-plane frame P (``SSG.md``).
+
+    P's z axis is the unit plane normal; its x axis is the normalised projection of the reference
+    axis onto the plane (world x by default, world y when world x is within ~25 deg of the
+    normal); y = z × x.
+
+    Args:
+      normal: (3,) plane normal in the world frame (any positive length), pointing out of the
+        surface toward the object.
+      reference_axis: optional (3,) world direction that fixes what γ = 0 means (for example the
+        direction from the object toward the robot base). Must not be parallel to ``normal``.
+
+    Returns:
+      (3, 3) matrix whose columns are P's x, y, z axes expressed in the world frame.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> R = plane_frame(jnp.array([0.0, 0.0, 2.0]))
+      >>> bool(jnp.allclose(R, jnp.eye(3)))
+      True
+    """
+    z = normalize(jnp.asarray(normal, dtype=jnp.float32))
+    if reference_axis is None:
+        wx = jnp.array([1.0, 0.0, 0.0], dtype=z.dtype)
+        wy = jnp.array([0.0, 1.0, 0.0], dtype=z.dtype)
+        ref = jnp.where(jnp.abs(z[0]) > 0.9, wy, wx)
+    else:
+        ref = jnp.asarray(reference_axis, dtype=z.dtype)
+    x = normalize(ref - jnp.dot(ref, z) * z)
+    y = jnp.cross(z, x)
+    return jnp.stack([x, y, z], axis=1)
+
+
+def transform(T: Array, p: Array) -> Array:
+    """Apply the (4, 4) rigid transform ``T`` to points ``p`` of shape (..., 3)."""
+    return p @ T[:3, :3].T + T[:3, 3]
+
+
+def make_transform(R: Array, t: Array) -> Array:
+    """(4, 4) homogeneous transform from a (3, 3) rotation and a (3,) translation."""
+    top = jnp.concatenate([R, t[:, None]], axis=1)
+    bottom = jnp.array([[0.0, 0.0, 0.0, 1.0]], dtype=R.dtype)
+    return jnp.concatenate([top, bottom], axis=0)
+
+
+def point_segment_sqdist(p: Array, a: Array, b: Array) -> tuple[Array, Array]:
+    """Squared distance from points to a segment, and the segment parameter of the closest point.
+
+    Args:
+      p: (..., D) points.
+      a: (D,) segment start.
+      b: (D,) segment end.
+
+    Returns:
+      ``(d2, t)``: (...,) squared distances and (...,) parameters in [0, 1] (0 for a
+      zero-length segment).
+    """
+    ab = b - a
+    ap = p - a
+    denom = jnp.dot(ab, ab)
+    t = jnp.clip(jnp.sum(ap * ab, axis=-1) / jnp.where(denom > _EPS, denom, 1.0), 0.0, 1.0)
+    t = jnp.where(denom > _EPS, t, 0.0)
+    diff = ap - t[..., None] * ab
+    return jnp.sum(diff * diff, axis=-1), t
+
+
+def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
+    """Squared distance between segments [p1, q1] and [p2, q2] in 3D (robust when parallel).
+
+    Follows the classic clamped closest-point construction (Ericson, *Real-Time Collision
+    Detection*, 5.1.9) with guarded divisions.
+    """
+    d1, d2, r = q1 - p1, q2 - p2, p1 - p2
+    a, e, f = jnp.dot(d1, d1), jnp.dot(d2, d2), jnp.dot(d2, r)
+    c, b = jnp.dot(d1, r), jnp.dot(d1, d2)
+    denom = a * e - b * b
+    safe_a = jnp.where(a > _EPS, a, 1.0)
+    safe_e = jnp.where(e > _EPS, e, 1.0)
+    s = jnp.where(denom > _EPS * jnp.maximum(a * e, 1.0), (b * f - c * e) / jnp.where(denom > 0, denom, 1.0), 0.0)
+    s = jnp.clip(s, 0.0, 1.0)
+    t = (b * s + f) / safe_e
+    # Re-clamp t and recompute s where t left [0, 1].
+    t_c = jnp.clip(t, 0.0, 1.0)
+    s = jnp.where(t != t_c, jnp.clip((t_c * b - c) / safe_a, 0.0, 1.0), s)
+    t = t_c
+    s = jnp.where(a > _EPS, s, 0.0)
+    diff = (p1 + s * d1) - (p2 + t * d2)
+    return jnp.dot(diff, diff)
+
+
+def point_box_sqdist(p: Array, lo: Array, hi: Array) -> Array:
+    """Squared distance from points (..., 3) to an axis-aligned box [lo, hi] (0 inside)."""
+    d = jnp.maximum(jnp.maximum(lo - p, p - hi), 0.0)
+    return jnp.sum(d * d, axis=-1)

@@ -1,0 +1,178 @@
+"""The Soft ScoopGripper: ``HandParams`` (the one home of its dimensions) and forward kinematics.
+
+Frames (``SSG.md``):
+
+* **H**, the hand frame: origin on the scoop hinge line at the scoop's top surface, +x forward
+  (palm → scoop tip, the sliding direction), +z the scoop normal (toward the fingers), +y = z × x.
+  The scoop is fixed in H and lies on the sliding plane z = 0.
+* **U**, the upper-hand frame (palm and fingers): H rotated by the inclination α about H's y axis
+  (the scoop hinge), so α > 0 tips the fingers toward the scoop. ``p_H = rot_y(α) @ p_U``.
+* Each finger's straight axis is U's +x from its dovetail base; the dovetail angle θ rotates the
+  finger about −x, so its flexion direction is (0, −sin θ, −cos θ) in U.
+
+This module knows nothing of objects. Everything is in metres and radians.
+"""
+
+from __future__ import annotations
+
+import math
+
+import jax.numpy as jnp
+
+from scoopjax import geometry
+from scoopjax.types import Array, pytree_dataclass, static_field
+
+RIGHT, LEFT = 0, 1
+"""Finger indices along the leading axis of per-finger arrays."""
+
+
+@pytree_dataclass
+class HandParams:
+    """Dimensions of the SSG (metres, radians); defaults are the project's assumptions (SSG.md).
+
+    Every float is a traced pytree leaf, so hand-design studies can ``vmap`` over them; only the
+    phalanx count is static.
+    """
+
+    scoop_length: float = 0.160
+    """Scoop plate length along H's +x from the hinge (m)."""
+    scoop_half_width: float = 0.055
+    """Half the scoop width along H's y (m)."""
+    scoop_thickness: float = 0.003
+    """Scoop plate thickness (m); the plate's top surface is z = 0 of H."""
+    scoop_wedge_length: float = 0.020
+    """Length of the knife-edge wedge at the scoop tip (m)."""
+    palm_depth: float = 0.020
+    """Palm box depth behind the hinge, along −x of U (m)."""
+    palm_half_width: float = 0.060
+    """Half the palm width along y (m)."""
+    palm_height: float = 0.100
+    """Palm height along +z of U (m)."""
+    finger_base_y: float = 0.050
+    """|y| of the dovetail joints in U (right finger at −y, left at +y) (m)."""
+    finger_base_z: float = 0.085
+    """Height of the dovetail joints above the scoop in U (m)."""
+    phalanx_length: float = 0.035
+    """Length of each phalanx (capsule segment) (m)."""
+    finger_radius: float = 0.008
+    """Capsule radius of the phalanges (m)."""
+    flex_max: float = math.radians(60.0)
+    """Upper limit of every flexion joint (rad); the lower limit is 0."""
+    n_phalanges: int = static_field(4)
+    """Phalanges (and flexion joints) per finger."""
+
+    @property
+    def scoop_area(self) -> Array:
+        """A_tot: area of the scoop rectangle (m²)."""
+        return self.scoop_length * 2.0 * self.scoop_half_width
+
+    @property
+    def scoop_center_x(self) -> Array:
+        """x of the scoop centre in H (m)."""
+        return 0.5 * self.scoop_length
+
+
+def finger_base_u(hand: HandParams) -> Array:
+    """(2, 3) dovetail base positions of the right and left finger in U (m)."""
+    y = jnp.asarray(hand.finger_base_y)
+    z = jnp.asarray(hand.finger_base_z)
+    zero = jnp.zeros_like(y)
+    return jnp.stack([jnp.stack([zero, -y, z]), jnp.stack([zero, y, z])])
+
+
+def finger_axes_u(theta: Array) -> tuple[Array, Array, Array]:
+    """Axes of the two fingers' flexion planes in U.
+
+    Args:
+      theta: (2,) dovetail angles [θR, θL] (rad).
+
+    Returns:
+      ``(e_axis, e_flex, e_normal)``, each (2, 3): the straight-finger direction (U's +x), the
+      flexion direction (0, −sin θ, −cos θ) and the flexion-plane normal e_axis × e_flex.
+    """
+    theta = jnp.asarray(theta)
+    s, c = jnp.sin(theta), jnp.cos(theta)
+    zero, one = jnp.zeros_like(theta), jnp.ones_like(theta)
+    e_axis = jnp.stack([one, zero, zero], axis=-1)
+    e_flex = jnp.stack([zero, -s, -c], axis=-1)
+    e_normal = jnp.cross(e_axis, e_flex)
+    return e_axis, e_flex, e_normal
+
+
+def finger_chain_2d(q: Array, hand: HandParams) -> Array:
+    """Joint positions of one finger in its flexion plane.
+
+    Args:
+      q: (n_phalanges,) flexion angles (rad), proximal first.
+      hand: the hand.
+
+    Returns:
+      (n_phalanges + 1, 2) positions (axis coordinate, flexion coordinate) of the base, every
+      flexion joint and the fingertip, relative to the dovetail base (m).
+    """
+    phi = jnp.cumsum(q)
+    steps = hand.phalanx_length * jnp.stack([jnp.cos(phi), jnp.sin(phi)], axis=-1)
+    return jnp.concatenate([jnp.zeros((1, 2), steps.dtype), jnp.cumsum(steps, axis=0)], axis=0)
+
+
+def finger_points_u(theta: Array, q: Array, hand: HandParams) -> Array:
+    """Joint and tip positions of both fingers in U.
+
+    Args:
+      theta: (2,) dovetail angles [θR, θL] (rad).
+      q: (2, n_phalanges) flexion angles (rad).
+      hand: the hand.
+
+    Returns:
+      (2, n_phalanges + 1, 3) positions in U (m); link ``j`` of finger ``f`` is the segment
+      ``[out[f, j], out[f, j + 1]]`` with radius ``hand.finger_radius``.
+    """
+    e_axis, e_flex, _ = finger_axes_u(theta)
+    chain = jnp.stack([finger_chain_2d(q[0], hand), finger_chain_2d(q[1], hand)])
+    base = finger_base_u(hand)
+    return (
+        base[:, None, :]
+        + chain[..., 0:1] * e_axis[:, None, :]
+        + chain[..., 1:2] * e_flex[:, None, :]
+    )
+
+
+def R_hand_upper(alpha: Array) -> Array:
+    """(3, 3) rotation taking U coordinates to H coordinates: ``p_H = R @ p_U``."""
+    return geometry.rot_y(alpha)
+
+
+def finger_points_h(theta: Array, q: Array, alpha: Array, hand: HandParams) -> Array:
+    """(2, n_phalanges + 1, 3) finger joint and tip positions in H (m); see ``finger_points_u``."""
+    return finger_points_u(theta, q, hand) @ R_hand_upper(alpha).T
+
+
+def scoop_corners_h(hand: HandParams) -> Array:
+    """(4, 3) corners of the scoop's top rectangle in H (m), counter-clockwise seen from +z."""
+    L, w = hand.scoop_length, hand.scoop_half_width
+    return jnp.array([[0.0, -w, 0.0], [L, -w, 0.0], [L, w, 0.0], [0.0, w, 0.0]], dtype=jnp.float32)
+
+
+def palm_box_u(hand: HandParams) -> tuple[Array, Array]:
+    """``(lo, hi)`` (3,) corners of the palm box in U (m); its front face is x = 0."""
+    lo = jnp.stack([-jnp.asarray(hand.palm_depth), -jnp.asarray(hand.palm_half_width), jnp.zeros(())])
+    hi = jnp.stack([jnp.zeros(()), jnp.asarray(hand.palm_half_width), jnp.asarray(hand.palm_height)])
+    return lo.astype(jnp.float32), hi.astype(jnp.float32)
+
+
+def T_plane_hand(x: Array, hand: HandParams) -> Array:
+    """Pose of H in the plane frame P at the pre-grasp configuration ``x``.
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+      hand: the hand.
+
+    Returns:
+      (4, 4) transform ``T_plane_hand`` (m). P's origin is the projection of the object centre
+      onto the plane; H's x axis is P's x rotated by γ about P's z; the object centre projects to
+      x = scoop_center_x + d on H's x axis.
+    """
+    d, gamma = x[2], x[3]
+    R = geometry.rot_z(gamma)
+    t = -(hand.scoop_center_x + d) * R[:, 0]
+    return geometry.make_transform(R, t)
