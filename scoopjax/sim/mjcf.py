@@ -1,0 +1,388 @@
+"""MJCF of the Soft ScoopGripper generated from ``HandParams``, and of scenes around it.
+
+The model (one body tree, everything inside MJX's supported subset):
+
+* ``palm`` — the upper hand U. Its body frame *is* U; it carries the 6-DoF wrist that stands in
+  for the arm: three slides (``wrist_x``, ``wrist_y``, ``wrist_z``, along the arm-base frame's
+  axes, the arm-base frame being the sliding-plane frame P of the scene) and three hinges applied
+  in sequence (``wrist_yaw`` about the plane normal, ``wrist_pitch`` about the hand's y axis =
+  the scoop hinge line, ``wrist_roll`` about the hand's x). The body origin is H's origin (on the
+  scoop hinge line at the scoop's top surface), so pitching never moves the scoop hinge. The
+  palm box is x ∈ [−palm_depth, 0], |y| ≤ palm_half_width, z ∈ [0, palm_height] in U. A site
+  ``wrist_ft`` on the palm's back face carries the wrist force/torque sensor (the paper's ATI).
+* ``scoop`` — child of the palm on the hinge ``scoop_hinge`` (axis −y of U, so a positive angle
+  β closes the scoop toward the fingers). Its body frame is H when ``β = wrist_pitch`` (then
+  ``R_UH = rot_y(−β)`` undoes the pitch and the scoop lies flat). Plate box
+  x ∈ [0, L − wedge], z ∈ [−thickness, 0], plus a 6-vertex knife-edge wedge mesh over the last
+  ``scoop_wedge_length`` whose top slopes from z = 0 down to the bottom face at the tip.
+* ``finger_r`` / ``finger_l`` — dovetail hinges at (0, ∓finger_base_y, finger_base_z) of U, axis
+  −x, position servos; then ``n_phalanges`` capsule links on flexion hinges (axis +y of the
+  dovetail-rotated frame, range [0, flex_max], stiffness and damping: the soft joints). One fixed
+  tendon ``flex`` sums the 8 flexion angles and one tendon motor pulls it (the underactuated,
+  adaptive differential). Sites ``r_j0 … r_j4`` / ``l_j0 … l_j4`` mark joints and tips for the FK
+  test.
+
+The hand's bodies use ``gravcomp`` (the arm carries them). Scenes add the sliding plane (a
+plane geom whose frame is P), optional boxes (walls, obstacles) and the object as a free body
+made of its convex parts (inline meshes) with its total mass split over the parts by volume.
+
+Run ``python -m scoopjax.sim.mjcf --write`` to regenerate ``models/ssg_hand.xml``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from scoopjax.hand import HandParams
+
+# Collision bits (contype / conaffinity): env = table and walls, obj = objects, hand = palm and
+# scoop, scoop, finger_r, finger_l. Fingers never collide with the palm they are mounted on.
+_ENV, _OBJ, _HAND, _SCOOP, _FR, _FL = 1, 2, 4, 8, 16, 32
+
+ACTUATORS = (
+    "wrist_x", "wrist_y", "wrist_z", "wrist_yaw", "wrist_pitch", "wrist_roll",
+    "dove_r", "dove_l", "tendon", "scoop",
+)
+"""Actuator names, in the order of the control vector."""
+
+WRIST_JOINTS = ACTUATORS[:6]
+"""The six wrist joints (the arm stand-in), in chain order."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """Physics settings of the generated scene model (SI units)."""
+
+    timestep: float = 0.002
+    """Integration step (s); 4 ms also works for boxes (SIMULATION.md)."""
+    iterations: int = 20
+    """Newton iterations (≥ 12 needed, 20 is safe)."""
+    ls_iterations: int = 10
+    """Line-search iterations (≥ 6 needed)."""
+    wrist_kp: float = 5000.0
+    """Stiffness of the in-plane wrist slides (N/m)."""
+    wrist_kv: float = 120.0
+    """Damping of the in-plane wrist slides (N s/m)."""
+    normal_kp: float = 400.0
+    """Stiffness of the soft normal axis (N/m); kp × press depth = pressing force."""
+    normal_kv: float = 40.0
+    """Damping of the normal axis (N s/m)."""
+    rot_kp: float = 300.0
+    """Stiffness of the wrist hinges (N m/rad)."""
+    rot_kv: float = 6.0
+    """Damping of the wrist hinges (N m s/rad)."""
+    dove_kp: float = 5.0
+    """Dovetail servo stiffness (N m/rad)."""
+    dove_kv: float = 0.3
+    """Dovetail servo damping (N m s/rad)."""
+    flex_stiffness: float = 0.15
+    """Stiffness of each soft flexion joint (N m/rad)."""
+    flex_damping: float = 0.01
+    """Damping of each flexion joint (N m s/rad)."""
+    tendon_max: float = 1.0
+    """Upper bound of the tendon motor's control (N m of joint torque per unit coefficient)."""
+    scoop_kp: float = 30.0
+    """Scoop hinge servo stiffness (N m/rad)."""
+    scoop_kv: float = 1.0
+    """Scoop hinge servo damping (N m s/rad)."""
+    scoop_force: float = 3.0
+    """Torque limit of the scoop servo (N m): it stalls on a caged object."""
+    scoop_friction: float = 0.3
+    """Scoop friction (≤ 0.3, with priority so it wins; SIMULATION.md)."""
+    object_friction: float = 0.8
+    """Friction of the object and the table."""
+    finger_friction: float = 0.8
+    """Friction of the finger links."""
+    palm_mass: float = 0.3
+    """Palm mass (kg), gravity-compensated."""
+    scoop_mass: float = 0.08
+    """Scoop mass (kg), gravity-compensated."""
+    phalanx_mass: float = 0.015
+    """Mass of each phalanx (kg), gravity-compensated."""
+
+
+def _f(v: float) -> str:
+    """A float formatted for MJCF (enough digits for 1e-9 m)."""
+    s = f"{float(v):.10g}"
+    return "0" if s == "-0" else s
+
+
+def _v(vals: Sequence[float]) -> str:
+    return " ".join(_f(v) for v in vals)
+
+
+def _hand_params_np(hand: HandParams) -> dict:
+    return {f.name: (float(getattr(hand, f.name)) if f.name != "n_phalanges" else int(hand.n_phalanges))
+            for f in dataclasses.fields(hand)}
+
+
+def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
+    """The ``palm`` body with the wrist, scoop and fingers (MJCF text)."""
+    p = _hand_params_np(hand)
+    L, w, t, wl = p["scoop_length"], p["scoop_half_width"], p["scoop_thickness"], p["scoop_wedge_length"]
+    pd, pw, ph = p["palm_depth"], p["palm_half_width"], p["palm_height"]
+    lp, r, n = p["phalanx_length"], p["finger_radius"], p["n_phalanges"]
+    plate = L - wl
+    i1, i2 = indent + "  ", indent + "    "
+    s = [
+        f'{indent}<body name="palm" pos="0 0 0" gravcomp="1">',
+        f'{i1}<joint name="wrist_x" type="slide" axis="1 0 0" armature="0.05"/>',
+        f'{i1}<joint name="wrist_y" type="slide" axis="0 1 0" armature="0.05"/>',
+        f'{i1}<joint name="wrist_z" type="slide" axis="0 0 1" armature="0.05"/>',
+        f'{i1}<joint name="wrist_yaw" type="hinge" axis="0 0 1" armature="0.01"/>',
+        f'{i1}<joint name="wrist_pitch" type="hinge" axis="0 1 0" armature="0.01"/>',
+        f'{i1}<joint name="wrist_roll" type="hinge" axis="1 0 0" armature="0.01"/>',
+        f'{i1}<geom name="palm" type="box" pos="{_v([-pd / 2, 0, ph / 2])}" size="{_v([pd / 2, pw, ph / 2])}"'
+        f' mass="{_f(cfg.palm_mass)}" contype="{_HAND}" conaffinity="{_ENV | _OBJ}" friction="{_f(cfg.finger_friction)} 0.005 0.0001"'
+        f' rgba="0.3 0.3 0.35 1"/>',
+        f'{i1}<site name="wrist_ft" pos="{_v([-pd, 0, ph / 2])}" size="0.005"/>',
+        f'{i1}<site name="hand_u" pos="0 0 0" size="0.002"/>',
+        f'{i1}<body name="scoop" pos="0 0 0" gravcomp="1">',
+        f'{i2}<joint name="scoop_hinge" type="hinge" axis="0 -1 0" range="-0.6 2.2" limited="true" armature="0.002"/>',
+        f'{i2}<geom name="scoop_plate" type="box" pos="{_v([plate / 2, 0, -t / 2])}" size="{_v([plate / 2, w, t / 2])}"'
+        f' mass="{_f(cfg.scoop_mass * plate / L)}" contype="{_HAND | _SCOOP}" conaffinity="{_ENV | _OBJ}" priority="1"'
+        f' friction="{_f(cfg.scoop_friction)} 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>',
+        f'{i2}<geom name="scoop_wedge" type="mesh" mesh="scoop_wedge" mass="{_f(cfg.scoop_mass * wl / L)}"'
+        f' contype="{_HAND | _SCOOP}" conaffinity="{_ENV | _OBJ}" priority="1"'
+        f' friction="{_f(cfg.scoop_friction)} 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>',
+        f'{i2}<site name="hand_h" pos="0 0 0" size="0.002"/>',
+        f'{i1}</body>',
+    ]
+    for side, sign, lo, hi, bits, other in (("r", -1.0, -math.pi, 0.0, _FR, _FL), ("l", 1.0, 0.0, math.pi, _FL, _FR)):
+        s.append(f'{i1}<body name="finger_{side}" pos="{_v([0, sign * p["finger_base_y"], p["finger_base_z"]])}" gravcomp="1">')
+        s.append(f'{i2}<inertial pos="0 0 0" mass="0.005" diaginertia="1e-7 1e-7 1e-7"/>')
+        s.append(f'{i2}<joint name="dove_{side}" type="hinge" axis="-1 0 0" range="{_v([lo, hi])}" limited="true" armature="0.002"/>')
+        s.append(f'{i2}<site name="{side}_j0" pos="0 0 0" size="0.002"/>')
+        ind = i2
+        for j in range(1, n + 1):
+            pos = "0 0 0" if j == 1 else _v([lp, 0, 0])
+            s.append(f'{ind}<body name="{side}{j}" pos="{pos}" gravcomp="1">')
+            ind2 = ind + "  "
+            s.append(
+                f'{ind2}<joint name="flex_{side}{j}" type="hinge" axis="0 1 0" range="0 {_f(p["flex_max"])}" limited="true"'
+                f' stiffness="{_f(cfg.flex_stiffness)}" damping="{_f(cfg.flex_damping)}" armature="0.0005"/>'
+            )
+            s.append(
+                f'{ind2}<geom name="{side}{j}" type="capsule" fromto="0 0 0 {_f(lp)} 0 0" size="{_f(r)}"'
+                f' mass="{_f(cfg.phalanx_mass)}" contype="{_HAND | bits}" conaffinity="{_ENV | _OBJ | _SCOOP | other}"'
+                f' friction="{_f(cfg.finger_friction)} 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>'
+            )
+            if j > 1:
+                s.append(f'{ind2}<site name="{side}_j{j - 1}" pos="0 0 0" size="0.002"/>')
+            ind = ind2
+        s.append(f'{ind}<site name="{side}_j{n}" pos="{_v([lp, 0, 0])}" size="0.002"/>')
+        for j in range(n, 0, -1):
+            ind = ind[:-2]
+            s.append(f"{ind}</body>")
+        s.append(f"{i1}</body>")
+    s.append(f"{indent}</body>")
+    return "\n".join(s)
+
+
+def _wedge_vertices(hand: HandParams) -> np.ndarray:
+    """(6, 3) knife-edge wedge vertices in H (m): 3 mm thick at the root, 0 at the tip."""
+    p = _hand_params_np(hand)
+    L, w, t, wl = p["scoop_length"], p["scoop_half_width"], p["scoop_thickness"], p["scoop_wedge_length"]
+    x0 = L - wl
+    return np.array([[x0, -w, 0], [x0, w, 0], [x0, -w, -t], [x0, w, -t], [L, -w, -t], [L, w, -t]])
+
+
+def _tendon_actuators_sensors(hand: HandParams, cfg: ModelConfig) -> tuple[str, str]:
+    n = int(hand.n_phalanges)
+    joints = "\n".join(f'      <joint joint="flex_{s}{j}" coef="1"/>' for s in "rl" for j in range(1, n + 1))
+    tendon = f'  <tendon>\n    <fixed name="flex">\n{joints}\n    </fixed>\n  </tendon>'
+    a = [
+        f'    <position name="wrist_x" joint="wrist_x" kp="{_f(cfg.wrist_kp)}" kv="{_f(cfg.wrist_kv)}"/>',
+        f'    <position name="wrist_y" joint="wrist_y" kp="{_f(cfg.wrist_kp)}" kv="{_f(cfg.wrist_kv)}"/>',
+        f'    <position name="wrist_z" joint="wrist_z" kp="{_f(cfg.normal_kp)}" kv="{_f(cfg.normal_kv)}"/>',
+        f'    <position name="wrist_yaw" joint="wrist_yaw" kp="{_f(cfg.rot_kp)}" kv="{_f(cfg.rot_kv)}"/>',
+        f'    <position name="wrist_pitch" joint="wrist_pitch" kp="{_f(cfg.rot_kp)}" kv="{_f(cfg.rot_kv)}"/>',
+        f'    <position name="wrist_roll" joint="wrist_roll" kp="{_f(cfg.rot_kp)}" kv="{_f(cfg.rot_kv)}"/>',
+        f'    <position name="dove_r" joint="dove_r" kp="{_f(cfg.dove_kp)}" kv="{_f(cfg.dove_kv)}"/>',
+        f'    <position name="dove_l" joint="dove_l" kp="{_f(cfg.dove_kp)}" kv="{_f(cfg.dove_kv)}"/>',
+        f'    <motor name="tendon" tendon="flex" gear="1" ctrlrange="0 {_f(cfg.tendon_max)}" ctrllimited="true"/>',
+        f'    <position name="scoop" joint="scoop_hinge" kp="{_f(cfg.scoop_kp)}" kv="{_f(cfg.scoop_kv)}"'
+        f' forcerange="{_v([-cfg.scoop_force, cfg.scoop_force])}" forcelimited="true"/>',
+    ]
+    act = "  <actuator>\n" + "\n".join(a) + "\n  </actuator>"
+    return tendon, act
+
+
+def _header(name: str, cfg: ModelConfig) -> str:
+    return (
+        f'<mujoco model="{name}">\n'
+        '  <compiler angle="radian" autolimits="true"/>\n'
+        f'  <option timestep="{_f(cfg.timestep)}" integrator="implicitfast" solver="Newton"'
+        f' iterations="{cfg.iterations}" ls_iterations="{cfg.ls_iterations}"/>\n'
+    )
+
+
+def hand_mjcf(hand: HandParams | None = None, cfg: ModelConfig | None = None) -> str:
+    """MJCF text of the SSG alone (wrist, palm, scoop, fingers, tendon, actuators, wrist F/T).
+
+    Args:
+      hand: the hand dimensions (default ``HandParams()``).
+      cfg: physics settings (default ``ModelConfig()``).
+
+    Returns:
+      A self-contained MJCF string; ``models/ssg_hand.xml`` is this for the defaults.
+
+    Example:
+      >>> import mujoco
+      >>> m = mujoco.MjModel.from_xml_string(hand_mjcf())
+      >>> m.nu
+      10
+    """
+    hand = HandParams() if hand is None else hand
+    cfg = ModelConfig() if cfg is None else cfg
+    tendon, act = _tendon_actuators_sensors(hand, cfg)
+    return (
+        _header("ssg_hand", cfg)
+        + "  <asset>\n"
+        + f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>\n'
+        + "  </asset>\n"
+        + "  <worldbody>\n"
+        + _hand_body(hand, cfg, "    ")
+        + "\n  </worldbody>\n"
+        + tendon + "\n" + act + "\n"
+        + _ft_sensors()
+        + "</mujoco>\n"
+    )
+
+
+def _ft_sensors(extra: str = "") -> str:
+    return (
+        "  <sensor>\n"
+        '    <force name="wrist_force" site="wrist_ft"/>\n'
+        '    <torque name="wrist_torque" site="wrist_ft"/>\n'
+        '    <framepos name="hand_pos" objtype="site" objname="hand_h"/>\n'
+        '    <framequat name="hand_quat" objtype="site" objname="hand_h"/>\n'
+        + extra
+        + "  </sensor>\n"
+    )
+
+
+def _quat_from_R(R: np.ndarray) -> np.ndarray:
+    """(4,) unit quaternion (w, x, y, z) of a (3, 3) rotation."""
+    import mujoco
+
+    q = np.zeros(4)
+    mujoco.mju_mat2Quat(q, np.asarray(R, dtype=float).ravel())
+    return q
+
+
+def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = None) -> str:
+    """MJCF text of a full scene: the SSG, the sliding plane, boxes and the object.
+
+    Args:
+      scene: a ``scoopjax.sim.scene.SimScene``.
+      hand: the hand dimensions (default ``HandParams()``).
+      cfg: physics settings (default ``ModelConfig()``).
+
+    Returns:
+      A self-contained MJCF string (object parts as inline convex meshes).
+    """
+    hand = HandParams() if hand is None else hand
+    cfg = ModelConfig() if cfg is None else cfg
+    tendon, act = _tendon_actuators_sensors(hand, cfg)
+    R_wp = scene.R_world_plane
+    q_wp = _quat_from_R(R_wp)
+    assets = [f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>']
+    vols = np.array([_hull_volume(v) for v in scene.parts])
+    masses = scene.mass * vols / vols.sum()
+    obj_geoms = []
+    for i, (verts, m_i) in enumerate(zip(scene.parts, masses)):
+        assets.append(f'    <mesh name="obj_part{i}" vertex="{_v(np.asarray(verts).ravel())}"/>')
+        obj_geoms.append(
+            f'      <geom name="obj{i}" type="mesh" mesh="obj_part{i}" mass="{_f(m_i)}" contype="{_OBJ}"'
+            f' conaffinity="{_ENV | _HAND | _OBJ}" friction="{_f(cfg.object_friction)} 0.005 0.0001"'
+            f' rgba="0.2 0.75 0.3 1"/>'
+        )
+    boxes = []
+    for j, (c, hs) in enumerate(scene.boxes):
+        boxes.append(
+            f'    <geom name="box{j}" type="box" pos="{_v(c)}" size="{_v(hs)}" contype="{_ENV}"'
+            f' conaffinity="{_OBJ | _HAND}" friction="{_f(cfg.object_friction)} 0.005 0.0001" rgba="0.6 0.6 0.6 1"/>'
+        )
+    p0 = scene.plane_origin
+    ncontact = len(scene.parts)
+    pairs = ["scoop_plate", "scoop_wedge", "palm"] + [f"{s}{j}" for s in "rl" for j in range(1, int(hand.n_phalanges) + 1)]
+    sens = []
+    for i in range(ncontact):
+        for g in pairs + ["table"]:
+            sens.append(f'    <contact name="c_obj{i}_{g}" geom1="obj{i}" geom2="{g}" num="1" data="found"/>')
+    extra = (
+        '    <framepos name="obj_pos" objtype="body" objname="object"/>\n'
+        '    <framequat name="obj_quat" objtype="body" objname="object"/>\n'
+        + "\n".join(sens) + "\n"
+    )
+    oq = scene.object_quat
+    return (
+        _header("ssg_scene", cfg)
+        + '  <visual><global offwidth="640" offheight="480"/></visual>\n'
+        + "  <asset>\n" + "\n".join(assets) + "\n"
+        + '    <texture name="grid" type="2d" builtin="checker" rgb1="0.8 0.8 0.8" rgb2="0.7 0.7 0.7" width="256" height="256"/>\n'
+        + '    <material name="grid" texture="grid" texrepeat="8 8"/>\n'
+        + "  </asset>\n"
+        + "  <worldbody>\n"
+        + '    <light pos="0 -0.5 1.5" dir="0 0.3 -1"/>\n'
+        + f'    <geom name="table" type="plane" pos="{_v(p0)}" quat="{_v(q_wp)}" size="1 1 0.01" contype="{_ENV}"'
+        f' conaffinity="{_OBJ | _HAND}" friction="{_f(cfg.object_friction)} 0.005 0.0001" material="grid"/>\n'
+        + ("\n".join(boxes) + "\n" if boxes else "")
+        + f'    <body name="arm_base" pos="{_v(p0)}" quat="{_v(q_wp)}">\n'
+        + _hand_body(hand, cfg, "      ") + "\n"
+        + "    </body>\n"
+        + f'    <body name="object" pos="{_v(scene.object_pos)}" quat="{_v(oq)}">\n'
+        + '      <freejoint name="object"/>\n'
+        + "\n".join(obj_geoms) + "\n"
+        + "    </body>\n"
+        + "  </worldbody>\n"
+        + tendon + "\n" + act + "\n"
+        + _ft_sensors(extra)
+        + "</mujoco>\n"
+    )
+
+
+def _hull_volume(verts: np.ndarray) -> float:
+    """Volume of the convex hull of (V, 3) vertices (m³)."""
+    from scipy.spatial import ConvexHull
+
+    return float(ConvexHull(np.asarray(verts, dtype=float)).volume)
+
+
+def default_hand_path() -> Path:
+    """Path of the committed ``models/ssg_hand.xml`` in the source tree."""
+    return Path(__file__).resolve().parents[2] / "models" / "ssg_hand.xml"
+
+
+def model_text(name: str = "ssg_hand.xml") -> str:
+    """Text of a file shipped in ``scoopjax.models`` (installed package, else the source tree)."""
+    import importlib.resources
+
+    try:
+        return (importlib.resources.files("scoopjax.models") / name).read_text()
+    except ModuleNotFoundError:  # running from a source checkout that is not installed
+        return (default_hand_path().parent / name).read_text()
+
+
+def main(argv: Sequence[str] | None = None) -> None:
+    """``python -m scoopjax.sim.mjcf [--write]``: print or write the default hand MJCF."""
+    ap = argparse.ArgumentParser(description=main.__doc__)
+    ap.add_argument("--write", action="store_true", help="write models/ssg_hand.xml")
+    args = ap.parse_args(argv)
+    xml = hand_mjcf()
+    if args.write:
+        default_hand_path().write_text(xml)
+        print(f"wrote {default_hand_path()}")
+    else:
+        print(xml, end="")
+
+
+if __name__ == "__main__":
+    main()
