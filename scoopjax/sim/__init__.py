@@ -1,0 +1,37 @@
+"""Simulated execution of scoop grasps: the SSG's MJCF, the paper's controller, C MuJoCo and MJX.
+
+Public names: ``simulate``, ``simulate_batch``, ``SimResult``, ``ContactEvent``, ``SimScene``,
+``ControllerConfig``, ``ModelConfig``, ``hand_mjcf``, ``scene_mjcf``, ``build_model``,
+``plan_for``, ``box_plan``, ``render_keyframes``, ``render_video``.
+"""
+
+from scoopjax.sim.controller import DEFAULT_BOUNDS, ControllerConfig
+from scoopjax.sim.mjcf import ModelConfig, hand_mjcf, scene_mjcf
+from scoopjax.sim.rollout import (
+    BACKENDS,
+    ContactEvent,
+    SimResult,
+    box_plan,
+    build_model,
+    plan_for,
+    simulate,
+    simulate_batch,
+)
+from scoopjax.sim.scene import SimScene
+
+__all__ = [
+    "BACKENDS",
+    "DEFAULT_BOUNDS",
+    "ContactEvent",
+    "ControllerConfig",
+    "ModelConfig",
+    "SimResult",
+    "SimScene",
+    "box_plan",
+    "build_model",
+    "hand_mjcf",
+    "plan_for",
+    "scene_mjcf",
+    "simulate",
+    "simulate_batch",
+]

@@ -1,0 +1,207 @@
+"""Scenes for simulation: the sliding plane, optional boxes (walls, obstacles) and the object.
+
+The object is a free rigid body made of convex parts (vertex arrays, hulls taken by MuJoCo) with
+its total mass split over the parts by volume. Everything is host-side NumPy, SI units.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Sequence
+
+import numpy as np
+
+
+def _plane_frame_np(normal: np.ndarray) -> np.ndarray:
+    """(3, 3) R_world_plane with z = normal and x = world x projected (world y if x ∥ normal)."""
+    z = np.asarray(normal, dtype=float)
+    z = z / np.linalg.norm(z)
+    ref = np.array([0.0, 1.0, 0.0]) if abs(z[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
+    x = ref - ref.dot(z) * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def _quat_to_R(q: np.ndarray) -> np.ndarray:
+    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+def box_vertices(size: Sequence[float]) -> np.ndarray:
+    """(8, 3) corners of a box of full size ``size`` (m) centred at the origin."""
+    h = 0.5 * np.asarray(size, dtype=float)
+    return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
+
+
+def prism_vertices(radius: float, height: float, n_sides: int) -> np.ndarray:
+    """(2 n_sides, 3) vertices of a regular prism along z, centred at the origin (m)."""
+    if not 3 <= n_sides <= 20:
+        raise ValueError(f"n_sides must be in [3, 20] (MJX decimates larger faces), got {n_sides}")
+    a = 2 * np.pi * np.arange(n_sides) / n_sides
+    ring = np.stack([radius * np.cos(a), radius * np.sin(a)], axis=1)
+    return np.concatenate([np.c_[ring, np.full(n_sides, -height / 2)], np.c_[ring, np.full(n_sides, height / 2)]])
+
+
+def sphere_vertices(radius: float, n_lat: int = 5, n_lon: int = 10) -> np.ndarray:
+    """Vertices of a small convex polyhedron approximating a sphere (≲ 100 vertices, m)."""
+    pts = [[0, 0, radius], [0, 0, -radius]]
+    for i in range(1, n_lat + 1):
+        phi = np.pi * i / (n_lat + 1)
+        for j in range(n_lon):
+            t = 2 * np.pi * (j + 0.5 * (i % 2)) / n_lon
+            pts.append([radius * np.sin(phi) * np.cos(t), radius * np.sin(phi) * np.sin(t), radius * np.cos(phi)])
+    return np.asarray(pts, dtype=float)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SimScene:
+    """A table-top (or wall) scene: sliding plane, boxes and one object of convex parts.
+
+    Scenes compare by identity (``eq=False``); ``key()`` gives a content hash for caching.
+    """
+
+    parts: tuple[np.ndarray, ...]
+    """Convex parts of the object, each (V_i, 3) vertices in the object frame (m)."""
+    mass: float
+    """Object mass (kg)."""
+    object_pos: np.ndarray
+    """(3,) object frame origin in the world (m)."""
+    object_quat: np.ndarray = dataclasses.field(default_factory=lambda: np.array([1.0, 0.0, 0.0, 0.0]))
+    """(4,) object frame orientation in the world, (w, x, y, z)."""
+    plane_normal: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    """(3,) unit normal of the sliding plane in the world, out of the surface."""
+    plane_origin: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
+    """(3,) a point of the sliding plane in the world (m)."""
+    boxes: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
+    """Static axis-aligned boxes (walls, obstacles): ((3,) centre, (3,) half sizes) in the world (m)."""
+    name: str = "object"
+    """A label for reports."""
+
+    def __post_init__(self):
+        if not self.parts:
+            raise ValueError("SimScene needs at least one convex part")
+        for i, p in enumerate(self.parts):
+            p = np.asarray(p)
+            if p.ndim != 2 or p.shape[1] != 3 or p.shape[0] < 4 or not np.isfinite(p).all():
+                raise ValueError(f"part {i} must be a finite (V >= 4, 3) vertex array, got shape {p.shape}")
+        if not (math.isfinite(self.mass) and self.mass > 0):
+            raise ValueError(f"mass must be positive and finite, got {self.mass}")
+        n = np.asarray(self.plane_normal, dtype=float)
+        if not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f"plane_normal must be a non-zero finite vector, got {n}")
+
+    @property
+    def R_world_plane(self) -> np.ndarray:
+        """(3, 3) the arm-base / plane frame: columns x, y, z (= normal) in the world."""
+        return _plane_frame_np(self.plane_normal)
+
+    @property
+    def unit_normal(self) -> np.ndarray:
+        """(3,) unit plane normal in the world."""
+        n = np.asarray(self.plane_normal, dtype=float)
+        return n / np.linalg.norm(n)
+
+    def world_vertices(self) -> np.ndarray:
+        """(ΣV_i, 3) all part vertices in the world at the initial pose (m)."""
+        R = _quat_to_R(self.object_quat)
+        return np.concatenate([np.asarray(p) for p in self.parts]) @ R.T + np.asarray(self.object_pos)
+
+    def object_center(self) -> np.ndarray:
+        """(3,) volume-weighted centroid of the parts' hulls in the world at the initial pose (m)."""
+        from scipy.spatial import ConvexHull
+
+        R = _quat_to_R(self.object_quat)
+        cs, vs = [], []
+        for p in self.parts:
+            h = ConvexHull(np.asarray(p, dtype=float))
+            # centroid of a convex hull via a tetrahedral fan from its mean vertex
+            c0 = h.points[h.vertices].mean(axis=0)
+            tet_c, tet_v = [], []
+            for simplex in h.simplices:
+                a, b, c = h.points[simplex]
+                v = abs(np.dot(a - c0, np.cross(b - c0, c - c0))) / 6.0
+                tet_c.append((a + b + c + c0) / 4.0)
+                tet_v.append(v)
+            tet_v = np.asarray(tet_v)
+            cs.append((np.asarray(tet_c) * tet_v[:, None]).sum(0) / tet_v.sum())
+            vs.append(tet_v.sum())
+        c = (np.asarray(cs) * np.asarray(vs)[:, None]).sum(0) / np.sum(vs)
+        return c @ R.T + np.asarray(self.object_pos)
+
+    def key(self) -> str:
+        """A content hash (for caching compiled models)."""
+        import hashlib
+
+        h = hashlib.sha1()
+        for p in self.parts:
+            h.update(np.ascontiguousarray(p, dtype=np.float64).tobytes())
+        for a in (self.object_pos, self.object_quat, self.plane_normal, self.plane_origin):
+            h.update(np.asarray(a, dtype=np.float64).tobytes())
+        h.update(repr(self.mass).encode())
+        for c, s in self.boxes:
+            h.update(np.asarray(c, dtype=np.float64).tobytes() + np.asarray(s, dtype=np.float64).tobytes())
+        return h.hexdigest()
+
+    @staticmethod
+    def on_table(
+        parts: Sequence[np.ndarray],
+        mass: float,
+        *,
+        xy: Sequence[float] = (0.0, 0.0),
+        yaw: float = 0.0,
+        wall: float | None = None,
+        name: str = "object",
+    ) -> "SimScene":
+        """An object resting on the table z = 0 (world z up).
+
+        Args:
+          parts: convex parts, each (V_i, 3) vertices in the object frame (m).
+          mass: object mass (kg).
+          xy: (2,) position of the object frame origin on the table (m).
+          yaw: rotation of the object about world z (rad).
+          wall: if given, a wall (10 cm high, 2 cm thick) whose near face is this far (m) beyond
+            the object's +x-most point: a backstop when sliding along world +x.
+          name: a label.
+
+        Returns:
+          The scene, with the object's lowest vertex on the table.
+        """
+        c, s = math.cos(yaw), math.sin(yaw)
+        q = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+        allv = np.concatenate([np.asarray(p, dtype=float) for p in parts]) @ R.T
+        pos = np.array([xy[0], xy[1], -allv[:, 2].min()])
+        boxes = ()
+        if wall is not None:
+            xw = xy[0] + allv[:, 0].max() + wall + 0.01
+            boxes = ((np.array([xw, xy[1], 0.05]), np.array([0.01, 0.3, 0.05])),)
+        return SimScene(tuple(np.asarray(p, dtype=float) for p in parts), float(mass), pos, q, boxes=boxes, name=name)
+
+    @staticmethod
+    def box(size: Sequence[float] = (0.06, 0.06, 0.04), mass: float = 0.1, **kw: Any) -> "SimScene":
+        """A box of full ``size`` (m) and ``mass`` (kg) on the table; see ``on_table`` for ``kw``."""
+        return SimScene.on_table([box_vertices(size)], mass, name=kw.pop("name", "box"), **kw)
+
+    @staticmethod
+    def prism(radius: float = 0.035, height: float = 0.08, n_sides: int = 12, mass: float = 0.15, **kw: Any) -> "SimScene":
+        """A standing regular prism (a can) on the table; see ``on_table`` for ``kw``."""
+        return SimScene.on_table([prism_vertices(radius, height, n_sides)], mass, name=kw.pop("name", "prism"), **kw)
+
+    @staticmethod
+    def sphere(radius: float = 0.04, mass: float = 0.2, **kw: Any) -> "SimScene":
+        """A polyhedral sphere (an apple) on the table; see ``on_table`` for ``kw``."""
+        return SimScene.on_table([sphere_vertices(radius)], mass, name=kw.pop("name", "sphere"), **kw)
+
+    @staticmethod
+    def from_object(obj: Any, **kw: Any) -> "SimScene":
+        """A scene from a ``scoopjax.objects`` object (attributes ``convex_parts``/``parts`` and ``mass``)."""
+        parts = getattr(obj, "convex_parts", None)
+        if parts is None:
+            parts = getattr(obj, "parts")
+        parts = [np.asarray(getattr(p, "vertices", p), dtype=float) for p in parts]
+        return SimScene.on_table(parts, float(obj.mass), name=kw.pop("name", getattr(obj, "name", "object")), **kw)
