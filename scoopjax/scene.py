@@ -1,0 +1,704 @@
+"""Synthetic point clouds and RGB-D-like scenes of the paper's objects (host-side numpy).
+
+* ``sample_cloud``: points on an object's surface, all of it or only what a viewpoint sees, with
+  Kinect-v2-like depth noise and outliers.
+* Scenes (``table_scene``, ``wall_scene``, ``object_scene``, ``box_scene``): the setups of the
+  paper's Experiments 1, 2, 3a and 3b as convex bodies with ground-truth labels and candidate
+  sliding planes.
+* ``render`` / ``render_depth`` / ``backproject``: a pinhole depth camera (640 × 480 by default,
+  Kinect v2 depth field of view) and the organised scene cloud with per-pixel labels.
+
+Frames and units: metres. The world frame is the table frame: the table top is z = 0, +z up.
+Cameras use the OpenCV convention (x right, y down, z forward); depth is the camera-frame z.
+
+Ray casting is this module's own vectorised numpy code against convex hulls given as half-spaces
+(every scene body is a union of convex parts): each ray enters a hull at the largest entering
+face parameter and leaves at the smallest leaving one. Rays are pruned per hull by the hull's
+pixel bounding box (or bounding sphere for scattered rays). It renders a 640 × 480 scene in about
+0.1–0.2 s on 2 CPU cores and needs no optional dependency (trimesh's ray module needs rtree or
+embree, neither available here).
+
+Randomness: the first argument is a ``jax.random`` key; host code turns it into a numpy
+``Generator`` with ``np.random.default_rng(np.asarray(jax.random.key_data(key)))`` (raw uint32
+keys are used as they are), so equal keys give equal clouds.
+
+Example:
+  >>> import jax
+  >>> from scoopjax import scene
+  >>> spec = scene.table_scene("apple")
+  >>> cloud = scene.render(jax.random.key(0), spec, camera=scene.Camera.kinect(spec.eye, spec.look_at, 160, 120))
+  >>> cloud.points.shape, bool((cloud.labels == scene.Label.TARGET).sum() > 50)
+  ((120, 160, 3), True)
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import enum
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import trimesh
+
+from scoopjax import objects as _objects
+
+# ----------------------------------------------------------------------------------------------
+# Types
+# ----------------------------------------------------------------------------------------------
+
+
+class Label(enum.IntEnum):
+    """Ground-truth label of a scene point: what the camera ray hit."""
+
+    NONE = 0
+    """No return (the ray hit nothing within range)."""
+    TABLE = 1
+    WALL = 2
+    OTHER = 3
+    """Another object (Experiment 3a's cracker box) or the open box of Experiment 3b."""
+    TARGET = 4
+    """The object to grasp."""
+
+
+@dataclasses.dataclass(frozen=True)
+class DepthNoise:
+    """Kinect-v2-like depth noise: σ(z) = ``sigma_1m`` · (z / 1 m)² along the ray, plus outliers.
+
+    Khoshelham & Elberink (2012) and Fankhauser et al. (2015) report axial noise of about
+    1.5–2 mm at 1 m that grows with distance; the quadratic law is this module's choice.
+    """
+
+    sigma_1m: float = 0.0018
+    """Standard deviation of the depth error at 1 m, metres."""
+    outlier_fraction: float = 0.0
+    """Fraction of valid pixels whose depth is replaced by a gross error."""
+    outlier_range_m: float = 0.2
+    """Gross errors are uniform in ±this, metres, along the ray."""
+
+    def sigma(self, z: np.ndarray) -> np.ndarray:
+        """Depth standard deviation (m) at depth ``z`` (m)."""
+        return self.sigma_1m * np.square(z)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Camera:
+    """A pinhole depth camera (OpenCV axes) at pose ``T_world_camera``."""
+
+    width: int
+    height: int
+    fx: float
+    """Focal lengths and principal point, pixels."""
+    fy: float
+    cx: float
+    cy: float
+    T_world_camera: np.ndarray
+    """(4, 4) camera pose in the world frame (metres)."""
+    near: float = 0.5
+    """Kinect v2 depth range, metres: returns outside [near, far] are dropped."""
+    far: float = 4.5
+
+    @classmethod
+    def kinect(cls, eye, target, width: int = 640, height: int = 480,
+               up=(0.0, 0.0, 1.0)) -> Camera:
+        """A camera at ``eye`` (3,) looking at ``target`` (3,) (world, m), Kinect v2 depth optics.
+
+        The horizontal field of view is the Kinect v2 depth camera's 70.6°, kept for any
+        resolution; pixels are square.
+
+        Example:
+          >>> cam = Camera.kinect((0, -0.6, 0.5), (0, 0, 0))
+          >>> round(cam.fx)
+          452
+        """
+        eye, target, up = (np.asarray(v, dtype=float) for v in (eye, target, up))
+        z = target - eye
+        z /= np.linalg.norm(z)
+        x = np.cross(z, up)
+        if np.linalg.norm(x) < 1e-9:
+            x = np.cross(z, [0.0, 1.0, 0.0])
+        x /= np.linalg.norm(x)
+        y = np.cross(z, x)
+        T = np.eye(4)
+        T[:3, :3] = np.stack([x, y, z], axis=1)
+        T[:3, 3] = eye
+        T.setflags(write=False)
+        f = (width / 2) / math.tan(math.radians(70.6 / 2))
+        return cls(width, height, f, f, (width - 1) / 2, (height - 1) / 2, T)
+
+    @property
+    def position(self) -> np.ndarray:
+        """(3,) optical centre in the world frame, metres."""
+        return np.asarray(self.T_world_camera[:3, 3])
+
+    def ray_directions(self) -> np.ndarray:
+        """(H, W, 3) world-frame ray directions scaled so that their camera-frame z is 1."""
+        u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
+        d_cam = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones(u.shape)], axis=-1)
+        return d_cam @ self.T_world_camera[:3, :3].T
+
+    def project(self, p_world: np.ndarray) -> np.ndarray:
+        """(N, 3) world points → (N, 3) (u, v, depth) pixel coordinates and camera z (m)."""
+        R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
+        pc = (np.asarray(p_world) - t) @ R
+        z = pc[:, 2]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.stack([self.fx * pc[:, 0] / z + self.cx, self.fy * pc[:, 1] / z + self.cy, z], axis=1)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Body:
+    """A scene body: convex parts in the world frame with one ground-truth label."""
+
+    name: str
+    label: Label
+    parts: tuple[trimesh.Trimesh, ...]
+    """Convex hulls, world frame, metres."""
+
+
+@dataclasses.dataclass(frozen=True)
+class TruePlane:
+    """A ground-truth candidate sliding plane: points x on it satisfy normal · x = offset."""
+
+    name: str
+    label: Label
+    normal: tuple[float, float, float]
+    """Unit normal (world), pointing out of the surface toward the free side."""
+    offset: float
+    """normal · x on the plane, metres."""
+    touches: bool
+    """Whether the target object touches this plane."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SceneSpec:
+    """A synthetic scene: bodies, the target's pose, ground-truth planes and a default view."""
+
+    kind: str
+    """"table", "wall", "object" or "box"."""
+    target: str
+    """Object name of the target."""
+    T_world_object: np.ndarray
+    """(4, 4) pose of the target's own frame in the world frame."""
+    bodies: tuple[Body, ...]
+    planes: tuple[TruePlane, ...]
+    eye: tuple[float, float, float]
+    """Default camera position (world, m)."""
+    look_at: tuple[float, float, float]
+    """Default camera target (world, m): the target object's centre."""
+
+    def camera(self, width: int = 640, height: int = 480) -> Camera:
+        """The default Kinect-like camera of this scene at the given resolution."""
+        return Camera.kinect(self.eye, self.look_at, width, height)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class SceneCloud:
+    """A rendered depth frame and its organised, back-projected cloud with ground truth."""
+
+    depth: np.ndarray
+    """(H, W) camera-frame depth, metres; NaN where there is no return."""
+    points: np.ndarray
+    """(H, W, 3) world-frame points, metres; NaN where there is no return."""
+    labels: np.ndarray
+    """(H, W) uint8 ``Label`` of the surface each pixel's ray hit (before noise)."""
+    outlier: np.ndarray
+    """(H, W) bool: the pixel's depth is a gross error."""
+    camera: Camera
+
+    @property
+    def viewpoint(self) -> np.ndarray:
+        """(3,) camera position, world frame, metres."""
+        return self.camera.position
+
+
+# ----------------------------------------------------------------------------------------------
+# Host-side helpers
+# ----------------------------------------------------------------------------------------------
+
+
+def _rng(key) -> np.random.Generator:
+    """A numpy Generator seeded from a jax.random key (typed or raw uint32)."""
+    key = jnp.asarray(key) if not isinstance(key, jax.Array) else key
+    data = jax.random.key_data(key) if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else key
+    return np.random.default_rng(np.asarray(data, dtype=np.uint32).ravel())
+
+
+def _halfspaces_world(parts) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
+    """(A, b, vertices) for each convex part."""
+    out = []
+    for p in parts:
+        A, b = _objects.halfspaces(p)
+        out.append((A, b, np.asarray(p.vertices)))
+    return out
+
+
+def _ray_hull(o: np.ndarray, d: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """(K,) entry parameter t of rays o + t d (o (3,) or (K, 3), d (K, 3)) into {A x ≤ b}; inf on a miss."""
+    num = b - (o @ A.T if o.ndim == 1 else o @ A.T)  # (F,) or (K, F)
+    den = d @ A.T  # (K, F)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num / den
+    entering, leaving = den < 0, den > 0
+    t_in = np.max(np.where(entering, t, -np.inf), axis=1)
+    t_out = np.min(np.where(leaving, t, np.inf), axis=1)
+    parallel_out = np.any((den == 0) & (np.broadcast_to(num, den.shape) < 0), axis=1)
+    hit = (t_in <= t_out) & (t_in > 0) & ~parallel_out
+    return np.where(hit, t_in, np.inf)
+
+
+def _cast_grid(camera: Camera, bodies) -> tuple[np.ndarray, np.ndarray]:
+    """First hit of every pixel ray: (H, W) depth (inf on a miss) and (H, W) uint8 labels."""
+    H, W = camera.height, camera.width
+    dirs = camera.ray_directions().reshape(-1, 3)
+    o = camera.position
+    best = np.full(H * W, np.inf)
+    label = np.zeros(H * W, dtype=np.uint8)
+    for body in bodies:
+        for A, b, V in _halfspaces_world(body.parts):
+            uvz = camera.project(V)
+            if np.all(uvz[:, 2] > 1e-6):
+                u0 = max(int(np.floor(uvz[:, 0].min())) - 1, 0)
+                u1 = min(int(np.ceil(uvz[:, 0].max())) + 2, W)
+                v0 = max(int(np.floor(uvz[:, 1].min())) - 1, 0)
+                v1 = min(int(np.ceil(uvz[:, 1].max())) + 2, H)
+                if u0 >= u1 or v0 >= v1:
+                    continue
+                idx = (np.arange(v0, v1)[:, None] * W + np.arange(u0, u1)[None, :]).ravel()
+            else:
+                idx = np.arange(H * W)
+            t = _ray_hull(o, dirs[idx], A, b)
+            closer = t < best[idx]
+            best[idx[closer]] = t[closer]
+            label[idx[closer]] = int(body.label)
+    return best.reshape(H, W), label.reshape(H, W)
+
+
+def _first_hit(o: np.ndarray, d: np.ndarray, parts) -> np.ndarray:
+    """(K,) first-hit parameter of rays from o (3,) along d (K, 3) against convex parts."""
+    best = np.full(len(d), np.inf)
+    dn = d / np.linalg.norm(d, axis=1, keepdims=True)
+    for A, b, V in _halfspaces_world(parts):
+        c = V.mean(0)
+        r = np.max(np.linalg.norm(V - c, axis=1))
+        w = c - o
+        along = dn @ w
+        miss = np.sum(w * w) - along**2 > r * r
+        idx = np.flatnonzero(~miss)
+        if idx.size:
+            best[idx] = np.minimum(best[idx], _ray_hull(o, d[idx], A, b))
+    return best
+
+
+def _first_hit_triangles(o: np.ndarray, d: np.ndarray, tris: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """(K,) first-hit parameter of rays o + t d against (T, 3, 3) triangles (Möller–Trumbore)."""
+    e1, e2, v0 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0], tris[:, 0]
+    best = np.full(len(d), np.inf)
+    for s in range(0, len(d), chunk):
+        dd = d[s:s + chunk, None, :]
+        p = np.cross(dd, e2[None])
+        det = np.sum(p * e1[None], axis=-1)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            inv = 1.0 / det
+            tv = o - v0
+            u = np.sum(tv[None] * p, axis=-1) * inv
+            q = np.cross(tv, e1)
+            v = np.sum(dd * q[None], axis=-1) * inv
+            t = np.sum(e2 * q, axis=-1)[None] * inv
+        ok = (np.abs(det) > 1e-15) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
+        best[s:s + chunk] = np.min(np.where(ok, t, np.inf), axis=1)
+    return best
+
+
+def _resolve(name_or_mesh):
+    """(parts or None, mesh, Object or None) for a name, an Object or a trimesh."""
+    if isinstance(name_or_mesh, str):
+        o = _objects.load(name_or_mesh)
+        return o.parts, o.mesh, o
+    if isinstance(name_or_mesh, _objects.Object):
+        return name_or_mesh.parts, name_or_mesh.mesh, name_or_mesh
+    if isinstance(name_or_mesh, trimesh.Trimesh):
+        return None, name_or_mesh, None
+    raise TypeError(f"expected an object name, an Object or a trimesh.Trimesh, got {type(name_or_mesh).__name__}")
+
+
+def _pose_matrix(pose, obj) -> np.ndarray:
+    """(4, 4) T_world_object from None, a rest-pose name or a (4, 4) array."""
+    if pose is None:
+        return np.eye(4)
+    if isinstance(pose, str):
+        if obj is None or pose not in obj.rest_poses:
+            known = "" if obj is None else f"; known: {', '.join(obj.rest_poses)}"
+            raise ValueError(f"unknown rest pose {pose!r}{known}")
+        return np.asarray(obj.rest_poses[pose], dtype=float)
+    T = np.asarray(pose, dtype=float)
+    if T.shape != (4, 4):
+        raise ValueError(f"pose must be a (4, 4) transform, got shape {T.shape}")
+    return T
+
+
+def _moved(parts, T: np.ndarray) -> tuple[trimesh.Trimesh, ...]:
+    """Copies of ``parts`` moved by the (4, 4) transform ``T``."""
+    out = []
+    for p in parts:
+        q = p.copy()
+        q.apply_transform(T)
+        out.append(q)
+    return tuple(out)
+
+
+def union_surface_samples(rng: np.random.Generator, parts, n: int) -> np.ndarray:
+    """(n, 3) points uniform over the boundary of the union of convex ``parts`` (their frame, m).
+
+    Points are drawn area-weighted on every part's faces and kept when they lie inside no other
+    part (faces shared by two parts are inside-or-on both, hence rejected).
+    """
+    tris = np.concatenate([np.asarray(p.triangles) for p in parts])
+    owner = np.concatenate([np.full(len(p.faces), k) for k, p in enumerate(parts)])
+    area = np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1) / 2
+    hs = _halfspaces_world(parts)
+    out, have = [], 0
+    for _ in range(50):
+        m = max(2 * (n - have), 64)
+        f = rng.choice(len(tris), size=m, p=area / area.sum())
+        r1, r2 = rng.random(m), rng.random(m)
+        s = np.sqrt(r1)
+        pts = (1 - s)[:, None] * tris[f, 0] + (s * (1 - r2))[:, None] * tris[f, 1] + (s * r2)[:, None] * tris[f, 2]
+        keep = np.ones(m, dtype=bool)
+        if len(parts) > 1:
+            for k, (A, b, _) in enumerate(hs):
+                other = owner[f] != k
+                inside = np.all(pts[other] @ A.T <= b + 1e-7, axis=1)
+                keep[np.flatnonzero(other)[inside]] = False
+        out.append(pts[keep])
+        have += int(keep.sum())
+        if have >= n:
+            break
+    return np.concatenate(out)[:n]
+
+
+def _add_noise(rng, pts: np.ndarray, eye: np.ndarray | None, noise: DepthNoise | None) -> np.ndarray:
+    """Depth noise along the rays from ``eye`` (or isotropic without an eye) plus outliers."""
+    if noise is None:
+        return pts
+    if eye is None:
+        out = pts + rng.normal(0.0, noise.sigma_1m, size=pts.shape)
+        bad = rng.random(len(pts)) < noise.outlier_fraction
+        out[bad] += rng.uniform(-noise.outlier_range_m, noise.outlier_range_m, size=(int(bad.sum()), 3))
+        return out
+    ray = pts - eye
+    dist = np.linalg.norm(ray, axis=1)
+    u = ray / dist[:, None]
+    new = dist + rng.normal(size=len(pts)) * noise.sigma(dist)
+    bad = rng.random(len(pts)) < noise.outlier_fraction
+    new[bad] = dist[bad] + rng.uniform(-noise.outlier_range_m, noise.outlier_range_m, size=int(bad.sum()))
+    return eye + u * new[:, None]
+
+
+# ----------------------------------------------------------------------------------------------
+# Public API: clouds of one object
+# ----------------------------------------------------------------------------------------------
+
+
+def sample_cloud(key, name_or_mesh, n: int, pose=None, view=None, noise: DepthNoise | None = None) -> np.ndarray:
+    """Points on an object's surface: all of it, or only what a viewpoint sees.
+
+    Full-surface samples are uniform over the boundary of the union of the object's convex parts
+    (or over a plain mesh's triangles). With ``view`` each point is kept only when the straight
+    ray from the viewpoint reaches it before any other surface (ray casting), so the samples are
+    uniform over the visible surface. Noise, when given, is along the ray (``DepthNoise.sigma``
+    of the distance) with a view, isotropic with σ = ``sigma_1m`` without.
+
+    Args:
+      key: a ``jax.random`` key (converted to a numpy Generator on the host).
+      name_or_mesh: an object name (``objects.names()``), an ``objects.Object`` or a closed
+        ``trimesh.Trimesh`` in its own frame (metres).
+      n: number of points.
+      pose: None (the rest pose), the name of a rest pose, or a (4, 4) ``T_world_object``.
+      view: None, a (3,) world-frame viewpoint (metres) or a ``Camera`` (its position is used).
+      noise: None for exact points, or a ``DepthNoise``.
+
+    Returns:
+      (n, 3) float64 points in the world frame, metres.
+
+    Raises:
+      ValueError: if ``n`` < 1, the pose is unknown, or the viewpoint sees too little of the object.
+
+    Example:
+      >>> import jax
+      >>> p = sample_cloud(jax.random.key(0), "apple", 500, view=(0.0, -0.6, 0.5))
+      >>> p.shape, bool(p[:, 1].mean() < 0)
+      ((500, 3), True)
+    """
+    if n < 1:
+        raise ValueError(f"n must be at least 1, got {n}")
+    rng = _rng(key)
+    parts, mesh, obj = _resolve(name_or_mesh)
+    T = _pose_matrix(pose, obj)
+
+    def draw(m):
+        if parts is not None:
+            return _transform(union_surface_samples(rng, parts, m), T)
+        p, _ = trimesh.sample.sample_surface(mesh, m, seed=int(rng.integers(2**31)))
+        return _transform(np.asarray(p), T)
+
+    if view is None:
+        return _add_noise(rng, draw(n), None, noise)
+    eye = view.position if isinstance(view, Camera) else np.asarray(view, dtype=float).reshape(3)
+    wparts = _moved(parts, T) if parts is not None else None
+    wtris = None if parts is not None else _transform(np.asarray(mesh.triangles).reshape(-1, 3), T).reshape(-1, 3, 3)
+    got, have = [], 0
+    for _ in range(20):
+        cand = draw(max(3 * (n - have), 256))
+        d = cand - eye
+        t = _first_hit(eye, d, wparts) if wparts is not None else _first_hit_triangles(eye, d, wtris)
+        vis = t >= 1.0 - 1e-6  # nothing in front of the point along the segment eye → point
+        got.append(cand[vis])
+        have += int(vis.sum())
+        if have >= n:
+            break
+    if have < n:
+        raise ValueError(f"the viewpoint {eye.tolist()} sees too little of the object ({have} of {n} points)")
+    return _add_noise(rng, np.concatenate(got)[:n], eye, noise)
+
+
+def _transform(points: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """Apply a (4, 4) transform to (K, 3) points."""
+    return points @ T[:3, :3].T + T[:3, 3]
+
+
+# ----------------------------------------------------------------------------------------------
+# Scenes
+# ----------------------------------------------------------------------------------------------
+
+TABLE_SIZE = (1.2, 0.9, 0.04)
+"""Table extent (x, y, thickness), metres; its top is z = 0 and it is centred on the origin."""
+WALL_Y = 0.25
+"""The wall's front face is the plane y = WALL_Y (normal −y); it is 1.2 m wide and 0.6 m tall."""
+OPEN_BOX_INNER = (0.36, 0.28, 0.14)
+"""Inner length (x), width (y) and height (z) of Experiment 3b's open box, metres."""
+OPEN_BOX_WALL = 0.01
+"""Wall and bottom thickness of the open box, metres; the inner floor is z = OPEN_BOX_WALL."""
+
+
+def _box_mesh(lo, hi) -> trimesh.Trimesh:
+    """Axis-aligned box between corners ``lo`` and ``hi`` (m)."""
+    lo, hi = np.asarray(lo, float), np.asarray(hi, float)
+    m = trimesh.creation.box(extents=hi - lo)
+    m.apply_translation((lo + hi) / 2)
+    return m
+
+
+def _rz(yaw: float) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    T = np.eye(4)
+    T[:2, :2] = [[c, -s], [s, c]]
+    return T
+
+
+def _place_target(name: str, pose, yaw: float, z0: float, y_max: float | None, x: float = 0.0):
+    """T_world_object and world parts of the target: resting on z = z0, optionally max y = y_max."""
+    obj = _objects.load(name)
+    T = _rz(yaw) @ _pose_matrix(pose if pose is not None else "default", obj)
+    V = _transform(np.asarray(obj.mesh.vertices), T)
+    lo, hi = V.min(0), V.max(0)
+    shift = np.array([x - (lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, z0 - lo[2]])
+    if y_max is not None:
+        shift[1] = y_max - hi[1]
+    T[:3, 3] += shift
+    T.setflags(write=False)
+    parts = _moved(obj.parts, T)
+    V = V + shift
+    centre = tuple(float(c) for c in (V.min(0) + V.max(0)) / 2)
+    return T, parts, centre
+
+
+def _table() -> Body:
+    sx, sy, t = TABLE_SIZE
+    return Body("table", Label.TABLE, (_box_mesh((-sx / 2, -sy / 2, -t), (sx / 2, sy / 2, 0.0)),))
+
+
+def _default_eye(centre, dy=-0.6, dz=0.5):
+    return (centre[0], centre[1] + dy, centre[2] + dz)
+
+
+def table_scene(name: str, pose=None, yaw: float = 0.0) -> SceneSpec:
+    """Experiment 1: the object alone on a table.
+
+    Args:
+      name: target object name.
+      pose: rest-pose name or (4, 4) transform of the object (default rest pose).
+      yaw: extra rotation of the object about +z, rad.
+
+    Returns:
+      A ``SceneSpec`` with the table as the only (touching) candidate plane.
+
+    Example:
+      >>> [p.name for p in table_scene("banana").planes]
+      ['table']
+    """
+    T, parts, c = _place_target(name, pose, yaw, 0.0, None)
+    bodies = (_table(), Body(name, Label.TARGET, parts))
+    planes = (TruePlane("table", Label.TABLE, (0.0, 0.0, 1.0), 0.0, True),)
+    return SceneSpec("table", name, T, bodies, planes, _default_eye(c), c)
+
+
+def wall_scene(name: str, gap: float = 0.0, pose=None, yaw: float = 0.0) -> SceneSpec:
+    """Experiment 2: the object on the table against (or ``gap`` metres away from) a wall.
+
+    The wall's front face is the plane y = ``WALL_Y`` with normal −y; the object's largest y is
+    ``WALL_Y − gap``.
+
+    Example:
+      >>> [p.touches for p in wall_scene("apple", gap=0.05).planes]
+      [True, False]
+    """
+    T, parts, c = _place_target(name, pose, yaw, 0.0, WALL_Y - gap)
+    wall = Body("wall", Label.WALL, (_box_mesh((-0.6, WALL_Y, -TABLE_SIZE[2]), (0.6, WALL_Y + 0.04, 0.6)),))
+    bodies = (_table(), wall, Body(name, Label.TARGET, parts))
+    planes = (TruePlane("table", Label.TABLE, (0.0, 0.0, 1.0), 0.0, True),
+              TruePlane("wall", Label.WALL, (0.0, -1.0, 0.0), -WALL_Y, gap <= 1e-9))
+    return SceneSpec("wall", name, T, bodies, planes, _default_eye(c, -0.55, 0.55), c)
+
+
+def object_scene(name: str, other: str = "cracker_box", gap: float = 0.0, pose=None,
+                 yaw: float = 0.0) -> SceneSpec:
+    """Experiment 3a: the object on the table against the face of another object.
+
+    The other object (the cracker box, standing) is centred at x = 0 with its −y face on the
+    plane y = 0.03; the target's largest y is 0.03 − ``gap``.
+
+    Example:
+      >>> [p.name for p in object_scene("candy_tube").planes]
+      ['table', 'cracker_box']
+    """
+    face_y = 0.03
+    o = _objects.load(other)
+    lo = o.mesh.bounds[0]
+    To = np.eye(4)
+    To[:3, 3] = [0.0, face_y - lo[1], 0.0]
+    T, parts, c = _place_target(name, pose, yaw, 0.0, face_y - gap)
+    bodies = (_table(), Body(other, Label.OTHER, _moved(o.parts, To)), Body(name, Label.TARGET, parts))
+    planes = (TruePlane("table", Label.TABLE, (0.0, 0.0, 1.0), 0.0, True),
+              TruePlane(other, Label.OTHER, (0.0, -1.0, 0.0), -face_y, gap <= 1e-9))
+    return SceneSpec("object", name, T, bodies, planes, _default_eye(c, -0.6, 0.45), c)
+
+
+def box_scene(name: str, gap: float = 0.0, pose=None, yaw: float = 0.0) -> SceneSpec:
+    """Experiment 3b: the object inside an open box, against the box's far (+y) inner wall.
+
+    The open box has inner size ``OPEN_BOX_INNER`` and walls ``OPEN_BOX_WALL`` thick; it stands
+    on the table centred on the origin. Candidate planes: the inner floor and the four inner
+    walls (only the floor and the far wall touch the target when ``gap`` is 0) and the table
+    (not touched).
+
+    Example:
+      >>> sum(p.touches for p in box_scene("gelatin_box").planes)
+      2
+    """
+    lx, ly, h = OPEN_BOX_INNER
+    w = OPEN_BOX_WALL
+    X, Y = lx / 2, ly / 2
+    walls = (
+        _box_mesh((-X - w, -Y - w, 0.0), (X + w, Y + w, w)),  # bottom
+        _box_mesh((-X - w, Y, w), (X + w, Y + w, w + h)),  # far (+y)
+        _box_mesh((-X - w, -Y - w, w), (X + w, -Y, w + h)),  # near (−y)
+        _box_mesh((X, -Y, w), (X + w, Y, w + h)),  # +x
+        _box_mesh((-X - w, -Y, w), (-X, Y, w + h)),  # −x
+    )
+    T, parts, c = _place_target(name, pose, yaw, w, Y - gap)
+    bodies = (_table(), Body("open_box", Label.OTHER, walls), Body(name, Label.TARGET, parts))
+    planes = (
+        TruePlane("box_floor", Label.OTHER, (0.0, 0.0, 1.0), w, True),
+        TruePlane("box_far_wall", Label.OTHER, (0.0, -1.0, 0.0), -Y, gap <= 1e-9),
+        TruePlane("box_near_wall", Label.OTHER, (0.0, 1.0, 0.0), -Y, False),
+        TruePlane("box_right_wall", Label.OTHER, (-1.0, 0.0, 0.0), -X, False),
+        TruePlane("box_left_wall", Label.OTHER, (1.0, 0.0, 0.0), -X, False),
+        TruePlane("table", Label.TABLE, (0.0, 0.0, 1.0), 0.0, False),
+    )
+    return SceneSpec("box", name, T, bodies, planes, _default_eye(c, -0.45, 0.7), c)
+
+
+# ----------------------------------------------------------------------------------------------
+# Rendering
+# ----------------------------------------------------------------------------------------------
+
+
+def render_depth(key, spec: SceneSpec, camera: Camera | None = None,
+                 noise: DepthNoise | None = DepthNoise()) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Depth image of a scene from a pinhole camera, with labels and the outlier mask.
+
+    Args:
+      key: a ``jax.random`` key for the noise.
+      spec: the scene.
+      camera: the camera (default: ``spec.camera()``, 640 × 480).
+      noise: depth noise and outliers (None for an exact image).
+
+    Returns:
+      depth (H, W) camera-frame z in metres, NaN where nothing is hit within
+      [camera.near, camera.far]; labels (H, W) uint8 ``Label`` of what each ray hit (NONE for no
+      return); outlier (H, W) bool.
+
+    Example:
+      >>> import jax
+      >>> spec = table_scene("apple")
+      >>> d, lab, out = render_depth(jax.random.key(1), spec, spec.camera(64, 48))
+      >>> d.shape, int(lab.max())
+      ((48, 64), 4)
+    """
+    camera = spec.camera() if camera is None else camera
+    rng = _rng(key)
+    z, labels = _cast_grid(camera, spec.bodies)
+    valid = np.isfinite(z) & (z >= camera.near) & (z <= camera.far)
+    labels = np.where(valid, labels, 0).astype(np.uint8)
+    outlier = np.zeros(z.shape, dtype=bool)
+    if noise is not None:
+        zv = z[valid]
+        zv = zv + rng.normal(size=zv.shape) * noise.sigma(zv)
+        bad = rng.random(zv.shape) < noise.outlier_fraction
+        zv[bad] += rng.uniform(-noise.outlier_range_m, noise.outlier_range_m, size=int(bad.sum()))
+        z = z.copy()
+        z[valid] = zv
+        outlier[valid] = bad
+    depth = np.where(valid, z, np.nan)
+    return depth, labels, outlier
+
+
+def backproject(depth: np.ndarray, camera: Camera) -> np.ndarray:
+    """(H, W) depth (m, NaN = no return) → (H, W, 3) world-frame points (m, NaN = no return).
+
+    Example:
+      >>> cam = Camera.kinect((0, 0, 1.0), (0, 0, 0), 4, 3)
+      >>> bool(np.allclose(backproject(np.ones((3, 4)), cam)[..., 2], 0.0))
+      True
+    """
+    depth = np.asarray(depth, dtype=float)
+    if depth.shape != (camera.height, camera.width):
+        raise ValueError(f"depth has shape {depth.shape}, camera expects {(camera.height, camera.width)}")
+    return camera.position + camera.ray_directions() * depth[..., None]
+
+
+def render(key, spec: SceneSpec, camera: Camera | None = None,
+           noise: DepthNoise | None = DepthNoise()) -> SceneCloud:
+    """Render a scene and back-project it: the organised scene cloud with ground truth.
+
+    Args:
+      key: a ``jax.random`` key for the noise.
+      spec: the scene (``table_scene``, ``wall_scene``, ``object_scene``, ``box_scene``).
+      camera: default ``spec.camera()`` (640 × 480, Kinect v2 optics).
+      noise: ``DepthNoise`` (default σ = 1.8 mm at 1 m, no outliers) or None.
+
+    Returns:
+      A ``SceneCloud`` (depth, world points, labels, outlier mask, camera).
+
+    Example:
+      >>> import jax
+      >>> spec = wall_scene("apple")
+      >>> c = render(jax.random.key(0), spec, spec.camera(80, 60))
+      >>> sorted(set(np.unique(c.labels).tolist()) - {0})
+      [1, 2, 4]
+    """
+    camera = spec.camera() if camera is None else camera
+    depth, labels, outlier = render_depth(key, spec, camera, noise)
+    return SceneCloud(depth, backproject(depth, camera), labels, outlier, camera)
