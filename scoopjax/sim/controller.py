@@ -78,6 +78,9 @@ class ControllerConfig:
     """Finger flexion ramp (s)."""
     tendon_force: float = 0.6
     """Final tendon motor force (N m per joint)."""
+    preflex: float = 0.0
+    """Tendon force held from the approach on (N m per joint): pre-flexed fingers form a backstop
+    in front of the object during the slide (0 = straight fingers, the paper's default)."""
     t_scoop: float = 0.3
     """Scoop closing ramp (s)."""
     scoop_close: float = 1.0
@@ -256,7 +259,7 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
     ctrl[:, 4] = tilt
     ctrl[:, 5] = 0.0
     ctrl[:, 6:8] = theta
-    ctrl[:, 8] = cfg.tendon_force * r_flex
+    ctrl[:, 8] = np.maximum(cfg.tendon_force * r_flex, cfg.preflex * r_app)
     ctrl[:, 9] = tilt + cfg.scoop_close * r_scoop
     wrist0 = np.array([p_start[0], p_start[1], z_hi, yaw, 0.0, 0.0])
     steps = {k: int(round(v / dt)) for k, v in ph.items()}

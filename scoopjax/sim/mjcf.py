@@ -99,6 +99,8 @@ class ModelConfig:
     """Friction of the object and the table."""
     finger_friction: float = 0.8
     """Friction of the finger links."""
+    object_solref: tuple[float, float] = (0.02, 1.0)
+    """Contact ``solref`` (time constant s, damping ratio) of the object's geoms; larger = softer."""
     palm_mass: float = 0.3
     """Palm mass (kg), gravity-compensated."""
     scoop_mass: float = 0.08
@@ -302,7 +304,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
         obj_geoms.append(
             f'      <geom name="obj{i}" type="mesh" mesh="obj_part{i}" mass="{_f(m_i)}" contype="{_OBJ}"'
             f' conaffinity="{_ENV | _HAND | _OBJ}" friction="{_f(cfg.object_friction)} 0.005 0.0001"'
-            f' rgba="0.2 0.75 0.3 1"/>'
+            f' solref="{_v(cfg.object_solref)}" rgba="0.2 0.75 0.3 1"/>'
         )
     boxes = []
     for j, (c, hs) in enumerate(scene.boxes):

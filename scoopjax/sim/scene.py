@@ -47,7 +47,7 @@ def prism_vertices(radius: float, height: float, n_sides: int) -> np.ndarray:
     return np.concatenate([np.c_[ring, np.full(n_sides, -height / 2)], np.c_[ring, np.full(n_sides, height / 2)]])
 
 
-def sphere_vertices(radius: float, n_lat: int = 5, n_lon: int = 10) -> np.ndarray:
+def sphere_vertices(radius: float, n_lat: int = 7, n_lon: int = 12) -> np.ndarray:
     """Vertices of a small convex polyhedron approximating a sphere (≲ 100 vertices, m)."""
     pts = [[0, 0, radius], [0, 0, -radius]]
     for i in range(1, n_lat + 1):
@@ -55,6 +55,20 @@ def sphere_vertices(radius: float, n_lat: int = 5, n_lon: int = 10) -> np.ndarra
         for j in range(n_lon):
             t = 2 * np.pi * (j + 0.5 * (i % 2)) / n_lon
             pts.append([radius * np.sin(phi) * np.cos(t), radius * np.sin(phi) * np.sin(t), radius * np.cos(phi)])
+    return np.asarray(pts, dtype=float)
+
+
+def capsule_vertices(radius: float, length: float, n_ring: int = 10, n_lat: int = 3) -> np.ndarray:
+    """Vertices of a convex polyhedral capsule along x (cylinder ``length`` + hemispherical caps, m)."""
+    pts = []
+    for side in (-1.0, 1.0):
+        pts.append([side * (length / 2 + radius), 0.0, 0.0])
+        for i in range(n_lat):
+            phi = 0.5 * np.pi * i / n_lat  # 0 at the cylinder's rim
+            for j in range(n_ring):
+                t = 2 * np.pi * j / n_ring
+                pts.append([side * (length / 2 + radius * np.sin(phi)), radius * np.cos(phi) * np.cos(t),
+                            radius * np.cos(phi) * np.sin(t)])
     return np.asarray(pts, dtype=float)
 
 
@@ -198,10 +212,24 @@ class SimScene:
         return SimScene.on_table([sphere_vertices(radius)], mass, name=kw.pop("name", "sphere"), **kw)
 
     @staticmethod
-    def from_object(obj: Any, **kw: Any) -> "SimScene":
-        """A scene from a ``scoopjax.objects`` object (attributes ``convex_parts``/``parts`` and ``mass``)."""
-        parts = getattr(obj, "convex_parts", None)
-        if parts is None:
-            parts = getattr(obj, "parts")
-        parts = [np.asarray(getattr(p, "vertices", p), dtype=float) for p in parts]
-        return SimScene.on_table(parts, float(obj.mass), name=kw.pop("name", getattr(obj, "name", "object")), **kw)
+    def capsule(radius: float = 0.02, length: float = 0.12, mass: float = 0.12, **kw: Any) -> "SimScene":
+        """A lying polyhedral capsule (a banana-like short, round object) on the table."""
+        return SimScene.on_table([capsule_vertices(radius, length)], mass, name=kw.pop("name", "capsule"), **kw)
+
+    @staticmethod
+    def from_object(obj: Any, pose: str = "default", **kw: Any) -> "SimScene":
+        """A scene from a ``scoopjax.objects.Object`` (its convex ``parts``, ``mass_kg``, ``rest_poses``).
+
+        Args:
+          obj: the object, or its name for ``scoopjax.objects.load``.
+          pose: which of ``obj.rest_poses`` to rest it in.
+          **kw: see ``on_table`` (``xy``, ``yaw``, ``wall``).
+        """
+        if isinstance(obj, str):
+            from scoopjax import objects
+
+            obj = objects.load(obj)
+        T = np.asarray(getattr(obj, "rest_poses", {}).get(pose, np.eye(4)), dtype=float)
+        parts = [np.asarray(getattr(p, "vertices", p), dtype=float) @ T[:3, :3].T + T[:3, 3] for p in obj.parts]
+        mass = float(getattr(obj, "mass_kg", getattr(obj, "mass", 0.0)))
+        return SimScene.on_table(parts, mass, name=kw.pop("name", getattr(obj, "name", "object")), **kw)
