@@ -1,0 +1,534 @@
+"""Scene segmentation: dominant planes, the object cluster and the candidate sliding planes.
+
+This plays the role of the paper's ORK Tabletop + PCL step (Sec. II-C), on host-side numpy:
+
+1. **Planes**: sequential RANSAC (hypotheses scored in a vectorised batch on a subsample),
+   refined by least squares on all inliers; inliers are within ``k_sigma`` depth-noise standard
+   deviations (σ(r) = ``sigma_1m`` · r², r the distance from the viewpoint). Each normal is
+   oriented toward the viewpoint. Each plane's inliers are split into connected patches; small
+   patches go back to the pool.
+2. **Clusters**: points on no plane are grouped into Euclidean connected components (neighbours
+   on the image grid for an organised cloud, a k-d tree otherwise, joined when closer than
+   ``cluster_tol``). The target is the cluster nearest the camera's optical axis, or the one
+   nearest a point the caller gives.
+3. **Object faces**: a large flat face of the target can pass for a plane. A plane patch that
+   touches the target cluster while the rest of the target lies *behind* it (the target's own
+   visible face) is given back to the target; a support surface has the target in front.
+4. **Candidates**: every remaining plane is listed with its contact evidence (how many target
+   points lie within ``contact_tol`` of it, near its patch, and the target's robust gap to it);
+   it is a candidate sliding plane when the target touches it.
+
+Frames and units: input points in any fixed frame (the scene's world frame for clouds from
+``scoopjax.scene``), metres; the viewpoint (camera centre) in the same frame.
+
+Example:
+  >>> import jax
+  >>> from scoopjax import scene, segment
+  >>> spec = scene.wall_scene("apple")
+  >>> cloud = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+  >>> seg = segment.segment_scene(cloud)
+  >>> [round(float(c), 2) for c in seg.candidates[0].normal]
+  [0.0, 0.0, 1.0]
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import scipy.sparse as sp
+from scipy.sparse.csgraph import connected_components
+from scipy.spatial import Delaunay, cKDTree
+
+
+@dataclasses.dataclass(frozen=True)
+class SegmentConfig:
+    """Tolerances of ``segment`` (metres unless stated)."""
+
+    sigma_1m: float = 0.002
+    """Assumed depth noise at 1 m; inlier thresholds scale with σ(r) = sigma_1m · r²."""
+    k_sigma: float = 3.0
+    """Plane inliers lie within k_sigma · σ(r) (+ ``min_thr``) of the plane."""
+    min_thr: float = 0.001
+    """Floor added to every inlier threshold (model error of a real surface)."""
+    max_planes: int = 8
+    """At most this many RANSAC planes."""
+    min_plane_fraction: float = 0.01
+    """A plane needs at least this fraction of the valid points..."""
+    min_plane_points: int = 150
+    """...and at least this many points."""
+    ransac_hypotheses: int = 256
+    ransac_sample: int = 4096
+    """Points of the random subsample the hypotheses are scored on."""
+    cluster_tol: float = 0.012
+    """Neighbouring points closer than this belong to the same cluster or patch."""
+    min_cluster_points: int = 20
+    """Clusters (and plane patches) with fewer points are discarded (patches return to the pool)."""
+    behind_tol: float = 0.004
+    """Two touching pieces are faces of one object when the median signed distance of one's
+    points (within ``face_radius`` of the other) to the other's plane is below −behind_tol."""
+    face_radius: float = 0.03
+    """Radius of the neighbourhood used to test whether one piece lies behind another."""
+    min_patch_fraction: float = 0.002
+    """Plane patches smaller than this fraction of the valid points are not object-face candidates."""
+    max_rms_sigma: float = 1.6
+    """A plane's inlier residuals must have an RMS below this many σ: a curved surface that fits
+    inside the inlier band has residuals spread over the whole band (RMS ≈ 2σ)."""
+    merge_tol: float = 0.02
+    """Off-plane clusters this close to the target join it (one object split by the clustering)."""
+    max_object_extent: float = 0.35
+    """The target's largest principal extent is at most this (the paper's objects are ≤ 0.25 m)."""
+    contact_tol: float = 0.03
+    """Target points within this of a plane are contact evidence; the target touches a plane
+    whose robust gap is below it (the real contact is usually hidden from the camera)."""
+    support_radius: float = 0.06
+    """Contact evidence must lie within this of one of the plane's own points."""
+    min_contact_points: int = 5
+    """A candidate needs at least this many contact points."""
+    band: float = 0.012
+    """Plane points within this of the target that are farther than ``band_k_sigma`` · σ from the
+    plane are given to the target (the target's foot on its support)."""
+    band_k_sigma: float = 2.0
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Plane:
+    """A detected plane: points x on it satisfy normal · x = offset."""
+
+    normal: np.ndarray
+    """(3,) unit normal (input frame), pointing toward the viewpoint: out of the surface."""
+    offset: float
+    """normal · x on the plane, metres."""
+    n_points: int
+    """Number of input points assigned to the plane."""
+    contact_points: int
+    """Target points within ``contact_tol`` of the plane and near its patch."""
+    gap: float
+    """Robust (2nd percentile) signed distance of the target's points to the plane, metres."""
+    touches: bool
+    """Whether the target touches the plane (a candidate sliding plane)."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scene:
+    """Segmentation result. Masks follow the input's point order flattened to (N,)."""
+
+    planes: tuple[Plane, ...]
+    """All detected planes, in detection order (largest first)."""
+    plane_index: np.ndarray
+    """(N,) int: index into ``planes`` of each point's plane, −1 for none (or invalid point)."""
+    object_mask: np.ndarray
+    """(N,) bool: the target object's points."""
+    cluster_index: np.ndarray
+    """(N,) int: Euclidean cluster of each off-plane point, −1 for none."""
+    object_cloud: np.ndarray
+    """(M, 3) the target's points, metres, input frame."""
+    viewpoint: np.ndarray
+    """(3,) camera centre used to orient the normals."""
+
+    @property
+    def candidates(self) -> tuple[Plane, ...]:
+        """The planes the object touches, most contact evidence first."""
+        return tuple(sorted((p for p in self.planes if p.touches), key=lambda p: -p.contact_points))
+
+
+_OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, 2), (2, 0), (2, 2), (2, -2))
+"""Image-grid neighbours linked in organised clouds (2-pixel steps bridge a dropped pixel)."""
+
+
+def _components(P: np.ndarray, group: np.ndarray, shape: tuple[int, int] | None, tol: float) -> np.ndarray:
+    """(N,) component id of points with group ≥ 0, linking same-group neighbours within tol; −1 else."""
+    N = len(P)
+    rows, cols = [], []
+    if shape is not None:
+        H, W = shape
+        gid = group.reshape(H, W)
+        Pg = P.reshape(H, W, 3)
+        idx = np.arange(N).reshape(H, W)
+        for dv, du in _OFFSETS:
+            v0, v1 = 0, H - dv
+            u0, u1 = max(0, -du), W - max(0, du)
+            a = (slice(v0, v1), slice(u0, u1))
+            b = (slice(v0 + dv, v1 + dv), slice(u0 + du, u1 + du))
+            ok = (gid[a] >= 0) & (gid[a] == gid[b])
+            d2 = np.sum((Pg[a] - Pg[b]) ** 2, axis=-1)
+            ok &= d2 < tol * tol
+            rows.append(idx[a][ok])
+            cols.append(idx[b][ok])
+    else:
+        sel = np.flatnonzero(group >= 0)
+        pairs = cKDTree(P[sel]).query_pairs(tol, output_type="ndarray")
+        if len(pairs):
+            a, b = sel[pairs[:, 0]], sel[pairs[:, 1]]
+            same = group[a] == group[b]
+            rows.append(a[same])
+            cols.append(b[same])
+    r = np.concatenate(rows) if rows else np.zeros(0, dtype=int)
+    c = np.concatenate(cols) if cols else np.zeros(0, dtype=int)
+    g = sp.coo_matrix((np.ones(len(r), dtype=np.int8), (r, c)), shape=(N, N))
+    _, lab = connected_components(g, directed=False)
+    lab = np.where(group >= 0, lab, -1)
+    # renumber to 0..K-1 by decreasing size
+    valid = lab >= 0
+    uniq, inv, counts = np.unique(lab[valid], return_inverse=True, return_counts=True)
+    order = np.argsort(-counts, kind="stable")
+    rank = np.empty_like(order)
+    rank[order] = np.arange(len(order))
+    out = np.full(N, -1)
+    out[valid] = rank[inv]
+    return out
+
+
+def _fit_plane(X: np.ndarray) -> tuple[np.ndarray, float]:
+    """Least-squares plane (unit normal, offset) through (K, 3) points."""
+    c = X.mean(0)
+    _, _, vt = np.linalg.svd(X - c, full_matrices=False)
+    n = vt[2]
+    return n, float(n @ c)
+
+
+def _ransac(rng: np.random.Generator, X: np.ndarray, thr: np.ndarray, cfg: SegmentConfig):
+    """Best plane of (K, 3) points with per-point thresholds: (normal, offset, inlier mask)."""
+    m = min(cfg.ransac_sample, len(X))
+    s = rng.choice(len(X), size=m, replace=False)
+    S, ts = X[s], thr[s]
+    tri = rng.integers(0, m, size=(cfg.ransac_hypotheses, 3))
+    a, b, c = S[tri[:, 0]], S[tri[:, 1]], S[tri[:, 2]]
+    n = np.cross(b - a, c - a)
+    ln = np.linalg.norm(n, axis=1)
+    good = ln > 1e-9
+    n = n[good] / ln[good, None]
+    d = np.einsum("ij,ij->i", n, a[good])
+    score = (np.abs(S @ n.T - d) < ts[:, None]).sum(0)
+    k = int(np.argmax(score))
+    nb, db = n[k], d[k]
+    for _ in range(2):
+        inl = np.abs(X @ nb - db) < thr
+        if inl.sum() < 3:
+            break
+        fit = X[inl]
+        if len(fit) > 50_000:
+            fit = fit[rng.choice(len(fit), 50_000, replace=False)]
+        nb, db = _fit_plane(fit)
+    return nb, db, np.abs(X @ nb - db) < thr
+
+
+def _rng_from(key) -> np.random.Generator:
+    """A numpy Generator from an int seed, a jax key or None (seed 0)."""
+    if key is None:
+        return np.random.default_rng(0)
+    if isinstance(key, (int, np.integer)):
+        return np.random.default_rng(int(key))
+    import jax
+    import jax.numpy as jnp
+
+    data = jax.random.key_data(key) if jnp.issubdtype(key.dtype, jax.dtypes.prng_key) else key
+    return np.random.default_rng(np.asarray(data, dtype=np.uint32).ravel())
+
+
+def _sub(rng: np.random.Generator, idx: np.ndarray, m: int) -> np.ndarray:
+    """At most m of the indices ``idx`` (random, without replacement)."""
+    return idx if len(idx) <= m else rng.choice(idx, m, replace=False)
+
+
+def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg) -> np.ndarray:
+    """(N,) mask of the target: a group of clusters and plane patches joined by convex edges.
+
+    Nodes are the off-plane clusters and the plane patches. A patch A and a node B are joined
+    when they touch and B's points near A lie behind A's plane (for two patches, each behind the
+    other): the faces of one convex-edged object. Support surfaces (the object in front of them)
+    and concave corners (table–wall, box floor–walls) are never joined. The target is the
+    group of at most ``max_object_extent`` nearest the optical axis (or the caller's point).
+    """
+    nodes = []  # (indices, plane id or -1)
+    min_patch = max(cfg.min_cluster_points, int(cfg.min_patch_fraction * len(X)))
+    for c in range(int(cluster.max()) + 1 if np.any(cluster >= 0) else 0):
+        idx = np.flatnonzero(cluster == c)
+        if len(idx) < cfg.min_cluster_points:
+            break  # components are numbered by decreasing size
+        nodes.append((idx, -1))
+    main_patch = {}
+    for pid in range(int(patch.max()) + 1 if np.any(patch >= 0) else 0):
+        idx = np.flatnonzero(patch == pid)
+        if len(idx) < min_patch:
+            continue
+        k = int(group[idx[0]])
+        main_patch.setdefault(k, len(nodes))
+        nodes.append((idx, k))
+    subs = [P[_sub(rng, idx, 1500)] for idx, _ in nodes]
+    lo = np.stack([s.min(0) for s in subs])
+    hi = np.stack([s.max(0) for s in subs])
+    trees = [cKDTree(s) for s in subs]
+    parent = list(range(len(nodes)))
+
+    def find(i):
+        while parent[i] != i:
+            parent[i] = parent[parent[i]]
+            i = parent[i]
+        return i
+
+    def behind(a, b):
+        """Median signed distance, to patch a's plane, of b's points near a."""
+        n, d = models[nodes[a][1]]
+        dist, _ = trees[a].query(subs[b], distance_upper_bound=cfg.face_radius)
+        near = subs[b][np.isfinite(dist)]
+        return float(np.median(near @ n - d)) if len(near) else 0.0
+
+    tol = cfg.cluster_tol
+    for a in range(len(nodes)):
+        if nodes[a][1] < 0:
+            continue
+        for b in range(len(nodes)):
+            if b == a or (nodes[b][1] >= 0 and b < a):
+                continue
+            if np.any(lo[b] > hi[a] + tol) or np.any(lo[a] > hi[b] + tol):
+                continue
+            dist, _ = trees[a].query(subs[b], distance_upper_bound=tol)
+            if not np.any(np.isfinite(dist)):
+                continue
+            if behind(a, b) < -cfg.behind_tol and (nodes[b][1] < 0 or behind(b, a) < -cfg.behind_tol):
+                parent[find(a)] = find(b)
+    roots = np.array([find(i) for i in range(len(nodes))])
+    best, best_score = None, np.inf
+    ax = np.asarray(axis, dtype=float) if axis is not None else X.mean(0) - vp
+    ax = ax / np.linalg.norm(ax)
+    for r in np.unique(roots):
+        members = np.flatnonzero(roots == r)
+        pts = np.concatenate([subs[i] for i in members])
+        q = pts - pts.mean(0)
+        _, _, vt = np.linalg.svd(q, full_matrices=False)
+        ext = np.percentile(q @ vt[0], 99) - np.percentile(q @ vt[0], 1)
+        if ext > cfg.max_object_extent:
+            continue
+        if all(nodes[i][1] >= 0 and main_patch.get(nodes[i][1]) == i for i in members) and len(members) == 1:
+            if len(nodes[members[0]][0]) > 0.25 * len(X):
+                continue
+        c = pts.mean(0)
+        if target is not None:
+            score = np.linalg.norm(c - np.asarray(target, dtype=float))
+        else:
+            w = c - vp
+            along = w @ ax
+            score = np.linalg.norm(w - along * ax) if along > 0 else np.inf
+        if score < best_score:
+            best, best_score = members, score
+    if best is None:
+        raise ValueError("no object cluster: nothing small enough off the planes")
+    obj = np.zeros(len(P), dtype=bool)
+    for i in best:
+        obj[nodes[i][0]] = True
+    # pieces of one object that the clustering split (a bowl's rim): off-plane clusters within
+    # merge_tol of the target, as long as the target stays small enough
+    chosen = set(int(i) for i in best)
+    grown = True
+    while grown:
+        grown = False
+        tree = cKDTree(np.concatenate([subs[i] for i in chosen]))
+        for i, (idx, k) in enumerate(nodes):
+            if k >= 0 or i in chosen:
+                continue
+            dist, _ = tree.query(subs[i], distance_upper_bound=cfg.merge_tol)
+            if not np.any(np.isfinite(dist)):
+                continue
+            pts = np.concatenate([subs[j] for j in chosen | {i}])
+            q = pts - pts.mean(0)
+            _, _, vt = np.linalg.svd(q, full_matrices=False)
+            if np.percentile(q @ vt[0], 99) - np.percentile(q @ vt[0], 1) <= cfg.max_object_extent:
+                chosen.add(i)
+                obj[idx] = True
+                grown = True
+                break
+    # a secondary patch of a plane enclosed by the target (a bowl's inner floor) is the target's
+    O = P[obj]
+    for i, (idx, k) in enumerate(nodes):
+        if k < 0 or obj[idx[0]] or main_patch.get(k) == i:
+            continue
+        n, d = models[k]
+        e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+        e1 /= np.linalg.norm(e1)
+        e2 = np.cross(n, e1)
+        fo = np.c_[O @ e1, O @ e2]
+        if len(fo) < 4:
+            continue
+        try:
+            tri = Delaunay(fo[_sub(rng, np.arange(len(fo)), 3000)])
+        except Exception:  # degenerate footprint
+            continue
+        c = P[idx].mean(0)
+        if tri.find_simplex(np.array([[c @ e1, c @ e2]]))[0] >= 0:
+            obj[idx] = True
+    return obj
+
+
+def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, key=None,
+            config: SegmentConfig = SegmentConfig()) -> Scene:
+    """Find the planes, the target object's cluster and the planes it touches.
+
+    Args:
+      points: (H, W, 3) organised cloud (NaN = no return) or (N, 3) points, metres, any fixed
+        frame (the scene's world frame for ``scoopjax.scene`` clouds).
+      viewpoint: (3,) camera centre in the same frame, metres.
+      axis: optional (3,) optical-axis direction; the target is the cluster whose centroid is
+        nearest the axis through the viewpoint (default: the direction to the centroid of all
+        valid points).
+      target: optional (3,) point: pick the cluster nearest to it instead.
+      key: seed of the RANSAC sampling (int, jax key or None = 0).
+      config: tolerances.
+
+    Returns:
+      A ``Scene``. ``Scene.candidates`` are the candidate sliding planes, normals out of the
+      surface toward the object.
+
+    Raises:
+      ValueError: for an empty cloud, no finite point, no plane, or no object cluster.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.table_scene("chips_can")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> seg = segment(c.points, c.viewpoint)
+      >>> len(seg.candidates), seg.object_cloud.shape[1]
+      (1, 3)
+    """
+    P = np.asarray(points, dtype=float)
+    if P.ndim == 3 and P.shape[-1] == 3:
+        shape = P.shape[:2]
+    elif P.ndim == 2 and P.shape[-1] == 3:
+        shape = None
+    else:
+        raise ValueError(f"points must be (H, W, 3) or (N, 3), got shape {P.shape}")
+    P = P.reshape(-1, 3)
+    if len(P) == 0:
+        raise ValueError("empty cloud: no points to segment")
+    valid = np.all(np.isfinite(P), axis=1)
+    nv = int(valid.sum())
+    if nv == 0:
+        raise ValueError("no valid point: the cloud (depth image) is all NaN or infinite")
+    vp = np.asarray(viewpoint, dtype=float).reshape(3)
+    if not np.all(np.isfinite(vp)):
+        raise ValueError(f"viewpoint must be finite, got {vp.tolist()}")
+    rng = _rng_from(key)
+    cfg = config
+    N = len(P)
+    idx_valid = np.flatnonzero(valid)
+    X = P[valid]
+    r = np.linalg.norm(X - vp, axis=1)
+    sig = cfg.sigma_1m * r * r
+    thr = cfg.k_sigma * sig + cfg.min_thr
+
+    # 1. planes by sequential RANSAC
+    group = np.full(N, -1)
+    models: list[tuple[np.ndarray, float]] = []
+    rem = np.ones(nv, dtype=bool)
+    min_pts = max(cfg.min_plane_points, int(cfg.min_plane_fraction * nv))
+    for _ in range(2 * cfg.max_planes):
+        if len(models) == cfg.max_planes:
+            break
+        k = len(models)
+        ri = np.flatnonzero(rem)
+        if len(ri) < min_pts:
+            break
+        n, d, inl = _ransac(rng, X[ri], thr[ri], cfg)
+        if inl.sum() < min_pts:
+            break
+        res = (X[ri[inl]] @ n - d) / sig[ri[inl]]
+        if np.sqrt(np.mean(res * res)) > cfg.max_rms_sigma:
+            rem[ri[inl]] = False  # a curved surface inside the band, not a plane: skip it
+            continue
+        if n @ vp - d < 0:
+            n, d = -n, -d
+        models.append((n, d))
+        group[idx_valid[ri[inl]]] = k
+        rem[ri[inl]] = False
+    if not models:
+        raise ValueError(f"no plane found: no plane holds {min_pts} of the {nv} valid points")
+
+    # split plane inliers into patches; drop small ones back to the pool
+    patch = _components(P, group, shape, cfg.cluster_tol)
+    counts = np.bincount(patch[patch >= 0]) if np.any(patch >= 0) else np.zeros(0, int)
+    small = (patch >= 0) & (counts[np.maximum(patch, 0)] < cfg.min_cluster_points)
+    group[small] = -1
+    patch[small] = -1
+
+    # 2. clusters of the off-plane points
+    off = np.where(valid & (group < 0), 0, -1)
+    cluster = _components(P, off, shape, cfg.cluster_tol)
+    obj = _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
+    group[obj] = -1
+    patch[obj] = -1
+
+    # the target's foot: plane points right next to the target but clearly off the plane
+    if cfg.band > 0 and np.any(group >= 0):
+        tree = cKDTree(P[obj])
+        on = np.flatnonzero(group >= 0)
+        dist, _ = tree.query(P[on], distance_upper_bound=cfg.band)
+        near = on[np.isfinite(dist)]
+        if len(near):
+            nd = np.stack([models[g][0] for g in group[near]])
+            od = np.array([models[g][1] for g in group[near]])
+            h = np.abs(np.einsum("ij,ij->i", P[near], nd) - od)
+            rr = np.linalg.norm(P[near] - vp, axis=1)
+            give = near[h > cfg.band_k_sigma * cfg.sigma_1m * rr * rr]
+            obj[give] = True
+            group[give] = -1
+
+    # 4. planes with contact evidence
+    O = P[obj]
+    planes = []
+    plane_index = np.full(N, -1)
+    for k, (n, d) in enumerate(models):
+        m = group == k
+        if m.sum() < cfg.min_cluster_points:
+            continue
+        s = O @ n - d
+        near = np.flatnonzero((s > -cfg.contact_tol) & (s < cfg.contact_tol))
+        cp = 0
+        if len(near):
+            pts = P[m]
+            if len(pts) > 20_000:
+                pts = pts[rng.choice(len(pts), 20_000, replace=False)]
+            dist, _ = cKDTree(pts).query(O[near], distance_upper_bound=cfg.support_radius)
+            cp = int(np.isfinite(dist).sum())
+        gap = float(np.percentile(s, 2)) if len(s) else float("inf")
+        touches = cp >= cfg.min_contact_points and gap < cfg.contact_tol
+        plane_index[m] = len(planes)
+        planes.append(Plane(n, float(d), int(m.sum()), cp, gap, bool(touches)))
+    cluster = np.where(obj, -1, cluster)
+    return Scene(tuple(planes), plane_index, obj, cluster, O, vp)
+
+
+def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Scene:
+    """``segment`` of a ``scoopjax.scene.SceneCloud`` (organised points, its camera's axis).
+
+    Args:
+      cloud: a ``SceneCloud`` from ``scoopjax.scene.render``.
+      target: optional (3,) world point near the object to pick.
+      key: RANSAC seed.
+      config: tolerances.
+
+    Returns:
+      A ``Scene`` whose masks are over ``cloud.points.reshape(-1, 3)``.
+    """
+    axis = np.asarray(cloud.camera.T_world_camera)[:3, 2]
+    return segment(cloud.points, cloud.viewpoint, axis=axis, target=target, key=key, config=config)
+
+
+def candidate_planes(cloud, **kwargs) -> tuple[Plane, ...]:
+    """The candidate sliding planes of a scene cloud: ``segment_scene(cloud).candidates``."""
+    return segment_scene(cloud, **kwargs).candidates
+
+
+def object_metrics(seg: Scene, labels: np.ndarray, outlier: np.ndarray | None = None,
+                   target_label: int = 4) -> tuple[float, float]:
+    """(recall, precision) of ``seg.object_mask`` against ground-truth labels.
+
+    True positives are predicted points labelled ``target_label`` that are not outliers; recall
+    is over the non-outlier target points, precision over every predicted point.
+    """
+    lab = np.asarray(labels).reshape(-1)
+    ok = np.ones_like(lab, dtype=bool) if outlier is None else ~np.asarray(outlier).reshape(-1)
+    truth = (lab == target_label) & ok
+    pred = seg.object_mask
+    tp = np.sum(pred & truth)
+    return float(tp / max(truth.sum(), 1)), float(tp / max(pred.sum(), 1))
