@@ -447,6 +447,8 @@ def sample_cloud(key, name_or_mesh, n: int, pose=None, view=None, noise: DepthNo
         return _add_noise(rng, draw(n), None, noise)
     eye = view.position if isinstance(view, Camera) else np.asarray(view, dtype=float).reshape(3)
     wparts = _moved(parts, T) if parts is not None else None
+    if wparts is not None and any(np.all(A @ eye <= b) for A, b, _ in _halfspaces_world(wparts)):
+        raise ValueError(f"the viewpoint {eye.tolist()} lies inside the object")
     wtris = None if parts is not None else _transform(np.asarray(mesh.triangles).reshape(-1, 3), T).reshape(-1, 3, 3)
     got, have = [], 0
     for _ in range(20):
