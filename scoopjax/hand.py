@@ -30,8 +30,8 @@ RIGHT, LEFT = 0, 1
 class HandParams:
     """Dimensions of the SSG (metres, radians); defaults are the project's assumptions (SSG.md).
 
-    Every float is a traced pytree leaf, so hand-design studies can ``vmap`` over them; only the
-    phalanx count is static.
+    Every length is a traced pytree leaf, so hand-design studies can ``vmap`` over them; the
+    phalanx count and the flexion limit are static (they set array shapes and loop lengths).
     """
 
     scoop_length: float = 0.160
@@ -56,8 +56,9 @@ class HandParams:
     """Length of each phalanx (capsule segment) (m)."""
     finger_radius: float = 0.008
     """Capsule radius of the phalanges (m)."""
-    flex_max: float = math.radians(60.0)
-    """Upper limit of every flexion joint (rad); the lower limit is 0."""
+    flex_max: float = static_field(math.radians(60.0))
+    """Upper limit of every flexion joint (rad); the lower limit is 0. Static: it sets the number
+    of closing sweeps."""
     n_phalanges: int = static_field(4)
     """Phalanges (and flexion joints) per finger."""
 

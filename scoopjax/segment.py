@@ -451,6 +451,21 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, key=None,
     group[small] = -1
     patch[small] = -1
 
+    # refit each plane on its own patches, down-weighting points off the core of the band
+    for k, (n, d) in enumerate(models):
+        idx = np.flatnonzero(group == k)
+        if len(idx) < 3:
+            continue
+        Y = P[idx]
+        sy = cfg.sigma_1m * np.sum((Y - vp) ** 2, axis=1)
+        for _ in range(2):
+            core = np.abs(Y @ n - d) < 2.0 * sy + 0.5 * cfg.min_thr
+            if core.sum() < 3:
+                break
+            n2, d2 = _fit_plane(Y[core])
+            n, d = (n2, d2) if n2 @ n > 0 else (-n2, -d2)
+        models[k] = (n, d)
+
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)
     cluster = _components(P, off, shape, cfg.cluster_tol)

@@ -1,0 +1,219 @@
+"""Point-cloud input: host-side validation, fixed-size resampling with a mask, the object centre,
+the sliding-plane frame, and normals estimated from neighbours.
+
+Validation (:func:`validate`) runs on the host with NumPy before anything is traced, so bad input
+fails with a ``ValueError`` that names the problem instead of producing NaNs inside jit.
+:func:`prepare` is pure JAX with static shapes (jit it, or call it inside a jitted function).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from scoopjax import geometry
+from scoopjax.types import Array, pytree_dataclass
+
+MIN_POINTS = 32
+"""Fewest valid points a cloud may have."""
+MAX_EXTENT_M = 2.0
+"""A cloud wider than this (m) is taken as a unit mix-up (millimetres given as metres)."""
+MIN_EXTENT_M = 0.002
+"""A cloud smaller than this (m) cannot be grasped (or is in kilometres...)."""
+BELOW_PLANE_TOL_M = 0.005
+"""Points more than this below a caller-given plane count as below it (m)."""
+
+
+@pytree_dataclass
+class ObjectCloud:
+    """An object cloud resampled to N points and expressed in its sliding-plane frame P."""
+
+    points_plane: Array
+    """(N, 3) object points in P (m); z is the height above the sliding plane."""
+    mask: Array
+    """(N,) bool, True for real points (False for padding)."""
+    R_world_plane: Array
+    """(3, 3) rotation of P in the world frame (columns: P's axes)."""
+    origin_world: Array
+    """(3,) P's origin in the world: the object centre projected onto the plane (m)."""
+    center_plane: Array
+    """(3,) object centre (centroid of valid points) in P (m); x = y = 0 by construction."""
+    radius: Array
+    """() largest distance of a valid point from the centre (m)."""
+
+    @property
+    def T_world_plane(self) -> Array:
+        """(4, 4) pose of P in the world frame."""
+        return geometry.make_transform(self.R_world_plane, self.origin_world)
+
+
+def validate(
+    cloud: Any,
+    plane_normal: Any,
+    *,
+    plane_offset: float | None = None,
+    reference_axis: Any = None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Check a user cloud and plane normal on the host; raise ``ValueError`` naming any problem.
+
+    Args:
+      cloud: (M, 3) object points in the world frame, metres.
+      plane_normal: (3,) sliding-plane normal in the world frame, pointing out of the surface
+        toward the object (any positive length).
+      plane_offset: optional plane offset c of the plane n·p = c (m, with n normalised); by default
+        the lowest cloud point along n.
+      reference_axis: optional (3,) world axis that fixes γ = 0; must not be parallel to n.
+
+    Returns:
+      ``(cloud, unit_normal)`` as float32 NumPy arrays.
+
+    Example:
+      >>> import numpy as np
+      >>> pts, n = validate(np.random.default_rng(0).normal(size=(64, 3)) * 0.03, [0, 0, 1])
+      >>> pts.shape, float(np.linalg.norm(n))
+      ((64, 3), 1.0)
+    """
+    pts = np.asarray(cloud, dtype=np.float64)
+    if pts.ndim != 2 or pts.shape[-1] != 3:
+        raise ValueError(f"cloud must have shape (M, 3), got {pts.shape}")
+    bad = ~np.isfinite(pts).all(axis=1)
+    if bad.any():
+        raise ValueError(
+            f"cloud has {int(bad.sum())} non-finite (NaN/inf) points of {len(pts)}; "
+            "drop them first (e.g. cloud[np.isfinite(cloud).all(1)])"
+        )
+    if len(pts) < MIN_POINTS:
+        raise ValueError(f"cloud has {len(pts)} points; at least {MIN_POINTS} are needed")
+    n = np.asarray(plane_normal, dtype=np.float64).reshape(-1)
+    if n.shape != (3,):
+        raise ValueError(f"plane_normal must have 3 components, got shape {n.shape}")
+    if not np.isfinite(n).all():
+        raise ValueError(f"plane_normal must be finite, got {n.tolist()}")
+    norm = float(np.linalg.norm(n))
+    if norm < 1e-9:
+        raise ValueError("plane_normal is zero: give the sliding plane's normal (unit vector)")
+    n = n / norm
+    extent = float(np.max(pts.max(0) - pts.min(0)))
+    if extent > MAX_EXTENT_M:
+        raise ValueError(
+            f"cloud extent is {extent:.3g} m: are the points in millimetres? scoopjax expects "
+            "metres (divide by 1000)"
+        )
+    if extent < MIN_EXTENT_M:
+        raise ValueError(
+            f"cloud extent is {extent * 1e3:.3g} mm: too small to grasp (a single cluster?)"
+        )
+    if reference_axis is not None:
+        r = np.asarray(reference_axis, dtype=np.float64).reshape(-1)
+        if r.shape != (3,) or not np.isfinite(r).all():
+            raise ValueError("reference_axis must be a finite 3-vector")
+        rp = r - np.dot(r, n) * n
+        if np.linalg.norm(rp) < 1e-3 * max(np.linalg.norm(r), 1e-12):
+            raise ValueError("reference_axis is parallel to plane_normal: it cannot fix γ = 0")
+    heights = pts @ n
+    if plane_offset is not None:
+        if not np.isfinite(plane_offset):
+            raise ValueError("plane_offset must be finite")
+        below = heights < plane_offset - BELOW_PLANE_TOL_M
+        if below.mean() > 0.5:
+            raise ValueError(
+                f"{below.mean():.0%} of the object is below the sliding plane: is the normal "
+                "pointing into the surface? It must point out of the surface, toward the object"
+            )
+    return pts.astype(np.float32), n.astype(np.float32)
+
+
+def resample_indices(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Static (host) indices that map M input points to N slots, and the slots' validity mask.
+
+    M ≥ N takes N evenly strided points; M < N keeps all M and pads with masked copies.
+    """
+    if m >= n:
+        idx = (np.arange(n, dtype=np.int64) * m) // n
+        return idx, np.ones(n, dtype=bool)
+    idx = np.concatenate([np.arange(m), np.zeros(n - m, dtype=np.int64)])
+    return idx, np.arange(n) < m
+
+
+def prepare(
+    cloud: Array,
+    plane_normal: Array,
+    *,
+    n_points: int,
+    plane_offset: Array | None = None,
+    reference_axis: Array | None = None,
+    mask: Array | None = None,
+) -> ObjectCloud:
+    """Resample a (validated) world cloud to ``n_points`` and express it in the plane frame P.
+
+    Args:
+      cloud: (M, 3) object points in the world frame (m); validate on the host first.
+      plane_normal: (3,) unit sliding-plane normal in the world, toward the object.
+      n_points: N, static.
+      plane_offset: optional () offset c of the plane n·p = c (m); default: lowest valid point.
+      reference_axis: optional (3,) world axis fixing γ = 0 (see ``geometry.plane_frame``).
+      mask: optional (M,) validity of the input points (for already padded clouds).
+
+    Returns:
+      The :class:`ObjectCloud`.
+    """
+    cloud = jnp.asarray(cloud, jnp.float32)
+    idx, pad_mask = resample_indices(cloud.shape[0], n_points)
+    pts = cloud[idx]
+    valid = jnp.asarray(pad_mask)
+    if mask is not None:
+        valid = valid & jnp.asarray(mask)[idx]
+    n = geometry.normalize(jnp.asarray(plane_normal, jnp.float32))
+    R = geometry.plane_frame(n, reference_axis)
+    w = valid.astype(jnp.float32)
+    count = jnp.maximum(w.sum(), 1.0)
+    center = (pts * w[:, None]).sum(0) / count
+    heights = pts @ n
+    if plane_offset is None:
+        offset = jnp.min(jnp.where(valid, heights, jnp.inf))
+    else:
+        offset = jnp.asarray(plane_offset, jnp.float32)
+    origin = center - (jnp.dot(center, n) - offset) * n
+    p_plane = (pts - origin) @ R
+    c_plane = (center - origin) @ R
+    radius = jnp.max(jnp.where(valid, geometry.safe_norm(pts - center), 0.0))
+    p_plane = jnp.where(valid[:, None], p_plane, c_plane)  # padding sits at the centre, masked
+    return ObjectCloud(
+        points_plane=p_plane,
+        mask=valid,
+        R_world_plane=R,
+        origin_world=origin,
+        center_plane=c_plane,
+        radius=radius,
+    )
+
+
+def estimate_normals(points: Array, mask: Array, query: Array, k: int = 16) -> Array:
+    """Outward unit normals at query points from the PCA of their k nearest cloud neighbours.
+
+    Args:
+      points: (N, 3) cloud (any frame, m).
+      mask: (N,) validity.
+      query: (Q, 3) points (same frame) where normals are wanted.
+      k: neighbours (static).
+
+    Returns:
+      (Q, 3) unit normals, oriented away from the valid points' centroid.
+    """
+    d2 = jnp.sum((query[:, None, :] - points[None, :, :]) ** 2, axis=-1)
+    d2 = jnp.where(mask[None, :], d2, jnp.inf)
+    _, nn = jax.lax.top_k(-d2, k)
+    nb = points[nn]  # (Q, k, 3)
+    ok = mask[nn][..., None].astype(points.dtype)
+    mu = (nb * ok).sum(1) / jnp.maximum(ok.sum(1), 1.0)
+    dev = (nb - mu[:, None, :]) * ok
+    cov = jnp.einsum("qki,qkj->qij", dev, dev) + 1e-12 * jnp.eye(3)
+    _, vecs = jnp.linalg.eigh(cov)
+    nrm = vecs[..., 0]
+    w = mask.astype(points.dtype)
+    centroid = (points * w[:, None]).sum(0) / jnp.maximum(w.sum(), 1.0)
+    flip = jnp.sum(nrm * (query - centroid), axis=-1) < 0
+    return jnp.where(flip[:, None], -nrm, nrm)

@@ -1,0 +1,48 @@
+"""Static model configuration: shapes, counts and loop lengths (hashable; a jit static argument)."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+
+@dataclasses.dataclass(frozen=True)
+class ModelConfig:
+    """How the quasi-static grasp model is discretised. Equal instances never recompile.
+
+    Every field changes either an array shape or a loop length, or is a constant folded into the
+    compiled program; numbers that should be traced (bounds, weights) live elsewhere.
+    """
+
+    n_points: int = 1024
+    """Object points after resampling (N); clouds are padded/resampled to this with a mask."""
+    closing_step: float = 0.05
+    """Flexion increment per closing sweep (rad); SynGrasp's planner uses 0.1."""
+    contact_margin: float = 0.003
+    """Support (scoop) and palm contacts use object points within this distance (m)."""
+    length_unit: float = 1e-3
+    """Length unit of the grasp matrix (m): 1e-3 reproduces SynGrasp's mm; see quality.gii."""
+    normalize_length: bool = False
+    """If True, measure grasp-matrix lengths in units of the object's radius instead."""
+    area_grid: int = 160
+    """Footprint raster cells per side for the scoop-area term."""
+    area_cell_min: float = 0.001
+    """Smallest raster cell (m); cells grow with the object so the grid always covers it."""
+    area_kernel_radius: int = 8
+    """Largest closing-disc radius in cells (static kernel size 2k+1)."""
+    finger_points: int | None = None
+    """Points kept per finger after the flexion-plane slab filter (None: all N, exact)."""
+
+    def __post_init__(self) -> None:
+        if self.n_points < 32:
+            raise ValueError(f"n_points must be at least 32, got {self.n_points}")
+        if not (0.0 < self.closing_step <= 0.5):
+            raise ValueError(f"closing_step must be in (0, 0.5] rad, got {self.closing_step}")
+        if self.length_unit <= 0:
+            raise ValueError(f"length_unit must be positive (metres), got {self.length_unit}")
+        if self.finger_points is not None and not (1 <= self.finger_points <= self.n_points):
+            raise ValueError("finger_points must be in [1, n_points] or None")
+
+    def n_sweeps(self, flex_max: float) -> int:
+        """Closing sweeps after which every joint is frozen or at its limit ``flex_max`` (rad)."""
+        return int(math.ceil(flex_max / self.closing_step - 1e-6))

@@ -1,0 +1,335 @@
+"""Closing the SSG over an object cloud and collecting the grasp's contacts (pure JAX).
+
+The quasi-static model of ``SSG.md`` / ``SYNGRASP.md``, for ONE decision vector ``x``; ``vmap``
+it over a population. The rule, stated exactly (the NumPy reference in ``tests/reference.py``
+implements the same words independently):
+
+**Frames.** Object points come in the plane frame P. For ``x = [θR, θL, d, γ, α]`` the hand frame
+H sits at ``T_plane_hand(x)``; the upper hand U (palm, fingers) is H pitched by α about y.
+
+**Feasibility.** ``x`` is infeasible when a valid point lies strictly inside the palm box (in U),
+or within ``finger_radius`` of the region a straight finger sweeps while the hand slides along
+H's +x to the pose: the half-strip ``{a + t (b − a) − s x̂_H : t ∈ [0, 1], s ≥ 0}`` spanned by the
+straight finger's axis segment ``[a, b]`` (in H) and H's −x direction. The scoop is exempt.
+
+**Closing.** Flexion angles ``q`` (2 fingers × n joints) start at 0. For ``K = ceil(flex_max /
+step)`` sweeps:
+
+1. ``q_try = min(q + step, flex_max)`` for every joint not frozen.
+2. *Obstacles* at ``q_try``: link j of a finger is blocked when its capsule crosses the sliding
+   plane (an end point lower than the radius above z_H = 0), crosses an extra obstacle plane (an
+   end point's signed distance below the radius), reaches into the palm box (one of the points at
+   t = 0, ¼, ½, ¾, 1 along the link within the radius of the box; the first link only checks
+   t ≥ ½, as it is mounted on the palm), or comes within two radii of a link of the other finger
+   (then both links are blocked). If the highest blocked link of a finger is j, that finger's
+   joints 0…j keep their previous angles and freeze; its other joints take ``q_try``.
+3. *Object* at the resulting ``q``: link j touches when a valid point lies strictly inside its
+   capsule (distance to the axis segment < radius). The highest touching link j of a finger
+   freezes joints 0…j. A link's first touch records its contact: the touching point closest to
+   its axis. Later touches of the same link add nothing.
+
+After K sweeps every joint is frozen or at its limit. **Contacts** (fixed size ``2n + 2`` with a
+mask): the finger contacts (one slot per link); one support contact at the centroid of the valid
+points within ``contact_margin`` above the scoop whose projection lies on the scoop rectangle; one
+palm contact at the valid point closest to the palm's front face if within ``contact_margin``.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from scoopjax import geometry, hand as hand_lib
+from scoopjax.config import ModelConfig
+from scoopjax.hand import HandParams
+from scoopjax.types import Array, pytree_dataclass
+
+KIND_FINGER, KIND_SUPPORT, KIND_PALM = 0, 1, 2
+"""Values of :attr:`Contacts.kind`."""
+
+
+@pytree_dataclass
+class Contacts:
+    """The contacts of one closed grasp, in the hand frame H (fixed size C = 2·n_phalanges + 2)."""
+
+    points_h: Array
+    """(C, 3) contact positions in H (m): finger slots (right links, then left), support, palm."""
+    normals_h: Array
+    """(C, 3) contact normals in H pointing into the object (finger: from the link axis toward
+    the point; support: +z_H; palm: +x_U)."""
+    mask: Array
+    """(C,) bool, True where the contact exists."""
+    kind: Array
+    """(C,) int: 0 finger, 1 support (scoop), 2 palm."""
+    point_index: Array
+    """(C,) index of the object point behind each contact (−1 for the support centroid)."""
+
+
+@pytree_dataclass
+class Closure:
+    """The result of closing the hand at one decision vector."""
+
+    q: Array
+    """(2, n) final flexion angles (rad): right finger, left finger."""
+    feasible: Array
+    """() bool: the open hand reaches the pose without passing through the object."""
+    contacts: Contacts
+    """Finger, support and palm contacts."""
+    finger_touch: Array
+    """(2, n) bool: which links touch the object."""
+    blocked: Array
+    """(2, n) bool: which links were stopped by the plane, an obstacle, the palm or the other finger."""
+
+
+def points_in_hand(x: Array, points_plane: Array, hand: HandParams) -> Array:
+    """Object points (N, 3) from the plane frame P to the hand frame H at pose ``x`` (m)."""
+    T = hand_lib.T_plane_hand(x, hand)
+    return (points_plane - T[:3, 3]) @ T[:3, :3]
+
+
+def _hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
+    """Structure-of-arrays transform of P points to H and U: six (N,) coordinate arrays.
+
+    Written out per coordinate because batched 3 × 3 matmuls are slow on XLA:CPU.
+    """
+    px, py, pz = pts
+    d, g, a = x[2], x[3], x[4]
+    cg, sg = jnp.cos(g), jnp.sin(g)
+    ox = px + (hand.scoop_center_x + d) * cg
+    oy = py + (hand.scoop_center_x + d) * sg
+    xh = cg * ox + sg * oy
+    yh = -sg * ox + cg * oy
+    zh = pz
+    ca, sa = jnp.cos(a), jnp.sin(a)
+    xu = ca * xh - sa * zh
+    zu = sa * xh + ca * zh
+    return (xh, yh, zh), (xu, yh, zu)
+
+
+def _half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
+    """Squared 2D (x, z) distance from points to the half-strip swept by segment [a, b] along −x."""
+    abx, abz = b[0] - a[0], b[1] - a[1]
+    safe = jnp.where(jnp.abs(abz) > 1e-9, abz, 1.0)
+    t = (pz - a[1]) / safe
+    inside = (jnp.abs(abz) > 1e-9) & (t >= 0.0) & (t <= 1.0) & (px <= a[0] + t * abx)
+    wx, wz = px - a[0], pz - a[1]
+    den = jnp.maximum(abx * abx + abz * abz, 1e-12)
+    ts = jnp.clip((wx * abx + wz * abz) / den, 0.0, 1.0)
+    d_seg = (wx - ts * abx) ** 2 + (wz - ts * abz) ** 2
+
+    def ray(c: Array) -> Array:
+        dx = jnp.maximum(px - c[0], 0.0)
+        return dx * dx + (pz - c[1]) ** 2
+
+    return jnp.where(inside, 0.0, jnp.minimum(d_seg, jnp.minimum(ray(a), ray(b))))
+
+
+def _feasible(x, p_h, p_u, mask, hand: HandParams) -> Array:
+    xh, yh, zh = p_h
+    xu, yu, zu = p_u
+    lo, hi = hand_lib.palm_box_u(hand)
+    in_palm = (xu > lo[0]) & (xu < hi[0]) & (yu > lo[1]) & (yu < hi[1]) & (zu > lo[2]) & (zu < hi[2])
+    R = hand_lib.R_hand_upper(x[4])
+    base_h = hand_lib.finger_base_u(hand) @ R.T  # (2, 3)
+    tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
+    r2 = hand.finger_radius**2
+    bad = in_palm
+    for f in range(2):
+        d2 = _half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
+        bad = bad | (d2 < r2)
+    return ~jnp.any(mask & bad)
+
+
+def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
+    """() bool: no valid point in the palm or in the straight fingers' approach sweep.
+
+    Args:
+      x: (5,) decision vector (rad, m).
+      p_h: (N, 3) object points in H (m).
+      mask: (N,) validity.
+      hand: the hand.
+    """
+    R = hand_lib.R_hand_upper(x[4])
+    p_u = p_h @ R
+    return _feasible(x, tuple(p_h.T), tuple(p_u.T), mask, hand)
+
+
+def _seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
+    """Squared 2D distances (..., M) from points (pa, pc) to segments a→b of shape (..., 2)."""
+    abx, abc = (b[..., 0] - a[..., 0])[..., None], (b[..., 1] - a[..., 1])[..., None]
+    wa, wc = pa - a[..., 0:1], pc - a[..., 1:2]
+    den = jnp.maximum(abx * abx + abc * abc, 1e-12)
+    t = jnp.clip((wa * abx + wc * abc) / den, 0.0, 1.0)
+    return (wa - t * abx) ** 2 + (wc - t * abc) ** 2
+
+
+def close_hand(
+    x: Array,
+    points_plane: Array,
+    mask: Array,
+    hand: HandParams,
+    config: ModelConfig,
+    obstacles: Array | None = None,
+) -> Closure:
+    """Close the SSG's fingers over the object at decision vector ``x`` (rule in the module doc).
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+      points_plane: (N, 3) object points in the plane frame P (m).
+      mask: (N,) bool validity of the points.
+      hand: the hand.
+      config: static model configuration (closing step, margins).
+      obstacles: optional (K, 4) extra obstacle planes in P, rows [n_x, n_y, n_z, c] with unit n
+        pointing to the free side (free where n·p ≥ c); rows with n = 0 are ignored.
+
+    Returns:
+      The :class:`Closure` (final joint angles, feasibility, contacts in H).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.config import ModelConfig
+      >>> pts = jnp.zeros((32, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 32))
+      >>> c = close_hand(jnp.zeros(5), pts, jnp.ones(32, bool), HandParams(), ModelConfig())
+      >>> c.q.shape
+      (2, 4)
+    """
+    n = hand.n_phalanges
+    r = hand.finger_radius
+    r2 = r * r
+    step = config.closing_step
+    qmax = hand.flex_max
+    theta, alpha = x[0:2], x[4]
+    pts = (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2])
+    p_h, p_u = _hand_coords(x, pts, hand)
+    R_hu = hand_lib.R_hand_upper(alpha)
+    base = hand_lib.finger_base_u(hand)
+    e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
+    st, ct = jnp.sin(theta), jnp.cos(theta)
+    ry = p_u[1][None, :] - base[:, 1:2]  # (2, N)
+    rz = p_u[2][None, :] - base[:, 2:3]
+    pa = jnp.broadcast_to(p_u[0][None, :], ry.shape)
+    pc = -st[:, None] * ry - ct[:, None] * rz
+    ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2
+    slab = mask[None, :] & (ph2 < r2)  # only points in a finger's slab can touch it
+    if config.finger_points is not None:
+        m = config.finger_points
+        sel = jax.vmap(lambda v: jnp.nonzero(v, size=m, fill_value=0)[0])(slab)
+        take = lambda a_: jnp.take_along_axis(a_, sel, axis=1)
+        slab = take(slab) & (jnp.arange(m)[None, :] < slab.sum(1, keepdims=True))
+        pa, pc, ph2 = take(pa), take(pc), take(ph2)
+    # Points outside the slab get an infinite offset so they never count as inside.
+    ph2 = jnp.where(slab, ph2, jnp.inf)[:, None, :]  # (2, 1, M)
+    pa, pc = pa[:, None, :], pc[:, None, :]
+
+    lo, hi = hand_lib.palm_box_u(hand)
+    t_samples = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0], jnp.float32)
+    palm_sample_ok = jnp.ones((n, 5), bool).at[0].set(t_samples >= 0.5)
+    if obstacles is None:
+        obstacles = jnp.zeros((0, 4), jnp.float32)
+    T_ph = hand_lib.T_plane_hand(x, hand)
+    obs_n_h = obstacles[:, :3] @ T_ph[:3, :3]  # normals in H
+    obs_c_h = obstacles[:, 3] - obstacles[:, :3] @ T_ph[:3, 3]
+    obs_on = jnp.sum(obstacles[:, :3] ** 2, -1) > 0.5
+
+    def chains(q: Array) -> Array:
+        return jax.vmap(hand_lib.finger_chain_2d, in_axes=(0, None))(q, hand)  # (2, n+1, 2)
+
+    def joints_u(chain: Array) -> Array:
+        return base[:, None, :] + chain[..., 0:1] * e_axis[:, None] + chain[..., 1:2] * e_flex[:, None]
+
+    def blocked_links(chain: Array) -> Array:
+        j_u = joints_u(chain)  # (2, n+1, 3)
+        j_h = j_u @ R_hu.T
+        z = j_h[..., 2]
+        low = jnp.minimum(z[:, :-1], z[:, 1:]) < r  # sliding plane
+        s = j_h @ obs_n_h.T - obs_c_h  # (2, n+1, K)
+        s = jnp.where(obs_on, s, jnp.inf)
+        s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=jnp.inf)
+        a, b = j_u[:, :-1], j_u[:, 1:]  # (2, n, 3)
+        samp = a[:, :, None, :] + t_samples[None, None, :, None] * (b - a)[:, :, None, :]
+        palm = jnp.any((geometry.point_box_sqdist(samp, lo, hi) < r2) & palm_sample_ok, axis=-1)
+        seg_d2 = jax.vmap(
+            lambda p1, q1: jax.vmap(lambda p2, q2: geometry.segment_segment_sqdist(p1, q1, p2, q2))(
+                a[1], b[1]
+            )
+        )(a[0], b[0])  # (n, n): right link i vs left link j
+        hit = seg_d2 < (2 * r) ** 2
+        other = jnp.stack([jnp.any(hit, axis=1), jnp.any(hit, axis=0)])
+        return low | (s_min < r) | palm | other
+
+    def upto(flags: Array) -> Array:
+        """(2, n) bool: joints at or proximal to the highest flagged link of each finger."""
+        return jnp.cumsum(flags[:, ::-1].astype(jnp.int32), axis=1)[:, ::-1] > 0
+
+    def sweep(carry, _):
+        q, frozen, found, seg, blocked = carry
+        active = ~frozen & (q < qmax)
+        q_try = jnp.where(active, jnp.minimum(q + step, qmax), q)
+        blk = blocked_links(chains(q_try))
+        stop = upto(blk)
+        q_new = jnp.where(stop, q, q_try)
+        chain = chains(q_new)
+        a, b = chain[:, :-1], chain[:, 1:]  # (2, n, 2)
+        d2 = _seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, M)
+        touch = jnp.min(d2, axis=-1) < r2
+        new = touch & ~found
+        seg = jnp.where(new[..., None], jnp.concatenate([a, b], axis=-1), seg)
+        frozen = frozen | stop | upto(touch)
+        return (q_new, frozen, found | touch, seg, blocked | blk), None
+
+    zb = jnp.zeros((2, n), bool)
+    init = (jnp.zeros((2, n), jnp.float32), zb, zb, jnp.zeros((2, n, 4), jnp.float32), zb)
+    (q, _, found, seg, blocked), _ = jax.lax.scan(sweep, init, None, length=config.n_sweeps(qmax))
+
+    # Each link's contact: the point closest to its axis at the sweep where it first touched.
+    pa_f = jnp.broadcast_to(p_u[0][None, None, :], (2, 1, p_u[0].shape[0]))
+    pc_f = (-st[:, None] * (p_u[1][None] - base[:, 1:2]) - ct[:, None] * (p_u[2][None] - base[:, 2:3]))[:, None]
+    ph2_f = ((ct[:, None] * (p_u[1][None] - base[:, 1:2]) - st[:, None] * (p_u[2][None] - base[:, 2:3])) ** 2)[:, None]
+    d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa_f, pc_f) + ph2_f
+    d2_at = jnp.where(mask[None, None, :], d2_at, jnp.inf)
+    cidx = jnp.argmin(d2_at, axis=-1).astype(jnp.int32)  # (2, n)
+    p_h_arr = jnp.stack(p_h, axis=-1)
+    cp = p_h_arr[cidx.reshape(-1)]  # (2n, 3)
+    j_h = joints_u(chains(q)) @ R_hu.T
+    a_h, b_h = j_h[:, :-1].reshape(-1, 3), j_h[:, 1:].reshape(-1, 3)
+    _, tpar = jax.vmap(geometry.point_segment_sqdist)(cp, a_h, b_h)
+    fn = geometry.normalize(cp - (a_h + tpar[:, None] * (b_h - a_h)))
+
+    # Support contact: centroid of the points resting on the scoop.
+    xh, yh, zh = p_h
+    on_scoop = (
+        mask
+        & (zh <= config.contact_margin)
+        & (xh >= 0.0)
+        & (xh <= hand.scoop_length)
+        & (jnp.abs(yh) <= hand.scoop_half_width)
+    )
+    w = on_scoop.astype(jnp.float32)
+    cnt = jnp.maximum(w.sum(), 1.0)
+    sup = jnp.stack([(xh * w).sum(), (yh * w).sum(), (zh * w).sum()]) / cnt
+    has_sup = w.sum() > 0
+
+    # Palm contact: the point closest to the palm's front-face rectangle (x_U = 0).
+    xu, yu, zu = p_u
+    ey = jnp.maximum(jnp.abs(yu) - hand.palm_half_width, 0.0)
+    ez = jnp.maximum(jnp.maximum(-zu, zu - hand.palm_height), 0.0)
+    d2_palm = jnp.where(mask, xu**2 + ey**2 + ez**2, jnp.inf)
+    ipalm = jnp.argmin(d2_palm).astype(jnp.int32)
+    has_palm = d2_palm[ipalm] <= config.contact_margin**2
+
+    points_h = jnp.concatenate([cp, sup[None], p_h_arr[ipalm][None]], axis=0)
+    normals_h = jnp.concatenate(
+        [fn, jnp.array([[0.0, 0.0, 1.0]], jnp.float32), R_hu[:, 0][None]], axis=0
+    )
+    cmask = jnp.concatenate([found.reshape(-1), has_sup[None], has_palm[None]])
+    kind = jnp.array([KIND_FINGER] * (2 * n) + [KIND_SUPPORT, KIND_PALM], jnp.int32)
+    pidx = jnp.concatenate([jnp.where(found, cidx, -1).reshape(-1), jnp.array([-1], jnp.int32), ipalm[None]])
+    contacts = Contacts(points_h=points_h, normals_h=normals_h, mask=cmask, kind=kind, point_index=pidx)
+    return Closure(
+        q=q,
+        feasible=_feasible(x, p_h, p_u, mask, hand),
+        contacts=contacts,
+        finger_touch=found,
+        blocked=blocked,
+    )

@@ -1,0 +1,111 @@
+"""Grasp matrix and Grasp Isotropy Index, exactly as SynGrasp defines them (one grasp in).
+
+``SGgraspMatrix`` / ``SGselectionMatrix`` conventions (``SYNGRASP.md``): for contacts c_i and the
+object centre o, r_i = (c_i − o) / length_unit and
+
+    G̃ = [ I₃ … I₃ | 0 … 0 ; S(r₁) … S(rₙ) | I₃ … I₃ ]   (6 × 6n, wrench = [force; moment])
+
+with S(r) f = r × f. Hard-finger contacts keep the 3 force columns of each contact; soft-finger
+contacts also keep the moment about the normal ([0; n_i]). Masked contacts become zero columns,
+which leaves the singular values unchanged, so fixed-size padded contact arrays reproduce
+variable-size SynGrasp results exactly.
+"""
+
+from __future__ import annotations
+
+from typing import Literal
+
+import jax.numpy as jnp
+
+from scoopjax.types import Array
+
+RANK_TOL = 1e-5
+"""G counts as rank-deficient (GII = 0) when σmin ≤ RANK_TOL · σmax (float32 SVD noise ≈ 1e-7)."""
+
+
+def skew(r: Array) -> Array:
+    """(..., 3, 3) cross-product matrices S(r) with S(r) f = r × f."""
+    z = jnp.zeros_like(r[..., 0])
+    return jnp.stack(
+        [
+            jnp.stack([z, -r[..., 2], r[..., 1]], -1),
+            jnp.stack([r[..., 2], z, -r[..., 0]], -1),
+            jnp.stack([-r[..., 1], r[..., 0], z], -1),
+        ],
+        -2,
+    )
+
+
+def grasp_matrix(
+    points: Array,
+    normals: Array,
+    center: Array,
+    *,
+    mask: Array | None = None,
+    contact_type: Literal["hard", "soft"] = "hard",
+    length_unit: float | Array = 1e-3,
+) -> Array:
+    """SynGrasp's grasp matrix G for n contacts.
+
+    Args:
+      points: (n, 3) contact positions (m, any frame).
+      normals: (n, 3) contact normals, same frame, pointing into the object (used by soft finger).
+      center: (3,) object reference point (m, same frame).
+      mask: optional (n,) bool; absent contacts give zero columns.
+      contact_type: ``"hard"`` (3 columns per contact, force columns first) or ``"soft"`` (also the
+        torsional moment about the normal: 3n force columns, then n moment columns).
+      length_unit: length unit of the moment rows (m); 1e-3 reproduces SynGrasp's millimetres.
+
+    Returns:
+      (6, 3n) for hard finger or (6, 4n) for soft finger, in ``length_unit``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> p = jnp.array([[1.0, 0, 0], [-0.5, 0.866025, 0], [-0.5, -0.866025, 0]])
+      >>> G = grasp_matrix(p, -p, jnp.zeros(3), length_unit=1.0)
+      >>> G.shape, round(float(gii(G)), 4)
+      ((6, 9), 0.7071)
+    """
+    points = jnp.asarray(points, jnp.float32)
+    n = points.shape[0]
+    r = (points - jnp.asarray(center, jnp.float32)) / length_unit
+    w = jnp.ones(n, jnp.float32) if mask is None else jnp.asarray(mask).astype(jnp.float32)
+    force = jnp.tile(jnp.eye(3, dtype=jnp.float32), (1, n)) * jnp.repeat(w, 3)[None, :]
+    moment = jnp.concatenate(list(skew(r) * w[:, None, None]), axis=1) if n else jnp.zeros((3, 0))
+    G = jnp.concatenate([force, moment], axis=0)  # (6, 3n)
+    if contact_type == "hard":
+        return G
+    if contact_type == "soft":
+        nrm = jnp.asarray(normals, jnp.float32) * w[:, None]
+        tors = jnp.concatenate([jnp.zeros((3, n), jnp.float32), nrm.T], axis=0)  # (6, n)
+        return jnp.concatenate([G, tors], axis=1)
+    raise ValueError(f"contact_type must be 'hard' or 'soft', got {contact_type!r}")
+
+
+def singular_values(G: Array) -> Array:
+    """(6,) singular values of a (6, m) grasp matrix, descending (zeros where m < 6)."""
+    s = jnp.linalg.svd(G, compute_uv=False)
+    if s.shape[-1] < 6:
+        s = jnp.concatenate([s, jnp.zeros(6 - s.shape[-1], s.dtype)])
+    return s
+
+
+def gii(G: Array) -> Array:
+    """Grasp Isotropy Index σmin(G)/σmax(G); 0 when G has rank < 6 or no contacts.
+
+    Args:
+      G: (6, m) grasp matrix (from :func:`grasp_matrix`).
+
+    Returns:
+      () GII in [0, 1], never NaN.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> p = jnp.array([[1.0, 0, 0], [-1.0, 0, 0]])
+      >>> float(gii(grasp_matrix(p, -p, jnp.zeros(3), length_unit=1.0)))  # two HF: rank 5
+      0.0
+    """
+    s = singular_values(G)
+    smax, smin = s[0], s[-1]
+    ok = smin > RANK_TOL * smax
+    return jnp.where(ok, smin / jnp.where(smax > 0, smax, 1.0), 0.0)
