@@ -151,3 +151,319 @@ def evaluate(
     if single:
         out = jax.tree_util.tree_map(lambda a: a[0], out)
     return out
+
+
+# --------------------------------------------------------------------------------------------
+# Planning
+# --------------------------------------------------------------------------------------------
+
+from scoopjax import search as search_lib  # noqa: E402
+from scoopjax.hand import T_plane_hand  # noqa: E402
+from scoopjax.search import SearchConfig  # noqa: E402
+
+VARIABLES = ("theta_r", "theta_l", "d", "gamma", "alpha")
+"""Names of the decision variables, in order."""
+
+
+@pytree_dataclass
+class Bounds:
+    """Box bounds of x = [θR, θL, d, γ, α] (rad, rad, m, rad, rad); traced: changing them never
+    recompiles."""
+
+    lower: Array
+    """(5,) lower bounds."""
+    upper: Array
+    """(5,) upper bounds."""
+
+    @staticmethod
+    def default() -> "Bounds":
+        """The defaults of SSG.md: θR ∈ [−180°, 0], θL ∈ [0, 180°], d ∈ [0, 80 mm],
+        γ ∈ [−180°, 180°], α ∈ [−20°, 20°]."""
+        return Bounds(
+            lower=jnp.array([-np.pi, 0.0, 0.0, -np.pi, -np.radians(20.0)], jnp.float32),
+            upper=jnp.array([0.0, np.pi, 0.08, np.pi, np.radians(20.0)], jnp.float32),
+        )
+
+    def narrowed(self, **ranges: tuple[float, float]) -> "Bounds":
+        """Copy with some variables' ranges replaced, e.g. ``narrowed(gamma=(-1.0, 2.6))`` (SI).
+
+        Example:
+          >>> b = Bounds.default().narrowed(d=(0.0, 0.03))
+          >>> [round(float(v), 3) for v in (b.lower[2], b.upper[2])]
+          [0.0, 0.03]
+        """
+        lo, hi = np.asarray(self.lower).copy(), np.asarray(self.upper).copy()
+        for name, (a, b) in ranges.items():
+            if name not in VARIABLES:
+                raise ValueError(f"unknown variable {name!r}; expected one of {VARIABLES}")
+            i = VARIABLES.index(name)
+            lo[i], hi[i] = a, b
+        return Bounds(lower=jnp.asarray(lo, jnp.float32), upper=jnp.asarray(hi, jnp.float32))
+
+
+def check_bounds(bounds: Bounds) -> Bounds:
+    """Host-side validation of bounds (finite, lower ≤ upper, SI units)."""
+    lo, hi = np.asarray(bounds.lower, np.float64), np.asarray(bounds.upper, np.float64)
+    if lo.shape != (5,) or hi.shape != (5,):
+        raise ValueError("bounds must have 5 lower and 5 upper values")
+    if not (np.isfinite(lo).all() and np.isfinite(hi).all()):
+        raise ValueError("bounds must be finite")
+    if (lo > hi).any():
+        bad = [VARIABLES[i] for i in np.flatnonzero(lo > hi)]
+        raise ValueError(f"lower bound above upper bound for {bad}")
+    if max(abs(lo[2]), abs(hi[2])) > 1.0:
+        raise ValueError("the d bound exceeds 1 m: give d in metres, not millimetres")
+    if np.abs(np.r_[lo[[0, 1, 3, 4]], hi[[0, 1, 3, 4]]]).max() > 2 * np.pi + 1e-3:
+        raise ValueError("angle bounds exceed 2π: give them in radians, not degrees")
+    if lo[2] < 0:
+        raise ValueError("d must be ≥ 0 (the object centre is on the scoop-tip side)")
+    return bounds
+
+
+@pytree_dataclass
+class Plan:
+    """A pre-grasp plan: the best x found and what the model says about it (SI units)."""
+
+    x: Array
+    """(5,) [θR, θL, d, γ, α] (rad, rad, m, rad, rad)."""
+    fitness: Array
+    """() fo1 or fo2 at x."""
+    gii: Array
+    """() Grasp Isotropy Index at x (length unit of the config; mm by default)."""
+    area_ratio: Array
+    """() A_scoop / A_tot at x."""
+    feasible: Array
+    """() bool."""
+    contact_points: Array
+    """(C, 3) contacts in the world (m): right links 1–4, left links 1–4, support, palm."""
+    contact_normals: Array
+    """(C, 3) contact normals in the world, into the object."""
+    contact_mask: Array
+    """(C,) bool."""
+    q: Array
+    """(2, n) closed finger flexion angles (rad)."""
+    T_world_hand: Array
+    """(4, 4) pre-grasp pose of the hand frame H in the world (m)."""
+    plane_normal: Array
+    """(3,) unit sliding-plane normal in the world."""
+    object_center: Array
+    """(3,) object centre (centroid) in the world (m)."""
+    generations: Array
+    """() generations run after the initial population."""
+    evaluations: Array
+    """() fitness evaluations."""
+    history: Array
+    """(max_generations + 1,) best fitness after each generation (NaN after the last)."""
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready values: SI fields plus labelled degree and millimetre fields."""
+        a = jax.tree_util.tree_map(np.asarray, self)
+        x = a.x.astype(float)
+        hist = [float(v) for v in a.history if np.isfinite(v)]
+        mask = a.contact_mask.astype(bool)
+        return {
+            "x": x.tolist(),
+            "x_units": "rad, rad, m, rad, rad",
+            "theta_r_deg": float(np.degrees(x[0])),
+            "theta_l_deg": float(np.degrees(x[1])),
+            "d_mm": float(x[2] * 1e3),
+            "gamma_deg": float(np.degrees(x[3])),
+            "alpha_deg": float(np.degrees(x[4])),
+            "fitness": float(a.fitness),
+            "gii": float(a.gii),
+            "area_ratio": float(a.area_ratio),
+            "feasible": bool(a.feasible),
+            "contact_points_m": a.contact_points[mask].astype(float).tolist(),
+            "contact_kinds": [
+                ["finger_r1", "finger_r2", "finger_r3", "finger_r4", "finger_l1", "finger_l2",
+                 "finger_l3", "finger_l4", "support", "palm"][i] if a.contact_mask.shape[0] == 10 else str(i)
+                for i in np.flatnonzero(mask)
+            ],
+            "finger_q_deg": np.degrees(a.q).astype(float).tolist(),
+            "T_world_hand": a.T_world_hand.astype(float).tolist(),
+            "plane_normal": a.plane_normal.astype(float).tolist(),
+            "object_center_m": a.object_center.astype(float).tolist(),
+            "generations": int(a.generations),
+            "evaluations": int(a.evaluations),
+            "best_fitness_per_generation": hist,
+        }
+
+
+def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective):
+    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
+    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
+    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    span = hi - lo
+
+    def fit_one(x):
+        return obj_lib.evaluate_one(
+            x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
+        )
+
+    def fitness_fn(u):
+        return jax.vmap(lambda ui: fit_one(lo + ui * span).fitness)(u)
+
+    res = search_lib.optimize(key, fitness_fn, 5, search)
+    x = lo + res.best_u * span
+    ev = fit_one(x)
+    T = oc.T_world_plane @ T_plane_hand(x, hand)
+    c = ev.closure.contacts
+    return Plan(
+        x=x,
+        fitness=ev.fitness,
+        gii=ev.gii,
+        area_ratio=ev.area_ratio,
+        feasible=ev.feasible,
+        contact_points=geometry.transform(T, c.points_h),
+        contact_normals=c.normals_h @ T[:3, :3].T,
+        contact_mask=c.mask,
+        q=ev.closure.q,
+        T_world_hand=T,
+        plane_normal=n,
+        object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
+        generations=res.generations,
+        evaluations=res.evaluations,
+        history=res.history,
+    )
+
+
+_STATIC = ("config", "search", "objective")
+_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC)
+_plan_batch_jit = jax.jit(
+    jax.vmap(_plan_core, in_axes=(0, 0, 0, 0, None, None, None, None, None, None)),
+    static_argnames=_STATIC,
+)
+
+
+def _default_key(key):
+    return jax.random.key(0) if key is None else key
+
+
+def plan(
+    cloud: Any,
+    plane_normal: Any,
+    *,
+    key: Array | None = None,
+    objective: str = "fo2",
+    hand: HandParams | None = None,
+    bounds: Bounds | None = None,
+    config: ModelConfig | None = None,
+    search: SearchConfig | None = None,
+    plane_offset: float | None = None,
+    reference_axis: Any = None,
+    obstacles: Any = None,
+) -> Plan:
+    """Plan the SSG's pre-grasp configuration for an object cloud and a sliding plane.
+
+    Runs the paper's genetic algorithm (or another evosax algorithm, ``search.algorithm``) on
+    fo1 or fo2 inside one compiled call; the same key gives the same plan, bit for bit, and a
+    second call with the same point count and static configs does not recompile.
+
+    Args:
+      cloud: (M, 3) object points in the world frame (m).
+      plane_normal: (3,) normal of the surface the scoop slides on (table, wall, another object's
+        face…), pointing out of it toward the object.
+      key: PRNG key (default ``jax.random.key(0)``).
+      objective: ``"fo2"`` (GII + A_scoop/A_tot, the paper's) or ``"fo1"`` (GII).
+      hand: hand dimensions (default ``HandParams()``).
+      bounds: bounds of x (default ``Bounds.default()``; narrow γ to the arm's reach, d near a
+        second wall).
+      config: static model configuration.
+      search: static search configuration (population 50, ≤ 10 generations by default).
+      plane_offset: offset c of the plane n·p = c (m); default the lowest cloud point along n.
+      reference_axis: (3,) world axis that fixes γ = 0 (e.g. toward the robot base).
+      obstacles: extra planes the fingers must not cross ((K, 4) rows [n, c], free n·p ≥ c, or
+        (normal, point) pairs), e.g. a wall next to the object or a box's walls.
+
+    Returns:
+      The :class:`Plan`.
+
+    Example:
+      >>> import numpy as np
+      >>> rng = np.random.default_rng(0)
+      >>> v = rng.normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> p = plan(0.0375 * v + [0, 0, 0.0375], [0, 0, 1], config=ModelConfig(n_points=256))
+      >>> bool(p.fitness > 0.2), p.x.shape
+      (True, (5,))
+    """
+    hand = DEFAULT_HAND if hand is None else hand
+    config = DEFAULT_CONFIG if config is None else config
+    search = SearchConfig() if search is None else search
+    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    if objective not in obj_lib.OBJECTIVES:
+        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
+    pts, n, off, ref, obs = _prepare_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles, config)
+    mask = np.ones(len(pts), bool)
+    return _plan_jit(
+        _default_key(key), pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand,
+        config=config, search=search, objective=objective,
+    )
+
+
+def plan_batch(
+    clouds: Any,
+    plane_normals: Any,
+    *,
+    keys: Array | None = None,
+    objective: str = "fo2",
+    hand: HandParams | None = None,
+    bounds: Bounds | None = None,
+    config: ModelConfig | None = None,
+    search: SearchConfig | None = None,
+    reference_axis: Any = None,
+    obstacles: Any = None,
+) -> Plan:
+    """Plan many problems in one compiled, vmapped call (datasets, seeds, benchmarks).
+
+    Args:
+      clouds: a sequence of B clouds ((M_b, 3) each, m, world frame); each is resampled on the host
+        to ``config.n_points`` points (strided, or padded with a mask).
+      plane_normals: (3,) for all, or (B, 3).
+      keys: (B,) PRNG keys (default ``jax.random.split(jax.random.key(0), B)``): pass the same
+        cloud B times with different keys to get B seeds.
+      objective, hand, bounds, config, search, reference_axis, obstacles: as in :func:`plan`
+        (shared by all problems; plane offsets are the lowest point of each cloud).
+
+    Returns:
+      A :class:`Plan` whose arrays have a leading axis B.
+
+    Example:
+      >>> import numpy as np
+      >>> rng = np.random.default_rng(0)
+      >>> v = rng.normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> ball = 0.0375 * v + [0, 0, 0.0375]
+      >>> ps = plan_batch([ball, ball], [0, 0, 1], config=ModelConfig(n_points=256))
+      >>> ps.x.shape
+      (2, 5)
+    """
+    hand = DEFAULT_HAND if hand is None else hand
+    config = DEFAULT_CONFIG if config is None else config
+    search = SearchConfig() if search is None else search
+    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    if objective not in obj_lib.OBJECTIVES:
+        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
+    clouds = list(clouds)
+    if not clouds:
+        raise ValueError("plan_batch needs at least one cloud")
+    B = len(clouds)
+    normals = np.asarray(plane_normals, np.float32)
+    normals = np.broadcast_to(normals, (B, 3)) if normals.ndim == 1 else normals
+    if normals.shape != (B, 3):
+        raise ValueError(f"plane_normals must be (3,) or ({B}, 3), got {normals.shape}")
+    P, M, N = [], [], []
+    for i, (c, nrm) in enumerate(zip(clouds, normals)):
+        try:
+            pts, n = cloud_lib.validate(c, nrm, reference_axis=reference_axis)
+        except ValueError as e:
+            raise ValueError(f"cloud {i}: {e}") from None
+        idx, m = cloud_lib.resample_indices(len(pts), config.n_points)
+        P.append(pts[idx])
+        M.append(m)
+        N.append(n)
+    obs = obj_lib.parse_obstacles(obstacles)
+    ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
+    keys = jax.random.split(jax.random.key(0), B) if keys is None else keys
+    return _plan_batch_jit(
+        keys, np.stack(P), np.stack(M), np.stack(N), None, ref, obs, bounds.lower, bounds.upper, hand,
+        config=config, search=search, objective=objective,
+    )

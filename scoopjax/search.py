@@ -1,0 +1,312 @@
+"""The paper's genetic algorithm as an evosax algorithm, and the compiled generation loop.
+
+The paper solved Eq. (2) with MATLAB's ``ga`` (population 50, tournament selection, scattered
+crossover, adaptive feasible mutation, stop when the average relative change of the best fitness
+falls below δ = 0.05). :class:`PaperGA` re-implements those operators on evosax's
+population-based interface (``init / ask / tell``, minimisation), so evosax's own CMA_ES,
+DifferentialEvolution, PSO and SimpleGA run through the same driver, :func:`optimize`.
+
+Every algorithm works in the unit cube ``u ∈ [0, 1]^D``; the caller maps ``u`` to its bounds. The
+paper GA keeps every child inside the cube by construction; for evosax's algorithms the driver
+clips proposals to the cube before they are evaluated and told.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from collections.abc import Callable
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+from evosax.algorithms import CMA_ES, PSO, DifferentialEvolution, SimpleGA
+from evosax.algorithms.distribution_based.base import DistributionBasedAlgorithm
+from evosax.algorithms.population_based.base import (
+    Params as PBParams,
+    PopulationBasedAlgorithm,
+    State as PBState,
+)
+from flax import struct
+
+from scoopjax.types import Array, pytree_dataclass
+
+ALGORITHMS = ("ga", "cma_es", "de", "pso", "simple_ga")
+"""Names accepted by :class:`SearchConfig.algorithm`."""
+
+
+@struct.dataclass
+class GAState(PBState):
+    """State of :class:`PaperGA` (fitness is minimised, as everywhere in evosax)."""
+
+    step_scale: jax.Array
+    """() current adaptive-mutation step scale (unit-cube lengths)."""
+    prev_best: jax.Array
+    """() best fitness before the last generation (to tell success from failure)."""
+
+
+@struct.dataclass
+class GAParams(PBParams):
+    """Traced hyper-parameters of :class:`PaperGA`."""
+
+    crossover_fraction: jax.Array
+    """Fraction of the non-elite children made by crossover (MATLAB default 0.8)."""
+    step_init: jax.Array
+    """Initial mutation step scale in the unit cube."""
+    step_grow: jax.Array
+    """Step scale factor after a generation that improved the best fitness."""
+    step_shrink: jax.Array
+    """Step scale factor after a generation that did not."""
+    step_min: jax.Array
+    """Smallest step scale."""
+
+
+class PaperGA(PopulationBasedAlgorithm):
+    """MATLAB ``ga``'s operators on the evosax interface (minimises; search space [0, 1]^D).
+
+    Per generation: ``elite_count`` best individuals are copied; of the other children a fraction
+    ``crossover_fraction`` come from **scattered crossover** (a random binary mask picks each gene
+    from one of two parents), the rest from **adaptive feasible mutation** (a random unit
+    direction and a step of random length up to the current scale, shortened so the child stays in
+    the cube); every parent is the winner of a **tournament** of ``tournament_size`` individuals
+    drawn with replacement. The step scale grows by ``step_grow`` after a generation that improved
+    the best fitness and shrinks by ``step_shrink`` after one that did not.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> ga = PaperGA(population_size=8, solution=jnp.zeros(2))
+      >>> key = jax.random.key(0)
+      >>> pop = jax.random.uniform(key, (8, 2))
+      >>> state = ga.init(key, pop, jnp.sum(pop**2, 1), ga.default_params)
+      >>> x, state = ga.ask(key, state, ga.default_params)
+      >>> x.shape, bool(jnp.all((x >= 0) & (x <= 1)))
+      ((8, 2), True)
+    """
+
+    def __init__(
+        self,
+        population_size: int,
+        solution: Any,
+        elite_count: int | None = None,
+        tournament_size: int = 4,
+        **kwargs: Any,
+    ):
+        super().__init__(population_size, solution, **kwargs)
+        self.elite_count = (
+            max(1, -(-5 * population_size // 100)) if elite_count is None else elite_count
+        )
+        if not (0 <= self.elite_count < population_size):
+            raise ValueError("elite_count must be in [0, population_size)")
+        self.tournament_size = tournament_size
+
+    @property
+    def _default_params(self) -> GAParams:
+        return GAParams(
+            crossover_fraction=jnp.asarray(0.8),
+            step_init=jnp.asarray(0.5),
+            step_grow=jnp.asarray(2.0),
+            step_shrink=jnp.asarray(0.5),
+            step_min=jnp.asarray(1e-4),
+        )
+
+    def _init(self, key: jax.Array, params: GAParams) -> GAState:
+        return GAState(
+            population=jnp.full((self.population_size, self.num_dims), jnp.nan),
+            fitness=jnp.full((self.population_size,), jnp.inf),
+            best_solution=jnp.full((self.num_dims,), jnp.nan),
+            best_fitness=jnp.inf,
+            generation_counter=0,
+            step_scale=jnp.asarray(params.step_init, jnp.float32),
+            prev_best=jnp.asarray(jnp.inf, jnp.float32),
+        )
+
+    def _tournament(self, key: jax.Array, fitness: Array, n: int) -> Array:
+        cand = jax.random.randint(key, (n, self.tournament_size), 0, self.population_size)
+        return jnp.take_along_axis(cand, jnp.argmin(fitness[cand], axis=1)[:, None], 1)[:, 0]
+
+    def _ask(self, key: jax.Array, state: GAState, params: GAParams):
+        P, D, E = self.population_size, self.num_dims, self.elite_count
+        n_kids = P - E
+        fit = jnp.where(jnp.isnan(state.fitness), jnp.inf, state.fitness)
+        order = jnp.argsort(fit)
+        elites = state.population[order[:E]]
+        k1, k2, k3, k4, k5, k6 = jax.random.split(key, 6)
+        pa = state.population[self._tournament(k1, fit, n_kids)]
+        pb = state.population[self._tournament(k2, fit, n_kids)]
+        # Scattered crossover.
+        mask = jax.random.bernoulli(k3, 0.5, (n_kids, D))
+        cross = jnp.where(mask, pa, pb)
+        # Adaptive feasible mutation: random direction, step ≤ scale, stays inside [0, 1]^D.
+        pm = state.population[self._tournament(k4, fit, n_kids)]
+        dirs = jax.random.normal(k5, (n_kids, D))
+        dirs = dirs / jnp.maximum(jnp.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
+        room = jnp.where(dirs > 0, (1.0 - pm) / jnp.where(dirs > 0, dirs, 1.0), jnp.inf)
+        room = jnp.minimum(room, jnp.where(dirs < 0, -pm / jnp.where(dirs < 0, dirs, -1.0), jnp.inf))
+        t_max = jnp.min(room, axis=1)
+        length = state.step_scale * jax.random.uniform(k6, (n_kids,))
+        mutant = jnp.clip(pm + jnp.minimum(length, t_max)[:, None] * dirs, 0.0, 1.0)
+        n_cross = jnp.round(params.crossover_fraction * n_kids)
+        kids = jnp.where((jnp.arange(n_kids) < n_cross)[:, None], cross, mutant)
+        return jnp.concatenate([elites, kids], axis=0), state
+
+    def _tell(self, key, population, fitness, state: GAState, params: GAParams) -> GAState:
+        gen_best = jnp.min(jnp.where(jnp.isnan(fitness), jnp.inf, fitness))
+        improved = gen_best < state.prev_best
+        scale = jnp.where(improved, state.step_scale * params.step_grow, state.step_scale * params.step_shrink)
+        scale = jnp.clip(scale, params.step_min, 1.0)
+        return state.replace(
+            population=population,
+            fitness=fitness,
+            step_scale=scale,
+            prev_best=jnp.minimum(state.prev_best, gen_best),
+        )
+
+
+@dataclasses.dataclass(frozen=True)
+class SearchConfig:
+    """Static settings of the search (hashable; changing one recompiles, equal ones do not)."""
+
+    algorithm: str = "ga"
+    """``"ga"`` (the paper's), ``"cma_es"``, ``"de"``, ``"pso"`` or ``"simple_ga"`` (evosax)."""
+    population_size: int = 50
+    """Individuals per generation (the paper: 50)."""
+    max_generations: int = 10
+    """Hard cap on generations after the initial population (the paper: ≤ 10 observed)."""
+    min_generations: int = 3
+    """Generations always run before the stall test may stop the search."""
+    stall_window: int = 3
+    """W of the stall test (see :func:`optimize`)."""
+    tolerance: float = 0.05
+    """δ of the stall test (the paper: 0.05)."""
+
+    def __post_init__(self) -> None:
+        if self.algorithm not in ALGORITHMS:
+            raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {self.algorithm!r}")
+        if self.population_size < 4:
+            raise ValueError("population_size must be at least 4")
+        if not (1 <= self.stall_window <= self.max_generations):
+            raise ValueError("stall_window must be in [1, max_generations]")
+        if self.min_generations > self.max_generations:
+            raise ValueError("min_generations must not exceed max_generations")
+        if self.tolerance < 0:
+            raise ValueError("tolerance must be non-negative")
+
+
+@functools.lru_cache(maxsize=32)
+def make_algorithm(config: SearchConfig, num_dims: int):
+    """The evosax algorithm object for ``config`` (cached: a new object would recompile)."""
+    sol = jnp.zeros(num_dims, jnp.float32)
+    P = config.population_size
+    if config.algorithm == "ga":
+        return PaperGA(P, sol)
+    if config.algorithm == "cma_es":
+        return CMA_ES(P, sol)
+    if config.algorithm == "de":
+        return DifferentialEvolution(P, sol)
+    if config.algorithm == "pso":
+        return PSO(P, sol)
+    return SimpleGA(P, sol)
+
+
+def default_params(config: SearchConfig, num_dims: int):
+    """Traced hyper-parameters for ``config``'s algorithm, scaled to the unit cube."""
+    algo = make_algorithm(config, num_dims)
+    params = algo.default_params
+    if config.algorithm == "cma_es":
+        params = params.replace(std_init=jnp.asarray(0.3))
+    return params
+
+
+@pytree_dataclass
+class SearchResult:
+    """Outcome of :func:`optimize` (fitness is *maximised* here)."""
+
+    best_u: Array
+    """(D,) best point found, in the unit cube."""
+    best_fitness: Array
+    """() its fitness."""
+    generations: Array
+    """() generations run after the initial population."""
+    evaluations: Array
+    """() fitness evaluations spent."""
+    history: Array
+    """(max_generations + 1,) best fitness so far after each generation (index 0: the initial
+    population); NaN after the last generation run."""
+
+
+def stall_change(history: Array, g: Array, window: int) -> Array:
+    """MATLAB's stall measure |f(g−W) − f(g)| / (W · max(1, |f(g)|)) on the best-so-far history."""
+    fg = history[g]
+    fw = history[jnp.maximum(g - window, 0)]
+    return jnp.abs(fw - fg) / (window * jnp.maximum(1.0, jnp.abs(fg)))
+
+
+def optimize(
+    key: Array,
+    fitness_fn: Callable[[Array], Array],
+    num_dims: int,
+    config: SearchConfig,
+    params: Any = None,
+) -> SearchResult:
+    """Maximise ``fitness_fn`` over [0, 1]^D inside one compiled ``lax.while_loop``.
+
+    Generation 0 is a uniform random population. Each generation asks the algorithm for a
+    population, evaluates it with ONE call of ``fitness_fn`` (vmapped by the caller), and tells
+    it the negated fitness. The loop stops after ``max_generations`` or, from ``min_generations``
+    on, when the stall change ``|f(g−W) − f(g)| / (W · max(1, |f(g)|))`` of the best-so-far
+    fitness falls below ``tolerance`` (δ).
+
+    Args:
+      key: PRNG key.
+      fitness_fn: (P, D) unit-cube points → (P,) fitness to maximise (NaN-free).
+      num_dims: D.
+      config: static search settings.
+      params: the algorithm's traced hyper-parameters (default :func:`default_params`).
+
+    Returns:
+      :class:`SearchResult`.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> f = lambda u: -jnp.sum((u - 0.3) ** 2, axis=1)
+      >>> r = optimize(jax.random.key(0), f, 2, SearchConfig(population_size=16))
+      >>> bool(r.best_fitness > -0.05)
+      True
+    """
+    algo = make_algorithm(config, num_dims)
+    params = default_params(config, num_dims) if params is None else params
+    P, G = config.population_size, config.max_generations
+    k_init, k_alg, k_loop = jax.random.split(key, 3)
+    pop0 = jax.random.uniform(k_init, (P, num_dims), jnp.float32)
+    f0 = fitness_fn(pop0)
+    if isinstance(algo, DistributionBasedAlgorithm):
+        state = algo.init(k_alg, pop0[jnp.argmax(f0)], params)
+    else:
+        state = algo.init(k_alg, pop0, -f0, params)
+    best_i = jnp.argmax(f0)
+    hist = jnp.full((G + 1,), jnp.nan, jnp.float32).at[0].set(f0[best_i])
+
+    def cond(c):
+        g, _, _, _, _, hist, _ = c
+        stalled = (g >= config.min_generations) & (
+            stall_change(jnp.nan_to_num(hist), g, config.stall_window) < config.tolerance
+        )
+        return (g < G) & ~stalled
+
+    def body(c):
+        g, key, state, best_u, best_f, hist, n_eval = c
+        key, k_ask, k_tell = jax.random.split(key, 3)
+        pop, state = algo.ask(k_ask, state, params)
+        pop = jnp.clip(pop, 0.0, 1.0)
+        f = fitness_fn(pop)
+        state, _ = algo.tell(k_tell, pop, -f, state, params)
+        i = jnp.argmax(f)
+        better = f[i] > best_f
+        best_u = jnp.where(better, pop[i], best_u)
+        best_f = jnp.where(better, f[i], best_f)
+        hist = hist.at[g + 1].set(best_f)
+        return (g + 1, key, state, best_u, best_f, hist, n_eval + P)
+
+    init = (jnp.asarray(0), k_loop, state, pop0[best_i], f0[best_i], hist, jnp.asarray(P))
+    g, _, _, best_u, best_f, hist, n_eval = jax.lax.while_loop(cond, body, init)
+    return SearchResult(best_u=best_u, best_fitness=best_f, generations=g, evaluations=n_eval, history=hist)
