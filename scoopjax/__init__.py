@@ -1,7 +1,31 @@
-"""scoopjax: grasp planning for the Soft ScoopGripper in JAX, with MuJoCo/MJX execution."""
+"""scoopjax: grasp planning for the Soft ScoopGripper in JAX, with MuJoCo/MJX execution.
 
+Public API (everything else is internal):
+
+* :func:`plan`, :func:`plan_batch` → :class:`Plan`; :class:`Bounds`, :class:`SearchConfig`
+* :func:`evaluate` → :class:`EvalResult`
+* :class:`HandParams` (the SSG's dimensions), :class:`ModelConfig` (static model settings)
+* modules: ``scoopjax.quality`` (grasp matrix, GII), ``scoopjax.objects`` (the paper's objects),
+  ``scoopjax.scene`` (clouds, RGB-D scenes), ``scoopjax.segment`` (planes, object cluster),
+  ``scoopjax.sim`` (MuJoCo/MJX execution), ``scoopjax.viz`` (pictures)
+"""
+
+from scoopjax.config import ModelConfig
 from scoopjax.hand import HandParams
+from scoopjax.planner import Bounds, EvalResult, Plan, evaluate, plan, plan_batch
+from scoopjax.search import SearchConfig
 
 __version__ = "0.1.0"
 
-__all__ = ["HandParams", "__version__"]
+__all__ = [
+    "Bounds",
+    "EvalResult",
+    "HandParams",
+    "ModelConfig",
+    "Plan",
+    "SearchConfig",
+    "__version__",
+    "evaluate",
+    "plan",
+    "plan_batch",
+]
