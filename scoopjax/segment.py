@@ -330,6 +330,10 @@ def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg
             dist, _ = tree.query(subs[i], distance_upper_bound=cfg.merge_tol)
             if not np.any(np.isfinite(dist)):
                 continue
+            # a cluster resting on (in front of) one of the target's faces is another object
+            if any(nodes[a][1] >= 0 and main_patch.get(nodes[a][1]) == a and behind(a, i) > cfg.behind_tol
+                   for a in chosen):
+                continue
             pts = np.concatenate([subs[j] for j in chosen | {i}])
             q = pts - pts.mean(0)
             _, _, vt = np.linalg.svd(q, full_matrices=False)

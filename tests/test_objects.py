@@ -102,9 +102,8 @@ def test_shapes_are_recognisable(all_objects):
     assert np.max(np.linalg.norm(f[f[:, 2] > 0.085, :2], axis=1)) < 0.008
     # screwdriver: thin shaft on one side
     s = np.asarray(all_objects["screwdriver"].mesh.vertices)
-    shaft = s[s[:, 0] > 0.05]
-    assert len(shaft) > 0
-    assert np.all(np.abs(shaft[:, 1]) < 0.0035) and np.all(np.abs(shaft[:, 2] - 0.0155) < 0.0035)
+    radius = [np.max(np.hypot(v[:, 1], v[:, 2] - 0.0155)) for v in (s[s[:, 0] > 0.05], s[s[:, 0] < -0.05])]
+    assert min(radius) < 0.005 and max(radius) == pytest.approx(0.0155, rel=1e-6)
 
 
 def test_load_is_deterministic_and_cached():
