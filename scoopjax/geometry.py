@@ -133,7 +133,11 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
     t_c = jnp.clip(t, 0.0, 1.0)
     s = jnp.where(t != t_c, jnp.clip((t_c * b - c) / safe_a, 0.0, 1.0), s)
     t = t_c
-    s = jnp.where(a > _EPS, s, 0.0)
+    # Degenerate segments: a point against a segment (or two points).
+    s = jnp.where(e <= _EPS, jnp.clip(-c / safe_a, 0.0, 1.0), s)
+    t = jnp.where(e <= _EPS, 0.0, t)
+    t = jnp.where(a <= _EPS, jnp.clip(f / safe_e, 0.0, 1.0), t)
+    s = jnp.where(a <= _EPS, 0.0, s)
     diff = (p1 + s * d1) - (p2 + t * d2)
     return jnp.dot(diff, diff)
 

@@ -1,0 +1,222 @@
+"""The ``scoopjax`` command line: ``demo``, ``plan``, ``simulate``, ``grasp``.
+
+Degrees and millimetres appear only here, in printed summaries and JSON (labelled fields).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+DEMO_OBJECT = "chips_can"
+
+
+def _summary(plan, name: str = "object") -> str:
+    d = plan.to_dict()
+    kinds = ", ".join(d["contact_kinds"]) or "none"
+    return "\n".join(
+        [
+            f"plan for {name}:",
+            f"  θR = {d['theta_r_deg']:8.2f} deg    θL = {d['theta_l_deg']:8.2f} deg",
+            f"  d  = {d['d_mm']:8.2f} mm     γ  = {d['gamma_deg']:8.2f} deg    α = {d['alpha_deg']:7.2f} deg",
+            f"  fitness = {d['fitness']:.4f}   GII = {d['gii']:.5f}   A_scoop/A_tot = {d['area_ratio']:.3f}",
+            f"  contacts: {kinds}",
+            f"  generations: {d['generations']}, evaluations: {d['evaluations']}",
+        ]
+    )
+
+
+def _write_outputs(cloud, plan, json_out, png_out, extra=None):
+    from scoopjax import io, viz
+
+    if json_out:
+        d = plan.to_dict()
+        if extra:
+            d.update(extra)
+        io.write_json(json_out, d)
+        print(f"wrote {json_out}")
+    if png_out:
+        fig = viz.plot_plan(cloud, plan)
+        viz.save(fig, png_out)
+        print(f"wrote {png_out}")
+
+
+def cmd_demo(args) -> int:
+    import jax
+
+    import scoopjax
+    from scoopjax import objects, scene
+
+    obj = args.object
+    cloud = scene.sample_cloud(jax.random.key(args.seed), obj, args.points)
+    print(f"demo: planning a scoop grasp of the built-in '{obj}' ({objects.load(obj).mass_kg * 1e3:.0f} g) on a table")
+    t0 = time.perf_counter()
+    p = scoopjax.plan(cloud, [0.0, 0.0, 1.0], key=jax.random.key(args.seed), objective=args.objective)
+    jax.block_until_ready(p)
+    t1 = time.perf_counter()
+    p = scoopjax.plan(cloud, [0.0, 0.0, 1.0], key=jax.random.key(args.seed), objective=args.objective)
+    jax.block_until_ready(p)
+    t2 = time.perf_counter()
+    print(_summary(p, obj))
+    print(f"  first call (with compile) {t1 - t0:.1f} s, warm call {1e3 * (t2 - t1):.0f} ms")
+    out = Path(args.out)
+    _write_outputs(cloud, p, out / "demo_plan.json", out / "demo_plan.png")
+    if args.simulate:
+        from scoopjax import sim
+
+        r = sim.simulate(p, sim.SimScene.from_object(obj))
+        print(f"  simulated execution (C MuJoCo): {'SUCCESS' if r.success else 'FAILURE'} ({r.reason})")
+    return 0
+
+
+def cmd_plan(args) -> int:
+    import jax
+
+    import scoopjax
+    from scoopjax import io
+
+    cloud = io.load_points(args.file, scale=args.scale)
+    bounds = None
+    if args.gamma_range or args.d_range:
+        bounds = scoopjax.Bounds.default()
+        if args.gamma_range:
+            bounds = bounds.narrowed(gamma=tuple(np.radians(args.gamma_range)))
+        if args.d_range:
+            bounds = bounds.narrowed(d=tuple(np.asarray(args.d_range) * 1e-3))
+    p = scoopjax.plan(
+        cloud, args.plane_normal, key=jax.random.key(args.seed), objective=args.objective, bounds=bounds
+    )
+    print(_summary(p, Path(args.file).name))
+    _write_outputs(cloud, p, args.json, args.png)
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from scoopjax import sim
+
+    d = json.loads(Path(args.plan).read_text())
+    scene_name = args.scene
+    if scene_name == "table":
+        sc = sim.SimScene.from_object(args.object)
+    else:
+        import inspect
+
+        if "wall" not in inspect.signature(sim.SimScene.from_object).parameters:
+            raise ValueError(f"scene {scene_name!r} is not available for simulate yet; use --scene table")
+        sc = sim.SimScene.from_object(args.object, wall=True)
+    r = sim.simulate(d, sc, backend=args.backend)
+    print(f"{'SUCCESS' if r.success else 'FAILURE'}: {r.reason}")
+    if args.video:
+        from scoopjax.sim import render
+
+        path = render.render_video(d, sc, args.video) if hasattr(render, "render_video") else None
+        print(f"wrote {path or args.video}")
+    return 0 if r.success else 2
+
+
+def cmd_grasp(args) -> int:
+    import jax
+
+    import scoopjax
+    from scoopjax import scene as scene_lib, segment
+
+    src = args.scene
+    if Path(src).exists():
+        from scoopjax import io
+
+        cloud = io.load_points(src)
+        viewpoint = np.asarray(args.viewpoint, float)
+        seg = segment.segment(cloud, viewpoint)
+    else:
+        kind, _, obj = src.partition(":")
+        makers = {"table": scene_lib.table_scene, "wall": scene_lib.wall_scene,
+                  "object": scene_lib.object_scene, "box": scene_lib.box_scene}
+        if kind not in makers or not obj:
+            raise ValueError(f"scene {src!r}: give a file or KIND:OBJECT with KIND in {sorted(makers)}")
+        sc = scene_lib.render(jax.random.key(args.seed), makers[kind](obj))
+        seg = segment.segment_scene(sc)
+    planes = list(seg.candidates) if hasattr(seg, "candidates") else list(seg.planes)
+    if not planes:
+        raise ValueError("no candidate sliding plane touches the object")
+    if args.plane not in ("auto",):
+        if args.plane.isdigit():
+            planes = [planes[int(args.plane)]]
+        else:
+            planes = [pl for pl in planes if getattr(pl, "kind", getattr(pl, "label", "")) == args.plane]
+            if not planes:
+                raise ValueError(f"no candidate plane of kind {args.plane!r}")
+    cloud = seg.object_points if hasattr(seg, "object_points") else seg.object_cloud
+    best = None
+    for i, pl in enumerate(planes):
+        p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed))
+        name = getattr(pl, "kind", getattr(pl, "label", str(i)))
+        print(f"plane {i} ({name}): normal {np.round(pl.normal, 3).tolist()}, fitness {float(p.fitness):.4f}")
+        if best is None or float(p.fitness) > float(best[1].fitness):
+            best = (name, p)
+    print(_summary(best[1], f"scene object (plane: {best[0]})"))
+    _write_outputs(cloud, best[1], args.json, args.png, extra={"sliding_plane": str(best[0])})
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="scoopjax", description="Grasp planning for the Soft ScoopGripper.")
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    d = sub.add_parser("demo", help="plan for a built-in object on a table, print it and draw it")
+    d.add_argument("--object", default=DEMO_OBJECT, help=f"built-in object (default {DEMO_OBJECT})")
+    d.add_argument("--points", type=int, default=2048, help="surface samples of the object")
+    d.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", default="scoopjax_demo", help="folder for demo_plan.json and demo_plan.png")
+    d.add_argument("--simulate", action="store_true", help="also execute the plan in MuJoCo")
+    d.set_defaults(func=cmd_demo)
+
+    p = sub.add_parser("plan", help="plan for an object cloud or mesh file")
+    p.add_argument("file", help="cloud (.ply .pcd .xyz .txt .csv .npy) or mesh (.obj .stl .ply) in metres")
+    p.add_argument("--plane-normal", nargs=3, type=float, required=True, metavar=("NX", "NY", "NZ"),
+                   help="sliding-plane normal in the file's frame, pointing toward the object")
+    p.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--scale", type=float, default=1.0, help="coordinate scale (1e-3 for a file in mm)")
+    p.add_argument("--gamma-range", nargs=2, type=float, metavar=("LO_DEG", "HI_DEG"), help="γ bounds (deg)")
+    p.add_argument("--d-range", nargs=2, type=float, metavar=("LO_MM", "HI_MM"), help="d bounds (mm)")
+    p.add_argument("--json", help="write the plan as JSON (SI fields plus _deg/_mm fields)")
+    p.add_argument("--png", help="write a 3D picture of the plan")
+    p.set_defaults(func=cmd_plan)
+
+    s = sub.add_parser("simulate", help="execute a plan JSON in MuJoCo")
+    s.add_argument("plan", help="plan JSON written by 'scoopjax plan --json'")
+    s.add_argument("--object", required=True, help="built-in object name")
+    s.add_argument("--scene", choices=("table", "wall", "box"), default="table")
+    s.add_argument("--backend", choices=("mujoco", "mjx"), default="mujoco")
+    s.add_argument("--video", help="write a video (MP4, or GIF without imageio-ffmpeg)")
+    s.set_defaults(func=cmd_simulate)
+
+    g = sub.add_parser("grasp", help="segment a scene, plan on each candidate plane, keep the best")
+    g.add_argument("scene", help="scene cloud file, or a built-in scene KIND:OBJECT (table:apple, wall:banana, object:candy_tube, box:box)")
+    g.add_argument("--plane", default="auto", help="auto, a plane kind (table, wall, ...) or an index")
+    g.add_argument("--viewpoint", nargs=3, type=float, default=(0.0, 0.0, 0.0), help="camera position for a scene file (m)")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--json", default="grasp_plan.json")
+    g.add_argument("--png", default="grasp_plan.png")
+    g.set_defaults(func=cmd_grasp)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point of the ``scoopjax`` console script."""
+    args = build_parser().parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ValueError as e:
+        print(f"scoopjax {args.command}: error: {e}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,66 @@
+"""Shared fixtures: a PRNG key, the default hand and synthetic clouds resting on the plane z = 0."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, settings
+
+settings.register_profile(
+    "scoopjax", deadline=None, derandomize=True, max_examples=25,
+    suppress_health_check=[HealthCheck.too_slow, HealthCheck.function_scoped_fixture],
+)
+settings.load_profile("scoopjax")
+
+SEED = 0
+
+
+def sphere_cloud(n: int = 1024, radius: float = 0.0375, seed: int = SEED) -> np.ndarray:
+    """(n, 3) points on a sphere of ``radius`` (m) resting on z = 0."""
+    v = np.random.default_rng(seed).normal(size=(n, 3))
+    v /= np.linalg.norm(v, axis=1, keepdims=True)
+    return radius * v + [0.0, 0.0, radius]
+
+
+def box_cloud(n: int = 1024, size=(0.06, 0.06, 0.04), seed: int = SEED) -> np.ndarray:
+    """(n, 3) points on the surface of an axis-aligned box of ``size`` (m) resting on z = 0."""
+    rng = np.random.default_rng(seed)
+    a, b, c = size
+    areas = np.array([b * c, b * c, a * c, a * c, a * b, a * b])
+    face = rng.choice(6, size=n, p=areas / areas.sum())
+    u = rng.uniform(-0.5, 0.5, size=(n, 3)) * [a, b, c]
+    axis = face // 2
+    sign = np.where(face % 2 == 0, -0.5, 0.5)
+    u[np.arange(n), axis] = sign * np.array([a, b, c])[axis]
+    return u + [0.0, 0.0, c / 2]
+
+
+def cylinder_cloud(n: int = 1024, radius: float = 0.0375, height: float = 0.12, seed: int = SEED) -> np.ndarray:
+    """(n, 3) points on a closed standing cylinder (m) resting on z = 0."""
+    rng = np.random.default_rng(seed)
+    side, cap = 2 * np.pi * radius * height, np.pi * radius**2
+    k = rng.choice(3, size=n, p=np.array([side, cap, cap]) / (side + 2 * cap))
+    phi = rng.uniform(0, 2 * np.pi, n)
+    rr = np.where(k == 0, radius, radius * np.sqrt(rng.uniform(0, 1, n)))
+    z = np.where(k == 0, rng.uniform(0, height, n), np.where(k == 1, 0.0, height))
+    return np.stack([rr * np.cos(phi), rr * np.sin(phi), z], axis=1)
+
+
+@pytest.fixture
+def key():
+    import jax
+
+    return jax.random.key(SEED)
+
+
+@pytest.fixture
+def hand():
+    from scoopjax import HandParams
+
+    return HandParams()
+
+
+@pytest.fixture(params=["sphere", "box", "cylinder"])
+def shape_cloud(request):
+    """(name, (1024, 3) cloud) for each synthetic shape."""
+    return request.param, {"sphere": sphere_cloud, "box": box_cloud, "cylinder": cylinder_cloud}[request.param]()
