@@ -1,0 +1,497 @@
+"""Shared machinery of the paper-reproduction benchmarks (issue 6).
+
+* :class:`Trials` — a JSONL file of per-trial records, appended as trials finish; a rerun skips
+  the trial ids already in it (an interrupted run loses nothing).
+* :func:`plan_many` — plan a list of problems in fixed-size vmapped batches (one compiled program
+  per objective for *all* experiments: per-problem plane normal, offset, γ axis and bounds are
+  traced; obstacles are padded to ``N_OBSTACLES`` planes).
+* Scene setups of Experiments 1–3 (:func:`setup_table`, :func:`setup_wall`, :func:`setup_object`,
+  :func:`setup_box`): the object's world pose from ``scoopjax.scene``, a partial, noisy view cloud
+  from ``scene.sample_cloud``, the planner inputs, and the matching ``sim.SimScene``.
+* :func:`run_trials` — plan, simulate with C MuJoCo, append; :func:`write_summary`, machine info,
+  git commit, rich progress bar.
+
+Units: SI inside; records carry degrees and millimetres in fields whose names say so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+import functools
+import json
+import math
+import os
+import pathlib
+import platform
+import subprocess
+import time
+from typing import Any, Callable, Iterable, Sequence
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+import scoopjax
+from scoopjax import objects, scene
+from scoopjax import planner as _planner
+from scoopjax.sim import SimScene, simulate_batch
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+N_OBSTACLES = 4
+"""Obstacle planes per problem (unused ones are far-away dummies) so every call shares a shape."""
+_DUMMY_PLANE = [0.0, 0.0, 1.0, -10.0]  # free side z ≥ −10 m: never binds
+VIEW_POINTS = 1024
+"""Points drawn from the camera's view of the object (before the planner's resampling)."""
+
+
+# ----------------------------------------------------------------------------------------------
+# Bookkeeping: JSONL, summary, machine, progress
+# ----------------------------------------------------------------------------------------------
+
+
+class Trials:
+    """Append-only JSONL of trial records keyed by ``record["id"]``."""
+
+    def __init__(self, path: pathlib.Path):
+        self.path = pathlib.Path(path)
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        self.records: dict[str, dict] = {}
+        if self.path.exists():
+            for line in self.path.read_text().splitlines():
+                line = line.strip()
+                if not line:
+                    continue
+                try:
+                    r = json.loads(line)
+                except json.JSONDecodeError:  # a line cut by an interrupted write
+                    continue
+                self.records[r["id"]] = r
+
+    def done(self, trial_id: str) -> bool:
+        return trial_id in self.records
+
+    def append(self, record: dict) -> None:
+        with self.path.open("a") as f:
+            f.write(json.dumps(record) + "\n")
+            f.flush()
+            os.fsync(f.fileno())
+        self.records[record["id"]] = record
+
+    def all(self, prefix: str = "") -> list[dict]:
+        return [r for k, r in self.records.items() if k.startswith(prefix)]
+
+
+def git_commit() -> str:
+    try:
+        c = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--", "benchmarks/*.py", "scoopjax"], cwd=ROOT,
+                               capture_output=True, text=True).stdout.strip()
+        return c + ("+dirty" if dirty else "")
+    except Exception:  # noqa: BLE001 - not a git checkout
+        return "unknown"
+
+
+def machine_info() -> dict:
+    import mujoco
+
+    mem = None
+    try:
+        with open("/proc/meminfo") as f:
+            mem = round(int(f.readline().split()[1]) / 2**20, 1)
+    except OSError:
+        pass
+    cpu = platform.processor()
+    try:
+        for line in open("/proc/cpuinfo"):
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+    except OSError:
+        pass
+    return {
+        "hostname": platform.node(), "platform": platform.platform(), "cpu": cpu,
+        "cpu_count": os.cpu_count(), "mem_gib": mem, "python": platform.python_version(),
+        "jax": jax.__version__, "jax_devices": [str(d) for d in jax.devices()], "mujoco": mujoco.__version__,
+        "scoopjax": scoopjax.__version__,
+    }
+
+
+def write_summary(out: pathlib.Path, name: str, summary: dict) -> pathlib.Path:
+    recs = summary.pop("_records", None)
+    if recs is not None:  # compute time of the trials themselves (a resumed rerun's wall time is ~0)
+        summary["trials_compute_s"] = {
+            "plan_s": float(sum(r.get("plan_s_per_trial", 0.0) for r in recs)),
+            "sim_s": float(sum(r.get("sim_s_per_trial", 0.0) for r in recs)),
+        }
+    summary = {"benchmark": name, "git_commit": git_commit(), "machine": machine_info(),
+               "written": _dt.datetime.now().isoformat(timespec="seconds"), **summary}
+    p = pathlib.Path(out) / f"{name}_summary.json"
+    p.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    return p
+
+
+def _json_default(o):
+    if isinstance(o, (np.floating, np.integer)):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if dataclasses.is_dataclass(o):
+        return dataclasses.asdict(o)
+    return str(o)
+
+
+def progress():
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                    TimeRemainingColumn(), transient=False)
+
+
+def mean_std(v: Iterable[float]) -> tuple[float, float]:
+    a = np.asarray(list(v), float)
+    if a.size == 0:
+        return float("nan"), float("nan")
+    return float(a.mean()), float(a.std(ddof=1)) if a.size > 1 else 0.0
+
+
+def reason_kind(reason: str) -> str:
+    """The simulator's failure reason without its numbers (for tallies)."""
+    import re
+
+    return re.sub(r"-?\d+(\.\d+)?", "#", reason.split(":")[0]).strip()
+
+
+def frac(k: int, n: int) -> str:
+    return f"{k}/{n}"
+
+
+# ----------------------------------------------------------------------------------------------
+# Planning in fixed-size batches
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass
+class Problem:
+    """One planning problem (SI, world frame)."""
+
+    cloud: np.ndarray
+    normal: np.ndarray
+    offset: float
+    reference_axis: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    obstacles: np.ndarray  # (K ≤ N_OBSTACLES, 4)
+
+
+@functools.lru_cache(maxsize=8)
+def _batched(config, search, objective):
+    # scoopjax.plan_batch cannot be used: its jit(vmap(core)) passes the static ``config`` into
+    # vmap as a keyword argument ("not a valid JAX type"); see the REPRODUCING.md notes. We bind
+    # the static arguments first, and also map the offset, γ axis and bounds per problem.
+    core = functools.partial(_planner._plan_core, config=config, search=search, objective=objective)
+    return jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, 0, None)))
+
+
+def plan_many(keys, problems: Sequence[Problem], *, objective: str, config, search, batch: int,
+              on_batch: Callable[[int], None] | None = None) -> list[dict]:
+    """Plan every problem; returns ``Plan.to_dict()`` dicts plus ``plan_s`` (amortised seconds).
+
+    Problems are padded to a multiple of ``batch`` (repeats of the last one, discarded) so that a
+    single compiled program serves every call with the same config.
+    """
+    hand = scoopjax.HandParams()
+    fn = _batched(config, search, objective)
+    out: list[dict] = []
+    keys = jnp.stack(list(keys)) if isinstance(keys, (list, tuple)) else keys
+    for s in range(0, len(problems), batch):
+        chunk = list(problems[s:s + batch])
+        kchunk = keys[s:s + batch]
+        n_real = len(chunk)
+        while len(chunk) < batch:
+            chunk.append(chunk[-1])
+        kchunk = jnp.concatenate([kchunk, jnp.repeat(kchunk[-1:], batch - n_real, axis=0)]) if n_real < batch else kchunk
+        P, M, N, C, R, O, LO, HI = [], [], [], [], [], [], [], []
+        for pr in chunk:
+            pts, n = _planner.cloud_lib.validate(pr.cloud, pr.normal, reference_axis=pr.reference_axis)
+            idx, m = _planner.cloud_lib.resample_indices(len(pts), config.n_points)
+            P.append(pts[idx]); M.append(m); N.append(n)
+            C.append(np.float32(pr.offset)); R.append(np.asarray(pr.reference_axis, np.float32))
+            obs = _planner.obj_lib.parse_obstacles(pr.obstacles if len(pr.obstacles) else None)
+            pad = np.asarray([_DUMMY_PLANE] * (N_OBSTACLES - len(obs)), np.float32).reshape(-1, 4)
+            O.append(np.concatenate([obs, pad]).astype(np.float32))
+            b = _planner.check_bounds(_planner.Bounds(lower=jnp.asarray(pr.lower, jnp.float32),
+                                                     upper=jnp.asarray(pr.upper, jnp.float32)))
+            LO.append(np.asarray(b.lower)); HI.append(np.asarray(b.upper))
+        t0 = time.perf_counter()
+        plans = fn(kchunk, np.stack(P), np.stack(M), np.stack(N), np.stack(C), np.stack(R), np.stack(O),
+                   np.stack(LO), np.stack(HI), hand)
+        plans = jax.block_until_ready(plans)
+        dt = (time.perf_counter() - t0) / batch
+        for i in range(n_real):
+            d = jax.tree_util.tree_map(lambda a: a[i], plans).to_dict()
+            d["plan_s"] = dt
+            out.append(d)
+        if on_batch:
+            on_batch(n_real)
+    return out
+
+
+# ----------------------------------------------------------------------------------------------
+# Scene setups (Experiments 1, 2, 3)
+# ----------------------------------------------------------------------------------------------
+
+TABLE_BOX = (np.array([0.0, 0.0, -0.02]), np.array([0.6, 0.45, 0.02]))
+"""The table as a static box (when the sliding plane is not the table)."""
+
+
+@dataclasses.dataclass
+class Setup:
+    """Planner inputs and the simulated scene of one trial."""
+
+    problem: Problem
+    sim_scene: SimScene
+    height_m: float
+    """Object height above its support (along world z), m."""
+    info: dict
+
+
+def _rx180() -> np.ndarray:
+    T = np.eye(4)
+    T[1, 1] = T[2, 2] = -1.0
+    return T
+
+
+def _rz(a: float) -> np.ndarray:
+    T = np.eye(4)
+    c, s = math.cos(a), math.sin(a)
+    T[:2, :2] = [[c, -s], [s, c]]
+    return T
+
+
+def pose_matrix(name: str, pose: str) -> np.ndarray:
+    """A rest pose by name, or ``"<rest>+flip"`` (the rest pose turned upside down about x)."""
+    obj = objects.load(name)
+    if pose.endswith("+flip"):
+        return _rx180() @ np.asarray(obj.rest_poses[pose[:-5]])
+    return np.asarray(obj.rest_poses[pose])
+
+
+def _sim_scene(spec: scene.SceneSpec, normal, origin, boxes, name) -> SimScene:
+    body = [b for b in spec.bodies if b.label == scene.Label.TARGET][0]
+    allv = np.concatenate([np.asarray(p.vertices) for p in body.parts])
+    c = 0.5 * (allv.min(0) + allv.max(0))
+    parts = tuple(np.asarray(p.vertices, float) - c for p in body.parts)
+    return SimScene(parts, float(objects.load(spec.target).mass_kg), c, plane_normal=np.asarray(normal, float),
+                    plane_origin=np.asarray(origin, float), boxes=tuple(boxes), name=name)
+
+
+def _cloud(key, spec: scene.SceneSpec) -> np.ndarray:
+    return scene.sample_cloud(key, spec.target, VIEW_POINTS, pose=spec.T_world_object, view=spec.eye,
+                              noise=scene.DepthNoise())
+
+
+def _height(spec) -> float:
+    body = [b for b in spec.bodies if b.label == scene.Label.TARGET][0]
+    z = np.concatenate([np.asarray(p.vertices)[:, 2] for p in body.parts])
+    return float(z.max() - z.min())
+
+
+def _bounds(d=None, gamma=None):
+    b = scoopjax.Bounds.default()
+    kw = {}
+    if d is not None:
+        kw["d"] = d
+    if gamma is not None:
+        kw["gamma"] = gamma
+    b = b.narrowed(**kw) if kw else b
+    return np.asarray(b.lower), np.asarray(b.upper)
+
+
+def _d_range(cloud, approach, limit_point_along):
+    """d bounds that keep the scoop tip from passing the constraint ahead of the object.
+
+    The object centre projects to ``scoop_center_x + d`` on the scoop axis, so the tip is
+    ``scoop_center_x − d`` beyond it; the tip must stop at the constraint ``limit`` along
+    ``approach`` (the paper sets d's bounds from the hand's dimensions for Experiment 2).
+    """
+    hand = scoopjax.HandParams()
+    c = np.asarray(cloud).mean(0) @ approach
+    room = limit_point_along - c
+    lo = min(max(0.0, float(hand.scoop_center_x) - room), D_MAX - 0.01)
+    return (lo, D_MAX)
+
+
+D_MAX = 0.08
+"""The default upper bound of d (m); the simulator validates plans against it."""
+GAMMA_CONSTRAINED = (-math.radians(30.0), math.radians(30.0))
+"""γ range when the slide must head into a second constraint (wall, box wall)."""
+
+
+def setup_table(key, name: str, pose: str, yaw: float) -> Setup:
+    """Experiment 1: on the open table, slide on the table from any direction."""
+    spec = scene.table_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
+    cloud = _cloud(key, spec)
+    lo, hi = _bounds()
+    pr = Problem(cloud, np.array([0.0, 0.0, 1.0]), 0.0, np.array([1.0, 0.0, 0.0]), lo, hi, np.zeros((0, 4)))
+    ss = _sim_scene(spec, [0, 0, 1], [0, 0, 0], (), name)
+    return Setup(pr, ss, _height(spec), {"scene": "table"})
+
+
+def setup_wall(key, name: str, pose: str, yaw: float, slide: str) -> Setup:
+    """Experiment 2: against the wall y = WALL_Y; ``slide`` = "wall" (scoop down the wall toward
+    the table) or "table" (scoop on the table toward the wall)."""
+    spec = scene.wall_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
+    cloud = _cloud(key, spec)
+    wy = scene.WALL_Y
+    wall_box = (np.array([0.0, wy + 0.02, 0.28]), np.array([0.6, 0.02, 0.32]))
+    if slide == "wall":
+        n, ref = np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0])
+        d = _d_range(cloud, ref, 0.0)  # the table z = 0 is ahead of the tip (along −z)
+        obst = np.array([[0.0, 0.0, 1.0, 0.0]])  # fingers stay above the table
+        pr = Problem(cloud, n, float(n @ [0, wy, 0]), ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
+        ss = _sim_scene(spec, n, [0.0, wy, 0.0], (TABLE_BOX,), name)
+    elif slide == "table":
+        n, ref = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+        d = _d_range(cloud, ref, wy)
+        obst = np.array([[0.0, -1.0, 0.0, -wy]])  # fingers stay in front of the wall
+        pr = Problem(cloud, n, 0.0, ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
+        ss = _sim_scene(spec, n, [0.0, 0.0, 0.0], (wall_box,), name)
+    else:
+        raise ValueError(slide)
+    return Setup(pr, ss, _height(spec), {"scene": f"wall/{slide}", "d_bounds_mm": [1e3 * v for v in d]})
+
+
+def setup_object(key, name: str, pose: str, yaw: float) -> Setup:
+    """Experiment 3a: against the cracker box's −y face; slide down that face (like the wall)."""
+    spec = scene.object_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
+    cloud = _cloud(key, spec)
+    fy = 0.03
+    other = [b for b in spec.bodies if b.label == scene.Label.OTHER][0]
+    V = np.concatenate([np.asarray(p.vertices) for p in other.parts])
+    cbox = ((V.min(0) + V.max(0)) / 2, (V.max(0) - V.min(0)) / 2)
+    n, ref = np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0])
+    d = _d_range(cloud, ref, 0.0)
+    obst = np.array([[0.0, 0.0, 1.0, 0.0]])
+    pr = Problem(cloud, n, float(n @ [0, fy, 0]), ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
+    ss = _sim_scene(spec, n, [0.0, fy, 0.0], (TABLE_BOX, cbox), name)
+    return Setup(pr, ss, _height(spec), {"scene": "cracker_box_face", "d_bounds_mm": [1e3 * v for v in d]})
+
+
+def setup_box(key, name: str, pose: str, yaw: float) -> Setup:
+    """Experiment 3b: inside the open box against its far wall; slide on the floor toward it."""
+    spec = scene.box_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
+    cloud = _cloud(key, spec)
+    lx, ly, h = scene.OPEN_BOX_INNER
+    w = scene.OPEN_BOX_WALL
+    X, Y = lx / 2, ly / 2
+    zc, hz = w + h / 2, h / 2
+    walls = (
+        (np.array([0.0, Y + w / 2, zc]), np.array([X + w, w / 2, hz])),
+        (np.array([0.0, -Y - w / 2, zc]), np.array([X + w, w / 2, hz])),
+        (np.array([X + w / 2, 0.0, zc]), np.array([w / 2, Y, hz])),
+        (np.array([-X - w / 2, 0.0, zc]), np.array([w / 2, Y, hz])),
+    )
+    n, ref = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
+    d = _d_range(cloud, ref, Y)
+    obst = np.array([[0.0, -1.0, 0.0, -Y], [0.0, 1.0, 0.0, -Y], [-1.0, 0.0, 0.0, -X], [1.0, 0.0, 0.0, -X]])
+    pr = Problem(cloud, n, float(w), ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
+    ss = _sim_scene(spec, n, [0.0, 0.0, w], walls, name)
+    return Setup(pr, ss, _height(spec), {"scene": "open_box", "d_bounds_mm": [1e3 * v for v in d]})
+
+
+SETUPS = {"table": setup_table, "wall": setup_wall, "object": setup_object, "box": setup_box}
+
+
+# ----------------------------------------------------------------------------------------------
+# Trials: plan, simulate, record
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class TrialSpec:
+    """One trial: an id, the setup to build and its arguments, the objective and a seed."""
+
+    id: str
+    group: str
+    name: str
+    pose: str
+    yaw: float
+    setup: str
+    objective: str = "fo2"
+    seed: int = 0
+    """Seeds the planner's key (and the view cloud unless ``cloud_seed`` is set)."""
+    setup_kw: tuple = ()
+    cloud_seed: int | None = None
+    """Seeds the view cloud (Table I keeps one cloud per object across runs)."""
+
+
+def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, batch: int, simulate: bool = True,
+               desc: str = "trials", sim_threads: int | None = None) -> None:
+    """Run every spec not yet in ``store``; each record is appended as soon as its batch is done."""
+    todo = [s for s in specs if not store.done(s.id)]
+    if not todo:
+        return
+    with progress() as prog:
+        task = prog.add_task(f"{desc} ({len(specs) - len(todo)} already done)", total=len(todo))
+        for objective in sorted({s.objective for s in todo}):
+            group = [s for s in todo if s.objective == objective]
+            for b0 in range(0, len(group), batch):
+                chunk = group[b0:b0 + batch]
+                setups = []
+                for s in chunk:
+                    ck = jax.random.key(s.seed if s.cloud_seed is None else s.cloud_seed)
+                    setups.append(SETUPS[s.setup](jax.random.fold_in(ck, 1), s.name, s.pose, s.yaw, **dict(s.setup_kw)))
+                t0 = time.perf_counter()
+                keys = [jax.random.fold_in(jax.random.key(s.seed), 2) for s in chunk]
+                plans = plan_many(keys, [st.problem for st in setups],
+                                  objective=objective, config=config, search=search, batch=batch)
+                plan_s = time.perf_counter() - t0
+                sims: list[Any] = [None] * len(chunk)
+                sim_s = 0.0
+                if simulate:
+                    t0 = time.perf_counter()
+                    sims = simulate_batch(plans, [st.sim_scene for st in setups], backend="mujoco", nthread=sim_threads)
+                    sim_s = time.perf_counter() - t0
+                for s, st, p, r in zip(chunk, setups, plans, sims):
+                    rec = {
+                        "id": s.id, "group": s.group, "object": s.name, "pose": s.pose, "yaw_deg": math.degrees(s.yaw),
+                        "objective": objective, "seed": s.seed, "cloud_seed": s.cloud_seed, **st.info,
+                        "height_mm": 1e3 * st.height_m, "weight_g": 1e3 * objects.load(s.name).mass_kg,
+                        **{k: p[k] for k in ("theta_r_deg", "theta_l_deg", "d_mm", "gamma_deg", "alpha_deg",
+                                             "fitness", "gii", "area_ratio", "feasible", "generations", "x")},
+                        "contact_kinds": p["contact_kinds"],
+                        "plan_batch_s": plan_s, "plan_s_per_trial": plan_s / len(chunk),
+                    }
+                    if r is not None:
+                        rec.update({"success": bool(r.success), "reason": r.reason, "lift_mm": 1e3 * r.lift,
+                                    "slip_mm": 1e3 * r.slip, "events": [[e.name, e.time] for e in r.contact_events],
+                                    "sim_s_per_trial": sim_s / len(chunk)})
+                    store.append(rec)
+                prog.advance(task, len(chunk))
+
+
+def add_common_args(ap) -> None:
+    ap.add_argument("--quick", action="store_true", help="tiny counts and model for a few-minute check")
+    ap.add_argument("--out", default=str(RESULTS), help="output directory (default benchmarks/results)")
+    ap.add_argument("--n-points", type=int, default=None, help="planner points (default 1024; quick 128)")
+    ap.add_argument("--population", type=int, default=None, help="GA population (default 50; quick 12)")
+    ap.add_argument("--batch", type=int, default=None, help="problems per compiled call (default 10; quick 2)")
+
+
+def configs(args) -> tuple[Any, Any, int]:
+    n = args.n_points or (128 if args.quick else 1024)
+    pop = args.population or (12 if args.quick else 50)
+    batch = args.batch or (2 if args.quick else 10)
+    cfg = scoopjax.ModelConfig(n_points=n)
+    srch = scoopjax.SearchConfig(population_size=pop, max_generations=3 if args.quick else 10,
+                                 min_generations=1 if args.quick else 3, stall_window=1 if args.quick else 3)
+    return cfg, srch, batch
+
+
+def config_dict(cfg, srch, batch) -> dict:
+    return {"model_config": dataclasses.asdict(cfg), "search_config": dataclasses.asdict(srch), "batch": batch,
+            "view_points": VIEW_POINTS, "depth_noise": dataclasses.asdict(scene.DepthNoise()),
+            "sim_backend": "mujoco (C, mujoco.rollout)",
+            "sim_controller": dataclasses.asdict(__import__("scoopjax.sim", fromlist=["ControllerConfig"]).ControllerConfig())}

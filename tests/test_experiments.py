@@ -1,0 +1,106 @@
+"""The paper-reproduction benchmarks run end to end in ``--quick`` mode and resume (issue 6)."""
+
+from __future__ import annotations
+
+import json
+import os
+import pathlib
+import subprocess
+import sys
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+SCRIPTS = ROOT / "benchmarks"
+
+
+@pytest.fixture(scope="module")
+def env(tmp_path_factory):
+    e = dict(os.environ)
+    e["PYTHONPATH"] = str(ROOT) + os.pathsep + e.get("PYTHONPATH", "")
+    # one persistent compilation cache for the module: the scripts share compiled shapes
+    e["JAX_COMPILATION_CACHE_DIR"] = str(tmp_path_factory.mktemp("jax_cache"))
+    e["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] = "0"
+    return e
+
+
+@pytest.fixture(scope="module")
+def out(tmp_path_factory):
+    return tmp_path_factory.mktemp("results")
+
+
+def _run(script: str, out: pathlib.Path, env: dict, *extra: str) -> str:
+    r = subprocess.run([sys.executable, str(SCRIPTS / script), "--quick", "--out", str(out), *extra],
+                       cwd=ROOT, env=env, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    return r.stdout
+
+
+def _lines(p: pathlib.Path) -> list[dict]:
+    return [json.loads(x) for x in p.read_text().splitlines() if x.strip()]
+
+
+def _check_summary(p: pathlib.Path) -> dict:
+    s = json.loads(p.read_text())
+    assert s["git_commit"] and s["machine"]["cpu_count"] >= 1 and "config" in s or "source" in s
+    return s
+
+
+def test_table1_quick_and_resume(out, env):
+    _run("table1_fo1_vs_fo2.py", out, env)
+    recs = _lines(out / "table1_fo1_vs_fo2.jsonl")
+    assert len(recs) == 4 and {r["objective"] for r in recs} == {"fo1", "fo2"}
+    for r in recs:
+        assert 0.0 <= r["d_mm"] <= 80.0 and -180.0 <= r["theta_r_deg"] <= 0.0 and r["fitness"] >= 0.0
+    s = _check_summary(out / "table1_fo1_vs_fo2_summary.json")
+    assert set(s["per_object"]) == {"apple", "gelatin_box"}
+    md = (out / "table1_fo1_vs_fo2.md").read_text()
+    assert "28.2 ± 4.26" in md and "d (mm)" in md  # the paper's apple fo1 next to ours
+    assert (out / "table1_fo1_vs_fo2.png").stat().st_size > 0
+    # a rerun finds every trial done: nothing is appended
+    _run("table1_fo1_vs_fo2.py", out, env)
+    assert len(_lines(out / "table1_fo1_vs_fo2.jsonl")) == 4
+
+
+def test_table3_fig9_quick_and_resume(out, env):
+    _run("table3_success.py", out, env)
+    p = out / "table3_success.jsonl"
+    recs = _lines(p)
+    groups = {r["group"] for r in recs}
+    assert groups == {"exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"}
+    assert len(recs) == 2 + 2 + 2 + 2 + 2
+    for r in recs:
+        assert isinstance(r["success"], bool) and (r["success"] or r["reason"])  # failures keep the reason
+        assert r["height_mm"] > 0 and r["weight_g"] > 0
+    s = _check_summary(out / "table3_success_summary.json")
+    assert s["config"]["reduced_counts"] is True
+    assert s["counts"]["exp1"]["paper_total"] == "94/110"
+    n_ok = sum(r["success"] for r in recs if r["group"] == "exp1")
+    assert s["counts"]["exp1"]["total"] == f"{n_ok}/2"
+    md = (out / "table3_success.md").read_text()
+    for paper in ("94/110", "56/99", "85/99", "8/9", "7/9"):
+        assert paper in md
+    # resume: drop the last record as if the run had been interrupted; only that one is redone
+    lines = p.read_text().splitlines()
+    p.write_text("\n".join(lines[:-1]) + "\n")
+    _run("table3_success.py", out, env)
+    again = _lines(p)
+    assert len(again) == len(recs) and [r["id"] for r in again[:-1]] == [r["id"] for r in recs[:-1]]
+
+    _run("fig9.py", out, env)
+    f = json.loads((out / "fig9_summary.json").read_text())
+    assert f["n"] == 2 and set(f["pearson_with_height"]) == {"theta_r_deg", "theta_l_deg"}
+    assert (out / "fig9.png").stat().st_size > 0 and "−0.82" in (out / "fig9.md").read_text()
+
+
+def test_fo1_vs_fo2_quick(out, env):
+    _run("fo1_vs_fo2_success.py", out, env)
+    recs = _lines(out / "fo1_vs_fo2_success.jsonl")
+    assert len(recs) == 4
+    s = _check_summary(out / "fo1_vs_fo2_success_summary.json")
+    assert s["paper"] == {"fo1": "9/15", "fo2": "14/15"}
+    # paired scenes: the same pose and yaw for both objectives
+    by = {(r["object"], r["id"].split("/")[-1]): [] for r in recs}
+    for r in recs:
+        by[(r["object"], r["id"].split("/")[-1])].append((r["pose"], r["yaw_deg"], r["cloud_seed"]))
+    assert all(len(set(v)) == 1 for v in by.values())
