@@ -84,13 +84,22 @@ class Trials:
 
 
 def git_commit() -> str:
+    """HEAD, with ``+dirty`` when tracked code (benchmarks/*.py, scoopjax/) differs from it."""
     try:
         c = subprocess.run(["git", "rev-parse", "HEAD"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.strip()
-        dirty = subprocess.run(["git", "status", "--porcelain", "--", "benchmarks/*.py", "scoopjax"], cwd=ROOT,
-                               capture_output=True, text=True).stdout.strip()
-        return c + ("+dirty" if dirty else "")
+        return c + ("+dirty" if dirty_files() else "")
     except Exception:  # noqa: BLE001 - not a git checkout
         return "unknown"
+
+
+def dirty_files() -> list[str]:
+    """Tracked code files modified relative to HEAD (untracked files are ignored)."""
+    try:
+        r = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", "benchmarks", "scoopjax"],
+                           cwd=ROOT, capture_output=True, text=True).stdout
+        return [ln[3:] for ln in r.splitlines() if ln.strip()]
+    except Exception:  # noqa: BLE001
+        return []
 
 
 def machine_info() -> dict:
@@ -125,7 +134,7 @@ def write_summary(out: pathlib.Path, name: str, summary: dict) -> pathlib.Path:
             "plan_s": float(sum(r.get("plan_s_per_trial", 0.0) for r in recs)),
             "sim_s": float(sum(r.get("sim_s_per_trial", 0.0) for r in recs)),
         }
-    summary = {"benchmark": name, "git_commit": git_commit(), "machine": machine_info(),
+    summary = {"benchmark": name, "git_commit": git_commit(), "dirty_files": dirty_files(), "machine": machine_info(),
                "written": _dt.datetime.now().isoformat(timespec="seconds"), **summary}
     p = pathlib.Path(out) / f"{name}_summary.json"
     p.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
