@@ -329,10 +329,16 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search
 
 _STATIC = ("config", "search", "objective")
 _plan_jit = jax.jit(_plan_core, static_argnames=_STATIC)
-_plan_batch_jit = jax.jit(
-    jax.vmap(_plan_core, in_axes=(0, 0, 0, 0, None, None, None, None, None, None)),
-    static_argnames=_STATIC,
-)
+
+
+def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective):
+    def one(k, p, m, nn):
+        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective)
+
+    return jax.vmap(one)(keys, pts, mask, n)
+
+
+_plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC)
 
 
 def _default_key(key):

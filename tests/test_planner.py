@@ -1,0 +1,133 @@
+"""The planner: GA quality against dense random search, wall scenes, determinism, no recompiles."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+
+from conftest import box_cloud, cylinder_cloud, sphere_cloud
+import scoopjax
+from scoopjax import planner
+from scoopjax.search import ALGORITHMS, SearchConfig
+
+CFG = scoopjax.ModelConfig(n_points=256)  # small clouds keep the 20 000-sample search cheap
+N_RANDOM = 20_000  # the issue's dense random search
+N_SEEDS = 10
+GA_QUALITY = 0.97  # median GA fitness ≥ 97 % of the random-search best
+WALL_RTOL = 0.01  # the same scene as a wall: median fitness within 1 %
+
+SHAPES = {
+    "sphere": sphere_cloud(256),
+    "box": box_cloud(256, (0.06, 0.08, 0.05)),
+    "cylinder": cylinder_cloud(256, 0.0375, 0.12),
+}
+
+
+def _random_best(pts, normal=(0, 0, 1), reference_axis=None, n=N_RANDOM):
+    b = scoopjax.Bounds.default()
+    lo, hi = np.asarray(b.lower), np.asarray(b.upper)
+    X = np.random.default_rng(123).uniform(lo, hi, size=(n, 5)).astype(np.float32)
+    best = 0.0
+    for chunk in np.array_split(X, n // 2000):
+        r = scoopjax.evaluate(chunk, pts, normal, config=CFG, reference_axis=reference_axis)
+        best = max(best, float(np.max(np.asarray(r.fitness))))
+    return best
+
+
+def _median_plan_fitness(pts, normal=(0, 0, 1), reference_axis=None):
+    keys = jax.random.split(jax.random.key(7), N_SEEDS)
+    ps = scoopjax.plan_batch([pts] * N_SEEDS, normal, keys=keys, config=CFG, reference_axis=reference_axis)
+    return float(np.median(np.asarray(ps.fitness))), ps
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_ga_reaches_97_percent_of_dense_random_search(name):
+    pts = SHAPES[name]
+    best = _random_best(pts)
+    med, ps = _median_plan_fitness(pts)
+    assert best > 0
+    assert med >= GA_QUALITY * best, (med, best)
+    assert int(np.max(np.asarray(ps.evaluations))) <= 50 * 11
+
+
+def _to_wall(pts):
+    """Rotate the table scene by 90° about world y: the table becomes the wall x = const."""
+    R = np.array([[0.0, 0, 1], [0, 1, 0], [-1, 0, 0]])
+    return pts @ R.T, R
+
+
+def test_wall_scene_gives_the_same_fitness_and_plans():
+    pts = SHAPES["box"]
+    wall_pts, R = _to_wall(pts + [0.3, 0.1, 0.0])
+    n_wall, ref_wall = R @ [0, 0, 1], R @ [1, 0, 0]
+    X = np.radians([[-30, 30, 0, 0, 0], [-80, 70, 0, 40, 8], [-20, 100, 0, -120, -10]]).astype(np.float32)
+    X[:, 2] = [0.0, 0.005, 0.015]
+    a = scoopjax.evaluate(X, pts, [0, 0, 1], config=CFG, reference_axis=[1, 0, 0])
+    b = scoopjax.evaluate(X, wall_pts, n_wall, config=CFG, reference_axis=ref_wall)
+    np.testing.assert_allclose(np.asarray(b.fitness), np.asarray(a.fitness), atol=1e-4)
+    m_table, _ = _median_plan_fitness(pts, reference_axis=[1, 0, 0])
+    m_wall, ps = _median_plan_fitness(wall_pts, n_wall, reference_axis=ref_wall)
+    assert m_wall == pytest.approx(m_table, rel=WALL_RTOL)
+    # The hand's z axis is the wall normal at the pre-grasp pose.
+    np.testing.assert_allclose(np.asarray(ps.T_world_hand)[:, :3, 2], np.tile(n_wall, (N_SEEDS, 1)), atol=1e-5)
+
+
+def test_same_key_same_plan_bit_for_bit_and_no_recompile():
+    pts = SHAPES["sphere"]
+    k = jax.random.key(3)
+    p1 = scoopjax.plan(pts, [0, 0, 1], key=k, config=CFG)
+    size = planner._plan_jit._cache_size()
+    p2 = scoopjax.plan(pts, [0, 0, 1], key=k, config=CFG)
+    np.testing.assert_array_equal(np.asarray(p1.x), np.asarray(p2.x))
+    # Different cloud values, bounds and an equal-but-new config: no new compilation.
+    b = scoopjax.Bounds.default().narrowed(gamma=(-1.0, 1.0), d=(0.0, 0.03))
+    p3 = scoopjax.plan(pts * 1.1, [0, 0, 1], key=jax.random.key(4), config=scoopjax.ModelConfig(n_points=256), bounds=b)
+    assert planner._plan_jit._cache_size() == size
+    x = np.asarray(p3.x)
+    assert -1.0 - 1e-6 <= x[3] <= 1.0 + 1e-6 and 0.0 <= x[2] <= 0.03 + 1e-6
+
+
+def test_plan_fields_and_json():
+    p = scoopjax.plan(SHAPES["cylinder"], [0, 0, 1], config=CFG)
+    d = p.to_dict()
+    assert d["d_mm"] == pytest.approx(float(p.x[2]) * 1e3)
+    assert d["theta_r_deg"] == pytest.approx(np.degrees(float(p.x[0])), abs=1e-4)
+    assert len(d["best_fitness_per_generation"]) == d["generations"] + 1
+    assert np.all(np.diff(d["best_fitness_per_generation"]) >= 0)
+    assert d["best_fitness_per_generation"][-1] == pytest.approx(d["fitness"], abs=1e-6)
+    T = np.asarray(p.T_world_hand)
+    np.testing.assert_allclose(T[:3, :3].T @ T[:3, :3], np.eye(3), atol=1e-5)
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"objective": "fo9"}, "objective"),
+        ({"bounds": scoopjax.Bounds.default().narrowed(d=(0.0, 30.0))}, "millimetres"),
+        ({"bounds": scoopjax.Bounds.default().narrowed(gamma=(-180.0, 180.0))}, "degrees"),
+        ({"bounds": scoopjax.Bounds.default().narrowed(d=(0.05, 0.01))}, "lower bound above"),
+        ({"obstacles": [[0, 0, 0, 1.0]]}, "zero normal"),
+    ],
+)
+def test_plan_rejects_bad_input(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        scoopjax.plan(SHAPES["sphere"], [0, 0, 1], config=CFG, **kwargs)
+
+
+def test_plan_rejects_bad_clouds():
+    with pytest.raises(ValueError, match="non-finite"):
+        scoopjax.plan(np.full((64, 3), np.nan), [0, 0, 1])
+    with pytest.raises(ValueError, match="zero"):
+        scoopjax.plan(SHAPES["sphere"], [0, 0, 0])
+    with pytest.raises(ValueError, match="cloud 1"):
+        scoopjax.plan_batch([SHAPES["sphere"], SHAPES["sphere"] * 1000], [0, 0, 1])
+
+
+@pytest.mark.parametrize("algorithm", [a for a in ALGORITHMS if a != "ga"])
+def test_evosax_algorithms_run_through_the_same_driver(algorithm):
+    p = scoopjax.plan(SHAPES["box"], [0, 0, 1], config=CFG, search=SearchConfig(algorithm=algorithm))
+    b = scoopjax.Bounds.default()
+    x = np.asarray(p.x)
+    assert np.all(x >= np.asarray(b.lower) - 1e-6) and np.all(x <= np.asarray(b.upper) + 1e-6)
+    assert float(p.fitness) >= 0.0 and np.isfinite(float(p.fitness))
