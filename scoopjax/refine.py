@@ -1,0 +1,318 @@
+"""Gradient refinement of GA plans on the smooth surrogate (optax Adam), kept only if the EXACT
+fitness improves.
+
+From k start points (the GA's best x and k − 1 jittered copies of it in the unit cube of the
+bounds, or any k given starts) :func:`refine_x` runs ``steps`` Adam steps on
+``−surrogate_fitness(lo + u (hi − lo), τ_t)`` with u projected back onto [0, 1]^5 by clipping and a
+geometric temperature schedule τ_t from ``tau_start`` to ``tau_end``. After every step the exact
+fitness of every iterate is evaluated; the best exact point seen (starts included) is returned,
+so the result is never worse than the start under the exact model.
+
+The GA's final population is not exposed by ``search.optimize`` (its ``SearchResult`` keeps only
+the best), so the k − 1 other starts are jittered copies of the best; a caller with a population
+passes its top k to :func:`refine_x` directly.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optax
+
+from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, surrogate
+from scoopjax.config import ModelConfig
+from scoopjax.hand import HandParams, T_plane_hand
+from scoopjax.planner import Bounds, Plan, check_bounds
+from scoopjax.types import Array, pytree_dataclass, replace
+
+
+@dataclasses.dataclass(frozen=True)
+class RefineConfig:
+    """Static settings of the refinement (hashable; equal instances never recompile)."""
+
+    steps: int = 40
+    """Adam steps per start."""
+    k: int = 5
+    """Start points refined in parallel (vmapped)."""
+    n_near: int | None = 64
+    """Points per finger seen by the surrogate's soft contacts (None: all; see surrogate)."""
+
+    def __post_init__(self) -> None:
+        if self.steps < 1 or self.k < 1:
+            raise ValueError("steps and k must be at least 1")
+
+
+@pytree_dataclass
+class RefineParams:
+    """Traced hyper-parameters of the refinement (changing them never recompiles)."""
+
+    learning_rate: Array
+    """() Adam step size in the unit cube of the bounds."""
+    tau_start: Array
+    """() first length temperature (m)."""
+    tau_end: Array
+    """() last length temperature (m)."""
+    gii_tau_start: Array
+    """() first rank-gate temperature (GII units)."""
+    gii_tau_end: Array
+    """() last rank-gate temperature (GII units)."""
+    jitter: Array
+    """() standard deviation of the extra starts around the first one (unit cube)."""
+
+    @staticmethod
+    def default() -> "RefineParams":
+        """lr 0.01, τ 2 mm → 0.2 mm, rank gate 1e-3 → 1e-4, jitter 0.02."""
+        f = lambda v: jnp.asarray(v, jnp.float32)
+        return RefineParams(
+            learning_rate=f(0.01), tau_start=f(2e-3), tau_end=f(2e-4),
+            gii_tau_start=f(1e-3), gii_tau_end=f(1e-4), jitter=f(0.02),
+        )
+
+
+@pytree_dataclass
+class RefineResult:
+    """Outcome of :func:`refine_x`."""
+
+    x: Array
+    """(5,) best x under the exact fitness (the first start if nothing improved) (rad, m)."""
+    fitness: Array
+    """() its exact fitness."""
+    fitness_start: Array
+    """() exact fitness of the first start (the GA's plan)."""
+    improved: Array
+    """() bool: the exact fitness strictly improved."""
+    history: Array
+    """(steps + 1,) best exact fitness over all starts after each step (index 0: the starts)."""
+
+
+def refine_x(
+    key: Array,
+    x_starts: Array,
+    lo: Array,
+    hi: Array,
+    soft_fitness: Any,
+    exact_fitness: Any,
+    params: RefineParams,
+    *,
+    steps: int,
+) -> RefineResult:
+    """Refine k start points with Adam on a surrogate, keeping the best exact point seen.
+
+    Args:
+      key: PRNG key (used for nothing but kept for signature uniformity; the loop is deterministic).
+      x_starts: (k, 5) start points in the bounds (rad, m); row 0 is the reference (the GA's plan).
+      lo, hi: (5,) bounds.
+      soft_fitness: ``(x (5,), Temperature) → ()`` smooth fitness to maximise.
+      exact_fitness: ``(X (k, 5)) → (k,)`` exact fitness.
+      params: :class:`RefineParams`.
+      steps: static number of Adam steps.
+
+    Returns:
+      :class:`RefineResult`, never worse than ``x_starts[0]`` under ``exact_fitness``.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> soft = lambda x, t: -jnp.sum((x - 0.3) ** 2)
+      >>> ex = lambda X: -jnp.sum((X - 0.3) ** 2, axis=1)
+      >>> prm = replace(RefineParams.default(), learning_rate=jnp.asarray(0.05))
+      >>> r = refine_x(jax.random.key(0), jnp.zeros((2, 5)), jnp.zeros(5), jnp.ones(5), soft, ex,
+      ...              prm, steps=20)
+      >>> bool(r.improved)
+      True
+    """
+    del key
+    span = hi - lo
+    safe = jnp.where(span > 0, span, 1.0)
+    u0 = jnp.clip((x_starts - lo) / safe, 0.0, 1.0)
+    to_x = lambda u: lo + u * span
+    opt = optax.adam(params.learning_rate)
+    frac = jnp.arange(steps, dtype=jnp.float32) / max(steps - 1, 1)
+    taus = surrogate.Temperature(
+        length=params.tau_start * (params.tau_end / params.tau_start) ** frac,
+        gii=params.gii_tau_start * (params.gii_tau_end / params.gii_tau_start) ** frac,
+    )
+    loss = lambda u, tau: -soft_fitness(to_x(u), tau)
+    grad_all = jax.vmap(jax.grad(loss), in_axes=(0, None))
+
+    f_start = exact_fitness(x_starts)
+    f0 = f_start[0]
+
+    def body(carry, tau):
+        u, state, best_u, best_f = carry
+        g = jnp.nan_to_num(grad_all(u, tau), nan=0.0, posinf=0.0, neginf=0.0)
+        upd, state = opt.update(g, state, u)
+        u = jnp.clip(optax.apply_updates(u, upd), 0.0, 1.0)
+        f = exact_fitness(to_x(u))
+        better = f > best_f
+        best_u = jnp.where(better[:, None], u, best_u)
+        best_f = jnp.where(better, f, best_f)
+        return (u, state, best_u, best_f), jnp.max(best_f)
+
+    init = (u0, opt.init(u0), u0, f_start)
+    (_, _, best_u, best_f), hist = jax.lax.scan(body, init, taus)
+    i = jnp.argmax(best_f)
+    improved = best_f[i] > f0
+    x = jnp.where(improved, to_x(best_u[i]), x_starts[0])
+    fit = jnp.where(improved, best_f[i], f0)
+    history = jnp.concatenate([jnp.max(f_start)[None], hist])
+    return RefineResult(x=x, fitness=fit, fitness_start=f0, improved=improved, history=history)
+
+
+def jitter_starts(key: Array, x0: Array, lo: Array, hi: Array, k: int, sigma: Array) -> Array:
+    """(k, 5) starts: ``x0`` then k − 1 Gaussian jitters of it (σ in unit-cube lengths), clipped."""
+    span = hi - lo
+    u0 = jnp.clip((x0 - lo) / jnp.where(span > 0, span, 1.0), 0.0, 1.0)
+    noise = sigma * jax.random.normal(key, (k, x0.shape[0]), jnp.float32)
+    u = jnp.clip(u0[None] + noise.at[0].set(0.0), 0.0, 1.0)
+    return (lo + u * span).at[0].set(x0)
+
+
+def refine_in_core(
+    key: Array,
+    x0: Array,
+    oc: cloud_lib.ObjectCloud,
+    fp: obj_lib.Footprint,
+    obs_p: Array,
+    lo: Array,
+    hi: Array,
+    hand: HandParams,
+    params: RefineParams,
+    *,
+    config: ModelConfig,
+    objective: str,
+    rconfig: RefineConfig,
+) -> RefineResult:
+    """Refinement from inside a jitted planner core (the hook for ``planner._plan_core``).
+
+    Args:
+      key: PRNG key for the jittered starts.
+      x0: (5,) the GA's best x (rad, m).
+      oc: the prepared object cloud (plane frame P); fp: its footprint; obs_p: (K, 4) obstacles in P.
+      lo, hi: (5,) bounds; hand: the hand; params: :class:`RefineParams`.
+      config, objective, rconfig: static model config, ``"fo1"``/``"fo2"``, :class:`RefineConfig`.
+
+    Returns:
+      :class:`RefineResult` (``x`` is ``x0`` unless the exact fitness improved).
+    """
+    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config)
+
+    def soft(x, tau):
+        return surrogate.surrogate_one(
+            x, *args, tau, objective, obs_p, n_near=rconfig.n_near
+        ).fitness
+
+    def exact(X):
+        return jax.vmap(lambda x: obj_lib.evaluate_one(x, *args, objective, obs_p).fitness)(X)
+
+    starts = jitter_starts(key, x0, lo, hi, rconfig.k, params.jitter)
+    return refine_x(key, starts, lo, hi, soft, exact, params, steps=rconfig.steps)
+
+
+def _refine_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, x0, plan, params, *, config, objective, rconfig):
+    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
+    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
+    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    res = refine_in_core(
+        key, x0, oc, fp, obs_p, lo, hi, hand, params, config=config, objective=objective, rconfig=rconfig
+    )
+    ev = obj_lib.evaluate_one(
+        res.x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
+    )
+    T = oc.T_world_plane @ T_plane_hand(res.x, hand)
+    c = ev.closure.contacts
+    extra = rconfig.k * (rconfig.steps + 1)
+    new = replace(
+        plan,
+        x=res.x,
+        fitness=ev.fitness,
+        gii=ev.gii,
+        area_ratio=ev.area_ratio,
+        feasible=ev.feasible,
+        contact_points=geometry.transform(T, c.points_h),
+        contact_normals=c.normals_h @ T[:3, :3].T,
+        contact_mask=c.mask,
+        q=ev.closure.q,
+        T_world_hand=T,
+        evaluations=plan.evaluations + extra,
+    )
+    return new, res
+
+
+_refine_jit = jax.jit(_refine_core, static_argnames=("config", "objective", "rconfig"))
+
+
+def refine(
+    key: Array,
+    plan: Plan,
+    cloud: Any,
+    plane_normal: Any,
+    *,
+    steps: int = 40,
+    k: int = 5,
+    objective: str = "fo2",
+    hand: HandParams | None = None,
+    bounds: Bounds | None = None,
+    config: ModelConfig | None = None,
+    params: RefineParams | None = None,
+    n_near: int | None = 64,
+    plane_offset: float | None = None,
+    reference_axis: Any = None,
+    obstacles: Any = None,
+) -> tuple[Plan, RefineResult]:
+    """Refine a GA plan with Adam on the smooth surrogate; keep it only if the exact fitness rises.
+
+    Pass the same cloud, normal, objective, hand, bounds, config and obstacles as to ``plan``.
+    One compiled call; a second call with equal shapes and static settings does not recompile.
+
+    Args:
+      key: PRNG key (jittered starts).
+      plan: a :class:`~scoopjax.planner.Plan` from ``scoopjax.plan`` (single, not batched).
+      cloud: (M, 3) object points in the world frame (m).
+      plane_normal: (3,) sliding-plane normal in the world, toward the object.
+      steps, k: Adam steps and start points (static).
+      objective: ``"fo1"`` or ``"fo2"``.
+      hand, bounds, config: as in ``plan`` (defaults ``HandParams()``, ``Bounds.default()``,
+        ``ModelConfig()``).
+      params: :class:`RefineParams` (default :meth:`RefineParams.default`).
+      n_near: points per finger in the surrogate (static; None for all).
+      plane_offset, reference_axis, obstacles: as in ``plan``.
+
+    Returns:
+      ``(plan, result)``: the refined :class:`Plan` (equal to the input unless ``result.improved``;
+      ``evaluations`` counts the k·(steps + 1) exact evaluations added) and the
+      :class:`RefineResult`.
+
+    Example:
+      >>> import jax, numpy as np, scoopjax
+      >>> v = np.random.default_rng(0).normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> ball, cfg = 0.0375 * v + [0, 0, 0.0375], scoopjax.ModelConfig(n_points=256)
+      >>> p = scoopjax.plan(ball, [0, 0, 1], config=cfg)
+      >>> p2, r = refine(jax.random.key(1), p, ball, [0, 0, 1], steps=5, k=2, config=cfg)
+      >>> bool(p2.fitness >= p.fitness)
+      True
+    """
+    from scoopjax.planner import DEFAULT_CONFIG, DEFAULT_HAND
+
+    hand = DEFAULT_HAND if hand is None else hand
+    config = DEFAULT_CONFIG if config is None else config
+    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    params = RefineParams.default() if params is None else params
+    if objective not in obj_lib.OBJECTIVES:
+        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
+    if np.asarray(plan.x).shape != (5,):
+        raise ValueError(f"refine takes a single plan (x of shape (5,)), got {np.asarray(plan.x).shape}")
+    pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis)
+    obs = obj_lib.parse_obstacles(obstacles)
+    off = None if plane_offset is None else np.float32(plane_offset)
+    ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
+    rconfig = RefineConfig(steps=steps, k=k, n_near=n_near)
+    return _refine_jit(
+        key, pts, np.ones(len(pts), bool), n, off, ref, obs, bounds.lower, bounds.upper, hand,
+        jnp.asarray(plan.x, jnp.float32), plan, params,
+        config=config, objective=objective, rconfig=rconfig,
+    )

@@ -1,0 +1,413 @@
+"""Robust fitness: fo1/fo2 of one x over K sampled perturbations of the object and the sensing,
+vmapped as one batch; and a GA that maximises it (objective ``"fo2_robust"``).
+
+A *scenario* is the object cloud in the nominal plane frame P after, in this order:
+
+1. **sensor noise**: isotropic Gaussian noise on every point (σ ``sigma_noise``, m);
+2. **plane-normal tilt**: a rotation by an angle ~ N(0, ``sigma_tilt``) about a random horizontal
+   axis through P's origin, then a vertical shift so the lowest valid point keeps its height
+   (the plane offset rule: the scoop still lies on the lowest point);
+3. **object pose**: a yaw ~ N(0, ``sigma_yaw``) about the vertical through the object centre and a
+   translation ~ N(0, ``sigma_xy``) per plane axis;
+4. **dropout**: each point is lost with probability ``dropout``;
+5. **partial view**: with probability ``partial_prob``, the points beyond a random vertical
+   half-space cut ``(p − c)·u > partial_offset · radius`` (u a random horizontal direction) are lost.
+
+The plan's x stays fixed in P (it was computed from the nominal cloud), so a pose error moves the
+object relative to the hand. Each scenario's grasp-matrix centre moves with the object and with
+the centroid change that dropout and cuts cause; its footprint is re-rasterised. With zero
+perturbations every scenario reproduces the nominal cloud and the robust fitness equals the
+nominal one. Scenarios are drawn once per plan (common random numbers), so the GA sees one
+deterministic robust objective.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+from typing import Any, Literal
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, search as search_lib
+from scoopjax.config import ModelConfig
+from scoopjax.hand import HandParams, T_plane_hand
+from scoopjax.planner import Bounds, Plan, check_bounds
+from scoopjax.search import SearchConfig
+from scoopjax.types import Array, pytree_dataclass
+
+MIN_KEPT = 32
+"""A scenario that would keep fewer valid points than this keeps the nominal mask instead."""
+
+
+@pytree_dataclass
+class Perturbation:
+    """Magnitudes of the sampled perturbations (traced; SI units). See the module doc."""
+
+    sigma_xy: Array
+    """() std of the object translation per plane axis (m)."""
+    sigma_yaw: Array
+    """() std of the object yaw about the plane normal (rad)."""
+    sigma_noise: Array
+    """() std of the isotropic point noise (m)."""
+    dropout: Array
+    """() probability that a point is lost."""
+    partial_prob: Array
+    """() probability of a partial view (half-space cut)."""
+    partial_offset: Array
+    """() cut offset from the centre, in units of the object radius (0: half the object lost)."""
+    sigma_tilt: Array
+    """() std of the plane-normal tilt (rad)."""
+
+    @staticmethod
+    def default() -> "Perturbation":
+        """5 mm, 5°, 1 mm noise, 10 % dropout, 30 % partial views cut at 0.3 r, 2° tilt."""
+        f = lambda v: jnp.asarray(v, jnp.float32)
+        return Perturbation(
+            sigma_xy=f(0.005), sigma_yaw=f(np.radians(5.0)), sigma_noise=f(0.001), dropout=f(0.1),
+            partial_prob=f(0.3), partial_offset=f(0.3), sigma_tilt=f(np.radians(2.0)),
+        )
+
+    @staticmethod
+    def zero() -> "Perturbation":
+        """No perturbation at all (every scenario is the nominal cloud)."""
+        z = jnp.zeros((), jnp.float32)
+        return Perturbation(z, z, z, z, z, z, z)
+
+
+@dataclasses.dataclass(frozen=True)
+class RobustConfig:
+    """Static settings of the robust objective (hashable)."""
+
+    n_samples: int = 16
+    """K, scenarios per plan."""
+    statistic: Literal["mean", "quantile"] = "mean"
+    """What the GA maximises: the mean over scenarios or their lower ``quantile``."""
+    quantile: float = 0.1
+    """Level of the lower quantile reported (and maximised with ``statistic="quantile"``)."""
+
+    def __post_init__(self) -> None:
+        if self.n_samples < 1:
+            raise ValueError("n_samples must be at least 1")
+        if self.statistic not in ("mean", "quantile"):
+            raise ValueError("statistic must be 'mean' or 'quantile'")
+        if not (0.0 <= self.quantile <= 1.0):
+            raise ValueError("quantile must be in [0, 1]")
+
+
+@pytree_dataclass
+class Scenarios:
+    """K perturbed copies of an object cloud in the nominal plane frame P."""
+
+    points_plane: Array
+    """(K, N, 3) points in P (m)."""
+    mask: Array
+    """(K, N) bool validity."""
+    center_plane: Array
+    """(K, 3) object centre in P (m)."""
+    radius: Array
+    """(K,) object radius (m)."""
+    footprint: obj_lib.Footprint
+    """Footprints with a leading K axis."""
+
+
+@pytree_dataclass
+class RobustStats:
+    """Fitness of one x over the scenarios."""
+
+    nominal: Array
+    """() fitness on the nominal cloud."""
+    mean: Array
+    """() mean over the K scenarios."""
+    quantile: Array
+    """() lower quantile (level ``RobustConfig.quantile``) over the scenarios."""
+    std: Array
+    """() standard deviation over the scenarios (the spread)."""
+    success: Array
+    """() fraction of scenarios with a non-zero fitness (feasible and a finger touches)."""
+
+
+def _one_scenario(key, oc: cloud_lib.ObjectCloud, pert: Perturbation):
+    p, m, c = oc.points_plane, oc.mask, oc.center_plane
+    k = jax.random.split(key, 9)
+    p = p + pert.sigma_noise * jax.random.normal(k[0], p.shape, p.dtype)
+    # Tilt about a random horizontal axis through P's origin, then re-level the lowest point.
+    phi = jax.random.uniform(k[1], (), p.dtype, 0.0, 2 * jnp.pi)
+    ang = pert.sigma_tilt * jax.random.normal(k[2], (), p.dtype)
+    axis = jnp.stack([jnp.cos(phi), jnp.sin(phi), 0.0])
+    K_ = jnp.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    R_t = jnp.eye(3) + jnp.sin(ang) * K_ + (1 - jnp.cos(ang)) * (K_ @ K_)
+    z_low = jnp.min(jnp.where(m, p[:, 2], jnp.inf))
+    p = p @ R_t.T
+    c = R_t @ c
+    shift = jnp.min(jnp.where(m, p[:, 2], jnp.inf)) - z_low
+    p = p.at[:, 2].add(-shift)
+    c = c.at[2].add(-shift)
+    # Object pose on the plane: yaw about the vertical through the centre, then translation.
+    yaw = pert.sigma_yaw * jax.random.normal(k[3], (), p.dtype)
+    t = pert.sigma_xy * jax.random.normal(k[4], (2,), p.dtype)
+    R_y = geometry.rot_z(yaw)
+    p = (p - c) @ R_y.T + c
+    shift_xy = jnp.concatenate([t, jnp.zeros(1)])
+    p, c = p + shift_xy, c + shift_xy
+    # Dropout and partial view (masks only).
+    keep = jax.random.uniform(k[5], m.shape) >= pert.dropout
+    psi = jax.random.uniform(k[6], (), p.dtype, 0.0, 2 * jnp.pi)
+    u = jnp.stack([jnp.cos(psi), jnp.sin(psi)])
+    cut = ((p[:, :2] - c[:2]) @ u) > pert.partial_offset * oc.radius
+    apply_cut = jax.random.uniform(k[7], ()) < pert.partial_prob
+    m_new = m & keep & ~(apply_cut & cut)
+    m_new = jnp.where(m_new.sum() >= MIN_KEPT, m_new, m)
+    # Centre: moved rigidly, plus the centroid change caused by the lost points.
+    w0, w1 = m.astype(p.dtype), m_new.astype(p.dtype)
+    cen0 = (p * w0[:, None]).sum(0) / jnp.maximum(w0.sum(), 1.0)
+    cen1 = (p * w1[:, None]).sum(0) / jnp.maximum(w1.sum(), 1.0)
+    c = c + (cen1 - cen0)
+    p = jnp.where(m_new[:, None], p, c)
+    return p, m_new, c
+
+
+def sample_scenarios(
+    key: Array, oc: cloud_lib.ObjectCloud, pert: Perturbation, n_samples: int, config: ModelConfig
+) -> Scenarios:
+    """K perturbed scenarios of a prepared cloud (see the module doc), footprints included.
+
+    Args:
+      key: PRNG key.
+      oc: the nominal cloud in P (``cloud.prepare``).
+      pert: the :class:`Perturbation`.
+      n_samples: K (static).
+      config: static model configuration (footprint raster).
+
+    Returns:
+      :class:`Scenarios` with a leading K axis.
+    """
+    keys = jax.random.split(key, n_samples)
+    p, m, c = jax.vmap(_one_scenario, in_axes=(0, None, None))(keys, oc, pert)
+    fps = jax.vmap(lambda pi, mi: obj_lib.footprint(pi, mi, config))(p, m)
+    radius = jnp.broadcast_to(oc.radius, (n_samples,))
+    return Scenarios(points_plane=p, mask=m, center_plane=c, radius=radius, footprint=fps)
+
+
+def scenario_fitness(
+    x: Array,
+    scen: Scenarios,
+    hand: HandParams,
+    config: ModelConfig,
+    objective: str = "fo2",
+    obstacles: Array | None = None,
+) -> Array:
+    """(K,) exact fitness of one x (5,) (rad, m) on every scenario (vmapped)."""
+
+    def one(p, m, c, r, fp):
+        return obj_lib.evaluate_one(x, p, m, c, r, fp, hand, config, objective, obstacles).fitness
+
+    return jax.vmap(one)(scen.points_plane, scen.mask, scen.center_plane, scen.radius, scen.footprint)
+
+
+def _stats(f: Array, nominal: Array, q: float) -> RobustStats:
+    return RobustStats(
+        nominal=nominal,
+        mean=jnp.mean(f),
+        quantile=jnp.quantile(f, q),
+        std=jnp.std(f),
+        success=jnp.mean((f > 0).astype(jnp.float32)),
+    )
+
+
+def _base_objective(objective: str) -> str:
+    if objective not in ("fo1", "fo2", "fo1_robust", "fo2_robust"):
+        raise ValueError(f"objective must be fo1, fo2, fo1_robust or fo2_robust, got {objective!r}")
+    return objective.removesuffix("_robust")
+
+
+@pytree_dataclass
+class RobustPlan:
+    """A plan and its robustness report."""
+
+    plan: Plan
+    """The plan (its ``fitness`` is the NOMINAL exact fitness at x)."""
+    stats: RobustStats
+    """Fitness over the scenarios the search optimised on."""
+    stats_heldout: RobustStats
+    """Fitness over fresh scenarios drawn with another key (an unbiased estimate)."""
+
+
+def _robust_plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, pert, *, config, search, objective, rconfig):
+    base = _base_objective(objective)
+    robust = objective.endswith("_robust")
+    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
+    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
+    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    k_s, k_ga, k_h = jax.random.split(key, 3)
+    scen = sample_scenarios(k_s, oc, pert, rconfig.n_samples, config)
+    held = sample_scenarios(k_h, oc, pert, rconfig.n_samples, config)
+    span = hi - lo
+    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, base, obs_p)
+
+    def stat(x):
+        f = scenario_fitness(x, scen, hand, config, base, obs_p)
+        return jnp.mean(f) if rconfig.statistic == "mean" else jnp.quantile(f, rconfig.quantile)
+
+    def fit(x):
+        return stat(x) if robust else obj_lib.evaluate_one(x, *args).fitness
+
+    res = search_lib.optimize(k_ga, lambda u: jax.vmap(lambda ui: fit(lo + ui * span))(u), 5, search)
+    x = lo + res.best_u * span
+    ev = obj_lib.evaluate_one(x, *args)
+    T = oc.T_world_plane @ T_plane_hand(x, hand)
+    c = ev.closure.contacts
+    p = Plan(
+        x=x, fitness=ev.fitness, gii=ev.gii, area_ratio=ev.area_ratio, feasible=ev.feasible,
+        contact_points=geometry.transform(T, c.points_h), contact_normals=c.normals_h @ T[:3, :3].T,
+        contact_mask=c.mask, q=ev.closure.q, T_world_hand=T, plane_normal=n,
+        object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
+        generations=res.generations, evaluations=res.evaluations, history=res.history,
+    )
+    st = _stats(scenario_fitness(x, scen, hand, config, base, obs_p), ev.fitness, rconfig.quantile)
+    sh = _stats(scenario_fitness(x, held, hand, config, base, obs_p), ev.fitness, rconfig.quantile)
+    return RobustPlan(plan=p, stats=st, stats_heldout=sh)
+
+
+_robust_plan_jit = jax.jit(_robust_plan_core, static_argnames=("config", "search", "objective", "rconfig"))
+
+
+def _robust_eval_core(key, x, pts, mask, n, off, ref, obs, hand, pert, *, config, objective, rconfig):
+    base = _base_objective(objective)
+    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
+    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
+    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    scen = sample_scenarios(key, oc, pert, rconfig.n_samples, config)
+
+    def one(xi):
+        nom = obj_lib.evaluate_one(
+            xi, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, base, obs_p
+        ).fitness
+        return _stats(scenario_fitness(xi, scen, hand, config, base, obs_p), nom, rconfig.quantile)
+
+    return jax.vmap(one)(x)
+
+
+_robust_eval_jit = jax.jit(_robust_eval_core, static_argnames=("config", "objective", "rconfig"))
+
+
+def _inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles):
+    pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis)
+    obs = obj_lib.parse_obstacles(obstacles)
+    off = None if plane_offset is None else np.float32(plane_offset)
+    ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
+    return pts, np.ones(len(pts), bool), n, off, ref, obs
+
+
+def robust_evaluate(
+    key: Array,
+    x: Any,
+    cloud: Any,
+    plane_normal: Any,
+    *,
+    perturbation: Perturbation | None = None,
+    n_samples: int = 16,
+    quantile: float = 0.1,
+    objective: str = "fo2",
+    hand: HandParams | None = None,
+    config: ModelConfig | None = None,
+    plane_offset: float | None = None,
+    reference_axis: Any = None,
+    obstacles: Any = None,
+) -> RobustStats:
+    """Nominal and robust fitness (mean, lower quantile, spread, success) of x over K scenarios.
+
+    Args:
+      key: PRNG key of the scenarios (the same key gives the same scenarios).
+      x: (5,) or (P, 5) decision vectors (rad, rad, m, rad, rad).
+      cloud: (M, 3) object points in the world (m); plane_normal: (3,) toward the object.
+      perturbation: :class:`Perturbation` (default :meth:`Perturbation.default`).
+      n_samples: K (static); quantile: lower-quantile level (static).
+      objective: ``"fo1"`` or ``"fo2"`` (a ``_robust`` suffix is accepted and ignored).
+      hand, config, plane_offset, reference_axis, obstacles: as in ``scoopjax.evaluate``.
+
+    Returns:
+      :class:`RobustStats` (leading axis P for a batch of x).
+
+    Example:
+      >>> import jax, numpy as np, scoopjax
+      >>> v = np.random.default_rng(0).normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> s = robust_evaluate(jax.random.key(0), np.radians([-30, 30, 0, 0, 0]), 0.0375 * v + [0, 0, 0.0375],
+      ...                     [0, 0, 1], n_samples=4, config=scoopjax.ModelConfig(n_points=256))
+      >>> bool(s.mean <= 1.0), bool(s.std >= 0)
+      (True, True)
+    """
+    from scoopjax.planner import DEFAULT_CONFIG, DEFAULT_HAND
+
+    hand = DEFAULT_HAND if hand is None else hand
+    config = DEFAULT_CONFIG if config is None else config
+    pert = Perturbation.default() if perturbation is None else perturbation
+    xs = np.asarray(x, np.float32)
+    single = xs.ndim == 1
+    rconfig = RobustConfig(n_samples=n_samples, quantile=quantile)
+    out = _robust_eval_jit(
+        key, jnp.atleast_2d(xs), *_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles),
+        hand, pert, config=config, objective=objective, rconfig=rconfig,
+    )
+    return jax.tree_util.tree_map(lambda a: a[0], out) if single else out
+
+
+def robust_plan(
+    cloud: Any,
+    plane_normal: Any,
+    *,
+    key: Array | None = None,
+    objective: str = "fo2_robust",
+    perturbation: Perturbation | None = None,
+    robust: RobustConfig | None = None,
+    hand: HandParams | None = None,
+    bounds: Bounds | None = None,
+    config: ModelConfig | None = None,
+    search: SearchConfig | None = None,
+    plane_offset: float | None = None,
+    reference_axis: Any = None,
+    obstacles: Any = None,
+) -> RobustPlan:
+    """Plan with the GA on the robust fitness (``"fo2_robust"``/``"fo1_robust"``) or the nominal one.
+
+    Every generation evaluates P × K exact fitnesses in one vmapped batch (K = ``robust.n_samples``
+    scenarios drawn once from ``key``). With a nominal objective the search is the plain GA and
+    only the report is robust, which makes nominal-vs-robust comparisons like for like.
+
+    Args:
+      cloud: (M, 3) object points in the world (m); plane_normal: (3,) toward the object.
+      key: PRNG key (default ``jax.random.key(0)``) for scenarios, GA and held-out scenarios.
+      objective: ``"fo2_robust"``, ``"fo1_robust"``, ``"fo2"`` or ``"fo1"`` (static).
+      perturbation: :class:`Perturbation` (default :meth:`Perturbation.default`).
+      robust: :class:`RobustConfig` (K = 16, mean, 10 % quantile by default).
+      hand, bounds, config, search, plane_offset, reference_axis, obstacles: as in ``scoopjax.plan``.
+
+    Returns:
+      :class:`RobustPlan`: the plan (nominal fitness), stats on the optimised scenarios and on
+      held-out ones.
+
+    Example:
+      >>> import numpy as np, scoopjax
+      >>> v = np.random.default_rng(0).normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> rp = robust_plan(0.0375 * v + [0, 0, 0.0375], [0, 0, 1], robust=RobustConfig(n_samples=2),
+      ...                  config=scoopjax.ModelConfig(n_points=256), search=scoopjax.SearchConfig(max_generations=3))
+      >>> rp.plan.x.shape
+      (5,)
+    """
+    from scoopjax.planner import DEFAULT_CONFIG, DEFAULT_HAND
+
+    _base_objective(objective)
+    hand = DEFAULT_HAND if hand is None else hand
+    config = DEFAULT_CONFIG if config is None else config
+    search = SearchConfig() if search is None else search
+    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    pert = Perturbation.default() if perturbation is None else perturbation
+    rconfig = RobustConfig() if robust is None else robust
+    key = jax.random.key(0) if key is None else key
+    pts, mask, n, off, ref, obs = _inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles)
+    return _robust_plan_jit(
+        key, pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand, pert,
+        config=config, search=search, objective=objective, rconfig=rconfig,
+    )

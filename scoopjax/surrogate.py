@@ -1,0 +1,402 @@
+"""A smooth surrogate of fo1/fo2: the model of ``contact``/``objective`` with its hard decisions
+relaxed by a temperature, for gradient-based refinement (pure JAX, one x; ``vmap`` it).
+
+Every hard decision of the exact model (``contact`` module docstring) becomes a sigmoid of a
+signed distance over a length temperature τ (m), so that each one tends to its exact
+counterpart as τ → 0:
+
+* **contact**: link j touches with weight ``t_j = σ((r − d_j)/τ)``, d_j the distance of the closest
+  valid point to the link's axis segment; its contact point is the soft-argmin point (softmax of
+  −d²/(2rτ)) at the sweep of first touch, weighted by the first-touch increment ``t_j (1 − found_j)``;
+* **obstacles**: plane, extra planes, palm and the other finger give ``σ((r − s)/τ)`` (``2r`` between
+  fingers), combined by a soft or;
+* **freezing**: the closing is a ``lax.scan`` over the same sweeps in which each joint's advance is
+  multiplied by a soft "not yet frozen" factor ``alive``; a soft ``upto`` (a reverse cumulative
+  product of ``1 − flag``) freezes the joints proximal to a blocked or touching link;
+* **feasibility**: ``Π_i (1 − σ(depth_i/τ))`` over the valid points (palm depth, finger-sweep
+  distance), accumulated in log space;
+* **support / palm contacts**: sigmoid weights of the margin tests, soft centroid / soft-argmin;
+* **area**: raster cells of the (exact, x-independent) footprint weighted by the product of
+  sigmoids of their signed distances to the four scoop-rectangle edges;
+* **GII**: σmin/σmax from an SVD with a custom JVP ``dσ_i = u_iᵀ dG v_i`` (defined at repeated and
+  zero singular values), a guarded division, and a soft rank gate ``σ((GII − RANK_TOL)/τ_g)``
+  standing for the exact ``σmin > RANK_TOL σmax`` test;
+* **fitness**: ``F · gate · GII`` (fo1) or ``F · gate · (GII + A/A_tot)`` (fo2), with
+  ``F = feasible · (1 − Π_j (1 − found_j))`` the soft "a finger touches and the pose is feasible".
+
+Finger contact normals are not needed by hard-finger GII and are returned as zeros.
+"""
+
+from __future__ import annotations
+
+import jax
+import jax.numpy as jnp
+
+from scoopjax import contact, geometry, hand as hand_lib, quality
+from scoopjax.config import ModelConfig
+from scoopjax.hand import HandParams
+from scoopjax.objective import Footprint, Objective, OBJECTIVES
+from scoopjax.types import Array, pytree_dataclass
+
+_BIG_SQ = 1.0
+"""Squared distance (m²) given to masked points: far beyond any capsule or margin."""
+_SQRT_FLOOR = 1e-14
+"""Floor (m²) under squared distances before sqrt, so gradients stay finite at 0."""
+
+
+@pytree_dataclass
+class Temperature:
+    """Temperatures of the surrogate (traced: changing them never recompiles)."""
+
+    length: Array
+    """() length temperature τ (m) of every distance sigmoid; the exact model is τ → 0."""
+    gii: Array
+    """() temperature of the soft rank gate on GII (GII units, dimensionless)."""
+
+
+def temperature(length: float | Array = 2e-3, gii: float | Array = 1e-3) -> Temperature:
+    """A :class:`Temperature` from a length τ (m) and a rank-gate temperature (GII units)."""
+    return Temperature(length=jnp.asarray(length, jnp.float32), gii=jnp.asarray(gii, jnp.float32))
+
+
+@pytree_dataclass
+class SoftEvaluation:
+    """What :func:`surrogate_one` computes for one x (all smooth in x)."""
+
+    fitness: Array
+    """() soft fo1 or fo2."""
+    gii: Array
+    """() soft GII (gated by feasibility, any-finger and rank)."""
+    area_ratio: Array
+    """() soft A_scoop / A_tot."""
+    feasible: Array
+    """() soft feasibility in [0, 1]."""
+    finger_touch: Array
+    """(2, n) soft touch weights of the links in [0, 1]."""
+    q: Array
+    """(2, n) final soft flexion angles (rad)."""
+
+
+def _sig(z: Array) -> Array:
+    return jax.nn.sigmoid(z)
+
+
+def _sqrt(d2: Array) -> Array:
+    """Gradient-safe sqrt of a squared distance (floored at ``_SQRT_FLOOR``)."""
+    return jnp.sqrt(jnp.maximum(d2, _SQRT_FLOOR))
+
+
+def _soft_upto(flags: Array) -> Array:
+    """(2, n) soft "joint i is at or proximal to a flagged link": 1 − Π_{j ≥ i} (1 − f_j)."""
+    return 1.0 - jnp.cumprod((1.0 - flags)[:, ::-1], axis=1)[:, ::-1]
+
+
+@jax.custom_jvp
+def singular_values_safe(G: Array) -> Array:
+    """(6,) singular values of a (6, m ≥ 6) matrix, descending, with a JVP defined everywhere.
+
+    The tangent is ``dσ_i = u_iᵀ dG v_i`` (first-order perturbation of a singular value); it never
+    divides by singular-value gaps, so it is finite at repeated and zero singular values.
+    """
+    return jnp.linalg.svd(G, compute_uv=False)
+
+
+@singular_values_safe.defjvp
+def _singular_values_safe_jvp(primals, tangents):
+    (G,), (dG,) = primals, tangents
+    U, s, Vt = jnp.linalg.svd(G, full_matrices=False)
+    ds = jnp.einsum("ki,kl,il->i", U, dG, Vt)
+    return s, ds
+
+
+def gii_safe(G: Array) -> Array:
+    """() σmin(G)/σmax(G) of a (6, m) grasp matrix, differentiable and NaN-free everywhere.
+
+    Unlike ``quality.gii`` there is no hard rank test (the surrogate gates it softly); zero
+    matrices give 0.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> G = jnp.concatenate([jnp.eye(6), jnp.zeros((6, 3))], axis=1)  # all σ equal
+      >>> float(gii_safe(G)), bool(jnp.all(jnp.isfinite(jax.grad(gii_safe)(G))))
+      (1.0, True)
+    """
+    m = G.shape[-1]
+    if m < 6:
+        G = jnp.concatenate([G, jnp.zeros((6, 6 - m), G.dtype)], axis=1)
+    s = singular_values_safe(G)
+    smax, smin = s[0], jnp.maximum(s[-1], 0.0)
+    ok = smax > 1e-12
+    return jnp.where(ok, smin / jnp.where(ok, smax, 1.0), 0.0)
+
+
+def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Array:
+    """() smooth A_scoop/A_tot: footprint cells weighted by sigmoids of their rectangle distances.
+
+    Args:
+      x: (5,) decision vector (rad, m).
+      fp: the exact footprint raster in P (see ``objective.footprint``).
+      hand: the hand (scoop size).
+      tau: () length temperature (m); τ → 0 gives ``objective.area_ratio``.
+    """
+    G = fp.occupancy.shape[0]
+    c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
+    cy = fp.origin[1] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
+    cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
+    u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
+    v = -c[:, None] * sg + cy[None, :] * cg
+    hw = hand.scoop_half_width
+    w = _sig(u / tau) * _sig((hand.scoop_length - u) / tau) * _sig((hw - v) / tau) * _sig((hw + v) / tau)
+    return jnp.sum(w * fp.occupancy) * fp.cell**2 / hand.scoop_area
+
+
+def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array) -> Array:
+    """() soft version of ``contact.feasible``: Π over valid points of (1 − soft violation)."""
+    xh, yh, zh = p_h
+    xu, yu, zu = p_u
+    lo, hi = hand_lib.palm_box_u(hand)
+    depth = jnp.minimum(
+        jnp.minimum(jnp.minimum(xu - lo[0], hi[0] - xu), jnp.minimum(yu - lo[1], hi[1] - yu)),
+        jnp.minimum(zu - lo[2], hi[2] - zu),
+    )
+    log_ok = jax.nn.log_sigmoid(-depth / tau)
+    R = hand_lib.R_hand_upper(x[4])
+    base_h = hand_lib.finger_base_u(hand) @ R.T
+    tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
+    r = hand.finger_radius
+    for f in range(2):
+        d2 = contact._half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
+        log_ok = log_ok + jax.nn.log_sigmoid(-(r - _sqrt(d2)) / tau)
+    return jnp.exp(jnp.sum(jnp.where(mask, log_ok, 0.0)))
+
+
+def _softargmin_weights(d2: Array, scale: Array) -> Array:
+    """Softmax of −d²/scale over the last axis (shifted by the min for stability)."""
+    z = -(d2 - jnp.min(d2, axis=-1, keepdims=True)) / scale
+    return jax.nn.softmax(z, axis=-1)
+
+
+@pytree_dataclass
+class SoftClosure:
+    """The soft closing of one grasp (contacts in H, fixed size C = 2n + 2 with soft weights)."""
+
+    q: Array
+    """(2, n) final flexion angles (rad)."""
+    feasible: Array
+    """() soft feasibility in [0, 1]."""
+    points_h: Array
+    """(C, 3) soft contact positions in H (m): finger slots, support, palm."""
+    weights: Array
+    """(C,) soft contact existence in [0, 1] (the exact mask as τ → 0)."""
+    finger_touch: Array
+    """(2, n) soft touch weights."""
+
+
+def soft_close(
+    x: Array,
+    points_plane: Array,
+    mask: Array,
+    hand: HandParams,
+    config: ModelConfig,
+    tau: Array,
+    obstacles: Array | None = None,
+    n_near: int | None = None,
+) -> SoftClosure:
+    """Differentiable closing of the SSG (the rule of ``contact``, relaxed by τ; see module doc).
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+      points_plane: (N, 3) object points in the plane frame P (m).
+      mask: (N,) bool validity.
+      hand: the hand.
+      config: static model configuration (closing step, margins); ``finger_points`` is ignored
+        (every point is used).
+      tau: () length temperature (m).
+      obstacles: optional (K, 4) obstacle planes in P (see ``contact.close_hand``).
+      n_near: static; if set, each finger only sees the ``n_near`` valid points nearest its
+        flexion plane (a speed-up: points farther than a few τ beyond the radius add ~0).
+
+    Returns:
+      The :class:`SoftClosure`.
+    """
+    n = hand.n_phalanges
+    r = hand.finger_radius
+    step = config.closing_step
+    qmax = hand.flex_max
+    theta, alpha = x[0:2], x[4]
+    pts = (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2])
+    p_h, p_u = contact._hand_coords(x, pts, hand)
+    P_h = jnp.stack(p_h, axis=-1)  # (N, 3)
+    R_hu = hand_lib.R_hand_upper(alpha)
+    base = hand_lib.finger_base_u(hand)
+    e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
+    st, ct = jnp.sin(theta), jnp.cos(theta)
+    ry = p_u[1][None, :] - base[:, 1:2]
+    rz = p_u[2][None, :] - base[:, 2:3]
+    ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2  # (2, N)
+    pa = jnp.broadcast_to(p_u[0][None, :], ry.shape)
+    pc = -st[:, None] * ry - ct[:, None] * rz
+    fmask = jnp.broadcast_to(mask[None, :], ph2.shape)
+    P_f = jnp.broadcast_to(P_h[None], (2,) + P_h.shape)  # (2, N, 3)
+    if n_near is not None and n_near < ph2.shape[1]:
+        _, sel = jax.lax.top_k(-jnp.where(fmask, ph2, _BIG_SQ), n_near)
+        take = lambda a_: jnp.take_along_axis(a_, sel, axis=1)
+        pa, pc, ph2, fmask = take(pa), take(pc), take(ph2), take(fmask)
+        P_f = jnp.take_along_axis(P_f, sel[..., None], axis=1)
+    pa, pc, ph2 = pa[:, None, :], pc[:, None, :], ph2[:, None, :]
+
+    lo, hi = hand_lib.palm_box_u(hand)
+    t_samples = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0], jnp.float32)
+    palm_sample_ok = jnp.ones((n, 5), bool).at[0].set(t_samples >= 0.5)
+    if obstacles is None:
+        obstacles = jnp.zeros((0, 4), jnp.float32)
+    T_ph = hand_lib.T_plane_hand(x, hand)
+    obs_n_h = obstacles[:, :3] @ T_ph[:3, :3]
+    obs_c_h = obstacles[:, 3] - obstacles[:, :3] @ T_ph[:3, 3]
+    obs_on = jnp.sum(obstacles[:, :3] ** 2, -1) > 0.5
+
+    def chains(q: Array) -> Array:
+        return jax.vmap(hand_lib.finger_chain_2d, in_axes=(0, None))(q, hand)
+
+    def joints_u(chain: Array) -> Array:
+        return base[:, None, :] + chain[..., 0:1] * e_axis[:, None] + chain[..., 1:2] * e_flex[:, None]
+
+    def soft_blocked(chain: Array) -> Array:
+        j_u = joints_u(chain)
+        j_h = j_u @ R_hu.T
+        z = j_h[..., 2]
+        b_low = _sig((r - jnp.minimum(z[:, :-1], z[:, 1:])) / tau)
+        s = j_h @ obs_n_h.T - obs_c_h
+        s = jnp.where(obs_on, s, 1e3)
+        s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=1e3)
+        b_obs = _sig((r - s_min) / tau)
+        a, b = j_u[:, :-1], j_u[:, 1:]
+        samp = a[:, :, None, :] + t_samples[None, None, :, None] * (b - a)[:, :, None, :]
+        d_box = _sqrt(geometry.point_box_sqdist(samp, lo, hi))
+        b_palm = jnp.max(jnp.where(palm_sample_ok, _sig((r - d_box) / tau), 0.0), axis=-1)
+        seg_d2 = jax.vmap(
+            lambda p1, q1: jax.vmap(lambda p2, q2: geometry.segment_segment_sqdist(p1, q1, p2, q2))(
+                a[1], b[1]
+            )
+        )(a[0], b[0])
+        hit = _sig((2 * r - _sqrt(seg_d2)) / tau)
+        b_other = jnp.stack([jnp.max(hit, axis=1), jnp.max(hit, axis=0)])
+        return 1.0 - (1.0 - b_low) * (1.0 - b_obs) * (1.0 - b_palm) * (1.0 - b_other)
+
+    scale = 2.0 * r * tau
+
+    def sweep(carry, _):
+        q, alive, found, cp_acc = carry
+        q_try = jnp.minimum(q + step * alive, qmax)
+        stop = _soft_upto(soft_blocked(chains(q_try)))
+        q_new = q + (1.0 - stop) * (q_try - q)
+        chain = chains(q_new)
+        a, b = chain[:, :-1], chain[:, 1:]
+        d2 = contact._seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, N)
+        d2 = jnp.where(fmask[:, None, :], d2, _BIG_SQ)
+        touch = _sig((r - _sqrt(jnp.min(d2, axis=-1))) / tau)
+        w = _softargmin_weights(d2, scale)
+        p_near = jnp.einsum("fjn,fnc->fjc", w, P_f)
+        new = touch * (1.0 - found)
+        cp_acc = cp_acc + new[..., None] * p_near
+        found = found + new
+        alive = alive * (1.0 - stop) * (1.0 - _soft_upto(touch))
+        return (q_new, alive, found, cp_acc), None
+
+    z2 = jnp.zeros((2, n), jnp.float32)
+    init = (z2, jnp.ones((2, n), jnp.float32), z2, jnp.zeros((2, n, 3), jnp.float32))
+    (q, _, found, cp_acc), _ = jax.lax.scan(sweep, init, None, length=config.n_sweeps(qmax))
+    cp = cp_acc / jnp.where(found > 1e-9, found, 1.0)[..., None]
+
+    xh, yh, zh = p_h
+    m = config.contact_margin
+    w_sup = (
+        mask
+        * _sig((m - zh) / tau)
+        * _sig(xh / tau)
+        * _sig((hand.scoop_length - xh) / tau)
+        * _sig((hand.scoop_half_width - jnp.abs(yh)) / tau)
+    )
+    S = w_sup.sum()
+    sup = (P_h * w_sup[:, None]).sum(0) / jnp.where(S > 1e-9, S, 1.0)
+    has_sup = jnp.minimum(S, 1.0)
+
+    xu, yu, zu = p_u
+    ey = jnp.maximum(jnp.abs(yu) - hand.palm_half_width, 0.0)
+    ez = jnp.maximum(jnp.maximum(-zu, zu - hand.palm_height), 0.0)
+    d2_palm = jnp.where(mask, xu**2 + ey**2 + ez**2, _BIG_SQ)
+    w_palm = _softargmin_weights(d2_palm, scale)
+    palm_pt = w_palm @ P_h
+    has_palm = _sig((m - _sqrt(jnp.min(d2_palm))) / tau)
+
+    points_h = jnp.concatenate([cp.reshape(-1, 3), sup[None], palm_pt[None]], axis=0)
+    weights = jnp.concatenate([found.reshape(-1), has_sup[None], has_palm[None]])
+    return SoftClosure(
+        q=q,
+        feasible=_soft_feasible(x, p_h, p_u, mask, hand, tau),
+        points_h=points_h,
+        weights=weights,
+        finger_touch=found,
+    )
+
+
+def surrogate_one(
+    x: Array,
+    points_plane: Array,
+    mask: Array,
+    center_plane: Array,
+    radius: Array,
+    fp: Footprint,
+    hand: HandParams,
+    config: ModelConfig,
+    tau: Temperature,
+    objective: Objective = "fo2",
+    obstacles: Array | None = None,
+    n_near: int | None = None,
+) -> SoftEvaluation:
+    """Smooth surrogate of ``objective.evaluate_one`` at temperature τ (→ the exact one as τ → 0).
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+      points_plane: (N, 3) object points in P (m); mask: (N,) validity.
+      center_plane: (3,) object centre in P (m), the grasp-matrix reference point.
+      radius: () object radius (m), the length unit when ``config.normalize_length``.
+      fp: the object's exact footprint (``objective.footprint``).
+      hand, config: hand and static configuration.
+      tau: the :class:`Temperature`.
+      objective: ``"fo1"`` or ``"fo2"`` (static).
+      obstacles: optional (K, 4) obstacle planes in P.
+      n_near: static; points per finger for the soft contacts (None: all; see :func:`soft_close`).
+
+    Returns:
+      :class:`SoftEvaluation`; ``jax.grad`` of its ``fitness`` is finite everywhere.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> from scoopjax import cloud, objective
+      >>> v = np.random.default_rng(0).normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> oc = cloud.prepare(0.0375 * v + [0, 0, 0.0375], jnp.array([0.0, 0, 1]), n_points=256)
+      >>> cfg = ModelConfig(n_points=256); fp = objective.footprint(oc.points_plane, oc.mask, cfg)
+      >>> f = lambda x: surrogate_one(x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp,
+      ...                             HandParams(), cfg, temperature()).fitness
+      >>> g = jax.grad(f)(jnp.radians(jnp.array([-30.0, 30, 0, 0, 0])))
+      >>> bool(jnp.all(jnp.isfinite(g)))
+      True
+    """
+    if objective not in OBJECTIVES:
+        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    clo = soft_close(x, points_plane, mask, hand, config, tau.length, obstacles, n_near)
+    center_h = contact.points_in_hand(x, center_plane[None], hand)[0]
+    unit = radius if config.normalize_length else config.length_unit
+    G = quality.grasp_matrix(
+        clo.points_h, jnp.zeros_like(clo.points_h), center_h, mask=clo.weights, length_unit=unit
+    )
+    g_raw = gii_safe(G)
+    any_finger = 1.0 - jnp.prod(1.0 - clo.finger_touch)
+    gate = clo.feasible * any_finger * _sig((g_raw - quality.RANK_TOL) / tau.gii)
+    g = gate * g_raw
+    a = soft_area_ratio(x, fp, hand, tau.length)
+    fit = g if objective == "fo1" else gate * (g_raw + a)
+    return SoftEvaluation(
+        fitness=fit, gii=g, area_ratio=a, feasible=clo.feasible, finger_touch=clo.finger_touch, q=clo.q
+    )
