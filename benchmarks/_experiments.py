@@ -487,6 +487,8 @@ def add_common_args(ap) -> None:
     ap.add_argument("--n-points", type=int, default=None, help="planner points (default 1024; quick 128)")
     ap.add_argument("--population", type=int, default=None, help="GA population (default 50; quick 12)")
     ap.add_argument("--batch", type=int, default=None, help="problems per compiled call (default 10; quick 2)")
+    ap.add_argument("--min-generations", type=int, default=None,
+                    help="GA generations always run before the stall test (default 3, the library's; quick 1)")
 
 
 def configs(args) -> tuple[Any, Any, int]:
@@ -494,8 +496,9 @@ def configs(args) -> tuple[Any, Any, int]:
     pop = args.population or (12 if args.quick else 50)
     batch = args.batch or (2 if args.quick else 10)
     cfg = scoopjax.ModelConfig(n_points=n)
-    srch = scoopjax.SearchConfig(population_size=pop, max_generations=3 if args.quick else 10,
-                                 min_generations=1 if args.quick else 3, stall_window=1 if args.quick else 3)
+    ming = args.min_generations or (1 if args.quick else 3)
+    srch = scoopjax.SearchConfig(population_size=pop, max_generations=max(ming, 3 if args.quick else 10),
+                                 min_generations=ming, stall_window=1 if args.quick else 3)
     return cfg, srch, batch
 
 
