@@ -1,9 +1,9 @@
 """x → fitness: the scoop-area term, GII of the closed grasp, fo1 and fo2 (pure JAX).
 
-``fo1 = GII`` and ``fo2 = GII + A_scoop / A_tot``, both 0 when the pose is infeasible or no finger
-touches the object (``SSG.md``, point 5). A_scoop is the part of the object's orthogonal
-projection on the sliding plane that lies inside the scoop rectangle; the projection (the
-*footprint*) does not depend on x, so it is rasterised once per cloud by :func:`footprint` and
+``fo1 = GII`` and ``fo2 = GII + A_scoop / A_tot``, both 0 when GII is 0: the pose is infeasible,
+no finger touches the object, or G is rank-deficient (``SSG.md``, point 5). A_scoop is the part
+of the object's orthogonal projection on the sliding plane that lies inside the scoop
+rectangle; the projection (the *footprint*) does not depend on x, so it is rasterised once per cloud by :func:`footprint` and
 only the rectangle moves with d and γ.
 """
 
@@ -84,6 +84,9 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
     hist = jnp.zeros((G, G), jnp.float32).at[ij[:, 0], ij[:, 1]].add(inb.astype(jnp.float32))
     rc = R / cell
     dil = (_disc_conv((hist > 0).astype(jnp.float32), rc, k) > 0.5).astype(jnp.float32)
+    # Known bias: points snap to cell centres, so the outline grows by up to half a cell (+1.5 to
+    # +6.5 % against a 0.125 mm reference raster; tests/test_reference.py xfails it). Eroding by
+    # half a cell more over-corrects concave and thin outlines, so it is not done.
     ero = 1.0 - (_disc_conv(1.0 - dil, rc, k) > 0.5).astype(jnp.float32)
     return Footprint(occupancy=ero, origin=origin, cell=cell, closing_radius=R)
 
