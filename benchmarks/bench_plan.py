@@ -74,7 +74,7 @@ def ga_comparison(clouds: dict, seeds: int, config, generations: int) -> dict:
         ps = scoopjax.plan_batch(items, [0, 0, 1], keys=keys, config=config, search=search)
         hist = np.asarray(ps.history)  # (B, G + 1) best so far
         out[alg] = {
-            "evaluations": (np.arange(generations + 1) + 1) * search.population_size,
+            "evaluations": ((np.arange(generations + 1) + 1) * search.population_size).tolist(),
             "mean_best_fitness": hist.mean(0).tolist(),
             "final_mean": float(hist[:, -1].mean()),
             "final_per_object": {nm: float(hist[i * seeds:(i + 1) * seeds, -1].mean()) for i, nm in enumerate(clouds)},
