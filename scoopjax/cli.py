@@ -99,23 +99,18 @@ def cmd_plan(args) -> int:
 def cmd_simulate(args) -> int:
     from scoopjax import sim
 
-    d = json.loads(Path(args.plan).read_text())
-    scene_name = args.scene
-    if scene_name == "table":
-        sc = sim.SimScene.from_object(args.object)
-    else:
-        import inspect
-
-        if "wall" not in inspect.signature(sim.SimScene.from_object).parameters:
-            raise ValueError(f"scene {scene_name!r} is not available for simulate yet; use --scene table")
-        sc = sim.SimScene.from_object(args.object, wall=True)
+    try:
+        d = json.loads(Path(args.plan).read_text())
+    except (OSError, json.JSONDecodeError) as e:
+        raise ValueError(f"{args.plan}: not a readable plan JSON ({e})") from None
+    wall = {"table": None, "wall": 0.0}[args.scene]
+    sc = sim.SimScene.from_object(args.object, pose=args.pose, wall=wall)
     r = sim.simulate(d, sc, backend=args.backend)
     print(f"{'SUCCESS' if r.success else 'FAILURE'}: {r.reason}")
     if args.video:
         from scoopjax.sim import render
 
-        path = render.render_video(d, sc, args.video) if hasattr(render, "render_video") else None
-        print(f"wrote {path or args.video}")
+        print(f"wrote {render.render_video(d, sc, args.video, result=r)}")
     return 0 if r.success else 2
 
 
@@ -192,7 +187,9 @@ def build_parser() -> argparse.ArgumentParser:
     s = sub.add_parser("simulate", help="execute a plan JSON in MuJoCo")
     s.add_argument("plan", help="plan JSON written by 'scoopjax plan --json'")
     s.add_argument("--object", required=True, help="built-in object name")
-    s.add_argument("--scene", choices=("table", "wall", "box"), default="table")
+    s.add_argument("--scene", choices=("table", "wall"), default="table",
+                   help="the object alone on a table, or touching a wall beyond it")
+    s.add_argument("--pose", default="default", help="rest pose of the object (see scoopjax.objects)")
     s.add_argument("--backend", choices=("mujoco", "mjx"), default="mujoco")
     s.add_argument("--video", help="write a video (MP4, or GIF without imageio-ffmpeg)")
     s.set_defaults(func=cmd_simulate)

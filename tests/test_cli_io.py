@@ -95,3 +95,18 @@ def test_write_json_is_atomic_and_leaves_no_temporary(tmp_path):
 def test_models_ship_inside_the_installed_package():
     files = {f.name for f in resources.files("scoopjax.models").iterdir()}
     assert "ssg_hand.xml" in files
+
+
+def test_cli_simulate_runs_a_plan_json_in_mujoco(tmp_path, capsys):
+    import jax
+
+    from scoopjax import scene
+
+    cloud = scene.sample_cloud(jax.random.key(0), "gelatin_box", 512)
+    np.save(tmp_path / "g.npy", cloud)
+    assert cli.main(["plan", str(tmp_path / "g.npy"), "--plane-normal", "0", "0", "1", "--json", str(tmp_path / "p.json")]) == 0
+    rc = cli.main(["simulate", str(tmp_path / "p.json"), "--object", "gelatin_box"])
+    out = capsys.readouterr().out
+    assert rc in (0, 2) and ("SUCCESS" in out or "FAILURE" in out)
+    assert (rc == 0) == ("SUCCESS" in out)
+    assert cli.main(["simulate", str(tmp_path / "missing.json"), "--object", "gelatin_box"]) == 1
