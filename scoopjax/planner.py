@@ -341,6 +341,17 @@ def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config,
 _plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC)
 
 
+def _resolve_settings(objective, hand, config, search, bounds):
+    """Defaults for the optional settings, validated on the host."""
+    if objective not in obj_lib.OBJECTIVES:
+        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
+    hand = DEFAULT_HAND if hand is None else hand
+    config = DEFAULT_CONFIG if config is None else config
+    search = SearchConfig() if search is None else search
+    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    return hand, config, search, bounds
+
+
 def _default_key(key):
     return jax.random.key(0) if key is None else key
 
@@ -392,12 +403,7 @@ def plan(
       >>> bool(p.fitness > 0.2), p.x.shape
       (True, (5,))
     """
-    hand = DEFAULT_HAND if hand is None else hand
-    config = DEFAULT_CONFIG if config is None else config
-    search = SearchConfig() if search is None else search
-    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
-    if objective not in obj_lib.OBJECTIVES:
-        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
+    hand, config, search, bounds = _resolve_settings(objective, hand, config, search, bounds)
     pts, n, off, ref, obs = _prepare_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles, config)
     mask = np.ones(len(pts), bool)
     return _plan_jit(
@@ -442,12 +448,7 @@ def plan_batch(
       >>> ps.x.shape
       (2, 5)
     """
-    hand = DEFAULT_HAND if hand is None else hand
-    config = DEFAULT_CONFIG if config is None else config
-    search = SearchConfig() if search is None else search
-    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
-    if objective not in obj_lib.OBJECTIVES:
-        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
+    hand, config, search, bounds = _resolve_settings(objective, hand, config, search, bounds)
     clouds = list(clouds)
     if not clouds:
         raise ValueError("plan_batch needs at least one cloud")
