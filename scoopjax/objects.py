@@ -579,7 +579,7 @@ def metadata() -> dict[str, dict]:
     """JSON-ready metadata of every object: paper id, mass (kg), paper size (m), extents (m).
 
     Example:
-      >>> metadata()["chips_can"]["mass_kg"]
+      >>> round(metadata()["chips_can"]["mass_kg"], 6)
       0.205
     """
     out = {}

@@ -24,8 +24,8 @@ Frames and units: input points in any fixed frame (the scene's world frame for c
 Example:
   >>> import jax
   >>> from scoopjax import scene, segment
-  >>> spec = scene.wall_scene("apple")
-  >>> cloud = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+  >>> spec = scene.table_scene("gelatin_box")
+  >>> cloud = scene.render(jax.random.key(0), spec, spec.camera(320, 240))
   >>> seg = segment.segment_scene(cloud)
   >>> [round(float(c), 2) for c in seg.candidates[0].normal]
   [0.0, 0.0, 1.0]

@@ -14,13 +14,8 @@ from scoopjax.hand import HandParams
 
 
 def _mpl():
-    import matplotlib
-
-    if matplotlib.get_backend().lower() not in ("agg", "module://matplotlib_inline.backend_inline"):
-        try:
-            matplotlib.use("Agg", force=False)
-        except Exception:  # pragma: no cover - backend already fixed by the user
-            pass
+    # The backend is the caller's choice (inline in notebooks; matplotlib falls back to Agg
+    # without a display), so it is never switched here.
     import matplotlib.pyplot as plt
 
     return plt
