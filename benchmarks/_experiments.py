@@ -227,7 +227,7 @@ def plan_many(keys, problems: Sequence[Problem], *, objective: str, config, sear
             idx, m = _planner.cloud_lib.resample_indices(len(pts), config.n_points)
             P.append(pts[idx]); M.append(m); N.append(n)
             C.append(np.float32(pr.offset)); R.append(np.asarray(pr.reference_axis, np.float32))
-            obs = _planner.obj_lib.parse_obstacles(pr.obstacles if len(pr.obstacles) else None)
+            obs = _planner.cloud_lib.validate_obstacles(pr.obstacles if len(pr.obstacles) else None)
             pad = np.asarray([_DUMMY_PLANE] * (N_OBSTACLES - len(obs)), np.float32).reshape(-1, 4)
             O.append(np.concatenate([obs, pad]).astype(np.float32))
             b = _planner.check_bounds(_planner.Bounds(lower=jnp.asarray(pr.lower, jnp.float32),

@@ -24,7 +24,7 @@ import jax
 import numpy as np
 
 import scoopjax
-from scoopjax import objects, refine, robust, scene
+from scoopjax import refine, robust, scene
 
 N_POINTS = int(os.environ.get("BENCH_N_POINTS", 256))
 SEEDS = int(os.environ.get("BENCH_SEEDS", 3))

@@ -217,3 +217,30 @@ def estimate_normals(points: Array, mask: Array, query: Array, k: int = 16) -> A
     centroid = (points * w[:, None]).sum(0) / jnp.maximum(w.sum(), 1.0)
     flip = jnp.sum(nrm * (query - centroid), axis=-1) < 0
     return jnp.where(flip[:, None], -nrm, nrm)
+
+
+def validate_obstacles(obstacles: Any) -> np.ndarray:
+    """Check extra obstacle planes on the host; return them as (K, 4) float32 rows [unit n, c].
+
+    Args:
+      obstacles: None, an array-like (K, 4) of rows [n_x, n_y, n_z, c] (world, free side n·p ≥ c,
+        metres), or a sequence of ``(normal, point_on_plane)`` pairs.
+    """
+    if obstacles is None:
+        return np.zeros((0, 4), np.float32)
+    if isinstance(obstacles, (list, tuple)) and obstacles and isinstance(obstacles[0], (list, tuple)) and len(obstacles[0]) == 2:
+        rows = []
+        for nrm, pt in obstacles:
+            nrm = np.asarray(nrm, float).reshape(3)
+            pt = np.asarray(pt, float).reshape(3)
+            rows.append([*nrm, float(nrm @ pt)])
+        obstacles = rows
+    arr = np.asarray(obstacles, dtype=np.float64).reshape(-1, 4)
+    if not np.isfinite(arr).all():
+        raise ValueError("obstacle planes must be finite")
+    norms = np.linalg.norm(arr[:, :3], axis=1)
+    if (norms < 1e-9).any():
+        raise ValueError("an obstacle plane has a zero normal")
+    arr[:, :3] /= norms[:, None]
+    arr[:, 3] /= norms
+    return arr.astype(np.float32)

@@ -206,11 +206,13 @@ def close_hand(
     base = hand_lib.finger_base_u(hand)
     e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
     st, ct = jnp.sin(theta), jnp.cos(theta)
-    ry = p_u[1][None, :] - base[:, 1:2]  # (2, N)
+    # Every point in each finger's flexion-plane coordinates: (2, N) each.
+    ry = p_u[1][None, :] - base[:, 1:2]
     rz = p_u[2][None, :] - base[:, 2:3]
-    pa = jnp.broadcast_to(p_u[0][None, :], ry.shape)
-    pc = -st[:, None] * ry - ct[:, None] * rz
-    ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2
+    pa_all = jnp.broadcast_to(p_u[0][None, :], ry.shape)
+    pc_all = -st[:, None] * ry - ct[:, None] * rz
+    ph2_all = (ct[:, None] * ry - st[:, None] * rz) ** 2
+    pa, pc, ph2 = pa_all, pc_all, ph2_all
     slab = mask[None, :] & (ph2 < r2)  # only points in a finger's slab can touch it
     if config.finger_points is not None:
         m = config.finger_points
@@ -283,10 +285,7 @@ def close_hand(
     (q, _, found, seg, blocked), _ = jax.lax.scan(sweep, init, None, length=config.n_sweeps(qmax))
 
     # Each link's contact: the point closest to its axis at the sweep where it first touched.
-    pa_f = jnp.broadcast_to(p_u[0][None, None, :], (2, 1, p_u[0].shape[0]))
-    pc_f = (-st[:, None] * (p_u[1][None] - base[:, 1:2]) - ct[:, None] * (p_u[2][None] - base[:, 2:3]))[:, None]
-    ph2_f = ((ct[:, None] * (p_u[1][None] - base[:, 1:2]) - st[:, None] * (p_u[2][None] - base[:, 2:3])) ** 2)[:, None]
-    d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa_f, pc_f) + ph2_f
+    d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa_all[:, None], pc_all[:, None]) + ph2_all[:, None]
     d2_at = jnp.where(mask[None, None, :], d2_at, jnp.inf)
     cidx = jnp.argmin(d2_at, axis=-1).astype(jnp.int32)  # (2, n)
     p_h_arr = jnp.stack(p_h, axis=-1)

@@ -171,32 +171,3 @@ def obstacles_to_plane(obstacles_world: Array, R_world_plane: Array, origin_worl
     n_w, c_w = obstacles_world[:, :3], obstacles_world[:, 3]
     n_p = n_w @ R_world_plane
     return jnp.concatenate([n_p, (c_w - n_w @ origin_world)[:, None]], axis=1)
-
-
-def parse_obstacles(obstacles) -> "np.ndarray":
-    """Host-side: obstacle planes as (K, 4) float32 [unit n, c] from rows [n, c] or (n, point) pairs.
-
-    Args:
-      obstacles: None, an array-like (K, 4) of rows [n_x, n_y, n_z, c] (world, free side n·p ≥ c,
-        metres), or a sequence of ``(normal, point_on_plane)`` pairs.
-    """
-    import numpy as np
-
-    if obstacles is None:
-        return np.zeros((0, 4), np.float32)
-    if isinstance(obstacles, (list, tuple)) and obstacles and isinstance(obstacles[0], (list, tuple)) and len(obstacles[0]) == 2:
-        rows = []
-        for nrm, pt in obstacles:
-            nrm = np.asarray(nrm, float).reshape(3)
-            pt = np.asarray(pt, float).reshape(3)
-            rows.append([*nrm, float(nrm @ pt)])
-        obstacles = rows
-    arr = np.asarray(obstacles, dtype=np.float64).reshape(-1, 4)
-    if not np.isfinite(arr).all():
-        raise ValueError("obstacle planes must be finite")
-    norms = np.linalg.norm(arr[:, :3], axis=1)
-    if (norms < 1e-9).any():
-        raise ValueError("an obstacle plane has a zero normal")
-    arr[:, :3] /= norms[:, None]
-    arr[:, 3] /= norms
-    return arr.astype(np.float32)

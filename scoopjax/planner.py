@@ -14,9 +14,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from scoopjax import cloud as cloud_lib
-from scoopjax import contact, geometry, objective as obj_lib
+from scoopjax import geometry, objective as obj_lib, search as search_lib
 from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
+from scoopjax.hand import HandParams, T_plane_hand
+from scoopjax.search import SearchConfig
 from scoopjax.types import Array, pytree_dataclass
 
 DEFAULT_HAND = HandParams()
@@ -48,11 +49,51 @@ class EvalResult:
     """(4, 4) pose of the hand frame H in the world (m)."""
 
 
+def world_fields(ev: obj_lib.Evaluation, T_world_plane: Array, x: Array, hand: HandParams) -> dict[str, Array]:
+    """The world-frame fields shared by :class:`EvalResult` and :class:`Plan` for one evaluation.
+
+    Args:
+      ev: the model's evaluation at ``x`` (contacts in the hand frame H).
+      T_world_plane: (4, 4) pose of the plane frame P in the world.
+      x: (5,) decision vector (rad, m).
+      hand: the hand.
+    """
+    T = T_world_plane @ T_plane_hand(x, hand)
+    c = ev.closure.contacts
+    return dict(
+        fitness=ev.fitness,
+        gii=ev.gii,
+        area_ratio=ev.area_ratio,
+        feasible=ev.feasible,
+        contact_points=geometry.transform(T, c.points_h),
+        contact_normals=c.normals_h @ T[:3, :3].T,
+        contact_mask=c.mask,
+        q=ev.closure.q,
+        T_world_hand=T,
+    )
+
+
+def prepare_problem(pts, n, off, ref, obs, config: ModelConfig, mask=None):
+    """Traced set-up shared by every jitted core: the cloud in P, its footprint, obstacles in P.
+
+    Args:
+      pts: (M, 3) validated world cloud (m); n: (3,) unit normal; off: plane offset or None;
+      ref: reference axis or None; obs: (K, 4) world obstacle planes; config: static config;
+      mask: optional (M,) validity.
+
+    Returns:
+      ``(ObjectCloud, Footprint, (K, 4) obstacle planes in P)``.
+    """
+    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
+    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
+    return oc, fp, obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+
+
 def _prepare_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles, config):
     pts, n = cloud_lib.validate(
         cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis
     )
-    obs = obj_lib.parse_obstacles(obstacles)
+    obs = cloud_lib.validate_obstacles(obstacles)
     off = None if plane_offset is None else np.float32(plane_offset)
     ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
     return pts, n, off, ref, obs
@@ -73,29 +114,13 @@ def _check_x(x: np.ndarray) -> np.ndarray:
 
 @functools.partial(jax.jit, static_argnames=("config", "objective"))
 def _evaluate_core(x, pts, n, off, ref, obs, hand, *, config, objective):
-    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref)
-    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
-    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config)
 
     def one(xi):
         ev = obj_lib.evaluate_one(
             xi, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
         )
-        from scoopjax.hand import T_plane_hand
-
-        T = oc.T_world_plane @ T_plane_hand(xi, hand)
-        c = ev.closure.contacts
-        return EvalResult(
-            fitness=ev.fitness,
-            gii=ev.gii,
-            area_ratio=ev.area_ratio,
-            feasible=ev.feasible,
-            contact_points=geometry.transform(T, c.points_h),
-            contact_normals=c.normals_h @ T[:3, :3].T,
-            contact_mask=c.mask,
-            q=ev.closure.q,
-            T_world_hand=T,
-        )
+        return EvalResult(**world_fields(ev, oc.T_world_plane, xi, hand))
 
     return jax.vmap(one)(x)
 
@@ -157,9 +182,6 @@ def evaluate(
 # Planning
 # --------------------------------------------------------------------------------------------
 
-from scoopjax import search as search_lib  # noqa: E402
-from scoopjax.hand import T_plane_hand  # noqa: E402
-from scoopjax.search import SearchConfig  # noqa: E402
 
 VARIABLES = ("theta_r", "theta_l", "d", "gamma", "alpha")
 """Names of the decision variables, in order."""
@@ -274,11 +296,7 @@ class Plan:
             "area_ratio": float(a.area_ratio),
             "feasible": bool(a.feasible),
             "contact_points_m": a.contact_points[mask].astype(float).tolist(),
-            "contact_kinds": [
-                ["finger_r1", "finger_r2", "finger_r3", "finger_r4", "finger_l1", "finger_l2",
-                 "finger_l3", "finger_l4", "support", "palm"][i] if a.contact_mask.shape[0] == 10 else str(i)
-                for i in np.flatnonzero(mask)
-            ],
+            "contact_kinds": [contact_names(a.q.shape[-1])[i] for i in np.flatnonzero(mask)],
             "finger_q_deg": np.degrees(a.q).astype(float).tolist(),
             "T_world_hand": a.T_world_hand.astype(float).tolist(),
             "plane_normal": a.plane_normal.astype(float).tolist(),
@@ -289,10 +307,13 @@ class Plan:
         }
 
 
+def contact_names(n_phalanges: int) -> list[str]:
+    """Names of the contact slots: right links, left links (proximal first), support, palm."""
+    return [f"finger_{side}{j + 1}" for side in "rl" for j in range(n_phalanges)] + ["support", "palm"]
+
+
 def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective):
-    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
-    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
-    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     span = hi - lo
 
     def fit_one(x):
@@ -306,19 +327,9 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search
     res = search_lib.optimize(key, fitness_fn, 5, search)
     x = lo + res.best_u * span
     ev = fit_one(x)
-    T = oc.T_world_plane @ T_plane_hand(x, hand)
-    c = ev.closure.contacts
     return Plan(
         x=x,
-        fitness=ev.fitness,
-        gii=ev.gii,
-        area_ratio=ev.area_ratio,
-        feasible=ev.feasible,
-        contact_points=geometry.transform(T, c.points_h),
-        contact_normals=c.normals_h @ T[:3, :3].T,
-        contact_mask=c.mask,
-        q=ev.closure.q,
-        T_world_hand=T,
+        **world_fields(ev, oc.T_world_plane, x, hand),
         plane_normal=n,
         object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
         generations=res.generations,
@@ -467,7 +478,7 @@ def plan_batch(
         P.append(pts[idx])
         M.append(m)
         N.append(n)
-    obs = obj_lib.parse_obstacles(obstacles)
+    obs = cloud_lib.validate_obstacles(obstacles)
     ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
     keys = jax.random.split(jax.random.key(0), B) if keys is None else keys
     return _plan_batch_jit(

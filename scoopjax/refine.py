@@ -16,7 +16,6 @@ passes its top k to :func:`refine_x` directly.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Any
 
 import jax
@@ -24,10 +23,10 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, surrogate
+from scoopjax import cloud as cloud_lib, objective as obj_lib, surrogate
 from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams, T_plane_hand
-from scoopjax.planner import Bounds, Plan, check_bounds
+from scoopjax.hand import HandParams
+from scoopjax.planner import Bounds, Plan, check_bounds, prepare_problem, world_fields
 from scoopjax.types import Array, pytree_dataclass, replace
 
 
@@ -214,31 +213,16 @@ def refine_in_core(
 
 
 def _refine_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, x0, plan, params, *, config, objective, rconfig):
-    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
-    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
-    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     res = refine_in_core(
         key, x0, oc, fp, obs_p, lo, hi, hand, params, config=config, objective=objective, rconfig=rconfig
     )
     ev = obj_lib.evaluate_one(
         res.x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
     )
-    T = oc.T_world_plane @ T_plane_hand(res.x, hand)
-    c = ev.closure.contacts
     extra = rconfig.k * (rconfig.steps + 1)
     new = replace(
-        plan,
-        x=res.x,
-        fitness=ev.fitness,
-        gii=ev.gii,
-        area_ratio=ev.area_ratio,
-        feasible=ev.feasible,
-        contact_points=geometry.transform(T, c.points_h),
-        contact_normals=c.normals_h @ T[:3, :3].T,
-        contact_mask=c.mask,
-        q=ev.closure.q,
-        T_world_hand=T,
-        evaluations=plan.evaluations + extra,
+        plan, x=res.x, evaluations=plan.evaluations + extra, **world_fields(ev, oc.T_world_plane, res.x, hand)
     )
     return new, res
 
@@ -307,7 +291,7 @@ def refine(
     if np.asarray(plan.x).shape != (5,):
         raise ValueError(f"refine takes a single plan (x of shape (5,)), got {np.asarray(plan.x).shape}")
     pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis)
-    obs = obj_lib.parse_obstacles(obstacles)
+    obs = cloud_lib.validate_obstacles(obstacles)
     off = None if plane_offset is None else np.float32(plane_offset)
     ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
     rconfig = RefineConfig(steps=steps, k=k, n_near=n_near)

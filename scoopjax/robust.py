@@ -24,7 +24,6 @@ deterministic robust objective.
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Any, Literal
 
 import jax
@@ -33,8 +32,8 @@ import numpy as np
 
 from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, search as search_lib
 from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams, T_plane_hand
-from scoopjax.planner import Bounds, Plan, check_bounds
+from scoopjax.hand import HandParams
+from scoopjax.planner import Bounds, Plan, check_bounds, prepare_problem, world_fields
 from scoopjax.search import SearchConfig
 from scoopjax.types import Array, pytree_dataclass
 
@@ -238,9 +237,7 @@ class RobustPlan:
 def _robust_plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, pert, *, config, search, objective, rconfig):
     base = _base_objective(objective)
     robust = objective.endswith("_robust")
-    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
-    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
-    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     k_s, k_ga, k_h = jax.random.split(key, 3)
     scen = sample_scenarios(k_s, oc, pert, rconfig.n_samples, config)
     held = sample_scenarios(k_h, oc, pert, rconfig.n_samples, config)
@@ -257,12 +254,8 @@ def _robust_plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, pert, *, c
     res = search_lib.optimize(k_ga, lambda u: jax.vmap(lambda ui: fit(lo + ui * span))(u), 5, search)
     x = lo + res.best_u * span
     ev = obj_lib.evaluate_one(x, *args)
-    T = oc.T_world_plane @ T_plane_hand(x, hand)
-    c = ev.closure.contacts
     p = Plan(
-        x=x, fitness=ev.fitness, gii=ev.gii, area_ratio=ev.area_ratio, feasible=ev.feasible,
-        contact_points=geometry.transform(T, c.points_h), contact_normals=c.normals_h @ T[:3, :3].T,
-        contact_mask=c.mask, q=ev.closure.q, T_world_hand=T, plane_normal=n,
+        x=x, **world_fields(ev, oc.T_world_plane, x, hand), plane_normal=n,
         object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
         generations=res.generations, evaluations=res.evaluations, history=res.history,
     )
@@ -276,9 +269,7 @@ _robust_plan_jit = jax.jit(_robust_plan_core, static_argnames=("config", "search
 
 def _robust_eval_core(key, x, pts, mask, n, off, ref, obs, hand, pert, *, config, objective, rconfig):
     base = _base_objective(objective)
-    oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
-    fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
-    obs_p = obj_lib.obstacles_to_plane(obs, oc.R_world_plane, oc.origin_world)
+    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     scen = sample_scenarios(key, oc, pert, rconfig.n_samples, config)
 
     def one(xi):
@@ -295,7 +286,7 @@ _robust_eval_jit = jax.jit(_robust_eval_core, static_argnames=("config", "object
 
 def _inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles):
     pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis)
-    obs = obj_lib.parse_obstacles(obstacles)
+    obs = cloud_lib.validate_obstacles(obstacles)
     off = None if plane_offset is None else np.float32(plane_offset)
     ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
     return pts, np.ones(len(pts), bool), n, off, ref, obs

@@ -17,7 +17,7 @@ import mujoco
 import numpy as np
 
 from scoopjax.hand import HandParams
-from scoopjax.sim.controller import ControllerConfig, PlanArrays, Schedule, as_plan, schedule
+from scoopjax.sim.controller import ControllerConfig, Schedule, as_plan, schedule
 from scoopjax.sim.mjcf import ModelConfig, scene_mjcf
 from scoopjax.sim.scene import SimScene
 
