@@ -342,14 +342,17 @@ _STATIC = ("config", "search", "objective")
 _plan_jit = jax.jit(_plan_core, static_argnames=_STATIC)
 
 
-def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective):
-    def one(k, p, m, nn):
+def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective, batch_size):
+    def one(args):
+        k, p, m, nn = args
         return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective)
 
-    return jax.vmap(one)(keys, pts, mask, n)
+    # lax.map vmaps chunks of ``batch_size`` problems and runs the chunks one after the other, all
+    # inside this one compiled call.
+    return jax.lax.map(one, (keys, pts, mask, n), batch_size=batch_size)
 
 
-_plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC)
+_plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC + ("batch_size",))
 
 
 def _resolve_settings(objective, hand, config, search, bounds):
@@ -435,8 +438,9 @@ def plan_batch(
     search: SearchConfig | None = None,
     reference_axis: Any = None,
     obstacles: Any = None,
+    batch_size: int | None = None,
 ) -> Plan:
-    """Plan many problems in one compiled, vmapped call (datasets, seeds, benchmarks).
+    """Plan many problems in one compiled call (datasets, seeds, benchmarks).
 
     Args:
       clouds: a sequence of B clouds ((M_b, 3) each, m, world frame); each is resampled on the host
@@ -446,6 +450,9 @@ def plan_batch(
         cloud B times with different keys to get B seeds.
       objective, hand, bounds, config, search, reference_axis, obstacles: as in :func:`plan`
         (shared by all problems; plane offsets are the lowest point of each cloud).
+      batch_size: problems vmapped together; chunks run one after the other inside the compiled
+        call (``jax.lax.map``). Default: 1 on CPU, where a wide vmap is memory-bound (55 plans:
+        8 s with 1, 11 s all at once on the 2-core CI machine), all of them on accelerators.
 
     Returns:
       A :class:`Plan` whose arrays have a leading axis B.
@@ -481,7 +488,11 @@ def plan_batch(
     obs = cloud_lib.validate_obstacles(obstacles)
     ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
     keys = jax.random.split(jax.random.key(0), B) if keys is None else keys
+    if batch_size is None:
+        batch_size = 1 if jax.default_backend() == "cpu" else B
+    if not (isinstance(batch_size, int) and batch_size >= 1):
+        raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
     return _plan_batch_jit(
         keys, np.stack(P), np.stack(M), np.stack(N), None, ref, obs, bounds.lower, bounds.upper, hand,
-        config=config, search=search, objective=objective,
+        config=config, search=search, objective=objective, batch_size=min(batch_size, B),
     )
