@@ -10,7 +10,9 @@ H sits at ``T_plane_hand(x)``; the upper hand U (palm, fingers) is H pitched by 
 **Feasibility.** ``x`` is infeasible when a valid point lies strictly inside the palm box (in U),
 or within ``finger_radius`` of the region a straight finger sweeps while the hand slides along
 H's +x to the pose: the half-strip ``{a + t (b − a) − s x̂_H : t ∈ [0, 1], s ≥ 0}`` spanned by the
-straight finger's axis segment ``[a, b]`` (in H) and H's −x direction. The scoop is exempt.
+straight finger's axis segment ``[a, b]`` (in H) and H's −x direction. The scoop is exempt from that rule, but neither the scoop rectangle nor the palm
+box may cross an extra obstacle plane: any of their corners strictly on the obstacle's blocked
+side makes ``x`` infeasible too (the fingers are handled by the closing rule below).
 
 **Closing.** Flexion angles ``q`` (2 fingers × n joints) start at 0. For ``K = ceil(flex_max /
 step)`` sweeps:
@@ -124,7 +126,7 @@ def _half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
     return jnp.where(inside, 0.0, jnp.minimum(d_seg, jnp.minimum(ray(a), ray(b))))
 
 
-def _feasible(x, p_h, p_u, mask, hand: HandParams) -> Array:
+def _feasible(x, p_h, p_u, mask, hand: HandParams, obs_n_h=None, obs_c_h=None) -> Array:
     xh, yh, zh = p_h
     xu, yu, zu = p_u
     lo, hi = hand_lib.palm_box_u(hand)
@@ -137,7 +139,25 @@ def _feasible(x, p_h, p_u, mask, hand: HandParams) -> Array:
     for f in range(2):
         d2 = _half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
         bad = bad | (d2 < r2)
-    return ~jnp.any(mask & bad)
+    ok = ~jnp.any(mask & bad)
+    if obs_n_h is not None:
+        ok = ok & ~_hand_crosses(x, hand, obs_n_h, obs_c_h)
+    return ok
+
+
+def _hand_crosses(x, hand: HandParams, obs_n_h: Array, obs_c_h: Array) -> Array:
+    """() bool: a scoop or palm corner lies strictly on the blocked side of an obstacle plane (in H).
+
+    Rows with a zero normal (padding) are ignored.
+    """
+    lo, hi = hand_lib.palm_box_u(hand)
+    corners_u = jnp.stack(
+        [jnp.stack([a, b, c]) for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
+    )
+    corners = jnp.concatenate([hand_lib.scoop_corners_h(hand), corners_u @ hand_lib.R_hand_upper(x[4]).T])
+    s = corners @ obs_n_h.T - obs_c_h  # (12, K)
+    on = jnp.sum(obs_n_h**2, -1) > 0.5
+    return jnp.any((s < 0.0) & on[None, :])
 
 
 def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
@@ -327,7 +347,7 @@ def close_hand(
     contacts = Contacts(points_h=points_h, normals_h=normals_h, mask=cmask, kind=kind, point_index=pidx)
     return Closure(
         q=q,
-        feasible=_feasible(x, p_h, p_u, mask, hand),
+        feasible=_feasible(x, p_h, p_u, mask, hand, obs_n_h, obs_c_h),
         contacts=contacts,
         finger_touch=found,
         blocked=blocked,

@@ -275,9 +275,21 @@ def palm_box(dims: Dims) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def feasible(x: np.ndarray, points_h: np.ndarray, dims: Dims) -> bool:
+def feasible(x: np.ndarray, points_h: np.ndarray, dims: Dims, planes_h=()) -> bool:
     """The open hand reaches the pose: no point strictly inside the palm, none within the finger
-    radius of a straight finger's approach half-strip (its axis swept along H's −x)."""
+    radius of a straight finger's approach half-strip (its axis swept along H's −x), and no corner
+    of the scoop rectangle or of the palm box strictly on the blocked side of an obstacle plane
+    (``planes_h``: (n, c) pairs in H, free where n·p ≥ c)."""
+    T_hu0 = T_hand_upper(float(x[4]))
+    lo0, hi0 = palm_box(dims)
+    palm_corners = [apply(T_hu0, np.array([a, b, c])) for a in (lo0[0], hi0[0])
+                    for b in (lo0[1], hi0[1]) for c in (lo0[2], hi0[2])]
+    L, w = dims.scoop_length, dims.scoop_half_width
+    scoop_corners = [np.array([0.0, -w, 0.0]), np.array([L, -w, 0.0]), np.array([L, w, 0.0]), np.array([0.0, w, 0.0])]
+    for n_h, c_h in planes_h:
+        for corner in scoop_corners + palm_corners:
+            if float(np.dot(n_h, corner)) - c_h < 0.0:
+                return False
     T_hu = T_hand_upper(float(x[4]))
     p_u = apply(invert(T_hu), points_h)
     lo, hi = palm_box(dims)
@@ -620,7 +632,7 @@ def evaluate(
         n_p, c_p = row[:3], row[3]
         # n·p_P ≥ c with p_P = R p_H + t  ⇔  (Rᵀ n)·p_H ≥ c − n·t
         planes_h.append((T_ph[:3, :3].T @ n_p, c_p - n_p @ T_ph[:3, 3]))
-    ok = feasible(x, p_h, dims)
+    ok = feasible(x, p_h, dims, planes_h)
     closed = close_hand(x, p_h, dims, step, planes_h)
     fc = np.full((2, dims.n_phalanges, 3), np.nan)
     fc[closed.touch] = p_h[closed.contact_index[closed.touch]]

@@ -151,3 +151,20 @@ def test_slab_compaction_gives_the_exact_result_when_nothing_overflows():
     exact, compact = f(CFG), f(ModelConfig(n_points=256, finger_points=256))
     np.testing.assert_allclose(np.asarray(exact.q), np.asarray(compact.q), atol=ATOL_F32)
     np.testing.assert_array_equal(np.asarray(exact.contacts.point_index), np.asarray(compact.contacts.point_index))
+
+
+def test_scoop_or_palm_through_an_obstacle_is_infeasible():
+    """A wall across the scoop's path: infeasible while the scoop tip is past it, feasible before."""
+    h = HandParams()
+    pts = sphere_cloud(256, 0.02)  # a 40 mm ball; its centre sits over x = 80 mm + d in H
+    x = [0.0, 0.0, 0.0, 0.0, 0.0]
+    # Wall normal −x (free side x ≤ X) in P, where the scoop tip is at x = 160 − 80 = 80 mm.
+    wall_past_tip = jnp.array([[-1.0, 0.0, 0.0, -0.1]], jnp.float32)  # free for x ≤ 0.10 m
+    wall_on_scoop = jnp.array([[-1.0, 0.0, 0.0, -0.06]], jnp.float32)  # free for x ≤ 0.06 m
+    behind_palm = jnp.array([[1.0, 0.0, 0.0, -0.09]], jnp.float32)  # free for x ≥ −0.09: palm at −0.1
+    ok, _ = _close(x, pts, h, obstacles=wall_past_tip)
+    cut, _ = _close(x, pts, h, obstacles=wall_on_scoop)
+    palm, _ = _close(x, pts, h, obstacles=behind_palm)
+    free, _ = _close(x, pts, h)
+    assert bool(free.feasible) and bool(ok.feasible)
+    assert not bool(cut.feasible) and not bool(palm.feasible)
