@@ -31,7 +31,9 @@ class ModelConfig:
     area_kernel_radius: int = 8
     """Largest closing-disc radius in cells (static kernel size 2k+1)."""
     finger_points: int | None = None
-    """Points kept per finger after the flexion-plane slab filter (None: all N, exact)."""
+    """Points kept per finger after the flexion-plane slab filter (None: all N, exact). Only points
+    within a finger radius of a finger's flexion plane can touch it; with a limit M, the first M of
+    them are kept and any beyond M are ignored (faster, exact while no slab holds more than M)."""
 
     def __post_init__(self) -> None:
         if self.n_points < 32:
