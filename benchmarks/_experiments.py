@@ -196,9 +196,8 @@ class Problem:
 
 @functools.lru_cache(maxsize=8)
 def _batched(config, search, objective):
-    # scoopjax.plan_batch cannot be used: its jit(vmap(core)) passes the static ``config`` into
-    # vmap as a keyword argument ("not a valid JAX type"); see the REPRODUCING.md notes. We bind
-    # the static arguments first, and also map the offset, γ axis and bounds per problem.
+    # scoopjax.plan_batch shares the plane offset, γ reference axis, bounds and obstacles across
+    # its batch; these experiments need them per problem, so the planner core is vmapped here.
     core = functools.partial(_planner._plan_core, config=config, search=search, objective=objective)
     return jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, 0, None)))
 

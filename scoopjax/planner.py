@@ -312,7 +312,8 @@ def contact_names(n_phalanges: int) -> list[str]:
     return [f"finger_{side}{j + 1}" for side in "rl" for j in range(n_phalanges)] + ["support", "palm"]
 
 
-def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective):
+def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=None, *, config, search, objective,
+               refine=None):
     oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     span = hi - lo
 
@@ -326,6 +327,16 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search
 
     res = search_lib.optimize(key, fitness_fn, 5, search)
     x = lo + res.best_u * span
+    n_eval = res.evaluations
+    if refine is not None:
+        from scoopjax import refine as refine_lib  # refine builds on this module
+
+        # fold_in leaves the GA's own random stream, hence refine=None plans, unchanged.
+        x = refine_lib.refine_in_core(
+            jax.random.fold_in(key, 1), x, oc, fp, obs_p, lo, hi, hand, refine_params,
+            config=config, objective=objective, rconfig=refine,
+        ).x
+        n_eval = n_eval + refine.k * (refine.steps + 1)
     ev = fit_one(x)
     return Plan(
         x=x,
@@ -333,13 +344,13 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search
         plane_normal=n,
         object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
         generations=res.generations,
-        evaluations=res.evaluations,
+        evaluations=n_eval,
         history=res.history,
     )
 
 
 _STATIC = ("config", "search", "objective")
-_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC)
+_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC + ("refine",))
 
 
 def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective, batch_size):
@@ -383,6 +394,7 @@ def plan(
     plane_offset: float | None = None,
     reference_axis: Any = None,
     obstacles: Any = None,
+    refine: Any = None,
 ) -> Plan:
     """Plan the SSG's pre-grasp configuration for an object cloud and a sliding plane.
 
@@ -405,6 +417,9 @@ def plan(
       reference_axis: (3,) world axis that fixes γ = 0 (e.g. toward the robot base).
       obstacles: extra planes the fingers must not cross ((K, 4) rows [n, c], free n·p ≥ c, or
         (normal, point) pairs), e.g. a wall next to the object or a box's walls.
+      refine: opt-in gradient refinement of the GA's best x on the smooth surrogate
+        (``scoopjax.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
+        is kept only where the exact fitness improved; it compiles once more per config.
 
     Returns:
       The :class:`Plan`.
@@ -420,9 +435,17 @@ def plan(
     hand, config, search, bounds = _resolve_settings(objective, hand, config, search, bounds)
     pts, n, off, ref, obs = _prepare_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles, config)
     mask = np.ones(len(pts), bool)
+    rconfig, rparams = None, None
+    if refine is not None and refine is not False:
+        from scoopjax import refine as refine_lib
+
+        rconfig = refine_lib.RefineConfig() if refine is True else refine
+        if not isinstance(rconfig, refine_lib.RefineConfig):
+            raise ValueError(f"refine must be None, True or a RefineConfig, got {refine!r}")
+        rparams = refine_lib.RefineParams.default()
     return _plan_jit(
-        _default_key(key), pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand,
-        config=config, search=search, objective=objective,
+        _default_key(key), pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand, rparams,
+        config=config, search=search, objective=objective, refine=rconfig,
     )
 
 

@@ -131,3 +131,19 @@ def test_evosax_algorithms_run_through_the_same_driver(algorithm):
     x = np.asarray(p.x)
     assert np.all(x >= np.asarray(b.lower) - 1e-6) and np.all(x <= np.asarray(b.upper) + 1e-6)
     assert float(p.fitness) >= 0.0 and np.isfinite(float(p.fitness))
+
+
+def test_plan_refine_never_lowers_the_exact_fitness():
+    """plan(refine=...) keeps the GA's x unless the exact fitness improved; GA part unchanged."""
+    from scoopjax.refine import RefineConfig
+
+    pts = SHAPES["box"]
+    k = jax.random.key(5)
+    ga = scoopjax.plan(pts, [0, 0, 1], key=k, config=CFG)
+    rc = RefineConfig(steps=8, k=2)
+    ref = scoopjax.plan(pts, [0, 0, 1], key=k, config=CFG, refine=rc)
+    assert float(ref.fitness) >= float(ga.fitness) - 1e-6
+    np.testing.assert_array_equal(np.asarray(ref.history), np.asarray(ga.history))
+    assert int(ref.evaluations) == int(ga.evaluations) + rc.k * (rc.steps + 1)
+    with pytest.raises(ValueError, match="refine"):
+        scoopjax.plan(pts, [0, 0, 1], config=CFG, refine="yes")
