@@ -1,0 +1,86 @@
+"""Simulated success of nominal vs robust plans under perturbed object poses (issue 8's last check).
+
+For each object: S seeds of a nominal fo2 plan (``scoopjax.plan``) and of a robust plan
+(``scoopjax.robust.robust_plan``, objective ``fo2_robust``), each executed R times in C MuJoCo with
+the object's start pose perturbed (σ = 5 mm in x, y and 5° in yaw: the robust planner's default
+perturbation scale). Writes ``benchmarks/results/bench_robust_sim.json`` and ``.md``.
+
+    python benchmarks/bench_robust_sim.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import pathlib
+import sys
+import time
+
+import jax
+import numpy as np
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+sys.path[:0] = [str(ROOT / "benchmarks")]
+
+import _experiments as ex  # noqa: E402
+
+import scoopjax  # noqa: E402
+from scoopjax import io, robust, scene, sim  # noqa: E402
+
+OBJECTS = ("gelatin_box", "chips_can", "banana", "metal_mug", "spring_clamp", "apple")
+POSE_NOISE = (0.005, math.radians(5.0))
+
+
+def main(argv=None) -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_robust_sim.json"))
+    a = ap.parse_args(argv)
+    names = OBJECTS[:2] if a.quick else OBJECTS
+    seeds, reps = (1, 2) if a.quick else (3, 8)
+    rows = {}
+    t0 = time.perf_counter()
+    with ex.progress() as prog:
+        task = prog.add_task("objects", total=len(names))
+        for i, name in enumerate(names):
+            cloud = scene.sample_cloud(jax.random.key(100 + i), name, 1024)
+            sc = sim.SimScene.from_object(name)
+            row = {}
+            for kind in ("nominal", "robust"):
+                plans, fits = [], []
+                for s in range(seeds):
+                    k = jax.random.key(s)
+                    if kind == "nominal":
+                        p = scoopjax.plan(cloud, [0, 0, 1], key=k)
+                    else:
+                        p = robust.robust_plan(cloud, [0, 0, 1], key=k, objective="fo2_robust").plan
+                    plans.append(p)
+                    fits.append(float(p.fitness))
+                rollouts = [p for p in plans for _ in range(reps)]
+                res = sim.simulate_batch(rollouts, sc, key=jax.random.key(1000 + i), pose_noise=POSE_NOISE)
+                ok = [bool(r.success) for r in res]
+                row[kind] = {"successes": int(sum(ok)), "trials": len(ok), "nominal_fitness_mean": float(np.mean(fits)),
+                             "reasons": sorted({ex.reason_kind(r.reason) for r in res if not r.success})}
+            rows[name] = row
+            prog.advance(task)
+    tot = {k: (sum(r[k]["successes"] for r in rows.values()), sum(r[k]["trials"] for r in rows.values()))
+           for k in ("nominal", "robust")}
+    summary = {"benchmark": "bench_robust_sim", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
+               "config": {"objects": list(names), "seeds": seeds, "reps_per_plan": reps,
+                          "pose_noise_m_rad": POSE_NOISE, "quick": a.quick},
+               "per_object": rows, "total": {k: {"successes": v[0], "trials": v[1]} for k, v in tot.items()},
+               "wall_s": time.perf_counter() - t0}
+    io.write_json(a.out, summary)
+    md = ["| object | nominal fo2 plans | robust plans |", "|---|---|---|"]
+    for n, r in rows.items():
+        md.append(f"| {n} | {r['nominal']['successes']}/{r['nominal']['trials']} | {r['robust']['successes']}/{r['robust']['trials']} |")
+    md.append(f"| **total** | **{tot['nominal'][0]}/{tot['nominal'][1]}** | **{tot['robust'][0]}/{tot['robust'][1]}** |")
+    pathlib.Path(a.out).with_suffix(".md").write_text(
+        f"Simulated success (C MuJoCo) under object-pose noise σ = 5 mm, 5°; {seeds} seeds × {reps} "
+        f"perturbed executions per object and planner. Commit {summary['git_commit']}.\n\n" + "\n".join(md) + "\n")
+    print("\n".join(md))
+    print(f"wrote {a.out}")
+
+
+if __name__ == "__main__":
+    main()
