@@ -8,6 +8,13 @@ Public API (everything else is internal):
 * modules: ``scoopjax.quality`` (grasp matrix, GII), ``scoopjax.objects`` (the paper's objects),
   ``scoopjax.scene`` (clouds, RGB-D scenes), ``scoopjax.segment`` (planes, object cluster),
   ``scoopjax.sim`` (MuJoCo/MJX execution), ``scoopjax.viz`` (pictures)
+
+Example (the names above are re-exported here; see :func:`plan` for a planning run):
+  >>> import scoopjax
+  >>> scoopjax.HandParams().scoop_length, scoopjax.ModelConfig().n_points
+  (0.16, 1024)
+  >>> all(hasattr(scoopjax, n) for n in scoopjax.__all__), "plan" in scoopjax.__all__
+  (True, True)
 """
 
 from scoopjax.config import ModelConfig

@@ -14,7 +14,21 @@ T = TypeVar("T")
 
 
 def static_field(default: Any = dataclasses.MISSING, **kwargs: Any) -> Any:
-    """A dataclass field that is part of the pytree *structure* (hashable, static under jit)."""
+    """A dataclass field that is part of the pytree *structure* (hashable, static under jit).
+
+    Args:
+      default: the field's default value (must be hashable; omit for a required field).
+      **kwargs: passed on to ``dataclasses.field`` (for example ``default_factory``).
+
+    Returns:
+      A ``dataclasses.Field`` marked ``metadata={"static": True}``, which :func:`pytree_dataclass`
+      turns into pytree metadata instead of a leaf.
+
+    Example:
+      >>> f = static_field(4)
+      >>> f.default, f.metadata["static"]
+      (4, True)
+    """
     return dataclasses.field(default=default, metadata={"static": True}, **kwargs)
 
 
@@ -23,6 +37,24 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
 
     Fields created with :func:`static_field` are metadata (static, hashed into the jit cache key);
     every other field is a leaf (traced).
+
+    Args:
+      cls: a class with annotated fields, as for ``dataclasses.dataclass``.
+
+    Returns:
+      The same class as a frozen dataclass registered with ``jax.tree_util.register_dataclass``.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> @pytree_dataclass
+      ... class Finger:
+      ...     length: jax.Array
+      ...     n_links: int = static_field(4)
+      >>> f = Finger(length=jnp.asarray(0.25))
+      >>> jax.tree_util.tree_leaves(f), f.n_links
+      ([Array(0.25, dtype=float32, weak_type=True)], 4)
+      >>> float(jax.jit(lambda f: f.length * f.n_links)(f))
+      1.0
     """
     cls = dataclasses.dataclass(frozen=True)(cls)
     data, meta = [], []
@@ -32,5 +64,19 @@ def pytree_dataclass(cls: type[T]) -> type[T]:
 
 
 def replace(obj: T, **changes: Any) -> T:
-    """A copy of the dataclass ``obj`` with ``changes`` applied (pytrees are never mutated)."""
+    """A copy of the dataclass ``obj`` with ``changes`` applied (pytrees are never mutated).
+
+    Args:
+      obj: a dataclass instance (frozen pytree dataclasses included).
+      **changes: new values of fields, by name.
+
+    Returns:
+      A new instance of ``type(obj)``; ``obj`` itself is unchanged.
+
+    Example:
+      >>> from scoopjax.hand import HandParams
+      >>> h = HandParams()
+      >>> replace(h, finger_radius=0.01).finger_radius, h.finger_radius
+      (0.01, 0.008)
+    """
     return dataclasses.replace(obj, **changes)

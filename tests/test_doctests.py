@@ -4,11 +4,13 @@ from __future__ import annotations
 
 import doctest
 import importlib
+import inspect
 
 import pytest
 
 MODULES = [
     "scoopjax",
+    "scoopjax.types",
     "scoopjax.geometry",
     "scoopjax.hand",
     "scoopjax.cloud",
@@ -56,3 +58,42 @@ def test_some_examples_ran():
     for name in MODULES:
         total += sum(len(t.examples) for t in finder.find(importlib.import_module(name)))
     assert total > 0
+
+
+FULLY_DOCUMENTED = [
+    "scoopjax",
+    "scoopjax.types",
+]
+"""Modules whose every public function, class and method has a doctest example (add yours here)."""
+
+
+def _public_names(module):
+    """Qualified names of the public functions/classes defined in ``module`` and their methods."""
+    names = []
+    for name, obj in vars(module).items():
+        if name.startswith("_") or getattr(obj, "__module__", None) != module.__name__:
+            continue  # private, or imported from elsewhere
+        if not (inspect.isclass(obj) or inspect.isroutine(inspect.unwrap(obj))):
+            continue  # constants, type aliases
+        names.append(name)
+        if inspect.isclass(obj):
+            for attr, member in vars(obj).items():
+                if attr.startswith("_"):
+                    continue
+                if isinstance(member, (staticmethod, classmethod)):
+                    member = member.__func__
+                if isinstance(member, property) or inspect.isroutine(member):
+                    names.append(f"{name}.{attr}")
+    return names
+
+
+@pytest.mark.parametrize("name", FULLY_DOCUMENTED)
+def test_every_public_name_has_an_example(name):
+    """Every public name of a fully documented module has a ``>>>`` example that doctest runs."""
+    assert name in MODULES + OPTIONAL, f"{name}'s examples are not run by test_doctests"
+    module = _import(name)
+    found = {t.name for t in doctest.DocTestFinder().find(module) if t.examples}
+    missing = [
+        q for q in _public_names(module) if f"{module.__name__}.{q}" not in found
+    ]
+    assert not missing, f"{name}: no doctest example in the docstring of {missing}"
