@@ -12,6 +12,19 @@ class ModelConfig:
 
     Every field changes either an array shape or a loop length, or is a constant folded into the
     compiled program; numbers that should be traced (bounds, weights) live elsewhere.
+
+    Raises:
+      ValueError: ``n_points`` below 32, ``closing_step`` outside (0, 0.5] rad, a non-positive
+        ``length_unit`` or ``finger_points`` outside [1, n_points].
+
+    Example:
+      >>> cfg = ModelConfig(n_points=256)
+      >>> cfg.n_points, cfg.closing_step, cfg == ModelConfig(n_points=256)  # equal: same compile
+      (256, 0.05, True)
+      >>> ModelConfig(n_points=8)
+      Traceback (most recent call last):
+      ...
+      ValueError: n_points must be at least 32, got 8
     """
 
     n_points: int = 1024
@@ -46,5 +59,17 @@ class ModelConfig:
             raise ValueError("finger_points must be in [1, n_points] or None")
 
     def n_sweeps(self, flex_max: float) -> int:
-        """Closing sweeps after which every joint is frozen or at its limit ``flex_max`` (rad)."""
+        """Closing sweeps after which every joint is frozen or at its limit ``flex_max`` (rad).
+
+        Args:
+          flex_max: upper flexion limit (rad), ``HandParams.flex_max``.
+
+        Returns:
+          ceil(flex_max / closing_step), a static loop length.
+
+        Example:
+          >>> import math
+          >>> ModelConfig().n_sweeps(math.radians(60.0))  # 1.047 rad in steps of 0.05 rad
+          21
+        """
         return int(math.ceil(flex_max / self.closing_step - 1e-6))

@@ -14,34 +14,99 @@ _EPS = 1e-12
 
 
 def safe_norm(v: Array, axis: int = -1, keepdims: bool = False) -> Array:
-    """Euclidean norm whose gradient is finite at zero."""
+    """Euclidean norm whose gradient is finite at zero.
+
+    Args:
+      v: (..., D) vectors (any frame and units).
+      axis: axis to reduce.
+      keepdims: keep the reduced axis with length 1.
+
+    Returns:
+      (...,) norms in the units of ``v``; 0 (with a zero gradient) where the squared norm is at
+      most 1e-12.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> float(safe_norm(jnp.array([3.0, 4.0]))), jax.grad(safe_norm)(jnp.zeros(3)).tolist()
+      (5.0, [0.0, 0.0, 0.0])
+    """
     sq = jnp.sum(v * v, axis=axis, keepdims=keepdims)
     pos = sq > _EPS
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
 
 
 def normalize(v: Array, axis: int = -1) -> Array:
-    """``v`` scaled to unit length along ``axis`` (zero vectors stay zero)."""
+    """``v`` scaled to unit length along ``axis`` (zero vectors stay zero).
+
+    Args:
+      v: (..., D) vectors (any frame and units).
+      axis: the vector axis.
+
+    Returns:
+      Unit vectors of the shape of ``v`` (dimensionless); zero vectors are returned as zeros.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> print(normalize(jnp.array([[0.0, 3.0, 4.0], [0.0, 0.0, 0.0]])))
+      [[0.  0.6 0.8]
+       [0.  0.  0. ]]
+    """
     n = safe_norm(v, axis=axis, keepdims=True)
     return v / jnp.where(n > 0, n, 1.0)
 
 
 def rot_x(a: Array) -> Array:
-    """(3, 3) rotation by ``a`` rad about +x (right-hand rule)."""
+    """(3, 3) rotation by ``a`` rad about +x (right-hand rule).
+
+    Args:
+      a: () angle (rad).
+
+    Returns:
+      (3, 3) rotation matrix ``R`` with ``R @ p`` rotating the column vector ``p``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> (jnp.round(rot_x(jnp.pi / 2) @ jnp.array([0.0, 1.0, 0.0]), 6) + 0.0).tolist()
+      [0.0, 0.0, 1.0]
+    """
     c, s = jnp.cos(a), jnp.sin(a)
     o, z = jnp.ones_like(a), jnp.zeros_like(a)
     return jnp.stack([jnp.stack([o, z, z]), jnp.stack([z, c, -s]), jnp.stack([z, s, c])])
 
 
 def rot_y(a: Array) -> Array:
-    """(3, 3) rotation by ``a`` rad about +y (right-hand rule)."""
+    """(3, 3) rotation by ``a`` rad about +y (right-hand rule).
+
+    Args:
+      a: () angle (rad).
+
+    Returns:
+      (3, 3) rotation matrix ``R`` with ``R @ p`` rotating the column vector ``p``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> (jnp.round(rot_y(jnp.pi / 2) @ jnp.array([0.0, 0.0, 1.0]), 6) + 0.0).tolist()
+      [1.0, 0.0, 0.0]
+    """
     c, s = jnp.cos(a), jnp.sin(a)
     o, z = jnp.ones_like(a), jnp.zeros_like(a)
     return jnp.stack([jnp.stack([c, z, s]), jnp.stack([z, o, z]), jnp.stack([-s, z, c])])
 
 
 def rot_z(a: Array) -> Array:
-    """(3, 3) rotation by ``a`` rad about +z (right-hand rule)."""
+    """(3, 3) rotation by ``a`` rad about +z (right-hand rule).
+
+    Args:
+      a: () angle (rad).
+
+    Returns:
+      (3, 3) rotation matrix ``R`` with ``R @ p`` rotating the column vector ``p``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> (jnp.round(rot_z(jnp.pi / 2) @ jnp.array([1.0, 0.0, 0.0]), 6) + 0.0).tolist()
+      [0.0, 1.0, 0.0]
+    """
     c, s = jnp.cos(a), jnp.sin(a)
     o, z = jnp.ones_like(a), jnp.zeros_like(a)
     return jnp.stack([jnp.stack([c, -s, z]), jnp.stack([s, c, z]), jnp.stack([z, z, o])])
@@ -82,12 +147,42 @@ def plane_frame(normal: Array, reference_axis: Array | None = None) -> Array:
 
 
 def transform(T: Array, p: Array) -> Array:
-    """Apply the (4, 4) rigid transform ``T`` to points ``p`` of shape (..., 3)."""
+    """Apply the (4, 4) rigid transform ``T`` to points ``p`` of shape (..., 3).
+
+    Args:
+      T: (4, 4) homogeneous transform ``T_a_b`` (m), mapping frame-b coordinates to frame a.
+      p: (..., 3) points in frame b (m).
+
+    Returns:
+      (..., 3) the same points in frame a (m).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> T = make_transform(rot_z(jnp.pi / 2), jnp.array([1.0, 0.0, 0.0]))
+      >>> jnp.round(transform(T, jnp.array([[1.0, 0.0, 0.0], [0.0, 0.0, 2.0]])), 6).tolist()
+      [[1.0, 1.0, 0.0], [1.0, 0.0, 2.0]]
+    """
     return p @ T[:3, :3].T + T[:3, 3]
 
 
 def make_transform(R: Array, t: Array) -> Array:
-    """(4, 4) homogeneous transform from a (3, 3) rotation and a (3,) translation."""
+    """(4, 4) homogeneous transform from a (3, 3) rotation and a (3,) translation.
+
+    Args:
+      R: (3, 3) rotation ``R_a_b`` (columns: b's axes in frame a).
+      t: (3,) origin of b in frame a (m).
+
+    Returns:
+      (4, 4) ``T_a_b`` = [[R, t], [0, 0, 0, 1]], in the dtype of ``R``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> print(make_transform(jnp.eye(3), jnp.array([0.1, 0.2, 0.3])))
+      [[1.  0.  0.  0.1]
+       [0.  1.  0.  0.2]
+       [0.  0.  1.  0.3]
+       [0.  0.  0.  1. ]]
+    """
     top = jnp.concatenate([R, t[:, None]], axis=1)
     bottom = jnp.array([[0.0, 0.0, 0.0, 1.0]], dtype=R.dtype)
     return jnp.concatenate([top, bottom], axis=0)
@@ -104,6 +199,13 @@ def point_segment_sqdist(p: Array, a: Array, b: Array) -> tuple[Array, Array]:
     Returns:
       ``(d2, t)``: (...,) squared distances and (...,) parameters in [0, 1] (0 for a
       zero-length segment).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> p = jnp.array([[0.5, 1.0, 0.0], [2.0, 0.0, 0.0]])
+      >>> d2, t = point_segment_sqdist(p, jnp.zeros(3), jnp.array([1.0, 0.0, 0.0]))
+      >>> d2.tolist(), t.tolist()
+      ([1.0, 1.0], [0.5, 1.0])
     """
     ab = b - a
     ap = p - a
@@ -119,6 +221,21 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
 
     Follows the classic clamped closest-point construction (Ericson, *Real-Time Collision
     Detection*, 5.1.9) with guarded divisions.
+
+    Args:
+      p1, q1: (3,) ends of the first segment (any frame, m).
+      p2, q2: (3,) ends of the second segment (same frame, m); either segment may have zero length.
+
+    Returns:
+      () squared distance between the closest points (m²).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> o, ex = jnp.zeros(3), jnp.array([1.0, 0.0, 0.0])
+      >>> float(segment_segment_sqdist(o, ex, jnp.array([0.5, -1.0, 2.0]), jnp.array([0.5, 1.0, 2.0])))
+      4.0
+      >>> float(segment_segment_sqdist(o, ex, jnp.array([0.0, 1.0, 0.0]), jnp.array([1.0, 1.0, 0.0])))  # parallel
+      1.0
     """
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e, f = jnp.dot(d1, d1), jnp.dot(d2, d2), jnp.dot(d2, r)
@@ -143,6 +260,21 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
 
 
 def point_box_sqdist(p: Array, lo: Array, hi: Array) -> Array:
-    """Squared distance from points (..., 3) to an axis-aligned box [lo, hi] (0 inside)."""
+    """Squared distance from points (..., 3) to an axis-aligned box [lo, hi] (0 inside).
+
+    Args:
+      p: (..., 3) points in the box's frame (m).
+      lo: (3,) lowest corner of the box (m).
+      hi: (3,) highest corner of the box (m).
+
+    Returns:
+      (...,) squared distances to the box (m²); 0 for points inside or on it.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> p = jnp.array([[0.5, 0.5, 0.5], [2.0, 0.5, 0.5], [2.0, 2.0, 0.5]])
+      >>> point_box_sqdist(p, jnp.zeros(3), jnp.ones(3)).tolist()
+      [0.0, 1.0, 2.0]
+    """
     d = jnp.maximum(jnp.maximum(lo - p, p - hi), 0.0)
     return jnp.sum(d * d, axis=-1)

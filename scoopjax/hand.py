@@ -32,6 +32,12 @@ class HandParams:
 
     Every length is a traced pytree leaf, so hand-design studies can ``vmap`` over them; the
     phalanx count and the flexion limit are static (they set array shapes and loop lengths).
+
+    Example:
+      >>> import jax
+      >>> h = HandParams(finger_radius=0.01)
+      >>> h.finger_radius, h.n_phalanges, len(jax.tree_util.tree_leaves(h))  # 11 traced lengths
+      (0.01, 4, 11)
     """
 
     scoop_length: float = 0.160
@@ -64,17 +70,39 @@ class HandParams:
 
     @property
     def scoop_area(self) -> Array:
-        """A_tot: area of the scoop rectangle (m²)."""
+        """A_tot: area of the scoop rectangle (m²).
+
+        Example:
+          >>> round(HandParams().scoop_area, 6)  # 0.160 m x 0.110 m
+          0.0176
+        """
         return self.scoop_length * 2.0 * self.scoop_half_width
 
     @property
     def scoop_center_x(self) -> Array:
-        """x of the scoop centre in H (m)."""
+        """x of the scoop centre in H (m).
+
+        Example:
+          >>> HandParams().scoop_center_x  # half the 0.160 m scoop length
+          0.08
+        """
         return 0.5 * self.scoop_length
 
 
 def finger_base_u(hand: HandParams) -> Array:
-    """(2, 3) dovetail base positions of the right and left finger in U (m)."""
+    """(2, 3) dovetail base positions of the right and left finger in U (m).
+
+    Args:
+      hand: the hand.
+
+    Returns:
+      (2, 3) rows [right, left] = (0, ∓finger_base_y, finger_base_z) in U (m).
+
+    Example:
+      >>> print(finger_base_u(HandParams()))
+      [[ 0.    -0.05   0.085]
+       [ 0.     0.05   0.085]]
+    """
     y = jnp.asarray(hand.finger_base_y)
     z = jnp.asarray(hand.finger_base_z)
     zero = jnp.zeros_like(y)
@@ -90,6 +118,12 @@ def finger_axes_u(theta: Array) -> tuple[Array, Array, Array]:
     Returns:
       ``(e_axis, e_flex, e_normal)``, each (2, 3): the straight-finger direction (U's +x), the
       flexion direction (0, −sin θ, −cos θ) and the flexion-plane normal e_axis × e_flex.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> e_axis, e_flex, e_normal = finger_axes_u(jnp.radians(jnp.array([0.0, 90.0])))
+      >>> (jnp.round(e_flex, 6) + 0.0).tolist()  # θ = 0 flexes toward the scoop (−z of U)
+      [[0.0, 0.0, -1.0], [0.0, -1.0, 0.0]]
     """
     theta = jnp.asarray(theta)
     s, c = jnp.sin(theta), jnp.cos(theta)
@@ -110,6 +144,15 @@ def finger_chain_2d(q: Array, hand: HandParams) -> Array:
     Returns:
       (n_phalanges + 1, 2) positions (axis coordinate, flexion coordinate) of the base, every
       flexion joint and the fingertip, relative to the dovetail base (m).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> print(finger_chain_2d(jnp.zeros(4), HandParams()))  # straight: 4 phalanges of 35 mm
+      [[0.    0.   ]
+       [0.035 0.   ]
+       [0.07  0.   ]
+       [0.105 0.   ]
+       [0.14  0.   ]]
     """
     phi = jnp.cumsum(q)
     steps = hand.phalanx_length * jnp.stack([jnp.cos(phi), jnp.sin(phi)], axis=-1)
@@ -127,6 +170,15 @@ def finger_points_u(theta: Array, q: Array, hand: HandParams) -> Array:
     Returns:
       (2, n_phalanges + 1, 3) positions in U (m); link ``j`` of finger ``f`` is the segment
       ``[out[f, j], out[f, j + 1]]`` with radius ``hand.finger_radius``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> p = finger_points_u(jnp.zeros(2), jnp.zeros((2, 4)), HandParams())
+      >>> p.shape
+      (2, 5, 3)
+      >>> print(p[:, -1])  # straight fingertips, 140 mm ahead of the dovetails
+      [[ 0.14  -0.05   0.085]
+       [ 0.14   0.05   0.085]]
     """
     e_axis, e_flex, _ = finger_axes_u(theta)
     chain = jnp.stack([finger_chain_2d(q[0], hand), finger_chain_2d(q[1], hand)])
@@ -139,23 +191,80 @@ def finger_points_u(theta: Array, q: Array, hand: HandParams) -> Array:
 
 
 def R_hand_upper(alpha: Array) -> Array:
-    """(3, 3) rotation taking U coordinates to H coordinates: ``p_H = R @ p_U``."""
+    """(3, 3) rotation taking U coordinates to H coordinates: ``p_H = R @ p_U``.
+
+    Args:
+      alpha: () inclination α of the upper hand about H's y axis (rad).
+
+    Returns:
+      (3, 3) ``R_hand_upper`` = ``rot_y(α)``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> (jnp.round(R_hand_upper(jnp.pi / 2) @ jnp.array([0.0, 0.0, 1.0]), 6) + 0.0).tolist()
+      [1.0, 0.0, 0.0]
+    """
     return geometry.rot_y(alpha)
 
 
 def finger_points_h(theta: Array, q: Array, alpha: Array, hand: HandParams) -> Array:
-    """(2, n_phalanges + 1, 3) finger joint and tip positions in H (m); see ``finger_points_u``."""
+    """(2, n_phalanges + 1, 3) finger joint and tip positions in H (m); see ``finger_points_u``.
+
+    Args:
+      theta: (2,) dovetail angles [θR, θL] (rad).
+      q: (2, n_phalanges) flexion angles (rad).
+      alpha: () inclination α of the upper hand (rad).
+      hand: the hand.
+
+    Returns:
+      (2, n_phalanges + 1, 3) base, joint and tip positions of both fingers in H (m).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> p = finger_points_h(jnp.zeros(2), jnp.zeros((2, 4)), jnp.pi / 2, HandParams())
+      >>> p.shape
+      (2, 5, 3)
+      >>> print(jnp.round(p[:, -1], 4))  # α = 90°: U's +x (the straight fingers) is H's −z
+      [[ 0.085 -0.05  -0.14 ]
+       [ 0.085  0.05  -0.14 ]]
+    """
     return finger_points_u(theta, q, hand) @ R_hand_upper(alpha).T
 
 
 def scoop_corners_h(hand: HandParams) -> Array:
-    """(4, 3) corners of the scoop's top rectangle in H (m), counter-clockwise seen from +z."""
+    """(4, 3) corners of the scoop's top rectangle in H (m), counter-clockwise seen from +z.
+
+    Args:
+      hand: the hand.
+
+    Returns:
+      (4, 3) float32 corners: hinge right, tip right, tip left, hinge left (z = 0) (m).
+
+    Example:
+      >>> print(scoop_corners_h(HandParams()))
+      [[ 0.    -0.055  0.   ]
+       [ 0.16  -0.055  0.   ]
+       [ 0.16   0.055  0.   ]
+       [ 0.     0.055  0.   ]]
+    """
     L, w = hand.scoop_length, hand.scoop_half_width
     return jnp.array([[0.0, -w, 0.0], [L, -w, 0.0], [L, w, 0.0], [0.0, w, 0.0]], dtype=jnp.float32)
 
 
 def palm_box_u(hand: HandParams) -> tuple[Array, Array]:
-    """``(lo, hi)`` (3,) corners of the palm box in U (m); its front face is x = 0."""
+    """``(lo, hi)`` (3,) corners of the palm box in U (m); its front face is x = 0.
+
+    Args:
+      hand: the hand.
+
+    Returns:
+      ``(lo, hi)``: (3,) float32 lowest and highest corners of the axis-aligned palm box in U (m).
+
+    Example:
+      >>> lo, hi = palm_box_u(HandParams())
+      >>> print(lo, hi)
+      [-0.02 -0.06  0.  ] [0.   0.06 0.1 ]
+    """
     lo = jnp.stack([-jnp.asarray(hand.palm_depth), -jnp.asarray(hand.palm_half_width), jnp.zeros(())])
     hi = jnp.stack([jnp.zeros(()), jnp.asarray(hand.palm_half_width), jnp.asarray(hand.palm_height)])
     return lo.astype(jnp.float32), hi.astype(jnp.float32)
@@ -172,6 +281,12 @@ def T_plane_hand(x: Array, hand: HandParams) -> Array:
       (4, 4) transform ``T_plane_hand`` (m). P's origin is the projection of the object centre
       onto the plane; H's x axis is P's x rotated by γ about P's z; the object centre projects to
       x = scoop_center_x + d on H's x axis.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> T = T_plane_hand(jnp.array([0.0, 0.0, 0.01, 0.0, 0.0]), HandParams())
+      >>> round(float(T[0, 3]), 6)  # H's origin 80 mm + 10 mm behind the object centre
+      -0.09
     """
     d, gamma = x[2], x[3]
     R = geometry.rot_z(gamma)

@@ -63,6 +63,9 @@ def test_some_examples_ran():
 FULLY_DOCUMENTED = [
     "scoopjax",
     "scoopjax.types",
+    "scoopjax.geometry",
+    "scoopjax.hand",
+    "scoopjax.config",
 ]
 """Modules whose every public function, class and method has a doctest example (add yours here)."""
 
