@@ -29,7 +29,18 @@ BELOW_PLANE_TOL_M = 0.005
 
 @pytree_dataclass
 class ObjectCloud:
-    """An object cloud resampled to N points and expressed in its sliding-plane frame P."""
+    """An object cloud resampled to N points and expressed in its sliding-plane frame P.
+
+    Built by :func:`prepare`; a frozen pytree (every field is a traced leaf).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> oc = ObjectCloud(points_plane=jnp.zeros((32, 3)), mask=jnp.ones(32, bool),
+      ...                  R_world_plane=jnp.eye(3), origin_world=jnp.array([0.5, 0.0, 0.7]),
+      ...                  center_plane=jnp.zeros(3), radius=jnp.asarray(0.04))
+      >>> oc.points_plane.shape, round(float(oc.radius), 6)
+      ((32, 3), 0.04)
+    """
 
     points_plane: Array
     """(N, 3) object points in P (m); z is the height above the sliding plane."""
@@ -46,7 +57,17 @@ class ObjectCloud:
 
     @property
     def T_world_plane(self) -> Array:
-        """(4, 4) pose of P in the world frame."""
+        """(4, 4) pose of P in the world frame.
+
+        ``[[R_world_plane, origin_world], [0, 0, 0, 1]]`` (m): maps P coordinates to the world.
+
+        Example:
+          >>> import jax.numpy as jnp
+          >>> oc = ObjectCloud(jnp.zeros((32, 3)), jnp.ones(32, bool), jnp.eye(3),
+          ...                  jnp.array([0.5, 0.25, 0.75]), jnp.zeros(3), jnp.asarray(0.04))
+          >>> oc.T_world_plane[:3, 3].tolist()
+          [0.5, 0.25, 0.75]
+        """
         return geometry.make_transform(self.R_world_plane, self.origin_world)
 
 
@@ -130,6 +151,20 @@ def resample_indices(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Static (host) indices that map M input points to N slots, and the slots' validity mask.
 
     M ≥ N takes N evenly strided points; M < N keeps all M and pads with masked copies.
+
+    Args:
+      m: M, number of input points (static).
+      n: N, number of slots (static).
+
+    Returns:
+      ``(idx, mask)``: (N,) int64 indices into the input and (N,) bool validity of the slots
+      (padding slots repeat point 0 and are False).
+
+    Example:
+      >>> resample_indices(6, 3)
+      (array([0, 2, 4]), array([ True,  True,  True]))
+      >>> resample_indices(2, 4)
+      (array([0, 1, 0, 0]), array([ True,  True, False, False]))
     """
     if m >= n:
         idx = (np.arange(n, dtype=np.int64) * m) // n
@@ -158,7 +193,18 @@ def prepare(
       mask: optional (M,) validity of the input points (for already padded clouds).
 
     Returns:
-      The :class:`ObjectCloud`.
+      The :class:`ObjectCloud`: (N, 3) points in P (padding at the centre, masked out), the pose
+      of P and the centre and radius of the valid points (m).
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> g = np.linspace(-0.015, 0.015, 4)  # a 30 mm cube of 64 points on a table at z = 0.7 m
+      >>> cube = np.stack(np.meshgrid(g, g, g + 0.015), -1).reshape(-1, 3) + [0.5, 0.2, 0.7]
+      >>> oc = jax.jit(prepare, static_argnames="n_points")(cube, jnp.array([0.0, 0.0, 1.0]), n_points=100)
+      >>> oc.points_plane.shape, int(oc.mask.sum())  # 64 real points, 36 masked slots
+      ((100, 3), 64)
+      >>> np.asarray(oc.origin_world, float).round(4).tolist(), round(float(oc.center_plane[2]), 4)
+      ([0.5, 0.2, 0.7], 0.015)
     """
     cloud = jnp.asarray(cloud, jnp.float32)
     idx, pad_mask = resample_indices(cloud.shape[0], n_points)
@@ -202,6 +248,16 @@ def estimate_normals(points: Array, mask: Array, query: Array, k: int = 16) -> A
 
     Returns:
       (Q, 3) unit normals, oriented away from the valid points' centroid.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> i = np.arange(256) + 0.5; z = 1 - 2 * i / 256; phi = np.pi * (1 + 5**0.5) * i
+      >>> r = np.sqrt(1 - z**2)  # a Fibonacci sphere of radius 30 mm
+      >>> ball = jnp.asarray(0.03 * np.stack([r * np.cos(phi), r * np.sin(phi), z], 1), jnp.float32)
+      >>> q = jnp.array([[0.0, 0.0, 0.03], [0.03, 0.0, 0.0]])
+      >>> nrm = jax.jit(estimate_normals)(ball, jnp.ones(256, bool), q)
+      >>> (jnp.round(nrm, 1) + 0.0).tolist()
+      [[0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]
     """
     d2 = jnp.sum((query[:, None, :] - points[None, :, :]) ** 2, axis=-1)
     d2 = jnp.where(mask[None, :], d2, jnp.inf)
@@ -225,6 +281,18 @@ def validate_obstacles(obstacles: Any) -> np.ndarray:
     Args:
       obstacles: None, an array-like (K, 4) of rows [n_x, n_y, n_z, c] (world, free side n·p ≥ c,
         metres), or a sequence of ``(normal, point_on_plane)`` pairs.
+
+    Returns:
+      (K, 4) float32 rows [n (unit, world), c (m)]; (0, 4) for None.
+
+    Raises:
+      ValueError: non-finite values or a zero normal.
+
+    Example:
+      >>> validate_obstacles([([0.0, 0.0, 2.0], [0.0, 0.0, 0.5])]).tolist()  # normal, point
+      [[0.0, 0.0, 1.0, 0.5]]
+      >>> validate_obstacles(None).shape
+      (0, 4)
     """
     if obstacles is None:
         return np.zeros((0, 4), np.float32)

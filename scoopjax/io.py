@@ -65,8 +65,25 @@ def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float 
       scale: factor applied to the coordinates (1e-3 for a file in mm).
       seed: seed of the surface sampling (meshes only).
 
+    Returns:
+      (M, 3) float64 points in the file's frame, multiplied by ``scale`` (metres when the file is
+      in metres); M = ``n_samples`` for a mesh.
+
     Raises:
       ValueError: unreadable, empty or unsupported files, with the path in the message.
+
+    Example:
+      >>> import os, tempfile, numpy as np
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> path = os.path.join(tmp.name, "cube.xyz")
+      >>> np.savetxt(path, [[0, 0, 0], [30, 0, 0], [0, 30, 10]])  # millimetres
+      >>> load_points(path, scale=1e-3).tolist()
+      [[0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, 0.03, 0.01]]
+      >>> load_points(path[:-4] + ".doc")
+      Traceback (most recent call last):
+      ...
+      ValueError: ...cube.doc: no such file
+      >>> tmp.cleanup()
     """
     p = Path(path)
     if not p.exists():
@@ -104,7 +121,23 @@ def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float 
 
 
 def write_json(path: str | os.PathLike, data: Any) -> None:
-    """Write ``data`` as JSON to ``path`` atomically (temporary file in the same folder, rename)."""
+    """Write ``data`` as JSON to ``path`` atomically (temporary file in the same folder, rename).
+
+    Readers never see a half-written file; missing parent folders are created.
+
+    Args:
+      path: the file to write (replaced if it exists).
+      data: anything ``json.dump`` accepts (convert arrays with ``.tolist()`` first).
+
+    Example:
+      >>> import json, os, tempfile
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> path = Path(tmp.name) / "out" / "plan.json"
+      >>> write_json(path, {"fitness": 0.5, "x": [0.1, 0.2]})
+      >>> json.loads(path.read_text())["fitness"], os.listdir(path.parent)  # no temporary left
+      (0.5, ['plan.json'])
+      >>> tmp.cleanup()
+    """
     p = Path(path)
     p.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=p.name, suffix=".tmp")

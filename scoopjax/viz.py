@@ -24,9 +24,24 @@ def _mpl():
 def hand_geometry_world(plan: Any, hand: HandParams | None = None) -> dict[str, np.ndarray]:
     """World-frame geometry of the hand at the plan's pre-grasp pose with its closed fingers.
 
+    Args:
+      plan: a single :class:`scoopjax.Plan`, or any object with its fields ``x`` (5,) (rad, m),
+        ``q`` (2, n) (rad) and ``T_world_hand`` (4, 4) (m).
+      hand: the hand used to plan (default ``HandParams()``).
+
     Returns:
       dict with ``scoop`` (4, 3) corners, ``palm`` (8, 3) box corners and ``fingers``
-      (2, n + 1, 3) joint/tip positions, all in metres.
+      (2, n + 1, 3) joint/tip positions, all in the world frame, in metres (float64).
+
+    Example:
+      >>> import numpy as np
+      >>> from types import SimpleNamespace
+      >>> T = np.eye(4); T[:3, 3] = [0.4, 0.0, 0.7]  # hand frame H 0.4 m ahead, on a 0.7 m table
+      >>> geo = hand_geometry_world(SimpleNamespace(x=np.zeros(5), q=np.zeros((2, 4)), T_world_hand=T))
+      >>> {k: v.shape for k, v in geo.items()}
+      {'scoop': (4, 3), 'palm': (8, 3), 'fingers': (2, 5, 3)}
+      >>> geo["scoop"][1].round(3).tolist()  # the right corner of the scoop tip, 160 mm ahead
+      [0.56, -0.055, 0.7]
     """
     hand = HandParams() if hand is None else hand
     x = np.asarray(plan.x, np.float32)
@@ -55,7 +70,21 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
       title: optional title (default: the plan's variables in degrees and mm).
 
     Returns:
-      The matplotlib ``Figure``.
+      The matplotlib ``Figure`` (lengths drawn in mm).
+
+    Example:
+      >>> import matplotlib; matplotlib.use("Agg")  # no display needed
+      >>> import matplotlib.pyplot as plt, numpy as np
+      >>> from types import SimpleNamespace
+      >>> T = np.eye(4); T[:3, 3] = [0.4, 0.0, 0.7]
+      >>> plan = SimpleNamespace(  # the fields of a scoopjax.Plan that are drawn
+      ...     x=np.zeros(5), q=np.zeros((2, 4)), T_world_hand=T, plane_normal=np.array([0.0, 0.0, 1.0]),
+      ...     contact_points=np.zeros((10, 3)), contact_mask=np.zeros(10, bool),
+      ...     fitness=0.0, gii=0.0, area_ratio=0.0)
+      >>> fig = plot_plan(np.full((16, 3), [0.5, 0.0, 0.72]), plan, title="straight fingers")
+      >>> fig.axes[0].get_title(), fig.axes[0].get_zlabel()
+      ('straight fingers', 'z (mm)')
+      >>> plt.close(fig)
     """
     plt = _mpl()
     from mpl_toolkits.mplot3d.art3d import Poly3DCollection
@@ -107,7 +136,26 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
 
 
 def plot_convergence(plans: Any, *, ax=None, labels: list[str] | None = None):
-    """Best fitness per generation for one plan or a batch (leading axis), as a line plot."""
+    """Best fitness per generation for one plan or a batch (leading axis), as a line plot.
+
+    Args:
+      plans: a :class:`scoopjax.Plan` (or a batch from ``plan_batch``), or any object with its
+        ``history`` field: (G + 1,) or (B, G + 1) best fitness per generation, NaN where unused.
+      ax: optional matplotlib axes to draw into.
+      labels: optional one legend label per plan.
+
+    Returns:
+      The matplotlib ``Figure``: one line per plan, NaN generations left out.
+
+    Example:
+      >>> import matplotlib; matplotlib.use("Agg")  # no display needed
+      >>> import matplotlib.pyplot as plt, numpy as np
+      >>> from types import SimpleNamespace
+      >>> fig = plot_convergence(SimpleNamespace(history=np.array([0.1, 0.25, 0.3, np.nan])))
+      >>> fig.axes[0].lines[0].get_ydata().tolist()  # the stopped generation is not drawn
+      [0.1, 0.25, 0.3]
+      >>> plt.close(fig)
+    """
     plt = _mpl()
     if ax is None:
         fig, ax = plt.subplots(figsize=(5, 3.5))
@@ -126,7 +174,23 @@ def plot_convergence(plans: Any, *, ax=None, labels: list[str] | None = None):
 
 
 def save(fig, path: str) -> None:
-    """Write ``fig`` to ``path`` atomically (temporary file, then rename)."""
+    """Write ``fig`` to ``path`` atomically (temporary file, then rename).
+
+    Args:
+      fig: a matplotlib ``Figure``.
+      path: the image file; its suffix picks the format (``.png`` when it has none); missing
+        folders are created.
+
+    Example:
+      >>> import matplotlib; matplotlib.use("Agg")  # no display needed
+      >>> import os, tempfile, matplotlib.pyplot as plt
+      >>> fig, _ = plt.subplots()
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> save(fig, os.path.join(tmp.name, "figs", "empty.png"))
+      >>> os.listdir(os.path.join(tmp.name, "figs"))  # no temporary file left
+      ['empty.png']
+      >>> plt.close(fig); tmp.cleanup()
+    """
     import os
     import tempfile
 

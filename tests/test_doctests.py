@@ -66,6 +66,9 @@ FULLY_DOCUMENTED = [
     "scoopjax.geometry",
     "scoopjax.hand",
     "scoopjax.config",
+    "scoopjax.cloud",
+    "scoopjax.io",
+    "scoopjax.viz",
 ]
 """Modules whose every public function, class and method has a doctest example (add yours here)."""
 
