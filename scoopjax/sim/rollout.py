@@ -221,6 +221,8 @@ def _mjx_fn(m: mujoco.MjModel, B: int, nstep: int):
     import jax.numpy as jnp
     from mujoco import mjx
 
+    from scoopjax.sim.mjx_collision import patched_capsule_convex
+
     mx = mjx.put_model(m)
     qadr = slice(0, m.nq)
 
@@ -237,7 +239,8 @@ def _mjx_fn(m: mujoco.MjModel, B: int, nstep: int):
 
     fn = jax.jit(jax.vmap(one))
     t0 = time.perf_counter()
-    compiled = fn.lower(jnp.zeros((B, m.nq), jnp.float32), jnp.zeros((B, nstep, m.nu), jnp.float32)).compile()
+    with patched_capsule_convex():  # MJX drops capsule contacts just past a box edge (see mjx_collision)
+        compiled = fn.lower(jnp.zeros((B, m.nq), jnp.float32), jnp.zeros((B, nstep, m.nu), jnp.float32)).compile()
     _MJX_CACHE[key] = (m, compiled)  # keep m alive so id(m) stays unique
     return compiled, time.perf_counter() - t0
 
