@@ -90,6 +90,30 @@ def test_pregrasp_pose_and_tilt_law(scene):
     np.testing.assert_allclose(got, expected, atol=ATOL_PREGRASP)
 
 
+ATOL_DIRECTION = 1e-9  # m; the targets are evaluated in closed form
+
+
+@pytest.mark.parametrize("normal", [(0.0, 0.0, 1.0), (-1.0, 0.0, 0.0), (0.0, -0.6, 0.8)])
+def test_lift_is_against_gravity_and_transport_horizontal(normal):
+    """Table, wall and slope: the hand rises by lift_height along world +z and then moves horizontally."""
+    n = np.asarray(normal) / np.linalg.norm(normal)
+    base = SimScene.box()
+    sc = SimScene(base.parts, base.mass, object_pos=np.array([0.0, 0.0, 0.03]) + 0.02 * n, plane_normal=n,
+                  plane_origin=np.zeros(3))
+    cfg, mc, hand = ControllerConfig(), ModelConfig(), HandParams()
+    sch = schedule(as_plan(plan_for(sc, [-0.5, 0.5, 0.02, 0.3, 0.1])), sc, hand=hand, model_cfg=mc, cfg=cfg)
+    ps = sch.phase_steps
+    world = lambda k: sc.R_world_plane @ sch.ctrl[k, :3]  # wrist slide targets in the world (m)
+    lift = world(ps["lift"] - 1) - world(ps["scoop"] - 1)
+    lift_in_plane = lift - (lift @ n) * n  # the part along n releases the press
+    up_in_plane = np.array([0.0, 0.0, 1.0]) - n[2] * n
+    np.testing.assert_allclose(lift_in_plane, cfg.lift_height * up_in_plane, atol=ATOL_DIRECTION)
+    assert lift[2] > cfg.lift_height - ATOL_DIRECTION - cfg.press_depth
+    move = world(ps["move"] - 1) - world(ps["lift"] - 1)
+    assert abs(move[2]) <= ATOL_DIRECTION
+    assert np.linalg.norm(move) == pytest.approx(np.hypot(*cfg.transport))
+
+
 def test_plan_object_and_dict_agree(scene):
     p = box_plan(scene)
     obj = types.SimpleNamespace(x=np.array(p["x"]), T_world_hand=np.array(p["T_world_hand"]),
@@ -134,26 +158,79 @@ def test_unknown_backend_raises(scene):
 
 
 def _agreement_plans(scene: SimScene) -> list[dict]:
-    """A fixed small set: good plans, borderline ones and clear misses."""
+    """A fixed set of 16: hand-chosen good plans, random ones (seed 0) and clear misses."""
     rng = np.random.default_rng(0)
-    plans = [box_plan(scene, d=0.02), box_plan(scene, d=0.0, theta=(-1.2, 1.2)), box_plan(scene, gamma=2.0)]
+    plans = [box_plan(scene, d=0.02), box_plan(scene, d=0.0, theta=(-1.2, 1.2)), box_plan(scene, gamma=2.0),
+             box_plan(scene, d=0.04, alpha=-0.2), box_plan(scene, gamma=-1.0, theta=(-0.8, 0.3))]
     plans += [plan_for(scene, [rng.uniform(-1.5, 0), rng.uniform(0, 1.5), rng.uniform(0, 0.05),
-                               rng.uniform(-3, 3), rng.uniform(-0.3, 0.3)]) for _ in range(4)]
+                               rng.uniform(-3, 3), rng.uniform(-0.3, 0.3)]) for _ in range(9)]
     p = box_plan(scene)
-    T = np.array(p["T_world_hand"])
-    T[:3, 3] += 0.2 * T[:3, 1]
-    plans.append(dict(p, T_world_hand=T.tolist()))
+    for side in (0.2, -0.25):
+        T = np.array(p["T_world_hand"])
+        T[:3, 3] += side * T[:3, 1]  # the scoop passes beside the box
+        plans.append(dict(p, T_world_hand=T.tolist()))
     return plans
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason="measured 7/8 (87.5 %): MJX does not lift the box on the hand-chosen "
-                   "plan 0 (object stays on the table) while C MuJoCo does; under investigation (issue 5)")
 def test_backends_agree(scene):
+    """C MuJoCo and MJX give the same success label on ≥ 90 % of 16 fixed plans (one MJX compile)."""
     plans = _agreement_plans(scene)
     rc = simulate_batch(plans, scene, backend="mujoco")
     rj = simulate_batch(plans, scene, backend="mjx")
     agree = np.mean([a.success == b.success for a, b in zip(rc, rj)])
     assert agree >= MIN_AGREEMENT, [(a.success, b.success, a.reason, b.reason) for a, b in zip(rc, rj)]
     assert rc[0].success and rj[0].success
-    assert not rc[-1].success and not rj[-1].success
+    assert not any(r.success for r in rc[-2:] + rj[-2:])
+
+
+# A fingertip capsule over the far top edge of a box (measured in a rollout): its end is 0.1 mm
+# past the box's top plane, 5.5 mm outside the side face. Box-mesh frame, metres.
+_TIP_END = (0.0201, 0.0092, 0.0355)
+_TIP_AXIS = (0.58, 0.73, 0.36)
+ATOL_CONTACT_DIST = 2e-4  # m; float32 MJX vs float64 C, and a sphere on the segment vs the capsule
+
+
+def _edge_capsule_model():
+    import mujoco
+
+    from scoopjax.sim.scene import box_vertices
+
+    ax = np.asarray(_TIP_AXIS) / np.linalg.norm(_TIP_AXIS)
+    a = np.asarray(_TIP_END)
+    b = a + 0.035 * ax
+    verts = " ".join(f"{v:.6f}" for v in box_vertices((0.04, 0.06, 0.06)).ravel())
+    xml = f"""<mujoco><asset><mesh name="box" vertex="{verts}"/></asset><worldbody>
+      <body><freejoint/><geom name="box" type="mesh" mesh="box" mass="0.1"/></body>
+      <geom name="tip" type="capsule" fromto="{' '.join(map(str, a))} {' '.join(map(str, b))}" size="0.008"/>
+    </worldbody></mujoco>"""
+    return mujoco.MjModel.from_xml_string(xml)
+
+
+def test_mjx_capsule_edge_contact_is_guarded():
+    """MJX's own capsule-convex misses this contact; the guarded collider reports C MuJoCo's depth."""
+    import mujoco
+    from mujoco import mjx
+
+    from scoopjax.sim.mjx_collision import patched_capsule_convex
+
+    m = _edge_capsule_model()
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    assert d.ncon >= 1
+    c_dist = min(c.dist for c in d.contact[:d.ncon])
+    assert c_dist < -0.002  # the tip penetrates the box by ≈ 2.5 mm
+
+    mx = mjx.put_model(m)
+
+    def mjx_min_dist():  # traced afresh on every call, so the patch state at call time applies
+        def dists():
+            dx = mjx.make_data(mx)
+            return mjx.collision(mx, mjx.kinematics(mx, dx))._impl.contact.dist
+
+        return float(np.min(np.asarray(jax.jit(dists)())))
+
+    assert mjx_min_dist() >= 0.0  # MJX alone: no contact (the false negative this guards against)
+    with patched_capsule_convex():
+        guarded = mjx_min_dist()
+    assert abs(guarded - c_dist) <= ATOL_CONTACT_DIST, (guarded, c_dist)

@@ -22,11 +22,12 @@ Phases (durations in ``ControllerConfig``):
    limits.
 5. **Close the scoop to cage** — the scoop servo's target ramps by ``scoop_close``; its torque
    limit makes it stall on the caged object (pushed against the palm).
-6. **Lift and move** — the normal target rises by ``lift_height``, then the in-plane target moves
-   by ``transport`` (in the hand frame's x, y), then holds.
+6. **Lift and move** — the press is released and the hand rises by ``lift_height`` against gravity
+   (world +z, whatever the sliding plane), then moves by ``transport`` (the hand frame's x, y made
+   horizontal, see ``lift_and_transport``), then holds.
 
 **Success** (the paper's: lifted and moved to the final position without falling): at the end of
-the hold the object centre is ≥ ``success_lift`` above its start along the normal, and its
+the hold the object centre is ≥ ``success_lift`` above its start (world +z, against gravity), and its
 position in the hand frame H moved ≤ ``success_slip`` between the end of the lift and the end.
 """
 
@@ -56,7 +57,12 @@ _BOUND_TOL = 1e-6
 
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
-    """Timing and set-points of the scripted execution (SI units)."""
+    """Timing and set-points of the scripted execution (SI units).
+
+    Example:
+      >>> ControllerConfig(t_slide=1.6).t_slide
+      1.6
+    """
 
     t_settle: float = 0.05
     """Initial settle (s)."""
@@ -88,7 +94,7 @@ class ControllerConfig:
     t_lift: float = 0.3
     """Lift duration (s)."""
     lift_height: float = 0.10
-    """Lift along the plane normal (m)."""
+    """Lift against gravity, world +z (m)."""
     t_move: float = 0.35
     """Transport duration (s)."""
     transport: tuple[float, float] = (0.0, 0.15)
@@ -101,19 +107,35 @@ class ControllerConfig:
     """Maximum motion of the object in the hand frame from end of lift to end (m)."""
 
     def phase_times(self) -> dict[str, float]:
-        """End time of every phase (s)."""
+        """End time of every phase (s).
+
+        Example:
+          >>> round(ControllerConfig().phase_times()["slide"], 6)
+          1.1
+        """
         names = ["settle", "approach", "slide", "flex", "scoop", "lift", "move", "hold"]
         durs = [self.t_settle, self.t_approach, self.t_slide, self.t_flex, self.t_scoop, self.t_lift, self.t_move, self.t_hold]
         return dict(zip(names, np.cumsum(durs).tolist()))
 
     def duration(self) -> float:
-        """Total simulated time (s)."""
+        """Total simulated time (s).
+
+        Example:
+          >>> round(ControllerConfig().duration(), 6)
+          2.5
+        """
         return self.phase_times()["hold"]
 
 
 @dataclasses.dataclass(frozen=True)
 class PlanArrays:
-    """A plan reduced to what the simulator needs (host NumPy, SI)."""
+    """A plan reduced to what the simulator needs (host NumPy, SI).
+
+    Example:
+      >>> pa = PlanArrays(x=np.zeros(5), T_world_hand=np.eye(4), plane_normal=np.array([0.0, 0.0, 1.0]))
+      >>> pa.x.shape
+      (5,)
+    """
 
     x: np.ndarray
     """(5,) [θR, θL, d, γ, α] (rad, rad, m, rad, rad)."""
@@ -136,6 +158,15 @@ def as_plan(plan: Any, bounds: tuple[tuple[float, float], ...] | None = None) ->
     Raises:
       ValueError: missing fields, wrong shapes, non-finite values, x out of bounds, a
         non-rigid ``T_world_hand`` or one whose z axis is not the plane normal.
+
+    Example:
+      >>> p = {"x": [-0.5, 0.5, 0.02, 0.0, 0.1], "T_world_hand": np.eye(4), "plane_normal": [0, 0, 2.0]}
+      >>> as_plan(p).plane_normal.tolist()
+      [0.0, 0.0, 1.0]
+      >>> as_plan(dict(p, x=[0.5, 0.5, 0.02, 0.0, 0.1]))
+      Traceback (most recent call last):
+      ...
+      ValueError: plan.x[0] (θR) = 0.5 is outside its bounds [-3.14159, 0]
     """
     get = (lambda k: plan[k]) if isinstance(plan, Mapping) else (lambda k: getattr(plan, k))
     try:
@@ -170,9 +201,54 @@ def as_plan(plan: Any, bounds: tuple[tuple[float, float], ...] | None = None) ->
     return PlanArrays(x=x, T_world_hand=T, plane_normal=n)
 
 
+def lift_and_transport(R_world_plane: np.ndarray, x_a: np.ndarray, y_a: np.ndarray,
+                       cfg: ControllerConfig) -> tuple[np.ndarray, np.ndarray]:
+    """Directions of the lift and the transport move in the arm-base (plane) frame P.
+
+    The lift is against gravity (world +z) whatever the sliding plane; the transport is
+    ``cfg.transport`` in the hand frame's (x, y) with its vertical part removed (rescaled to the
+    same length), or, where that move is vertical, the same length horizontally away from the
+    plane. On a table both reduce to the plane normal and the hand-frame move.
+
+    Args:
+      R_world_plane: (3, 3) plane frame P in the world (columns x, y, z = normal).
+      x_a: (3,) hand x (slide direction) in P, unit, in the plane.
+      y_a: (3,) hand y in P, unit, in the plane.
+      cfg: the controller settings (``transport``, m).
+
+    Returns:
+      ``(up, move)``: (3,) unit world +z in P, and (3,) the transport move in P (m).
+
+    Example:
+      >>> import numpy as np
+      >>> wall = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # normal = world y
+      >>> up, move = lift_and_transport(wall, np.array([1.0, 0, 0]), np.array([0, 1.0, 0]), ControllerConfig())
+      >>> up.round(6).tolist(), float(np.linalg.norm(move)), float((wall @ move)[2])
+      ([0.0, 1.0, 0.0], 0.15, 0.0)
+    """
+    R = np.asarray(R_world_plane, dtype=float)
+    up = R.T @ np.array([0.0, 0.0, 1.0])
+    move_w = R @ (cfg.transport[0] * np.asarray(x_a) + cfg.transport[1] * np.asarray(y_a))
+    length = float(np.linalg.norm(move_w))
+    horiz = move_w - move_w[2] * np.array([0.0, 0.0, 1.0])
+    if np.linalg.norm(horiz) < 1e-6 * max(length, 1e-12):
+        horiz = R[:, 2] - R[2, 2] * np.array([0.0, 0.0, 1.0])  # away from the plane, horizontally
+    nh = float(np.linalg.norm(horiz))
+    move_w = horiz * (length / nh) if nh > 0 else np.zeros(3)
+    return up, R.T @ move_w
+
+
 @dataclasses.dataclass(frozen=True)
 class Schedule:
-    """Open-loop controls and the initial configuration of one rollout."""
+    """Open-loop controls and the initial configuration of one rollout (made by ``schedule``).
+
+    Example:
+      >>> from scoopjax.sim.rollout import box_plan
+      >>> sc = SimScene.box()
+      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+      >>> sch.ctrl.shape, sch.phase_steps["hold"]
+      ((1250, 10), 1250)
+    """
 
     ctrl: np.ndarray
     """(nstep, nu) actuator targets, in ``ACTUATORS`` order."""
@@ -203,6 +279,15 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
 
     Returns:
       The ``Schedule``; ``ctrl`` has ``round(duration / timestep)`` rows.
+
+    Example:
+      >>> import math
+      >>> from scoopjax.sim.rollout import box_plan
+      >>> sc = SimScene.box()
+      >>> sch = schedule(as_plan(box_plan(sc, alpha=0.2)), sc, hand=HandParams(), model_cfg=ModelConfig(),
+      ...                cfg=ControllerConfig())
+      >>> round(float(sch.ctrl[sch.phase_steps["slide"] - 1, 4]), 9)  # the tilt reaches α at d*
+      0.2
     """
     dt = model_cfg.timestep
     R_wp, o = scene.R_world_plane, np.asarray(scene.plane_origin, dtype=float)
@@ -246,10 +331,14 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
     r_scoop = ramp(ph["flex"], ph["scoop"])
     r_lift = ramp(ph["scoop"], ph["lift"])
     r_move = ramp(ph["lift"], ph["move"])
-    move = cfg.transport[0] * x_a + cfg.transport[1] * y_a
+    up, move = lift_and_transport(R_wp, x_a, y_a, cfg)
 
     xy = p_start[None, :2] + (s * r_slide)[:, None] * x_a[None, :2] + r_move[:, None] * move[None, :2]
-    z = z_hi + (z_press - z_hi) * r_app + (p_pre[2] + cfg.lift_height - z_press) * r_lift
+    xy += (cfg.lift_height * r_lift)[:, None] * up[None, :2]
+    # Lift: release the press back to the contact height (along the normal), and rise by
+    # lift_height against gravity (world +z); on a table both are along the normal.
+    z = z_hi + (z_press - z_hi) * r_app + (p_pre[2] - z_press) * r_lift + cfg.lift_height * up[2] * r_lift
+    z += r_move * move[2]
     D = D_star + s * (1.0 - r_slide)
     tilt = alpha * np.log(D0 / D) / math.log(D0 / D_star)
     ctrl = np.zeros((nstep, len(ACTUATORS)))

@@ -27,7 +27,12 @@ BACKENDS = ("mujoco", "mjx")
 
 @dataclasses.dataclass(frozen=True)
 class ContactEvent:
-    """One event of a rollout (first occurrence)."""
+    """One event of a rollout (first occurrence).
+
+    Example:
+      >>> ContactEvent("lift_off", 1.7).name
+      'lift_off'
+    """
 
     name: str
     """e.g. ``surface_touch``, ``scoop_object``, ``finger_r_object``, ``lift_off``, ``dropped``."""
@@ -37,7 +42,13 @@ class ContactEvent:
 
 @dataclasses.dataclass(frozen=True)
 class SimResult:
-    """Outcome of one simulated execution."""
+    """Outcome of one simulated execution (returned by ``simulate`` and ``simulate_batch``).
+
+    Example:
+      >>> res = simulate(box_plan(SimScene.box()), SimScene.box())
+      >>> res.success, res.backend, res.object_trajectory.shape
+      (True, 'mujoco', (125, 7))
+    """
 
     success: bool
     """Lifted ≥ ``success_lift`` and held (slip ≤ ``success_slip``) after the transport move."""
@@ -54,7 +65,7 @@ class SimResult:
     contact_events: tuple[ContactEvent, ...]
     """First occurrences of contacts and phase events, in time order."""
     lift: float
-    """Rise of the object centre along the plane normal at the end (m)."""
+    """Rise of the object centre against gravity (world +z) at the end (m)."""
     slip: float
     """Motion of the object in H from the end of the lift to the end (m)."""
     timings: dict
@@ -71,7 +82,22 @@ def _build(scene_key: str, scene: SimScene, hand: HandParams, model_cfg: ModelCo
 
 
 def build_model(scene: SimScene, hand: HandParams | None = None, model_cfg: ModelConfig | None = None) -> mujoco.MjModel:
-    """The compiled MuJoCo model of ``scene`` (cached by content)."""
+    """The compiled MuJoCo model of ``scene`` (cached by content).
+
+    Args:
+      scene: the scene.
+      hand: hand dimensions (default ``HandParams()``).
+      model_cfg: physics settings (default ``ModelConfig()``).
+
+    Returns:
+      The ``mujoco.MjModel``; the same scene with equal settings returns the same object.
+
+    Example:
+      >>> scene = SimScene.box()
+      >>> m = build_model(scene)
+      >>> m.nu, m is build_model(scene)
+      (10, True)
+    """
     hand = HandParams() if hand is None else hand
     model_cfg = ModelConfig() if model_cfg is None else model_cfg
     return _build(scene.key() + repr(hand) + repr(model_cfg), scene, hand, model_cfg)
@@ -116,7 +142,6 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
     dt = model_cfg.timestep
     nstep = sens.shape[0]
     t = (np.arange(nstep) + 1) * dt
-    n = scene.unit_normal
     op, oq = sens[:, _sens(m, "obj_pos")], sens[:, _sens(m, "obj_quat")]
     hp, hq = sens[:, _sens(m, "hand_pos")], sens[:, _sens(m, "hand_quat")]
     f = sens[:, _sens(m, "wrist_force")]
@@ -124,7 +149,7 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
     f = f - f[max(ps["settle"] - 1, 0)]
     finite = np.isfinite(sens).all()
     c0 = op[0]  # object body frame at the start
-    lift = float((op[-1] - c0) @ n) if finite else float("nan")
+    lift = float(op[-1, 2] - c0[2]) if finite else float("nan")  # against gravity, world +z
     p_h = _quat_rotate_inv(hq, op - hp)
     i_lift = min(ps["lift"], nstep) - 1
     slip = float(np.linalg.norm(p_h[-1] - p_h[i_lift])) if finite else float("nan")
@@ -356,6 +381,12 @@ def simulate(plan: Any, scene: SimScene, *, backend: str = "mujoco", key: Any = 
 
     Raises:
       ValueError: a bad plan (NaN, out of bounds, pose not on the plane) or an unknown backend.
+
+    Example:
+      >>> scene = SimScene.box()
+      >>> res = simulate(box_plan(scene), scene)
+      >>> res.success, res.lift > 0.05
+      (True, True)
     """
     return simulate_batch([plan], scene, backend=backend, key=key, **kwargs)[0]
 
@@ -365,6 +396,19 @@ def plan_for(scene: SimScene, x: Sequence[float], *, hand: HandParams | None = N
 
     Uses the plane frame convention of SSG.md (γ measured from the plane frame's x axis) and the
     object's volume centroid as the object centre. Handy for tests and hand-chosen plans.
+
+    Args:
+      scene: the scene (its plane and object).
+      x: (5,) [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+      hand: hand dimensions (default ``HandParams()``).
+
+    Returns:
+      ``{"x", "T_world_hand", "plane_normal"}`` as lists.
+
+    Example:
+      >>> p = plan_for(SimScene.box(), [-0.5, 0.5, 0.02, 0.0, 0.1])
+      >>> sorted(p), np.asarray(p["T_world_hand"]).shape
+      (['T_world_hand', 'plane_normal', 'x'], (4, 4))
     """
     from scoopjax import hand as hand_mod
     import jax.numpy as jnp
@@ -383,5 +427,17 @@ def plan_for(scene: SimScene, x: Sequence[float], *, hand: HandParams | None = N
 
 def box_plan(scene: SimScene, d: float = 0.02, gamma: float = 0.0, alpha: float = math.radians(5.0),
              theta: tuple[float, float] = (-math.radians(30.0), math.radians(30.0))) -> dict:
-    """A hand-chosen good plan for a box-like object: fingers slightly inward, scoop at d."""
+    """A hand-chosen good plan for a box-like object: fingers slightly inward, scoop at d.
+
+    Args:
+      scene: the scene.
+      d: scoop distance d (m); gamma: heading γ (rad); alpha: tilt α (rad); theta: (θR, θL) (rad).
+
+    Returns:
+      The plan dict of ``plan_for``.
+
+    Example:
+      >>> [round(v, 4) for v in box_plan(SimScene.box())["x"]]
+      [-0.5236, 0.5236, 0.02, 0.0, 0.0873]
+    """
     return plan_for(scene, [theta[0], theta[1], d, gamma, alpha])
