@@ -57,7 +57,13 @@ WRIST_JOINTS = ACTUATORS[:6]
 
 @dataclasses.dataclass(frozen=True)
 class ModelConfig:
-    """Physics settings of the generated scene model (SI units)."""
+    """Physics settings of the generated scene model (SI units).
+
+    Example:
+      >>> cfg = ModelConfig(timestep=0.004)
+      >>> cfg.timestep, cfg.iterations
+      (0.004, 20)
+    """
 
     timestep: float = 0.002
     """Integration step (s); 4 ms also works for boxes (SIMULATION.md)."""
@@ -289,6 +295,13 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
 
     Returns:
       A self-contained MJCF string (object parts as inline convex meshes).
+
+    Example:
+      >>> import mujoco
+      >>> from scoopjax.sim.scene import SimScene
+      >>> m = mujoco.MjModel.from_xml_string(scene_mjcf(SimScene.box()))
+      >>> m.body("object").name, m.nu
+      ('object', 10)
     """
     hand = HandParams() if hand is None else hand
     cfg = ModelConfig() if cfg is None else cfg
@@ -359,12 +372,22 @@ def _hull_volume(verts: np.ndarray) -> float:
 
 
 def default_hand_path() -> Path:
-    """Path of the committed ``models/ssg_hand.xml`` in the source tree."""
+    """Path of the committed ``models/ssg_hand.xml`` in the source tree.
+
+    Example:
+      >>> default_hand_path().name
+      'ssg_hand.xml'
+    """
     return Path(__file__).resolve().parents[2] / "models" / "ssg_hand.xml"
 
 
 def model_text(name: str = "ssg_hand.xml") -> str:
-    """Text of a file shipped in ``scoopjax.models`` (installed package, else the source tree)."""
+    """Text of a file shipped in ``scoopjax.models`` (installed package, else the source tree).
+
+    Example:
+      >>> model_text("ssg_hand.xml").startswith('<mujoco model="ssg_hand">')
+      True
+    """
     import importlib.resources
 
     try:
@@ -374,7 +397,16 @@ def model_text(name: str = "ssg_hand.xml") -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> None:
-    """``python -m scoopjax.sim.mjcf [--write]``: print or write the default hand MJCF."""
+    """``python -m scoopjax.sim.mjcf [--write]``: print or write the default hand MJCF.
+
+    Example:
+      >>> import contextlib, io
+      >>> buf = io.StringIO()
+      >>> with contextlib.redirect_stdout(buf):
+      ...     main([])
+      >>> buf.getvalue() == hand_mjcf()
+      True
+    """
     ap = argparse.ArgumentParser(description=main.__doc__)
     ap.add_argument("--write", action="store_true", help="write models/ssg_hand.xml")
     args = ap.parse_args(argv)

@@ -1,7 +1,9 @@
 """Offscreen rendering of a rollout: key-frame PNGs and a video (MP4, or GIF without ffmpeg).
 
 Set ``MUJOCO_GL=egl`` (or ``osmesa``) before importing mujoco on a headless machine; this module
-sets ``egl`` if ``MUJOCO_GL`` is unset.
+sets ``egl`` if ``MUJOCO_GL`` is unset, and if mujoco was already imported without it on a machine
+with no display (so that it picked GLFW, which cannot open a window there) switches the renderer
+to EGL.
 """
 
 from __future__ import annotations
@@ -18,6 +20,21 @@ import numpy as np  # noqa: E402
 from scoopjax.sim.controller import ControllerConfig  # noqa: E402
 from scoopjax.sim.rollout import SimResult, build_model, simulate  # noqa: E402
 from scoopjax.sim.scene import SimScene  # noqa: E402
+
+def _offscreen_gl() -> None:
+    """Use EGL where mujoco picked GLFW (MUJOCO_GL unset at its import) on a machine with no display."""
+    from mujoco.rendering.classic import gl_context, renderer
+
+    headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
+    if headless and getattr(gl_context, "GLContext", None).__module__ == "mujoco.glfw":
+        try:
+            from mujoco.egl import GLContext
+        except (ImportError, RuntimeError, OSError):  # no EGL either: leave mujoco's choice
+            return
+        gl_context.GLContext = renderer.GLContext = GLContext
+
+
+_offscreen_gl()
 
 KEYFRAMES = ("pregrasp", "slide_end", "fingers_closed", "scoop_closed", "lifted", "moved")
 """Key frames: start of the approach, end of each phase."""
@@ -63,6 +80,14 @@ def render_keyframes(plan: Any, scene: SimScene, out_dir: str | Path, *, result:
 
     Returns:
       The PNG paths.
+
+    Example:
+      >>> import tempfile
+      >>> from scoopjax.sim import box_plan
+      >>> scene = SimScene.box()
+      >>> with tempfile.TemporaryDirectory() as d:
+      ...     [p.name for p in render_keyframes(box_plan(scene), scene, d, width=64, height=48)][:2]
+      ['00_pregrasp.png', '01_slide_end.png']
     """
     import imageio.v3 as iio
 
@@ -97,6 +122,14 @@ def render_video(plan: Any, scene: SimScene, out: str | Path, *, result: SimResu
 
     Returns:
       The path written (check its suffix).
+
+    Example:
+      >>> import tempfile
+      >>> from scoopjax.sim import box_plan
+      >>> scene = SimScene.box()
+      >>> with tempfile.TemporaryDirectory() as d:
+      ...     render_video(box_plan(scene), scene, f"{d}/grasp.mp4", fps=4, width=64, height=48).suffix in (".mp4", ".gif")
+      True
     """
     import imageio.v3 as iio
 

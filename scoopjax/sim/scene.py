@@ -33,13 +33,23 @@ def _quat_to_R(q: np.ndarray) -> np.ndarray:
 
 
 def box_vertices(size: Sequence[float]) -> np.ndarray:
-    """(8, 3) corners of a box of full size ``size`` (m) centred at the origin."""
+    """(8, 3) corners of a box of full size ``size`` (m) centred at the origin.
+
+    Example:
+      >>> box_vertices((0.06, 0.06, 0.04)).max(axis=0).tolist()
+      [0.03, 0.03, 0.02]
+    """
     h = 0.5 * np.asarray(size, dtype=float)
     return np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * h
 
 
 def prism_vertices(radius: float, height: float, n_sides: int) -> np.ndarray:
-    """(2 n_sides, 3) vertices of a regular prism along z, centred at the origin (m)."""
+    """(2 n_sides, 3) vertices of a regular prism along z, centred at the origin (m).
+
+    Example:
+      >>> prism_vertices(0.035, 0.08, 12).shape
+      (24, 3)
+    """
     if not 3 <= n_sides <= 20:
         raise ValueError(f"n_sides must be in [3, 20] (MJX decimates larger faces), got {n_sides}")
     a = 2 * np.pi * np.arange(n_sides) / n_sides
@@ -48,7 +58,13 @@ def prism_vertices(radius: float, height: float, n_sides: int) -> np.ndarray:
 
 
 def sphere_vertices(radius: float, n_lat: int = 7, n_lon: int = 12) -> np.ndarray:
-    """Vertices of a small convex polyhedron approximating a sphere (≲ 100 vertices, m)."""
+    """Vertices of a small convex polyhedron approximating a sphere (≲ 100 vertices, m).
+
+    Example:
+      >>> v = sphere_vertices(0.04)
+      >>> v.shape, bool(np.allclose(np.linalg.norm(v, axis=1), 0.04))
+      ((86, 3), True)
+    """
     pts = [[0, 0, radius], [0, 0, -radius]]
     for i in range(1, n_lat + 1):
         phi = np.pi * i / (n_lat + 1)
@@ -59,7 +75,13 @@ def sphere_vertices(radius: float, n_lat: int = 7, n_lon: int = 12) -> np.ndarra
 
 
 def capsule_vertices(radius: float, length: float, n_ring: int = 10, n_lat: int = 3) -> np.ndarray:
-    """Vertices of a convex polyhedral capsule along x (cylinder ``length`` + hemispherical caps, m)."""
+    """Vertices of a convex polyhedral capsule along x (cylinder ``length`` + hemispherical caps, m).
+
+    Example:
+      >>> v = capsule_vertices(0.02, 0.12)
+      >>> v.shape, float(v[:, 0].max())
+      ((62, 3), 0.08)
+    """
     pts = []
     for side in (-1.0, 1.0):
         pts.append([side * (length / 2 + radius), 0.0, 0.0])
@@ -77,6 +99,11 @@ class SimScene:
     """A table-top (or wall) scene: sliding plane, boxes and one object of convex parts.
 
     Scenes compare by identity (``eq=False``); ``key()`` gives a content hash for caching.
+
+    Example:
+      >>> sc = SimScene(parts=(box_vertices((0.06, 0.06, 0.04)),), mass=0.1, object_pos=np.array([0, 0, 0.02]))
+      >>> sc.unit_normal.tolist(), sc.mass
+      ([0.0, 0.0, 1.0], 0.1)
     """
 
     parts: tuple[np.ndarray, ...]
@@ -111,22 +138,43 @@ class SimScene:
 
     @property
     def R_world_plane(self) -> np.ndarray:
-        """(3, 3) the arm-base / plane frame: columns x, y, z (= normal) in the world."""
+        """(3, 3) the arm-base / plane frame: columns x, y, z (= normal) in the world.
+
+        Example:
+          >>> wall = dataclasses.replace(SimScene.box(), plane_normal=np.array([1.0, 0.0, 0.0]))
+          >>> wall.R_world_plane[:, 2].tolist()
+          [1.0, 0.0, 0.0]
+        """
         return _plane_frame_np(self.plane_normal)
 
     @property
     def unit_normal(self) -> np.ndarray:
-        """(3,) unit plane normal in the world."""
+        """(3,) unit plane normal in the world.
+
+        Example:
+          >>> SimScene.box().unit_normal.tolist()
+          [0.0, 0.0, 1.0]
+        """
         n = np.asarray(self.plane_normal, dtype=float)
         return n / np.linalg.norm(n)
 
     def world_vertices(self) -> np.ndarray:
-        """(ΣV_i, 3) all part vertices in the world at the initial pose (m)."""
+        """(ΣV_i, 3) all part vertices in the world at the initial pose (m).
+
+        Example:
+          >>> float(SimScene.box((0.06, 0.06, 0.04)).world_vertices()[:, 2].min())
+          0.0
+        """
         R = _quat_to_R(self.object_quat)
         return np.concatenate([np.asarray(p) for p in self.parts]) @ R.T + np.asarray(self.object_pos)
 
     def object_center(self) -> np.ndarray:
-        """(3,) volume-weighted centroid of the parts' hulls in the world at the initial pose (m)."""
+        """(3,) volume-weighted centroid of the parts' hulls in the world at the initial pose (m).
+
+        Example:
+          >>> SimScene.box((0.06, 0.06, 0.04), xy=(0.1, 0.0)).object_center().round(6).tolist()
+          [0.1, 0.0, 0.02]
+        """
         from scipy.spatial import ConvexHull
 
         R = _quat_to_R(self.object_quat)
@@ -148,7 +196,12 @@ class SimScene:
         return c @ R.T + np.asarray(self.object_pos)
 
     def key(self) -> str:
-        """A content hash (for caching compiled models)."""
+        """A content hash (for caching compiled models).
+
+        Example:
+          >>> SimScene.box().key() == SimScene.box().key() != SimScene.box(mass=0.2).key()
+          True
+        """
         import hashlib
 
         h = hashlib.sha1()
@@ -184,6 +237,11 @@ class SimScene:
 
         Returns:
           The scene, with the object's lowest vertex on the table.
+
+        Example:
+          >>> sc = SimScene.on_table([box_vertices((0.06, 0.06, 0.04))], 0.1, wall=0.0)
+          >>> sc.object_pos.tolist(), len(sc.boxes)
+          ([0.0, 0.0, 0.02], 1)
         """
         c, s = math.cos(yaw), math.sin(yaw)
         q = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
@@ -198,22 +256,42 @@ class SimScene:
 
     @staticmethod
     def box(size: Sequence[float] = (0.06, 0.06, 0.04), mass: float = 0.1, **kw: Any) -> "SimScene":
-        """A box of full ``size`` (m) and ``mass`` (kg) on the table; see ``on_table`` for ``kw``."""
+        """A box of full ``size`` (m) and ``mass`` (kg) on the table; see ``on_table`` for ``kw``.
+
+        Example:
+          >>> SimScene.box((0.06, 0.06, 0.04), 0.1).name
+          'box'
+        """
         return SimScene.on_table([box_vertices(size)], mass, name=kw.pop("name", "box"), **kw)
 
     @staticmethod
     def prism(radius: float = 0.035, height: float = 0.08, n_sides: int = 12, mass: float = 0.15, **kw: Any) -> "SimScene":
-        """A standing regular prism (a can) on the table; see ``on_table`` for ``kw``."""
+        """A standing regular prism (a can) on the table; see ``on_table`` for ``kw``.
+
+        Example:
+          >>> SimScene.prism(n_sides=12).parts[0].shape
+          (24, 3)
+        """
         return SimScene.on_table([prism_vertices(radius, height, n_sides)], mass, name=kw.pop("name", "prism"), **kw)
 
     @staticmethod
     def sphere(radius: float = 0.04, mass: float = 0.2, **kw: Any) -> "SimScene":
-        """A polyhedral sphere (an apple) on the table; see ``on_table`` for ``kw``."""
+        """A polyhedral sphere (an apple) on the table; see ``on_table`` for ``kw``.
+
+        Example:
+          >>> round(float(SimScene.sphere(0.04).object_pos[2]), 6)
+          0.04
+        """
         return SimScene.on_table([sphere_vertices(radius)], mass, name=kw.pop("name", "sphere"), **kw)
 
     @staticmethod
     def capsule(radius: float = 0.02, length: float = 0.12, mass: float = 0.12, **kw: Any) -> "SimScene":
-        """A lying polyhedral capsule (a banana-like short, round object) on the table."""
+        """A lying polyhedral capsule (a banana-like short, round object) on the table.
+
+        Example:
+          >>> SimScene.capsule(0.02, 0.12).parts[0].shape  # a 10-gon rim, lying on a flat
+          (62, 3)
+        """
         return SimScene.on_table([capsule_vertices(radius, length)], mass, name=kw.pop("name", "capsule"), **kw)
 
     @staticmethod
@@ -224,6 +302,13 @@ class SimScene:
           obj: the object, or its name for ``scoopjax.objects.load``.
           pose: which of ``obj.rest_poses`` to rest it in.
           **kw: see ``on_table`` (``xy``, ``yaw``, ``wall``).
+
+        Example:
+          >>> import types
+          >>> obj = types.SimpleNamespace(name="brick", parts=[box_vertices((0.05, 0.1, 0.02))], mass_kg=0.2)
+          >>> sc = SimScene.from_object(obj)
+          >>> sc.name, sc.mass
+          ('brick', 0.2)
         """
         if isinstance(obj, str):
             from scoopjax import objects
