@@ -32,7 +32,20 @@ from scoopjax.types import Array, pytree_dataclass, replace
 
 @dataclasses.dataclass(frozen=True)
 class RefineConfig:
-    """Static settings of the refinement (hashable; equal instances never recompile)."""
+    """Static settings of the refinement (hashable; equal instances never recompile).
+
+    Raises:
+      ValueError: ``steps`` or ``k`` below 1.
+
+    Example:
+      >>> rc = RefineConfig(steps=10)
+      >>> rc.steps, rc.k, rc.n_near, hash(rc) == hash(RefineConfig(steps=10))
+      (10, 5, 64, True)
+      >>> RefineConfig(k=0)
+      Traceback (most recent call last):
+      ...
+      ValueError: steps and k must be at least 1
+    """
 
     steps: int = 40
     """Adam steps per start."""
@@ -48,7 +61,16 @@ class RefineConfig:
 
 @pytree_dataclass
 class RefineParams:
-    """Traced hyper-parameters of the refinement (changing them never recompiles)."""
+    """Traced hyper-parameters of the refinement (changing them never recompiles).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> f = lambda v: jnp.asarray(v, jnp.float32)
+      >>> p = RefineParams(learning_rate=f(0.05), tau_start=f(4e-3), tau_end=f(1e-3),
+      ...                  gii_tau_start=f(1e-3), gii_tau_end=f(1e-4), jitter=f(0.0))
+      >>> round(float(p.learning_rate), 6), float(p.jitter)  # jitter 0: k copies of the GA's x
+      (0.05, 0.0)
+    """
 
     learning_rate: Array
     """() Adam step size in the unit cube of the bounds."""
@@ -65,7 +87,16 @@ class RefineParams:
 
     @staticmethod
     def default() -> "RefineParams":
-        """lr 0.01, τ 2 mm → 0.2 mm, rank gate 1e-3 → 1e-4, jitter 0.02."""
+        """lr 0.01, τ 2 mm → 0.2 mm, rank gate 1e-3 → 1e-4, jitter 0.02.
+
+        Returns:
+          The default :class:`RefineParams` (float32 scalars).
+
+        Example:
+          >>> p = RefineParams.default()
+          >>> round(float(p.tau_start), 6), round(float(p.tau_end), 6), round(float(p.jitter), 6)
+          (0.002, 0.0002, 0.02)
+        """
         f = lambda v: jnp.asarray(v, jnp.float32)
         return RefineParams(
             learning_rate=f(0.01), tau_start=f(2e-3), tau_end=f(2e-4),
@@ -75,7 +106,15 @@ class RefineParams:
 
 @pytree_dataclass
 class RefineResult:
-    """Outcome of :func:`refine_x`."""
+    """Outcome of :func:`refine_x`.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> r = RefineResult(x=jnp.zeros(5), fitness=jnp.asarray(0.5), fitness_start=jnp.asarray(0.25),
+      ...                  improved=jnp.asarray(True), history=jnp.array([0.25, 0.5]))
+      >>> float(r.fitness - r.fitness_start), bool(r.improved), r.history.shape
+      (0.25, True, (2,))
+    """
 
     x: Array
     """(5,) best x under the exact fitness (the first start if nothing improved) (rad, m)."""
@@ -163,7 +202,25 @@ def refine_x(
 
 
 def jitter_starts(key: Array, x0: Array, lo: Array, hi: Array, k: int, sigma: Array) -> Array:
-    """(k, 5) starts: ``x0`` then k − 1 Gaussian jitters of it (σ in unit-cube lengths), clipped."""
+    """(k, 5) starts: ``x0`` then k − 1 Gaussian jitters of it (σ in unit-cube lengths), clipped.
+
+    Args:
+      key: PRNG key of the jitter.
+      x0: (5,) the reference start (rad, m), returned unchanged as row 0.
+      lo, hi: (5,) bounds (rad, m); the jittered rows are clipped to them.
+      k: number of starts (static).
+      sigma: () standard deviation of the jitter, as a fraction of ``hi − lo``.
+
+    Returns:
+      (k, 5) start points (rad, m).
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> x0 = jnp.array([0.0, 0.0, 0.0, 0.5, 1.0])
+      >>> X = jitter_starts(jax.random.key(0), x0, jnp.zeros(5), jnp.ones(5), 3, jnp.asarray(0.1))
+      >>> X.shape, X[0].tolist(), bool(jnp.all((X >= 0) & (X <= 1)))
+      ((3, 5), [0.0, 0.0, 0.0, 0.5, 1.0], True)
+    """
     span = hi - lo
     u0 = jnp.clip((x0 - lo) / jnp.where(span > 0, span, 1.0), 0.0, 1.0)
     noise = sigma * jax.random.normal(key, (k, x0.shape[0]), jnp.float32)
@@ -197,6 +254,23 @@ def refine_in_core(
 
     Returns:
       :class:`RefineResult` (``x`` is ``x0`` unless the exact fitness improved).
+
+    Example:
+      Traced with ``jax.eval_shape``, not compiled (``refine`` shows a real run):
+
+      >>> import jax, jax.numpy as jnp
+      >>> from scoopjax.objective import Footprint
+      >>> oc = cloud_lib.ObjectCloud(jnp.zeros((64, 3)), jnp.ones(64, bool), jnp.eye(3), jnp.zeros(3),
+      ...                            jnp.zeros(3), jnp.asarray(0.03))
+      >>> fp = Footprint(occupancy=jnp.ones((32, 32)), origin=jnp.array([-0.02, -0.02]),
+      ...                cell=jnp.asarray(1e-3), closing_radius=jnp.asarray(2e-3))
+      >>> run = lambda key, x0: refine_in_core(
+      ...     key, x0, oc, fp, jnp.zeros((0, 4)), jnp.zeros(5), jnp.ones(5), HandParams(),
+      ...     RefineParams.default(), config=ModelConfig(n_points=64, area_grid=32), objective="fo2",
+      ...     rconfig=RefineConfig(steps=3, k=2))
+      >>> r = jax.eval_shape(run, jax.random.key(0), jnp.zeros(5))
+      >>> r.x.shape, r.history.shape  # history: the starts, then one entry per step
+      ((5,), (4,))
     """
     args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config)
 

@@ -43,7 +43,16 @@ MIN_KEPT = 32
 
 @pytree_dataclass
 class Perturbation:
-    """Magnitudes of the sampled perturbations (traced; SI units). See the module doc."""
+    """Magnitudes of the sampled perturbations (traced; SI units). See the module doc.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> z = jnp.zeros(())
+      >>> p = Perturbation(sigma_xy=z + 0.01, sigma_yaw=z, sigma_noise=z, dropout=z + 0.5,
+      ...                  partial_prob=z, partial_offset=z, sigma_tilt=z)  # pose and dropout only
+      >>> round(float(p.sigma_xy), 6), float(p.dropout)
+      (0.01, 0.5)
+    """
 
     sigma_xy: Array
     """() std of the object translation per plane axis (m)."""
@@ -62,7 +71,17 @@ class Perturbation:
 
     @staticmethod
     def default() -> "Perturbation":
-        """5 mm, 5°, 1 mm noise, 10 % dropout, 30 % partial views cut at 0.3 r, 2° tilt."""
+        """5 mm, 5°, 1 mm noise, 10 % dropout, 30 % partial views cut at 0.3 r, 2° tilt.
+
+        Returns:
+          The default :class:`Perturbation` (float32 scalars, SI units).
+
+        Example:
+          >>> import numpy as np
+          >>> p = Perturbation.default()
+          >>> round(float(p.sigma_xy), 6), round(float(np.degrees(p.sigma_yaw)), 3)
+          (0.005, 5.0)
+        """
         f = lambda v: jnp.asarray(v, jnp.float32)
         return Perturbation(
             sigma_xy=f(0.005), sigma_yaw=f(np.radians(5.0)), sigma_noise=f(0.001), dropout=f(0.1),
@@ -71,14 +90,36 @@ class Perturbation:
 
     @staticmethod
     def zero() -> "Perturbation":
-        """No perturbation at all (every scenario is the nominal cloud)."""
+        """No perturbation at all (every scenario is the nominal cloud).
+
+        Returns:
+          A :class:`Perturbation` whose seven fields are float32 zeros.
+
+        Example:
+          >>> import jax
+          >>> [float(v) for v in jax.tree_util.tree_leaves(Perturbation.zero())]
+          [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+        """
         z = jnp.zeros((), jnp.float32)
         return Perturbation(z, z, z, z, z, z, z)
 
 
 @dataclasses.dataclass(frozen=True)
 class RobustConfig:
-    """Static settings of the robust objective (hashable)."""
+    """Static settings of the robust objective (hashable).
+
+    Raises:
+      ValueError: ``n_samples`` below 1, an unknown ``statistic`` or ``quantile`` outside [0, 1].
+
+    Example:
+      >>> rc = RobustConfig(n_samples=4, statistic="quantile")
+      >>> rc.n_samples, rc.statistic, rc.quantile
+      (4, 'quantile', 0.1)
+      >>> RobustConfig(statistic="median")
+      Traceback (most recent call last):
+      ...
+      ValueError: statistic must be 'mean' or 'quantile'
+    """
 
     n_samples: int = 16
     """K, scenarios per plan."""
@@ -98,7 +139,21 @@ class RobustConfig:
 
 @pytree_dataclass
 class Scenarios:
-    """K perturbed copies of an object cloud in the nominal plane frame P."""
+    """K perturbed copies of an object cloud in the nominal plane frame P.
+
+    Built by :func:`sample_scenarios`.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.objective import Footprint
+      >>> K, N, G = 2, 32, 16
+      >>> fps = Footprint(occupancy=jnp.ones((K, G, G)), origin=jnp.full((K, 2), -0.02),
+      ...                 cell=jnp.full(K, 2.5e-3), closing_radius=jnp.full(K, 5e-3))
+      >>> sc = Scenarios(points_plane=jnp.zeros((K, N, 3)), mask=jnp.ones((K, N), bool),
+      ...                center_plane=jnp.zeros((K, 3)), radius=jnp.full(K, 0.03), footprint=fps)
+      >>> sc.points_plane.shape, sc.footprint.occupancy.shape
+      ((2, 32, 3), (2, 16, 16))
+    """
 
     points_plane: Array
     """(K, N, 3) points in P (m)."""
@@ -114,7 +169,16 @@ class Scenarios:
 
 @pytree_dataclass
 class RobustStats:
-    """Fitness of one x over the scenarios."""
+    """Fitness of one x over the scenarios.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> f = jnp.array([0.0, 0.25, 0.5, 0.25])  # fitness on K = 4 scenarios
+      >>> st = RobustStats(nominal=jnp.asarray(0.3), mean=f.mean(), quantile=jnp.quantile(f, 0.1),
+      ...                  std=f.std(), success=jnp.mean(f > 0))
+      >>> float(st.mean), float(st.success)
+      (0.25, 0.75)
+    """
 
     nominal: Array
     """() fitness on the nominal cloud."""
@@ -182,6 +246,20 @@ def sample_scenarios(
 
     Returns:
       :class:`Scenarios` with a leading K axis.
+
+    Example:
+      Traced with ``jax.eval_shape``, not compiled (``robust_evaluate`` shows a real run):
+
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> g = np.linspace(-0.02, 0.02, 4)  # a 40 mm cube of 64 points
+      >>> cube = np.stack(np.meshgrid(g, g, g + 0.02), -1).reshape(-1, 3)
+      >>> oc = jax.jit(cloud_lib.prepare, static_argnames="n_points")(cube, jnp.array([0.0, 0.0, 1.0]),
+      ...                                                              n_points=64)
+      >>> cfg = ModelConfig(n_points=64, area_grid=32)
+      >>> sc = jax.eval_shape(lambda key: sample_scenarios(key, oc, Perturbation.default(), 3, cfg),
+      ...                     jax.random.key(0))
+      >>> sc.points_plane.shape, sc.mask.shape, sc.footprint.occupancy.shape
+      ((3, 64, 3), (3, 64), (3, 32, 32))
     """
     keys = jax.random.split(key, n_samples)
     p, m, c = jax.vmap(_one_scenario, in_axes=(0, None, None))(keys, oc, pert)
@@ -198,7 +276,32 @@ def scenario_fitness(
     objective: str = "fo2",
     obstacles: Array | None = None,
 ) -> Array:
-    """(K,) exact fitness of one x (5,) (rad, m) on every scenario (vmapped)."""
+    """(K,) exact fitness of one x (5,) (rad, m) on every scenario (vmapped).
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad), fixed in P.
+      scen: the :class:`Scenarios` (leading K axis).
+      hand: the hand.
+      config: static model configuration.
+      objective: ``"fo1"`` or ``"fo2"`` (static).
+      obstacles: optional (K_obs, 4) obstacle planes in P.
+
+    Returns:
+      (K,) exact fitness on each scenario (``objective.evaluate_one``).
+
+    Example:
+      Traced with ``jax.eval_shape``, not compiled (``robust_evaluate`` shows a real run):
+
+      >>> import jax, jax.numpy as jnp
+      >>> from scoopjax.objective import Footprint
+      >>> fps = Footprint(occupancy=jnp.ones((3, 32, 32)), origin=jnp.full((3, 2), -0.02),
+      ...                 cell=jnp.full(3, 1.25e-3), closing_radius=jnp.full(3, 2.5e-3))
+      >>> sc = Scenarios(jnp.zeros((3, 64, 3)), jnp.ones((3, 64), bool), jnp.zeros((3, 3)),
+      ...                jnp.full(3, 0.03), fps)
+      >>> cfg = ModelConfig(n_points=64, area_grid=32)
+      >>> jax.eval_shape(lambda x: scenario_fitness(x, sc, HandParams(), cfg), jnp.zeros(5)).shape
+      (3,)
+    """
 
     def one(p, m, c, r, fp):
         return obj_lib.evaluate_one(x, p, m, c, r, fp, hand, config, objective, obstacles).fitness
@@ -224,7 +327,18 @@ def _base_objective(objective: str) -> str:
 
 @pytree_dataclass
 class RobustPlan:
-    """A plan and its robustness report."""
+    """A plan and its robustness report.
+
+    Built by :func:`robust_plan`.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> z = jnp.zeros(())
+      >>> st = RobustStats(nominal=z + 0.5, mean=z + 0.25, quantile=z, std=z + 0.25, success=z + 0.5)
+      >>> rp = RobustPlan(plan=None, stats=st, stats_heldout=st)  # plan: a scoopjax.Plan in practice
+      >>> float(rp.stats.mean), float(rp.stats_heldout.success)
+      (0.25, 0.5)
+    """
 
     plan: Plan
     """The plan (its ``fitness`` is the NOMINAL exact fitness at x)."""

@@ -46,7 +46,14 @@ _SQRT_FLOOR = 1e-14
 
 @pytree_dataclass
 class Temperature:
-    """Temperatures of the surrogate (traced: changing them never recompiles)."""
+    """Temperatures of the surrogate (traced: changing them never recompiles).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> t = Temperature(length=jnp.asarray(1e-3), gii=jnp.asarray(1e-4))
+      >>> round(float(t.length), 6), round(float(t.gii), 6)
+      (0.001, 0.0001)
+    """
 
     length: Array
     """() length temperature τ (m) of every distance sigmoid; the exact model is τ → 0."""
@@ -55,13 +62,35 @@ class Temperature:
 
 
 def temperature(length: float | Array = 2e-3, gii: float | Array = 1e-3) -> Temperature:
-    """A :class:`Temperature` from a length τ (m) and a rank-gate temperature (GII units)."""
+    """A :class:`Temperature` from a length τ (m) and a rank-gate temperature (GII units).
+
+    Args:
+      length: () length temperature τ (m) of the distance sigmoids.
+      gii: () temperature of the soft rank gate (GII units, dimensionless).
+
+    Returns:
+      The :class:`Temperature`, float32 leaves.
+
+    Example:
+      >>> t = temperature(length=5e-4)
+      >>> t.length.dtype, round(float(t.length), 6), round(float(t.gii), 6)  # gii: the default
+      (dtype('float32'), 0.0005, 0.001)
+    """
     return Temperature(length=jnp.asarray(length, jnp.float32), gii=jnp.asarray(gii, jnp.float32))
 
 
 @pytree_dataclass
 class SoftEvaluation:
-    """What :func:`surrogate_one` computes for one x (all smooth in x)."""
+    """What :func:`surrogate_one` computes for one x (all smooth in x).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> z = jnp.zeros(())
+      >>> ev = SoftEvaluation(fitness=z + 0.5, gii=z + 0.2, area_ratio=z + 0.3, feasible=z + 1.0,
+      ...                     finger_touch=jnp.zeros((2, 4)), q=jnp.zeros((2, 4)))
+      >>> float(ev.fitness), ev.q.shape
+      (0.5, (2, 4))
+    """
 
     fitness: Array
     """() soft fo1 or fo2."""
@@ -97,6 +126,21 @@ def singular_values_safe(G: Array) -> Array:
 
     The tangent is ``dσ_i = u_iᵀ dG v_i`` (first-order perturbation of a singular value); it never
     divides by singular-value gaps, so it is finite at repeated and zero singular values.
+
+    Args:
+      G: (6, m) matrix, m ≥ 6 (a grasp matrix, any length unit).
+
+    Returns:
+      (6,) singular values in descending order (units of ``G``).
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> G = jnp.diag(jnp.arange(1.0, 7.0))
+      >>> s, ds = jax.jvp(singular_values_safe, (G,), (jnp.eye(6),))  # dG = I raises every σ by 1
+      >>> s.tolist(), ds.tolist()
+      ([6.0, 5.0, 4.0, 3.0, 2.0, 1.0], [1.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+      >>> bool(jnp.isfinite(jax.jacfwd(singular_values_safe)(jnp.eye(6))).all())  # all σ equal
+      True
     """
     return jnp.linalg.svd(G, compute_uv=False)
 
@@ -138,6 +182,19 @@ def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Ar
       fp: the exact footprint raster in P (see ``objective.footprint``).
       hand: the hand (scoop size).
       tau: () length temperature (m); τ → 0 gives ``objective.area_ratio``.
+
+    Returns:
+      () soft fraction of the scoop area the footprint covers, in [0, 1].
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.objective import Footprint
+      >>> fp = Footprint(occupancy=jnp.ones((40, 40)), origin=jnp.array([-0.02, -0.02]),
+      ...                cell=jnp.asarray(1e-3), closing_radius=jnp.asarray(2e-3))  # a 40 mm square
+      >>> ratio = lambda d: float(soft_area_ratio(jnp.array([0.0, 0.0, d, 0.0, 0.0]), fp,
+      ...                                         HandParams(), jnp.asarray(1e-4)))
+      >>> round(ratio(0.0), 4), round(ratio(0.08), 4)  # 1600 of 17600 mm²; then half past the tip
+      (0.0909, 0.0455)
     """
     G = fp.occupancy.shape[0]
     c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
@@ -178,7 +235,17 @@ def _softargmin_weights(d2: Array, scale: Array) -> Array:
 
 @pytree_dataclass
 class SoftClosure:
-    """The soft closing of one grasp (contacts in H, fixed size C = 2n + 2 with soft weights)."""
+    """The soft closing of one grasp (contacts in H, fixed size C = 2n + 2 with soft weights).
+
+    Built by :func:`soft_close`.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> c = SoftClosure(q=jnp.zeros((2, 4)), feasible=jnp.ones(()), points_h=jnp.zeros((10, 3)),
+      ...                 weights=jnp.zeros(10), finger_touch=jnp.zeros((2, 4)))
+      >>> c.points_h.shape, float(c.feasible)
+      ((10, 3), 1.0)
+    """
 
     q: Array
     """(2, n) final flexion angles (rad)."""
@@ -218,6 +285,17 @@ def soft_close(
 
     Returns:
       The :class:`SoftClosure`.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> g = np.linspace(-0.02, 0.02, 4)  # a 40 mm cube of 64 points at P's origin
+      >>> box = jnp.asarray(np.stack(np.meshgrid(g, g, g + 0.02), -1).reshape(-1, 3), jnp.float32)
+      >>> cfg, x = ModelConfig(n_points=64), jnp.radians(jnp.array([-30.0, 30.0, 0.0, 0.0, 0.0]))
+      >>> c = jax.jit(lambda x: soft_close(x, box, jnp.ones(64, bool), HandParams(), cfg, 2e-3))(x)
+      >>> (c.weights > 0.5).tolist()  # links 3-4 of both fingers and the scoop touch, not the palm
+      [False, False, True, True, False, False, True, True, True, False]
+      >>> c.points_h.shape, bool(c.feasible > 0.99)
+      ((10, 3), True)
     """
     n = hand.n_phalanges
     r = hand.finger_radius

@@ -69,6 +69,9 @@ FULLY_DOCUMENTED = [
     "scoopjax.cloud",
     "scoopjax.io",
     "scoopjax.viz",
+    "scoopjax.surrogate",
+    "scoopjax.refine",
+    "scoopjax.robust",
 ]
 """Modules whose every public function, class and method has a doctest example (add yours here)."""
 
