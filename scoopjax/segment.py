@@ -37,8 +37,9 @@ import dataclasses
 
 import numpy as np
 import scipy.sparse as sp
+from scipy import ndimage
 from scipy.sparse.csgraph import connected_components
-from scipy.spatial import Delaunay, cKDTree
+from scipy.spatial import ConvexHull, Delaunay, cKDTree
 
 
 @dataclasses.dataclass(frozen=True)
@@ -86,9 +87,48 @@ class SegmentConfig:
     min_contact_points: int = 5
     """A candidate needs at least this many contact points."""
     band: float = 0.012
-    """Plane points within this of the target that are farther than ``band_k_sigma`` · σ from the
-    plane are given to the target (the target's foot on its support)."""
+    """Plane points within this of the target are tested against the target's local surface: those
+    nearer to it than to their plane are the target's (the foot of an object on its support)."""
+    foot_k_sigma: float = 1.0
+    """...when they are at least this many σ(r) off their plane (closer ones stay the plane's)..."""
     band_k_sigma: float = 2.0
+    """...and those farther than this many σ(r) from their plane are the target's in any case."""
+    foot_neighbours: int = 16
+    """Target points the local surface of that test is fitted to..."""
+    foot_flatness: float = 0.04
+    """...a plane, used only where it fits: surface variation λ₀ / (λ₀ + λ₁ + λ₂) of the neighbours'
+    covariance below this (a flat face, not a thin curved tube)."""
+    footprint_cell: float = 0.004
+    """Cell of the raster of the target's footprint on a plane (its projection along the normal)."""
+    layer_tol: float = 0.0015
+    """Plane points inside the target's footprint whose connected group lies on average this far in
+    front of the plane are a layer of the target (a mug's inner bottom, its inner back wall)."""
+    max_penetration: float = 0.01
+    """A plane whose robust gap to the target is below −max_penetration cuts through the target
+    (a box rim below a tall object's top): the target cannot touch it."""
+    up_angle_deg: float = 20.0
+    """Planes within this angle of ``up`` face up (supports); within it of horizontal, vertical."""
+    support_gap: float = 0.05
+    """The nearest up-facing plane below the target, under its footprint, is its support when the
+    target's robust gap to it is below this (its resting contact is usually hidden)."""
+    slice_height: float = 0.006
+    """Thickness of the slices across ``up`` in which the target's hidden back is completed."""
+    circle_min_points: int = 15
+    """A slice needs this many points for a circle fit."""
+    circle_tol: float = 0.004
+    """Slice points within this of the fitted circle are its inliers, metres."""
+    circle_rms: float = 0.0025
+    """A slice's circle is kept when the RMS distance of its inliers is below this..."""
+    circle_min_inliers: float = 0.85
+    """...when at least this fraction of its points are inliers..."""
+    circle_min_arc_deg: float = 120.0
+    """...and when they cover at least this much of the circle (10° bins)."""
+    min_overlap: float = 0.25
+    """A plane the target reaches (robust gap below ``contact_tol``) is touched when at least this
+    fraction of the target's footprint on it lies inside the plane's visible extent (a tall box
+    against a low box wall, whose contact is behind it)."""
+    wall_min_extent: float = 0.3
+    """A vertical plane whose visible extent reaches this is a wall; a smaller one an object face."""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -107,6 +147,16 @@ class Plane:
     """Robust (2nd percentile) signed distance of the target's points to the plane, metres."""
     touches: bool
     """Whether the target touches the plane (a candidate sliding plane)."""
+    kind: str = "other"
+    """What the plane is: "table", "wall", "box_wall", "box_floor", "object_face" or "other"
+    (from its normal against ``up`` and its role in the scene; see ``segment``)."""
+    evidence: str = ""
+    """Why it touches: "visible" (target points near the plane's own points), "support" (the
+    nearest up-facing plane under the target), "hidden side" (the target's completed back),
+    "extent" (the target reaches the plane in front of its visible extent), or ""."""
+    hidden_contact_points: int = 0
+    """Points of the target's completed hidden side within ``contact_tol`` of the plane, inside
+    the plane's visible extent."""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -125,6 +175,8 @@ class Scene:
     """(M, 3) the target's points, metres, input frame."""
     viewpoint: np.ndarray
     """(3,) camera centre used to orient the normals."""
+    up: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    """(3,) unit anti-gravity direction used for supports, slices and plane kinds (input frame)."""
 
     @property
     def candidates(self) -> tuple[Plane, ...]:
@@ -364,7 +416,291 @@ def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg
     return obj
 
 
-def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, key=None,
+def _frame(n: np.ndarray) -> np.ndarray:
+    """(2, 3) orthonormal in-plane axes of a plane with unit normal n."""
+    e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    return np.stack([e1, np.cross(n, e1)])
+
+
+def _frame_along(n: np.ndarray, Q: np.ndarray) -> np.ndarray:
+    """(2, 3) in-plane axes of a plane with unit normal n that follow (K, 3) points Q: the first is
+    their principal direction in the plane (sign fixed by the third moment), so that rasters and
+    angle bins built on it move with the scene (rigid-motion invariant)."""
+    F = _frame(n)
+    q = (Q - Q.mean(0)) @ F.T
+    if len(q) < 2:
+        return F
+    _, vec = np.linalg.eigh(q.T @ q)
+    e1 = vec[:, 1] @ F
+    if np.sum(((Q - Q.mean(0)) @ e1) ** 3) < 0:
+        e1 = -e1
+    return np.stack([e1, np.cross(n, e1)])
+
+
+def _reassign(X: np.ndarray, label: np.ndarray, models, thr: np.ndarray) -> np.ndarray:
+    """(K,) plane of each point of X (−1 stays −1): the plane with the smallest residual among those
+    whose inlier band (``thr``) holds it, so that edges shared by two planes are split between them."""
+    on = np.flatnonzero(label >= 0)
+    if len(models) < 2 or not len(on):
+        return label
+    N = np.stack([m[0] for m in models])
+    D = np.array([m[1] for m in models])
+    res = np.abs(X[on] @ N.T - D)
+    res = np.where(res < thr[on, None], res, np.inf)
+    res[np.arange(len(on)), label[on]] = np.minimum(res[np.arange(len(on)), label[on]], thr[on])
+    out = label.copy()
+    out[on] = np.argmin(res, axis=1)
+    return out
+
+
+def _foot(P, obj, group, models, vp, cfg) -> np.ndarray:
+    """Indices of plane points within ``band`` of the target that lie nearer the target's local
+    surface (a plane through its ``foot_neighbours`` nearest points) than their own plane."""
+    on = np.flatnonzero(group >= 0)
+    O = P[obj]
+    if not len(on) or len(O) < cfg.foot_neighbours:
+        return np.zeros(0, dtype=int)
+    tree = cKDTree(O)
+    dist, _ = tree.query(P[on], distance_upper_bound=cfg.band)
+    near = on[np.isfinite(dist)]
+    if not len(near):
+        return near
+    _, nb = tree.query(P[near], k=cfg.foot_neighbours)
+    Q = O[nb]  # (M, k, 3)
+    c = Q.mean(1)
+    C = np.einsum("mki,mkj->mij", Q - c[:, None], Q - c[:, None])
+    lam, vec = np.linalg.eigh(C)
+    nl = vec[:, :, 0]  # local surface normal (smallest eigenvalue)
+    flat = lam[:, 0] < cfg.foot_flatness * np.maximum(lam.sum(1), 1e-12)
+    r_obj = np.abs(np.einsum("mi,mi->m", P[near] - c, nl))
+    nd = np.stack([models[g][0] for g in group[near]])
+    od = np.array([models[g][1] for g in group[near]])
+    r_pl = np.abs(np.einsum("mi,mi->m", P[near], nd) - od)
+    sig = cfg.sigma_1m * np.sum((P[near] - vp) ** 2, axis=1)
+    return near[(r_pl > cfg.band_k_sigma * sig) | (flat & (r_obj < r_pl) & (r_pl > cfg.foot_k_sigma * sig))]
+
+
+def _layers(P, obj, group, models, shape, cfg) -> np.ndarray:
+    """(N,) mask of plane points that are a layer of the target: inside the target's filled footprint
+    on their plane (eroded by two cells), in groups lying ``layer_tol`` in front of the plane on average."""
+    out = np.zeros(len(P), dtype=bool)
+    O = P[obj]
+    if len(O) < 3:
+        return out
+    cell = cfg.footprint_cell
+    inside = np.full(len(P), -1)
+    for k, (n, d) in enumerate(models):
+        idx = np.flatnonzero(group == k)
+        if not len(idx):
+            continue
+        F = _frame_along(n, O)
+        q = O @ F.T
+        lo = q.min(0) - 3 * cell
+        ij = np.floor((q - lo) / cell).astype(int)
+        occ = np.zeros(tuple(ij.max(0) + 4), dtype=bool)
+        occ[ij[:, 0], ij[:, 1]] = True
+        occ = ndimage.binary_closing(occ, iterations=1)
+        occ = ndimage.binary_erosion(ndimage.binary_fill_holes(occ), iterations=2)
+        pij = np.floor((P[idx] @ F.T - lo) / cell).astype(int)
+        ok = np.all((pij >= 0) & (pij < occ.shape), axis=1)
+        sel = idx[ok][occ[pij[ok, 0], pij[ok, 1]]]
+        inside[sel] = k
+    if not np.any(inside >= 0):
+        return out
+    comp = _components(P, inside, shape, cfg.cluster_tol)
+    m = comp >= 0
+    res = np.zeros(len(P))
+    for k, (n, d) in enumerate(models):
+        s = inside == k
+        res[s] = P[s] @ n - d
+    total = np.bincount(comp[m], weights=res[m])
+    count = np.bincount(comp[m])
+    mean = total / np.maximum(count, 1)
+    out[m] = (mean[comp[m]] > cfg.layer_tol) & (count[comp[m]] >= 3)
+    return out
+
+
+def _fit_circle(q: np.ndarray) -> tuple[np.ndarray, float]:
+    """Algebraic least-squares circle (centre (2,), radius) through (K, 2) points."""
+    A = np.c_[2 * q, np.ones(len(q))]
+    sol, *_ = np.linalg.lstsq(A, np.sum(q * q, axis=1), rcond=None)
+    c = sol[:2]
+    return c, float(np.sqrt(max(sol[2] + c @ c, 0.0)))
+
+
+def _hidden_side(O: np.ndarray, up: np.ndarray, cfg) -> np.ndarray:
+    """(V, 3) points completing the target's unseen side: in each slice across ``up`` whose points
+    fit a circle well over a wide enough arc, the circle's uncovered 10° bins (round objects are round
+    behind too). Slices that fit no circle (flat faces, irregular shapes) add nothing."""
+    if len(O) < cfg.circle_min_points:
+        return np.zeros((0, 3))
+    F = _frame_along(up, O)
+    h = O @ up
+    q = O @ F.T
+    b = np.floor((h - h.min()) / cfg.slice_height).astype(int)
+    order = np.argsort(b, kind="stable")
+    cuts = np.flatnonzero(np.diff(b[order])) + 1
+    out = []
+    bins = np.arange(36)
+    ang = (bins + 0.5) * np.pi / 18
+    for sl in np.split(order, cuts):
+        if len(sl) < cfg.circle_min_points:
+            continue
+        qs = q[sl]
+        c, R = _fit_circle(qs)
+        for _ in range(2):
+            r = np.abs(np.linalg.norm(qs - c, axis=1) - R)
+            inl = r < cfg.circle_tol
+            if inl.sum() < cfg.circle_min_points:
+                break
+            c, R = _fit_circle(qs[inl])
+        r = np.abs(np.linalg.norm(qs - c, axis=1) - R)
+        inl = r < cfg.circle_tol
+        if (inl.sum() < max(cfg.circle_min_points, cfg.circle_min_inliers * len(sl))
+                or not 0.005 < R < cfg.max_object_extent / 2
+                or np.sqrt(np.mean(r[inl] ** 2)) > cfg.circle_rms):
+            continue
+        a = np.arctan2(qs[inl, 1] - c[1], qs[inl, 0] - c[0])
+        seen = np.zeros(36, dtype=bool)
+        seen[(np.floor((a % (2 * np.pi)) / (np.pi / 18)).astype(int)) % 36] = True
+        if 10.0 * seen.sum() < cfg.circle_min_arc_deg:
+            continue
+        hid = ang[~seen]
+        pts2 = c + R * np.c_[np.cos(hid), np.sin(hid)]
+        hz = float(np.median(h[sl]))
+        out.append(pts2 @ F + hz * up)
+    return np.concatenate(out) if out else np.zeros((0, 3))
+
+
+def _hull_contains(pts2: np.ndarray, query2: np.ndarray) -> np.ndarray:
+    """(Q,) whether each (Q, 2) point lies in the convex hull of (K, 2) points."""
+    if len(pts2) < 4 or not len(query2):
+        return np.zeros(len(query2), dtype=bool)
+    try:
+        eq = ConvexHull(pts2).equations  # (F, 3): a · x + b ≤ 0 inside
+    except Exception:  # degenerate (collinear) extent
+        return np.zeros(len(query2), dtype=bool)
+    return np.all(query2 @ eq[:, :2].T + eq[:, 2] <= 1e-9, axis=1)
+
+
+def _evidence(rng, P, O, group, models, up, cfg):
+    """The detected planes with their contact evidence and kinds, and the ``up`` direction used.
+
+    Returns ([(model index, Plane), ...] in detection order, (3,) unit up).
+    """
+    kept = [k for k in range(len(models)) if np.sum(group == k) >= cfg.min_cluster_points]
+    Osub = O[_sub(rng, np.arange(len(O)), 2000)]
+    rows = []
+    for k in kept:
+        n, d = models[k]
+        pts = P[group == k]
+        pts = pts if len(pts) <= 20_000 else pts[rng.choice(len(pts), 20_000, replace=False)]
+        s = O @ n - d
+        near = np.flatnonzero(np.abs(s) < cfg.contact_tol)
+        cp = 0
+        if len(near):
+            dist, _ = cKDTree(pts).query(O[near], distance_upper_bound=cfg.support_radius)
+            cp = int(np.isfinite(dist).sum())
+        gap = float(np.percentile(s, 2)) if len(s) else float("inf")
+        F = _frame(n)
+        sub = pts[_sub(rng, np.arange(len(pts)), 3000)]
+        ext2 = sub @ F.T
+        reach = len(near) >= cfg.min_contact_points and gap < cfg.contact_tol and \
+            np.mean(_hull_contains(ext2, Osub @ F.T)) >= cfg.min_overlap
+        rows.append(dict(k=k, n=n, d=float(d), count=int(np.sum(group == k)), cp=cp, gap=gap, F=F,
+                         ext2=ext2, sub=sub, reach=reach,
+                         visible=cp >= cfg.min_contact_points and gap < cfg.contact_tol,
+                         cuts=gap < -cfg.max_penetration))
+    if up is None:  # the largest plane the target visibly touches (its support), else the largest
+        touch = [r for r in rows if r["visible"] and not r["cuts"]] or rows
+        up = max(touch, key=lambda r: r["count"])["n"] if touch else np.array([0.0, 0.0, 1.0])
+    up = np.asarray(up, dtype=float)
+    up = up / np.linalg.norm(up)
+    cos_a, sin_a = np.cos(np.radians(cfg.up_angle_deg)), np.sin(np.radians(cfg.up_angle_deg))
+    for r in rows:
+        a = float(r["n"] @ up)
+        r["orient"] = "up" if a > cos_a else "vertical" if abs(a) < sin_a else "other"
+
+    # support: the nearest up-facing plane under the target's centre that it does not cut
+    centre = O.mean(0) if len(O) else np.zeros(3)
+    below = [r for r in rows if r["orient"] == "up" and not r["cuts"]
+             and _hull_contains(r["ext2"], (centre @ r["F"].T)[None])[0]]
+    support = min(below, key=lambda r: r["gap"]) if below else None
+
+    # the hidden side: completed slices, evidence for vertical planes inside their visible extent
+    V = _hidden_side(O, up, cfg)
+    for r in rows:
+        r["hcp"] = 0
+        if r["orient"] == "vertical" and len(V):
+            s = V @ r["n"] - r["d"]
+            near = np.abs(s) < cfg.contact_tol
+            if near.any():
+                r["hcp"] = int(_hull_contains(r["ext2"], V[near] @ r["F"].T).sum())
+
+    _kinds(rows, up, cfg)
+    out = []
+    for r in rows:
+        shadowed = support is not None and r is not support and r["orient"] == "up" \
+            and r["d"] / (r["n"] @ up) < support["d"] / (support["n"] @ up) - cfg.layer_tol  # under it
+        evidence = ""
+        if not r["cuts"] and not shadowed:
+            if r["visible"]:
+                evidence = "visible"
+            elif r is support and r["gap"] < cfg.support_gap:
+                evidence = "support"
+            elif r["hcp"] >= cfg.min_contact_points:
+                evidence = "hidden side"
+            elif r["reach"]:
+                evidence = "extent"
+        out.append((r["k"], Plane(r["n"], r["d"], r["count"], r["cp"], r["gap"], bool(evidence),
+                                  r["kind"], evidence, r["hcp"])))
+    return out, up
+
+
+def _kinds(rows, up, cfg) -> None:
+    """Set each row's "kind" from its orientation against ``up`` and its role among the planes."""
+    box = set()
+    vert = [i for i, r in enumerate(rows) if r["orient"] == "vertical"]
+
+    def side(a, b):
+        """Median signed distance of plane a's points to plane b."""
+        return float(np.median(rows[a]["sub"] @ rows[b]["n"] - rows[b]["d"]))
+
+    pairs = []
+    for i in vert:
+        for j in vert:
+            if i < j and rows[i]["n"] @ rows[j]["n"] < -0.9 and side(i, j) > 0 and side(j, i) > 0:
+                box |= {i, j}
+                pairs.append((i, j))
+    for i in vert:  # the outer face of a box wall, back to back with its inner face
+        if i not in box and any(rows[i]["n"] @ rows[j]["n"] < -0.9 and -0.03 < side(i, j) < 0 for j in box):
+            box.add(i)
+    ups = [i for i, r in enumerate(rows) if r["orient"] == "up"]
+    floor = set()
+    for i in ups:
+        for a, b in pairs:
+            pa = rows[i]["sub"] @ rows[a]["n"] - rows[a]["d"]
+            pb = rows[i]["sub"] @ rows[b]["n"] - rows[b]["d"]
+            if np.mean((pa > 0.005) & (pb > 0.005)) > 0.8:
+                floor.add(i)
+    rest = [i for i in ups if i not in floor]
+    table = min(rest, key=lambda i: rows[i]["d"] / max(rows[i]["n"] @ up, 1e-9)) if rest else None
+    for i, r in enumerate(rows):
+        if i in box:
+            r["kind"] = "box_wall"
+        elif i in floor:
+            r["kind"] = "box_floor"
+        elif i == table:
+            r["kind"] = "table"
+        elif r["orient"] == "vertical":
+            e = np.percentile(r["ext2"], 99, axis=0) - np.percentile(r["ext2"], 1, axis=0)
+            r["kind"] = "wall" if e.max() >= cfg.wall_min_extent else "object_face"
+        else:
+            r["kind"] = "other"
+
+
+def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, key=None,
             config: SegmentConfig = SegmentConfig()) -> Scene:
     """Find the planes, the target object's cluster and the planes it touches.
 
@@ -412,6 +748,10 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, key=None,
     vp = np.asarray(viewpoint, dtype=float).reshape(3)
     if not np.all(np.isfinite(vp)):
         raise ValueError(f"viewpoint must be finite, got {vp.tolist()}")
+    if up is not None:
+        up = np.asarray(up, dtype=float).reshape(3)
+        if not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
+            raise ValueError(f"up must be a finite non-zero (3,) direction, got {up.tolist()}")
     rng = _rng_from(key)
     cfg = config
     N = len(P)
@@ -448,6 +788,9 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, key=None,
     if not models:
         raise ValueError(f"no plane found: no plane holds {min_pts} of the {nv} valid points")
 
+    # points in two planes' bands (edges, corners, rims) go to the nearer plane
+    group[idx_valid] = _reassign(X, group[idx_valid], models, thr)
+
     # split plane inliers into patches; drop small ones back to the pool
     patch = _components(P, group, shape, cfg.cluster_tol)
     counts = np.bincount(patch[patch >= 0]) if np.any(patch >= 0) else np.zeros(0, int)
@@ -477,44 +820,23 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, key=None,
     group[obj] = -1
     patch[obj] = -1
 
-    # the target's foot: plane points right next to the target but clearly off the plane
-    if cfg.band > 0 and np.any(group >= 0):
-        tree = cKDTree(P[obj])
-        on = np.flatnonzero(group >= 0)
-        dist, _ = tree.query(P[on], distance_upper_bound=cfg.band)
-        near = on[np.isfinite(dist)]
-        if len(near):
-            nd = np.stack([models[g][0] for g in group[near]])
-            od = np.array([models[g][1] for g in group[near]])
-            h = np.abs(np.einsum("ij,ij->i", P[near], nd) - od)
-            rr = np.linalg.norm(P[near] - vp, axis=1)
-            give = near[h > cfg.band_k_sigma * cfg.sigma_1m * rr * rr]
-            obj[give] = True
-            group[give] = -1
+    # 3. the target's foot (plane points nearer its local surface) and layers (inside its footprint)
+    if cfg.band > 0:
+        give = _foot(P, obj, group, models, vp, cfg)
+        obj[give] = True
+        group[give] = -1
+    lay = _layers(P, obj, group, models, shape, cfg)
+    obj |= lay
+    group[lay] = -1
 
     # 4. planes with contact evidence
     O = P[obj]
-    planes = []
+    planes, up = _evidence(rng, P, O, group, models, up, cfg)
     plane_index = np.full(N, -1)
-    for k, (n, d) in enumerate(models):
-        m = group == k
-        if m.sum() < cfg.min_cluster_points:
-            continue
-        s = O @ n - d
-        near = np.flatnonzero((s > -cfg.contact_tol) & (s < cfg.contact_tol))
-        cp = 0
-        if len(near):
-            pts = P[m]
-            if len(pts) > 20_000:
-                pts = pts[rng.choice(len(pts), 20_000, replace=False)]
-            dist, _ = cKDTree(pts).query(O[near], distance_upper_bound=cfg.support_radius)
-            cp = int(np.isfinite(dist).sum())
-        gap = float(np.percentile(s, 2)) if len(s) else float("inf")
-        touches = cp >= cfg.min_contact_points and gap < cfg.contact_tol
-        plane_index[m] = len(planes)
-        planes.append(Plane(n, float(d), int(m.sum()), cp, gap, bool(touches)))
+    for i, (k, _) in enumerate(planes):
+        plane_index[group == k] = i
     cluster = np.where(obj, -1, cluster)
-    return Scene(tuple(planes), plane_index, obj, cluster, O, vp)
+    return Scene(tuple(p for _, p in planes), plane_index, obj, cluster, O, vp, up)
 
 
 def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Scene:
@@ -530,7 +852,8 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
       A ``Scene`` whose masks are over ``cloud.points.reshape(-1, 3)``.
     """
     axis = np.asarray(cloud.camera.T_world_camera)[:3, 2]
-    return segment(cloud.points, cloud.viewpoint, axis=axis, target=target, key=key, config=config)
+    return segment(cloud.points, cloud.viewpoint, axis=axis, target=target, up=(0.0, 0.0, 1.0), key=key,
+                   config=config)
 
 
 def candidate_planes(cloud, **kwargs) -> tuple[Plane, ...]:

@@ -21,18 +21,8 @@ SCENES = {"table": scene.table_scene, "wall": scene.wall_scene, "object": scene.
           "box": scene.box_scene}
 
 # Known limitations at the test seed, kept visible as strict xfails (a fix makes them fail loudly).
-KNOWN_MASK_FAILURES = {
-    ("gelatin_box", "wall"): "28 mm tall box against the wall: its top edge band is taken by the wall plane",
-    ("metal_mug", "box"): "the mug's rim merges with the open box's walls in the band rule (recall 0.90)",
-}
-KNOWN_CANDIDATE_FAILURES = {
-    ("apple", "object"): "contact with the cracker box is hidden behind the apple (visible gap > 3 cm)",
-    ("apple", "box"): "the floor contact under the apple is hidden (visible gap > 3 cm)",
-    ("plastic_funnel", "wall"): "the funnel's rim touches the wall behind its cone, out of view",
-    ("plastic_funnel", "object"): "the funnel's rim touches the cracker box behind its cone, out of view",
-    ("cracker_box", "box"): "taller than the open box: the box rim joins the target",
-    ("chips_can", "box"): "taller than the open box: the box rim joins the target",
-}
+KNOWN_MASK_FAILURES: dict[tuple[str, str], str] = {}
+KNOWN_CANDIDATE_FAILURES: dict[tuple[str, str], str] = {}
 
 
 def cases(table):
