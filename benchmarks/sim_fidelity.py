@@ -4,18 +4,24 @@ Runs a fixed grid of 12 hand-chosen plans per object under each variant with the
 writes the success counts to ``benchmarks/results/sim_fidelity_table.md`` (the narrative lives in
 ``benchmarks/results/sim_fidelity.md``).
 
-    python benchmarks/sim_fidelity.py
+    python benchmarks/sim_fidelity.py              # the variant table (C backend)
+    python benchmarks/sim_fidelity.py --backends   # C vs MJX success labels on ``agreement_plans``
+
+The ``--backends`` mode runs the 16 fixed plans of ``scoopjax.sim.agreement_plans`` on the
+default box with C MuJoCo and with MJX, with and without the capsule–edge guard of
+``scoopjax.sim.mjx_collision``, and writes ``benchmarks/results/sim_fidelity_backends.json``.
 """
 
 from __future__ import annotations
 
+import argparse
 import itertools
 import json
 import math
 import time
 from pathlib import Path
 
-from scoopjax.sim import ControllerConfig, ModelConfig, SimScene, plan_for, simulate_batch
+from scoopjax.sim import ControllerConfig, ModelConfig, SimScene, agreement_plans, plan_for, simulate_batch
 
 OBJECTS = {
     "box 60x60x40 100 g": lambda **kw: SimScene.box((0.06, 0.06, 0.04), 0.1, **kw),
@@ -43,7 +49,44 @@ def plans(scene: SimScene) -> list[dict]:
     return [plan_for(scene, [th[0], th[1], d, g, math.radians(8.0)]) for d, g, th in grid]
 
 
+def backends(out: Path) -> None:
+    """C vs MJX success labels on the fixed agreement plans, MJX with and without the edge guard."""
+    import platform
+
+    import jax
+    import mujoco
+
+    scene = SimScene.box((0.06, 0.06, 0.04), 0.1)
+    plans = agreement_plans(scene)
+    runs = {"mujoco": ("mujoco", ModelConfig()), "mjx_guarded": ("mjx", ModelConfig()),
+            "mjx_unguarded": ("mjx", ModelConfig(mjx_capsule_guard=False))}
+    labels, detail, timings = {}, {}, {}
+    for name, (backend, mc) in runs.items():
+        t0 = time.perf_counter()
+        res = simulate_batch(plans, scene, backend=backend, model_cfg=mc)
+        timings[name] = {"wall_s": time.perf_counter() - t0, **res[0].timings}
+        labels[name] = [r.success for r in res]
+        detail[name] = [{"success": r.success, "lift_m": r.lift, "slip_m": r.slip, "reason": r.reason} for r in res]
+        print(name, sum(labels[name]), "/", len(res), "successes", flush=True)
+    agree = {k: sum(a == b for a, b in zip(labels["mujoco"], labels[k])) for k in ("mjx_guarded", "mjx_unguarded")}
+    for k, n in agree.items():
+        print(f"C vs {k}: {n}/{len(plans)} agree")
+    out.write_text(json.dumps({
+        "benchmark": "sim_fidelity --backends", "scene": "box 60x60x40 mm, 100 g", "n_plans": len(plans),
+        "dt": ModelConfig().timestep, "agreement": agree, "labels": labels, "detail": detail, "timings": timings,
+        "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__}, "machine": platform.platform(),
+        "note": "2-core machine shared with other jobs: timings are inflated by load",
+    }, indent=1))
+    print(f"wrote {out}")
+
+
 def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--backends", action="store_true", help="compare C MuJoCo and MJX labels instead")
+    args = ap.parse_args()
+    if args.backends:
+        backends(Path(__file__).parent / "results" / "sim_fidelity_backends.json")
+        return
     rows = {}
     t0 = time.time()
     for vname, (mkw, ckw, skw) in VARIANTS.items():

@@ -11,6 +11,7 @@ import pytest
 
 from scoopjax.hand import HandParams
 from scoopjax.sim import (
+    agreement_plans,
     ControllerConfig,
     ModelConfig,
     SimScene,
@@ -114,6 +115,39 @@ def test_lift_is_against_gravity_and_transport_horizontal(normal):
     assert np.linalg.norm(move) == pytest.approx(np.hypot(*cfg.transport))
 
 
+ATOL_PLANE = 1e-9  # m; kinematics only
+
+
+def _palm_lowest_z(scene: SimScene, alpha: float, mc: ModelConfig) -> float:
+    """World height of the palm's lowest point with H on the plane and the palm pitched by α."""
+    import mujoco
+
+    from scoopjax.sim import build_model
+
+    m = build_model(scene, None, mc)
+    d = mujoco.MjData(m)
+    adr = lambda j: m.jnt_qposadr[m.joint(j).id]
+    d.qpos[adr("wrist_z")] = float(HandParams().scoop_thickness)  # H on the scoop's top, as in schedule
+    d.qpos[adr("wrist_pitch")] = d.qpos[adr("scoop_hinge")] = alpha  # scoop flat, palm tilted
+    mujoco.mj_kinematics(m, d)
+    g = m.geom("palm").id
+    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
+        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * m.geom_size[g]
+    else:
+        k = m.geom_dataid[g]
+        corners = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
+    return float((d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T)[:, 2].min())
+
+
+@pytest.mark.parametrize("alpha_deg", [-20.0, -10.0, 0.0, 20.0])
+def test_palm_stays_above_the_plane(scene, alpha_deg):
+    """For every α in its bounds the bevelled palm clears the table; the plain box dips at α = −20°."""
+    alpha = math.radians(alpha_deg)
+    assert _palm_lowest_z(scene, alpha, ModelConfig()) >= -ATOL_PLANE
+    if alpha_deg == -20.0:
+        assert _palm_lowest_z(scene, alpha, ModelConfig(palm_bevel=0.0)) < -0.003  # 20 mm · sin 20° − 3 mm
+
+
 def test_plan_object_and_dict_agree(scene):
     p = box_plan(scene)
     obj = types.SimpleNamespace(x=np.array(p["x"]), T_world_hand=np.array(p["T_world_hand"]),
@@ -157,25 +191,10 @@ def test_unknown_backend_raises(scene):
         simulate(box_plan(scene), scene, backend="bullet")
 
 
-def _agreement_plans(scene: SimScene) -> list[dict]:
-    """A fixed set of 16: hand-chosen good plans, random ones (seed 0) and clear misses."""
-    rng = np.random.default_rng(0)
-    plans = [box_plan(scene, d=0.02), box_plan(scene, d=0.0, theta=(-1.2, 1.2)), box_plan(scene, gamma=2.0),
-             box_plan(scene, d=0.04, alpha=-0.2), box_plan(scene, gamma=-1.0, theta=(-0.8, 0.3))]
-    plans += [plan_for(scene, [rng.uniform(-1.5, 0), rng.uniform(0, 1.5), rng.uniform(0, 0.05),
-                               rng.uniform(-3, 3), rng.uniform(-0.3, 0.3)]) for _ in range(9)]
-    p = box_plan(scene)
-    for side in (0.2, -0.25):
-        T = np.array(p["T_world_hand"])
-        T[:3, 3] += side * T[:3, 1]  # the scoop passes beside the box
-        plans.append(dict(p, T_world_hand=T.tolist()))
-    return plans
-
-
 @pytest.mark.slow
 def test_backends_agree(scene):
     """C MuJoCo and MJX give the same success label on ≥ 90 % of 16 fixed plans (one MJX compile)."""
-    plans = _agreement_plans(scene)
+    plans = agreement_plans(scene)
     rc = simulate_batch(plans, scene, backend="mujoco")
     rj = simulate_batch(plans, scene, backend="mjx")
     agree = np.mean([a.success == b.success for a, b in zip(rc, rj)])

@@ -2,7 +2,7 @@
 
 Public names: ``simulate``, ``simulate_batch``, ``SimResult``, ``ContactEvent``, ``SimScene``,
 ``ControllerConfig``, ``ModelConfig``, ``hand_mjcf``, ``scene_mjcf``, ``build_model``,
-``plan_for``, ``box_plan``, ``render_keyframes``, ``render_video``.
+``plan_for``, ``box_plan``, ``agreement_plans``, ``render_keyframes``, ``render_video``.
 """
 
 from scoopjax.sim.controller import DEFAULT_BOUNDS, ControllerConfig
@@ -11,6 +11,7 @@ from scoopjax.sim.rollout import (
     BACKENDS,
     ContactEvent,
     SimResult,
+    agreement_plans,
     box_plan,
     build_model,
     plan_for,
@@ -27,6 +28,7 @@ __all__ = [
     "ModelConfig",
     "SimResult",
     "SimScene",
+    "agreement_plans",
     "box_plan",
     "build_model",
     "hand_mjcf",

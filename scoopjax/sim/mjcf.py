@@ -8,7 +8,8 @@ The model (one body tree, everything inside MJX's supported subset):
   in sequence (``wrist_yaw`` about the plane normal, ``wrist_pitch`` about the hand's y axis =
   the scoop hinge line, ``wrist_roll`` about the hand's x). The body origin is H's origin (on the
   scoop hinge line at the scoop's top surface), so pitching never moves the scoop hinge. The
-  palm box is x ∈ [−palm_depth, 0], |y| ≤ palm_half_width, z ∈ [0, palm_height] in U. A site
+  palm box is x ∈ [−palm_depth, 0], |y| ≤ palm_half_width, z ∈ [0, palm_height] in U, with its
+  back-bottom edge chamfered (``ModelConfig.palm_bevel``) so that it clears the plane for α < 0. A site
   ``wrist_ft`` on the palm's back face carries the wrist force/torque sensor (the paper's ATI).
 * ``scoop`` — child of the palm on the hinge ``scoop_hinge`` (axis −y of U, so a positive angle
   β closes the scoop toward the fingers). Its body frame is H when ``β = wrist_pitch`` (then
@@ -109,10 +110,18 @@ class ModelConfig:
     """Contact ``solref`` (time constant s, damping ratio) of the object's geoms; larger = softer."""
     palm_mass: float = 0.3
     """Palm mass (kg), gravity-compensated."""
+    palm_bevel: float = math.radians(20.0)
+    """Angle of a chamfer under the palm's back (rad): its bottom face rises from the hinge line to
+    ``palm_depth · tan(palm_bevel)`` at the back, so pitching the palm back by up to this angle
+    (α ≥ −20°, the bound of α) keeps it above the scoop's plane instead of dipping into the
+    table. 0 gives the plain palm box of ``HandParams``."""
     scoop_mass: float = 0.08
     """Scoop mass (kg), gravity-compensated."""
     phalanx_mass: float = 0.015
     """Mass of each phalanx (kg), gravity-compensated."""
+    mjx_capsule_guard: bool = True
+    """MJX backend only: guard MJX's capsule–convex collision against the false negative described
+    in ``scoopjax.sim.mjx_collision`` (False = MJX as shipped; the MJCF is the same either way)."""
 
 
 def _f(v: float) -> str:
@@ -146,7 +155,7 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
         f'{i1}<joint name="wrist_yaw" type="hinge" axis="0 0 1" armature="0.01"/>',
         f'{i1}<joint name="wrist_pitch" type="hinge" axis="0 1 0" armature="0.01"/>',
         f'{i1}<joint name="wrist_roll" type="hinge" axis="1 0 0" armature="0.01"/>',
-        f'{i1}<geom name="palm" type="box" pos="{_v([-pd / 2, 0, ph / 2])}" size="{_v([pd / 2, pw, ph / 2])}"'
+        f'{i1}<geom name="palm" {_palm_shape(hand, cfg)}'
         f' mass="{_f(cfg.palm_mass)}" contype="{_HAND}" conaffinity="{_ENV | _OBJ}" friction="{_f(cfg.finger_friction)} 0.005 0.0001"'
         f' rgba="0.3 0.3 0.35 1"/>',
         f'{i1}<site name="wrist_ft" pos="{_v([-pd, 0, ph / 2])}" size="0.005"/>',
@@ -191,6 +200,50 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
         s.append(f"{i1}</body>")
     s.append(f"{indent}</body>")
     return "\n".join(s)
+
+
+def palm_vertices(hand: HandParams, bevel: float) -> np.ndarray:
+    """(8, 3) vertices of the palm in U (m): the box of ``HandParams`` with its back-bottom edge cut.
+
+    The bottom face rises from z = 0 at the hinge line (x = 0) to z = palm_depth · tan(bevel) at
+    the back face (x = −palm_depth); the front face, which caged objects are pushed against, is
+    whole.
+
+    Args:
+      hand: the hand dimensions.
+      bevel: chamfer angle (rad), in [0, atan(palm_height / palm_depth)).
+
+    Returns:
+      The vertices.
+
+    Example:
+      >>> v = palm_vertices(HandParams(), math.radians(20.0))
+      >>> round(float(v[:, 2][v[:, 0] < 0].min()), 5)  # back-bottom edge raised 20 mm · tan 20°
+      0.00728
+    """
+    p = _hand_params_np(hand)
+    pd, pw, ph = p["palm_depth"], p["palm_half_width"], p["palm_height"]
+    zb = pd * math.tan(bevel)
+    if not 0.0 <= zb < ph:
+        raise ValueError(f"palm bevel {bevel} rad leaves no palm (back edge height {zb} m of {ph} m)")
+    return np.array([[x, y, z] for x, z in ((0.0, 0.0), (0.0, ph), (-pd, zb), (-pd, ph)) for y in (-pw, pw)])
+
+
+def _palm_shape(hand: HandParams, cfg: ModelConfig) -> str:
+    """Geom attributes of the palm: a box without bevel, else the bevelled ``palm`` mesh."""
+    if cfg.palm_bevel == 0.0:
+        p = _hand_params_np(hand)
+        pd, pw, ph = p["palm_depth"], p["palm_half_width"], p["palm_height"]
+        return f'type="box" pos="{_v([-pd / 2, 0, ph / 2])}" size="{_v([pd / 2, pw, ph / 2])}"'
+    return 'type="mesh" mesh="palm"'
+
+
+def _assets(hand: HandParams, cfg: ModelConfig) -> list[str]:
+    """Mesh assets of the hand: the scoop's knife-edge wedge and, when bevelled, the palm."""
+    out = [f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>']
+    if cfg.palm_bevel != 0.0:
+        out.append(f'    <mesh name="palm" vertex="{_v(palm_vertices(hand, cfg.palm_bevel).ravel())}"/>')
+    return out
 
 
 def _wedge_vertices(hand: HandParams) -> np.ndarray:
@@ -253,7 +306,7 @@ def hand_mjcf(hand: HandParams | None = None, cfg: ModelConfig | None = None) ->
     return (
         _header("ssg_hand", cfg)
         + "  <asset>\n"
-        + f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>\n'
+        + "\n".join(_assets(hand, cfg)) + "\n"
         + "  </asset>\n"
         + "  <worldbody>\n"
         + _hand_body(hand, cfg, "    ")
@@ -308,7 +361,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
     tendon, act = _tendon_actuators_sensors(hand, cfg)
     R_wp = scene.R_world_plane
     q_wp = _quat_from_R(R_wp)
-    assets = [f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>']
+    assets = _assets(hand, cfg)
     vols = np.array([_hull_volume(v) for v in scene.parts])
     masses = scene.mass * vols / vols.sum()
     obj_geoms = []

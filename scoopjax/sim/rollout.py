@@ -6,6 +6,7 @@ Both backends run the same MJCF (``scene_mjcf``) with the same precomputed contr
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import math
@@ -237,9 +238,9 @@ def _run_mujoco(m: mujoco.MjModel, qpos0: np.ndarray, ctrl: np.ndarray, nthread:
 _MJX_CACHE: dict = {}
 
 
-def _mjx_fn(m: mujoco.MjModel, B: int, nstep: int):
+def _mjx_fn(m: mujoco.MjModel, B: int, nstep: int, guard: bool = True):
     """The jitted ``vmap(scan(mjx.step))`` for this model and batch shape, compiled once."""
-    key = (id(m), B, nstep)
+    key = (id(m), B, nstep, guard)
     if key in _MJX_CACHE:
         return _MJX_CACHE[key][1], 0.0
     import jax
@@ -264,17 +265,17 @@ def _mjx_fn(m: mujoco.MjModel, B: int, nstep: int):
 
     fn = jax.jit(jax.vmap(one))
     t0 = time.perf_counter()
-    with patched_capsule_convex():  # MJX drops capsule contacts just past a box edge (see mjx_collision)
+    with patched_capsule_convex() if guard else contextlib.nullcontext():  # see mjx_collision
         compiled = fn.lower(jnp.zeros((B, m.nq), jnp.float32), jnp.zeros((B, nstep, m.nu), jnp.float32)).compile()
     _MJX_CACHE[key] = (m, compiled)  # keep m alive so id(m) stays unique
     return compiled, time.perf_counter() - t0
 
 
-def _run_mjx(m: mujoco.MjModel, qpos0: np.ndarray, ctrl: np.ndarray, want_qpos: bool):
+def _run_mjx(m: mujoco.MjModel, qpos0: np.ndarray, ctrl: np.ndarray, want_qpos: bool, guard: bool = True):
     import jax
     import jax.numpy as jnp
 
-    fn, compile_s = _mjx_fn(m, qpos0.shape[0], ctrl.shape[1])
+    fn, compile_s = _mjx_fn(m, qpos0.shape[0], ctrl.shape[1], guard)
     t0 = time.perf_counter()
     sens, qpos = fn(jnp.asarray(qpos0, jnp.float32), jnp.asarray(ctrl, jnp.float32))
     sens = np.asarray(jax.block_until_ready(sens), dtype=float)
@@ -357,7 +358,7 @@ def simulate_batch(
             sens, qpos = _run_mujoco(m, qpos0, ctrl, nthread, return_qpos)
             timings = {"build_s": build_s, "compile_s": 0.0, "run_s": time.perf_counter() - t0, "batch": len(idx)}
         else:
-            sens, qpos, compile_s, run_s = _run_mjx(m, qpos0, ctrl, return_qpos)
+            sens, qpos, compile_s, run_s = _run_mjx(m, qpos0, ctrl, return_qpos, model_cfg.mjx_capsule_guard)
             timings = {"build_s": build_s, "compile_s": compile_s, "run_s": run_s, "batch": len(idx)}
         for b, i in enumerate(idx):
             out[i] = _score(m, sens[b], None if qpos is None else qpos[b], schs[b], scene, cfg, model_cfg,
@@ -441,3 +442,33 @@ def box_plan(scene: SimScene, d: float = 0.02, gamma: float = 0.0, alpha: float 
       [-0.5236, 0.5236, 0.02, 0.0, 0.0873]
     """
     return plan_for(scene, [theta[0], theta[1], d, gamma, alpha])
+
+
+def agreement_plans(scene: SimScene) -> list[dict]:
+    """The fixed set of 16 plans on which the two backends are compared (tests, ``sim_fidelity``).
+
+    Five hand-chosen plans (the first is ``box_plan(scene)``, a success on the default box), nine
+    random ones (seed 0, x within the default bounds) and two clear misses last (the scoop passes
+    20 cm and 25 cm beside the object).
+
+    Args:
+      scene: the scene (made for ``SimScene.box()``).
+
+    Returns:
+      16 plan dicts (``plan_for`` layout).
+
+    Example:
+      >>> len(agreement_plans(SimScene.box()))
+      16
+    """
+    rng = np.random.default_rng(0)
+    plans = [box_plan(scene, d=0.02), box_plan(scene, d=0.0, theta=(-1.2, 1.2)), box_plan(scene, gamma=2.0),
+             box_plan(scene, d=0.04, alpha=-0.2), box_plan(scene, gamma=-1.0, theta=(-0.8, 0.3))]
+    plans += [plan_for(scene, [rng.uniform(-1.5, 0), rng.uniform(0, 1.5), rng.uniform(0, 0.05),
+                               rng.uniform(-3, 3), rng.uniform(-0.3, 0.3)]) for _ in range(9)]
+    p = box_plan(scene)
+    for side in (0.2, -0.25):
+        T = np.array(p["T_world_hand"])
+        T[:3, 3] += side * T[:3, 1]  # the scoop passes beside the box
+        plans.append(dict(p, T_world_hand=T.tolist()))
+    return plans
