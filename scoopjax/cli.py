@@ -135,26 +135,32 @@ def cmd_grasp(args) -> int:
             raise ValueError(f"scene {src!r}: give a file or KIND:OBJECT with KIND in {sorted(makers)}")
         sc = scene_lib.render(jax.random.key(args.seed), makers[kind](obj))
         seg = segment.segment_scene(sc)
-    planes = list(seg.candidates) if hasattr(seg, "candidates") else list(seg.planes)
+    planes = list(seg.candidates)
     if not planes:
         raise ValueError("no candidate sliding plane touches the object")
-    if args.plane not in ("auto",):
+    if args.plane != "auto":
         if args.plane.isdigit():
+            if int(args.plane) >= len(planes):
+                raise ValueError(f"plane index {args.plane} out of range: {len(planes)} candidate plane(s)")
             planes = [planes[int(args.plane)]]
         else:
-            planes = [pl for pl in planes if getattr(pl, "kind", getattr(pl, "label", "")) == args.plane]
+            kinds = sorted({pl.kind for pl in planes})
+            planes = [pl for pl in planes if pl.kind == args.plane]
             if not planes:
-                raise ValueError(f"no candidate plane of kind {args.plane!r}")
-    cloud = seg.object_points if hasattr(seg, "object_points") else seg.object_cloud
+                raise ValueError(f"no candidate plane of kind {args.plane!r}; candidates: {', '.join(kinds)}")
+    cloud = seg.object_cloud
     best = None
     for i, pl in enumerate(planes):
         p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed))
-        name = getattr(pl, "kind", getattr(pl, "label", str(i)))
-        print(f"plane {i} ({name}): normal {np.round(pl.normal, 3).tolist()}, fitness {float(p.fitness):.4f}")
+        print(f"plane {i} ({pl.kind}, {pl.evidence} contact): normal {np.round(pl.normal, 3).tolist()}, "
+              f"fitness {float(p.fitness):.4f}")
         if best is None or float(p.fitness) > float(best[1].fitness):
-            best = (name, p)
-    print(_summary(best[1], f"scene object (plane: {best[0]})"))
-    _write_outputs(cloud, best[1], args.json, args.png, extra={"sliding_plane": str(best[0])})
+            best = (pl, p)
+    pl, p = best
+    print(_summary(p, f"scene object (plane: {pl.kind})"))
+    _write_outputs(cloud, p, args.json, args.png,
+                   extra={"sliding_plane": pl.kind, "sliding_plane_normal": [float(c) for c in pl.normal],
+                          "sliding_plane_offset": float(pl.offset), "sliding_plane_evidence": pl.evidence})
     return 0
 
 

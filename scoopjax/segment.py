@@ -638,7 +638,7 @@ def _evidence(rng, P, O, group, models, up, cfg):
             if near.any():
                 r["hcp"] = int(_hull_contains(r["ext2"], V[near] @ r["F"].T).sum())
 
-    _kinds(rows, up, cfg)
+    _kinds(rows, up, support, cfg)
     out = []
     for r in rows:
         shadowed = support is not None and r is not support and r["orient"] == "up" \
@@ -658,41 +658,44 @@ def _evidence(rng, P, O, group, models, up, cfg):
     return out, up
 
 
-def _kinds(rows, up, cfg) -> None:
-    """Set each row's "kind" from its orientation against ``up`` and its role among the planes."""
+def _kinds(rows, up, support, cfg) -> None:
+    """Set each row's "kind" from its orientation against ``up`` and its role among the planes.
+
+    The lowest up-facing plane is the table. When the target's support is another up-facing plane
+    (it rests inside a container), that plane is the box floor and the vertical planes that face
+    another one, stand on the floor, end at a rim (another up-facing plane) or back onto a box wall
+    are box walls. Other vertical planes are walls when their visible extent reaches
+    ``wall_min_extent`` and object faces when not; everything else is "other".
+    """
+    height = {i: r["d"] / (r["n"] @ up) for i, r in enumerate(rows) if r["orient"] == "up"}
+    table = min(height, key=height.get) if height else None
+    inside = support is not None and rows.index(support) != table
     box = set()
-    vert = [i for i, r in enumerate(rows) if r["orient"] == "vertical"]
+    if inside:
+        h_floor = height[rows.index(support)]
+        rims = [h for i, h in height.items() if h > h_floor + cfg.contact_tol]
+        vert = [i for i, r in enumerate(rows) if r["orient"] == "vertical"]
 
-    def side(a, b):
-        """Median signed distance of plane a's points to plane b."""
-        return float(np.median(rows[a]["sub"] @ rows[b]["n"] - rows[b]["d"]))
+        def side(a, b):
+            """Median signed distance of plane a's points to plane b."""
+            return float(np.median(rows[a]["sub"] @ rows[b]["n"] - rows[b]["d"]))
 
-    pairs = []
-    for i in vert:
-        for j in vert:
-            if i < j and rows[i]["n"] @ rows[j]["n"] < -0.9 and side(i, j) > 0 and side(j, i) > 0:
-                box |= {i, j}
-                pairs.append((i, j))
-    for i in vert:  # the outer face of a box wall, back to back with its inner face
-        if i not in box and any(rows[i]["n"] @ rows[j]["n"] < -0.9 and -0.03 < side(i, j) < 0 for j in box):
-            box.add(i)
-    ups = [i for i, r in enumerate(rows) if r["orient"] == "up"]
-    floor = set()
-    for i in ups:
-        for a, b in pairs:
-            pa = rows[i]["sub"] @ rows[a]["n"] - rows[a]["d"]
-            pb = rows[i]["sub"] @ rows[b]["n"] - rows[b]["d"]
-            if np.mean((pa > 0.005) & (pb > 0.005)) > 0.8:
-                floor.add(i)
-    rest = [i for i in ups if i not in floor]
-    table = min(rest, key=lambda i: rows[i]["d"] / max(rows[i]["n"] @ up, 1e-9)) if rest else None
+        for i in vert:
+            h = rows[i]["sub"] @ up
+            lo, hi = np.percentile(h, 1), np.percentile(h, 99)
+            faces = any(rows[i]["n"] @ rows[j]["n"] < -0.9 and side(i, j) > 0 and side(j, i) > 0 for j in vert)
+            if faces or abs(lo - h_floor) < cfg.contact_tol or any(abs(hi - h) < cfg.contact_tol for h in rims):
+                box.add(i)
+        for i in vert:  # the outer face of a box wall, back to back with its inner face
+            if i not in box and any(rows[i]["n"] @ rows[j]["n"] < -0.9 and -0.03 < side(i, j) < 0 for j in box):
+                box.add(i)
     for i, r in enumerate(rows):
-        if i in box:
-            r["kind"] = "box_wall"
-        elif i in floor:
-            r["kind"] = "box_floor"
-        elif i == table:
+        if i == table:
             r["kind"] = "table"
+        elif inside and r is support:
+            r["kind"] = "box_floor"
+        elif i in box:
+            r["kind"] = "box_wall"
         elif r["orient"] == "vertical":
             e = np.percentile(r["ext2"], 99, axis=0) - np.percentile(r["ext2"], 1, axis=0)
             r["kind"] = "wall" if e.max() >= cfg.wall_min_extent else "object_face"

@@ -123,6 +123,38 @@ def test_segmentation_invariant_to_a_rigid_motion(yaw, pitch, shift):
         assert min(angle_deg(R @ a.normal, q.normal) for q in seg2.candidates) < 0.1
 
 
+CANDIDATE_KINDS = {"table": ["table"], "wall": ["table", "wall"], "object": ["object_face", "table"],
+                   "box": ["box_floor", "box_wall"]}
+"""The kinds of the touched planes in each scene: the table, the wall, the other object's face, the
+box floor and its far wall."""
+
+
+@pytest.mark.parametrize("kind", SCENES)
+@pytest.mark.parametrize("name", ["apple", "pasta_pack", "screwdriver"])
+def test_candidate_kinds(name, kind):
+    _, _, seg = rendered(name, kind)
+    assert sorted(p.kind for p in seg.candidates) == CANDIDATE_KINDS[kind]
+    assert all(p.evidence for p in seg.candidates)
+    assert not any(p.evidence for p in seg.planes if not p.touches)
+
+
+def test_hidden_contacts_have_their_evidence():
+    """Contacts the camera cannot see: the apple's resting point in the box, the funnel's rim at the wall."""
+    _, _, seg = rendered("apple", "box")
+    floor = [p for p in seg.candidates if p.kind == "box_floor"]
+    assert len(floor) == 1 and floor[0].evidence == "support"
+    _, _, seg = rendered("plastic_funnel", "wall")
+    wall = [p for p in seg.candidates if p.kind == "wall"]
+    assert len(wall) == 1 and wall[0].evidence == "hidden side" and wall[0].hidden_contact_points >= 5
+
+
+def test_plane_cutting_the_object_is_no_candidate():
+    """The chips can stands taller than the open box: the rim's plane cuts it and is not touched."""
+    _, _, seg = rendered("chips_can", "box")
+    rim = [p for p in seg.planes if angle_deg(p.normal, (0, 0, 1)) < MAX_NORMAL_ERR_DEG and abs(p.offset - 0.15) < 0.01]
+    assert rim and rim[0].gap < 0 and not rim[0].touches
+
+
 def test_bad_input_is_a_clear_error():
     cam_pos = np.zeros(3)
     with pytest.raises(ValueError, match="empty cloud"):
@@ -131,6 +163,8 @@ def test_bad_input_is_a_clear_error():
         segment.segment(np.full((12, 16, 3), np.nan), cam_pos)
     with pytest.raises(ValueError, match="must be"):
         segment.segment(np.zeros((10, 2)), cam_pos)
+    with pytest.raises(ValueError, match="up must be"):
+        segment.segment(np.zeros((10, 3)), cam_pos, up=(0.0, 0.0, 0.0))
     rng = np.random.default_rng(0)
     blob = rng.normal(size=(3000, 3)) * 0.1 + [0, 0, 1.0]  # a cloud of points, no plane in it
     with pytest.raises(ValueError, match="no plane found"):
