@@ -55,6 +55,11 @@ class Object:
 
     The trimesh members are shared by every ``load`` of the same name (cached): copy them before
     changing them.
+
+    Example:
+      >>> o = load("gelatin_box")
+      >>> o.name, o.paper_id, o.size_m
+      ('gelatin_box', 9, (0.028, 0.085, 0.073))
     """
 
     name: str
@@ -76,12 +81,22 @@ class Object:
 
     @property
     def extents_m(self) -> np.ndarray:
-        """(3,) axis-aligned extents of the mesh in the object frame, metres."""
+        """(3,) axis-aligned extents of the mesh in the object frame, metres.
+
+        Example:
+          >>> np.round(load("gelatin_box").extents_m, 3).tolist()
+          [0.085, 0.073, 0.028]
+        """
         return np.asarray(self.mesh.extents, dtype=float)
 
     @property
     def density_kg_m3(self) -> float:
-        """Uniform density that gives ``mass_kg`` for the union of the parts, kg/m³."""
+        """Uniform density that gives ``mass_kg`` for the union of the parts, kg/m³.
+
+        Example:
+          >>> round(load("gelatin_box").density_kg_m3)  # 97 g in 85 × 73 × 28 mm
+          558
+        """
         return self.mass_kg / _union_volume(self.parts)
 
 
@@ -277,7 +292,12 @@ def halfspaces(part: trimesh.Trimesh) -> tuple[np.ndarray, np.ndarray]:
 
 
 def coplanar_face_sizes(part: trimesh.Trimesh, tol: float = 1e-7) -> np.ndarray:
-    """(F,) number of hull vertices lying on each distinct face plane of a convex part."""
+    """(F,) number of hull vertices lying on each distinct face plane of a convex part.
+
+    Example:
+      >>> coplanar_face_sizes(load("gelatin_box").parts[0]).tolist()  # a box: 4 corners per face
+      [4, 4, 4, 4, 4, 4]
+    """
     A, b = halfspaces(part)
     v = np.asarray(part.vertices)
     return np.sum(np.abs(v @ A.T - b) <= tol, axis=0)
@@ -529,7 +549,12 @@ def names() -> tuple[str, ...]:
 
 
 def table_ii_names() -> tuple[str, ...]:
-    """The 11 objects of the paper's Experiments 1 and 2 (Table II without the cracker box)."""
+    """The 11 objects of the paper's Experiments 1 and 2 (Table II without the cracker box).
+
+    Example:
+      >>> len(table_ii_names()), "cracker_box" in table_ii_names()
+      (11, False)
+    """
     return tuple(n for n, s in _SPECS.items() if s[0] is not None and n != "cracker_box")
 
 
@@ -599,6 +624,13 @@ def write_models(directory: str | pathlib.Path) -> list[pathlib.Path]:
 
     Returns:
       The paths written.
+
+    Example:
+      >>> import tempfile
+      >>> with tempfile.TemporaryDirectory() as d:
+      ...     paths = write_models(d)
+      >>> sorted({p.suffix for p in paths})
+      ['.json', '.obj', '.stl']
     """
     d = pathlib.Path(directory)
     d.mkdir(parents=True, exist_ok=True)

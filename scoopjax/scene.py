@@ -50,7 +50,12 @@ from scoopjax import objects as _objects
 
 
 class Label(enum.IntEnum):
-    """Ground-truth label of a scene point: what the camera ray hit."""
+    """Ground-truth label of a scene point: what the camera ray hit.
+
+    Example:
+      >>> int(Label.TARGET), Label(2).name
+      (4, 'WALL')
+    """
 
     NONE = 0
     """No return (the ray hit nothing within range)."""
@@ -68,6 +73,10 @@ class DepthNoise:
 
     Khoshelham & Elberink (2012) and Fankhauser et al. (2015) report axial noise of about
     1.5–2 mm at 1 m that grows with distance; the quadratic law is this module's choice.
+
+    Example:
+      >>> DepthNoise(sigma_1m=0.002, outlier_fraction=0.05).outlier_fraction
+      0.05
     """
 
     sigma_1m: float = 0.0018
@@ -78,13 +87,24 @@ class DepthNoise:
     """Gross errors are uniform in ±this, metres, along the ray."""
 
     def sigma(self, z: np.ndarray) -> np.ndarray:
-        """Depth standard deviation (m) at depth ``z`` (m)."""
+        """Depth standard deviation (m) at depth ``z`` (m).
+
+        Example:
+          >>> DepthNoise(sigma_1m=0.002).sigma(np.array([1.0, 2.0])).tolist()
+          [0.002, 0.008]
+        """
         return self.sigma_1m * np.square(z)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Camera:
-    """A pinhole depth camera (OpenCV axes) at pose ``T_world_camera``."""
+    """A pinhole depth camera (OpenCV axes) at pose ``T_world_camera``.
+
+    Example:
+      >>> cam = Camera.kinect((0, -0.6, 0.5), (0, 0, 0), 64, 48)
+      >>> cam.width, cam.height, cam.T_world_camera.shape
+      (64, 48, (4, 4))
+    """
 
     width: int
     height: int
@@ -129,17 +149,33 @@ class Camera:
 
     @property
     def position(self) -> np.ndarray:
-        """(3,) optical centre in the world frame, metres."""
+        """(3,) optical centre in the world frame, metres.
+
+        Example:
+          >>> Camera.kinect((0, -0.6, 0.5), (0, 0, 0), 64, 48).position.tolist()
+          [0.0, -0.6, 0.5]
+        """
         return np.asarray(self.T_world_camera[:3, 3])
 
     def ray_directions(self) -> np.ndarray:
-        """(H, W, 3) world-frame ray directions scaled so that their camera-frame z is 1."""
+        """(H, W, 3) world-frame ray directions scaled so that their camera-frame z is 1.
+
+        Example:
+          >>> Camera.kinect((0, 0, 1.0), (0, 0, 0), 4, 3).ray_directions().shape
+          (3, 4, 3)
+        """
         u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
         d_cam = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones(u.shape)], axis=-1)
         return d_cam @ self.T_world_camera[:3, :3].T
 
     def project(self, p_world: np.ndarray) -> np.ndarray:
-        """(N, 3) world points → (N, 3) (u, v, depth) pixel coordinates and camera z (m)."""
+        """(N, 3) world points → (N, 3) (u, v, depth) pixel coordinates and camera z (m).
+
+        Example:
+          >>> cam = Camera.kinect((0, 0, 1.0), (0, 0, 0), 64, 48)
+          >>> np.round(cam.project(np.zeros((1, 3))), 2).tolist()  # the principal point, 1 m away
+          [[31.5, 23.5, 1.0]]
+        """
         R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
         pc = (np.asarray(p_world) - t) @ R
         z = pc[:, 2]
@@ -149,7 +185,13 @@ class Camera:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Body:
-    """A scene body: convex parts in the world frame with one ground-truth label."""
+    """A scene body: convex parts in the world frame with one ground-truth label.
+
+    Example:
+      >>> b = table_scene("apple").bodies[0]
+      >>> b.name, b.label.name, len(b.parts)
+      ('table', 'TABLE', 1)
+    """
 
     name: str
     label: Label
@@ -159,7 +201,13 @@ class Body:
 
 @dataclasses.dataclass(frozen=True)
 class TruePlane:
-    """A ground-truth candidate sliding plane: points x on it satisfy normal · x = offset."""
+    """A ground-truth candidate sliding plane: points x on it satisfy normal · x = offset.
+
+    Example:
+      >>> wall = wall_scene("apple").planes[1]
+      >>> wall.name, wall.normal, wall.offset, wall.touches
+      ('wall', (0.0, -1.0, 0.0), -0.25, True)
+    """
 
     name: str
     label: Label
@@ -173,7 +221,13 @@ class TruePlane:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SceneSpec:
-    """A synthetic scene: bodies, the target's pose, ground-truth planes and a default view."""
+    """A synthetic scene: bodies, the target's pose, ground-truth planes and a default view.
+
+    Example:
+      >>> spec = object_scene("candy_tube")
+      >>> spec.kind, spec.target, [b.name for b in spec.bodies]
+      ('object', 'candy_tube', ['table', 'cracker_box', 'candy_tube'])
+    """
 
     kind: str
     """"table", "wall", "object" or "box"."""
@@ -189,13 +243,27 @@ class SceneSpec:
     """Default camera target (world, m): the target object's centre."""
 
     def camera(self, width: int = 640, height: int = 480) -> Camera:
-        """The default Kinect-like camera of this scene at the given resolution."""
+        """The default Kinect-like camera of this scene at the given resolution.
+
+        Example:
+          >>> cam = table_scene("apple").camera(160, 120)
+          >>> cam.width, cam.height
+          (160, 120)
+        """
         return Camera.kinect(self.eye, self.look_at, width, height)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class SceneCloud:
-    """A rendered depth frame and its organised, back-projected cloud with ground truth."""
+    """A rendered depth frame and its organised, back-projected cloud with ground truth.
+
+    Example:
+      >>> import jax
+      >>> spec = table_scene("apple")
+      >>> c = render(jax.random.key(0), spec, spec.camera(64, 48))
+      >>> c.depth.shape, c.points.shape, c.labels.dtype.name
+      ((48, 64), (48, 64, 3), 'uint8')
+    """
 
     depth: np.ndarray
     """(H, W) camera-frame depth, metres; NaN where there is no return."""
@@ -209,7 +277,15 @@ class SceneCloud:
 
     @property
     def viewpoint(self) -> np.ndarray:
-        """(3,) camera position, world frame, metres."""
+        """(3,) camera position, world frame, metres.
+
+        Example:
+          >>> import jax
+          >>> spec = table_scene("apple")
+          >>> c = render(jax.random.key(0), spec, spec.camera(32, 24))
+          >>> bool(np.allclose(c.viewpoint, spec.eye))
+          True
+        """
         return self.camera.position
 
 
@@ -353,6 +429,11 @@ def union_surface_samples(rng: np.random.Generator, parts, n: int) -> np.ndarray
 
     Points are drawn area-weighted on every part's faces and kept when they lie inside no other
     part (faces shared by two parts are inside-or-on both, hence rejected).
+
+    Example:
+      >>> parts = _objects.load("gelatin_box").parts
+      >>> union_surface_samples(np.random.default_rng(0), parts, 100).shape
+      (100, 3)
     """
     tris = np.concatenate([np.asarray(p.triangles) for p in parts])
     owner = np.concatenate([np.full(len(p.faces), k) for k, p in enumerate(parts)])

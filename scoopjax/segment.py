@@ -44,7 +44,13 @@ from scipy.spatial import ConvexHull, Delaunay, cKDTree
 
 @dataclasses.dataclass(frozen=True)
 class SegmentConfig:
-    """Tolerances of ``segment`` (metres unless stated)."""
+    """Tolerances of ``segment`` (metres unless stated).
+
+    Example:
+      >>> cfg = SegmentConfig(contact_tol=0.02)
+      >>> cfg.contact_tol, SegmentConfig().contact_tol
+      (0.02, 0.03)
+    """
 
     sigma_1m: float = 0.002
     """Assumed depth noise at 1 m; inlier thresholds scale with σ(r) = sigma_1m · r²."""
@@ -133,7 +139,17 @@ class SegmentConfig:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Plane:
-    """A detected plane: points x on it satisfy normal · x = offset."""
+    """A detected plane: points x on it satisfy normal · x = offset.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> table = segment_scene(c).planes[0]
+      >>> table.kind, table.touches, table.evidence, [round(float(v), 2) + 0.0 for v in table.normal]
+      ('table', True, 'visible', [0.0, 0.0, 1.0])
+    """
 
     normal: np.ndarray
     """(3,) unit normal (input frame), pointing toward the viewpoint: out of the surface."""
@@ -161,7 +177,17 @@ class Plane:
 
 @dataclasses.dataclass(frozen=True, eq=False)
 class Scene:
-    """Segmentation result. Masks follow the input's point order flattened to (N,)."""
+    """Segmentation result. Masks follow the input's point order flattened to (N,).
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> seg = segment_scene(c)
+      >>> seg.object_mask.shape, int(seg.object_mask.sum()) == len(seg.object_cloud)
+      ((19200,), True)
+    """
 
     planes: tuple[Plane, ...]
     """All detected planes, in detection order (largest first)."""
@@ -180,7 +206,16 @@ class Scene:
 
     @property
     def candidates(self) -> tuple[Plane, ...]:
-        """The planes the object touches, most contact evidence first."""
+        """The planes the object touches, most contact evidence first.
+
+        Example:
+          >>> import jax
+          >>> from scoopjax import scene
+          >>> spec = scene.wall_scene("pasta_pack")
+          >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+          >>> sorted(p.kind for p in segment_scene(c).candidates)
+          ['table', 'wall']
+        """
         return tuple(sorted((p for p in self.planes if p.touches), key=lambda p: -p.contact_points))
 
 
@@ -715,6 +750,10 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         nearest the axis through the viewpoint (default: the direction to the centroid of all
         valid points).
       target: optional (3,) point: pick the cluster nearest to it instead.
+      up: optional (3,) anti-gravity direction (default: the normal of the largest plane the
+        target visibly touches). It decides which planes are supports (the nearest up-facing plane
+        under the target is touched even where the resting contact is hidden), the slices in which
+        the target's hidden side is completed, and the planes' kinds.
       key: seed of the RANSAC sampling (int, jax key or None = 0).
       config: tolerances.
 
@@ -730,7 +769,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
       >>> from scoopjax import scene
       >>> spec = scene.table_scene("chips_can")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
-      >>> seg = segment(c.points, c.viewpoint)
+      >>> seg = segment(c.points, c.viewpoint, axis=c.camera.T_world_camera[:3, 2], up=(0, 0, 1))
       >>> len(seg.candidates), seg.object_cloud.shape[1]
       (1, 3)
     """
@@ -852,7 +891,16 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
       config: tolerances.
 
     Returns:
-      A ``Scene`` whose masks are over ``cloud.points.reshape(-1, 3)``.
+      A ``Scene`` whose masks are over ``cloud.points.reshape(-1, 3)``; ``up`` is the scene's +z.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> seg = segment_scene(c, key=0)
+      >>> len(seg.planes), seg.up.tolist()
+      (2, [0.0, 0.0, 1.0])
     """
     axis = np.asarray(cloud.camera.T_world_camera)[:3, 2]
     return segment(cloud.points, cloud.viewpoint, axis=axis, target=target, up=(0.0, 0.0, 1.0), key=key,
@@ -860,7 +908,23 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
 
 
 def candidate_planes(cloud, **kwargs) -> tuple[Plane, ...]:
-    """The candidate sliding planes of a scene cloud: ``segment_scene(cloud).candidates``."""
+    """The candidate sliding planes of a scene cloud: ``segment_scene(cloud).candidates``.
+
+    Args:
+      cloud: a ``SceneCloud`` from ``scoopjax.scene.render``.
+      **kwargs: passed to ``segment_scene`` (target, key, config).
+
+    Returns:
+      The touched planes (normals toward the object, input frame), most contact evidence first.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> [p.kind for p in candidate_planes(c)]
+      ['table', 'wall']
+    """
     return segment_scene(cloud, **kwargs).candidates
 
 
@@ -870,6 +934,24 @@ def object_metrics(seg: Scene, labels: np.ndarray, outlier: np.ndarray | None = 
 
     True positives are predicted points labelled ``target_label`` that are not outliers; recall
     is over the non-outlier target points, precision over every predicted point.
+
+    Args:
+      seg: a segmentation result.
+      labels: ground-truth labels of the same points (any shape with N elements).
+      outlier: optional bool mask of gross depth errors (same size).
+      target_label: the label of the object (``scoopjax.scene.Label.TARGET``).
+
+    Returns:
+      (recall, precision), each in [0, 1].
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> recall, precision = object_metrics(segment_scene(c), c.labels, c.outlier)
+      >>> recall > 0.95 and precision > 0.95
+      True
     """
     lab = np.asarray(labels).reshape(-1)
     ok = np.ones_like(lab, dtype=bool) if outlier is None else ~np.asarray(outlier).reshape(-1)
