@@ -37,6 +37,7 @@ def _git_commit() -> str:
 
 def main() -> dict:
     noise = scene.DepthNoise(sigma_1m=0.002, outlier_fraction=0.05)
+    load_before = os.getloadavg()  # the CI machine is a shared 2-core VM: record how busy it was
     rows = []
     for kind, name in CASES:
         spec = MAKERS[kind](name)
@@ -60,7 +61,9 @@ def main() -> dict:
         "benchmark": "segment 640x480", "target_s": 1.0, "repeats": REPEATS, "warmup_excluded": True,
         "machine": {"platform": platform.platform(), "processor": platform.processor(),
                     "python": platform.python_version(), "cpu_count": os.cpu_count(),
-                    "jax_devices": [d.device_kind for d in jax.devices()]},
+                    "jax_devices": [d.device_kind for d in jax.devices()],
+                    "load_average_1_5_15min_before": [round(x, 2) for x in load_before],
+                    "load_average_1_5_15min_after": [round(x, 2) for x in os.getloadavg()]},
         "versions": {"numpy": np.__version__, "scipy": scipy.__version__, "trimesh": trimesh.__version__,
                      "jax": jax.__version__},
         "git_commit": _git_commit(), "noise": {"sigma_1m": noise.sigma_1m, "outlier_fraction": noise.outlier_fraction},
