@@ -14,9 +14,19 @@ This plays the role of the paper's ORK Tabletop + PCL step (Sec. II-C), on host-
 3. **Object faces**: a large flat face of the target can pass for a plane. A plane patch that
    touches the target cluster while the rest of the target lies *behind* it (the target's own
    visible face) is given back to the target; a support surface has the target in front.
-4. **Candidates**: every remaining plane is listed with its contact evidence (how many target
-   points lie within ``contact_tol`` of it, near its patch, and the target's robust gap to it);
-   it is a candidate sliding plane when the target touches it.
+4. **The target's edges**: points in two planes' bands go to the nearer plane; plane points within
+   ``band`` of the target that lie nearer the target's local surface than their plane (the foot of
+   a box on the table), and groups of plane points inside the target's footprint that lie on
+   average ``layer_tol`` in front of the plane (a mug's inner bottom), are the target's.
+5. **Candidates**: every remaining plane is listed with its contact evidence; it is a candidate
+   sliding plane when the target touches it: "visible" (target points within ``contact_tol`` of
+   it, near its own points), "support" (the nearest up-facing plane under the target: its resting
+   contact is usually hidden), "hidden side" (the target's back completed by circles fitted to
+   its slices across ``up`` reaches the plane inside its visible extent: a round object's contact
+   behind it) or "extent" (the target reaches the plane in front of its visible extent: a tall box
+   against a low box wall). A plane that cuts through the target, or an up-facing plane under
+   the support, is never touched. Each plane gets a ``kind`` (table, wall, box floor, box wall,
+   object face, other) from its normal against ``up`` and its role.
 
 Frames and units: input points in any fixed frame (the scene's world frame for clouds from
 ``scoopjax.scene``), metres; the viewpoint (camera centre) in the same frame.
@@ -516,7 +526,7 @@ def _foot(P, obj, group, models, vp, cfg) -> np.ndarray:
     return near[(r_pl > cfg.band_k_sigma * sig) | (flat & (r_obj < r_pl) & (r_pl > cfg.foot_k_sigma * sig))]
 
 
-def _layers(P, obj, group, models, shape, cfg) -> np.ndarray:
+def _layers(P, obj, group, models, cfg) -> np.ndarray:
     """(N,) mask of plane points that are a layer of the target: inside the target's filled footprint
     on their plane (eroded by two cells), in groups lying ``layer_tol`` in front of the plane on average."""
     out = np.zeros(len(P), dtype=bool)
@@ -541,18 +551,18 @@ def _layers(P, obj, group, models, shape, cfg) -> np.ndarray:
         ok = np.all((pij >= 0) & (pij < occ.shape), axis=1)
         sel = idx[ok][occ[pij[ok, 0], pij[ok, 1]]]
         inside[sel] = k
-    if not np.any(inside >= 0):
+    sel = np.flatnonzero(inside >= 0)
+    if not len(sel):
         return out
-    comp = _components(P, inside, shape, cfg.cluster_tol)
-    m = comp >= 0
-    res = np.zeros(len(P))
+    comp = _components(P[sel], inside[sel], None, cfg.cluster_tol)  # few points: a k-d tree
+    res = np.zeros(len(sel))
     for k, (n, d) in enumerate(models):
-        s = inside == k
-        res[s] = P[s] @ n - d
-    total = np.bincount(comp[m], weights=res[m])
-    count = np.bincount(comp[m])
+        s = inside[sel] == k
+        res[s] = P[sel[s]] @ n - d
+    total = np.bincount(comp, weights=res)
+    count = np.bincount(comp)
     mean = total / np.maximum(count, 1)
-    out[m] = (mean[comp[m]] > cfg.layer_tol) & (count[comp[m]] >= 3)
+    out[sel] = (mean[comp] > cfg.layer_tol) & (count[comp] >= 3)
     return out
 
 
@@ -867,7 +877,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         give = _foot(P, obj, group, models, vp, cfg)
         obj[give] = True
         group[give] = -1
-    lay = _layers(P, obj, group, models, shape, cfg)
+    lay = _layers(P, obj, group, models, cfg)
     obj |= lay
     group[lay] = -1
 
