@@ -3,7 +3,6 @@
   <option timestep="0.002" integrator="implicitfast" solver="Newton" iterations="20" ls_iterations="10"/>
   <asset>
     <mesh name="scoop_wedge" vertex="0.14 -0.055 0 0.14 0.055 0 0.14 -0.055 -0.003 0.14 0.055 -0.003 0.16 -0.055 -0.003 0.16 0.055 -0.003"/>
-    <mesh name="palm" vertex="0 -0.06 0 0 0.06 0 0 -0.06 0.1 0 0.06 0.1 -0.02 -0.06 0.007279404685 -0.02 0.06 0.007279404685 -0.02 -0.06 0.1 -0.02 0.06 0.1"/>
   </asset>
   <worldbody>
     <body name="palm" pos="0 0 0" gravcomp="1">
@@ -13,7 +12,7 @@
       <joint name="wrist_yaw" type="hinge" axis="0 0 1" armature="0.01"/>
       <joint name="wrist_pitch" type="hinge" axis="0 1 0" armature="0.01"/>
       <joint name="wrist_roll" type="hinge" axis="1 0 0" armature="0.01"/>
-      <geom name="palm" type="mesh" mesh="palm" mass="0.3" contype="4" conaffinity="3" friction="0.8 0.005 0.0001" rgba="0.3 0.3 0.35 1"/>
+      <geom name="palm" type="box" pos="-0.01 0 0.05" size="0.01 0.06 0.05" mass="0.3" contype="4" conaffinity="3" friction="0.8 0.005 0.0001" rgba="0.3 0.3 0.35 1"/>
       <site name="wrist_ft" pos="-0.02 0 0.05" size="0.005"/>
       <site name="hand_u" pos="0 0 0" size="0.002"/>
       <body name="scoop" pos="0 0 0" gravcomp="1">

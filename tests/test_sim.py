@@ -130,22 +130,22 @@ def _palm_lowest_z(scene: SimScene, alpha: float, mc: ModelConfig) -> float:
     d.qpos[adr("wrist_z")] = float(HandParams().scoop_thickness)  # H on the scoop's top, as in schedule
     d.qpos[adr("wrist_pitch")] = d.qpos[adr("scoop_hinge")] = alpha  # scoop flat, palm tilted
     mujoco.mj_kinematics(m, d)
-    g = m.geom("palm").id
-    if m.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX:
-        corners = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]) * m.geom_size[g]
-    else:
-        k = m.geom_dataid[g]
-        corners = m.mesh_vert[m.mesh_vertadr[k]:m.mesh_vertadr[k] + m.mesh_vertnum[k]]
-    return float((d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T)[:, 2].min())
+    signs = np.array([[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    low = []
+    for g in range(m.ngeom):
+        if m.geom(g).name.startswith("palm"):
+            corners = signs * m.geom_size[g]
+            low.append((d.geom_xpos[g] + corners @ d.geom_xmat[g].reshape(3, 3).T)[:, 2].min())
+    return float(min(low))
 
 
 @pytest.mark.parametrize("alpha_deg", [-20.0, -10.0, 0.0, 20.0])
 def test_palm_stays_above_the_plane(scene, alpha_deg):
-    """For every α in its bounds the bevelled palm clears the table; the plain box dips at α = −20°."""
+    """For every α in its bounds the stepped palm clears the table; the plain box dips at α = −20°."""
     alpha = math.radians(alpha_deg)
-    assert _palm_lowest_z(scene, alpha, ModelConfig()) >= -ATOL_PLANE
+    assert _palm_lowest_z(scene, alpha, ModelConfig(palm_bevel=math.radians(20.0))) >= -ATOL_PLANE
     if alpha_deg == -20.0:
-        assert _palm_lowest_z(scene, alpha, ModelConfig(palm_bevel=0.0)) < -0.003  # 20 mm · sin 20° − 3 mm
+        assert _palm_lowest_z(scene, alpha, ModelConfig()) < -0.003  # 20 mm · sin 20° − 3 mm
 
 
 def test_plan_object_and_dict_agree(scene):

@@ -8,8 +8,9 @@ The model (one body tree, everything inside MJX's supported subset):
   in sequence (``wrist_yaw`` about the plane normal, ``wrist_pitch`` about the hand's y axis =
   the scoop hinge line, ``wrist_roll`` about the hand's x). The body origin is H's origin (on the
   scoop hinge line at the scoop's top surface), so pitching never moves the scoop hinge. The
-  palm box is x ∈ [−palm_depth, 0], |y| ≤ palm_half_width, z ∈ [0, palm_height] in U, with its
-  back-bottom edge chamfered (``ModelConfig.palm_bevel``) so that it clears the plane for α < 0. A site
+  palm box is x ∈ [−palm_depth, 0], |y| ≤ palm_half_width, z ∈ [0, palm_height] in U;
+  ``ModelConfig.palm_bevel`` steps its back-bottom edge (``palm_boxes``) so that it clears the
+  plane for α down to −20°. A site
   ``wrist_ft`` on the palm's back face carries the wrist force/torque sensor (the paper's ATI).
 * ``scoop`` — child of the palm on the hinge ``scoop_hinge`` (axis −y of U, so a positive angle
   β closes the scoop toward the fingers). Its body frame is H when ``β = wrist_pitch`` (then
@@ -110,11 +111,13 @@ class ModelConfig:
     """Contact ``solref`` (time constant s, damping ratio) of the object's geoms; larger = softer."""
     palm_mass: float = 0.3
     """Palm mass (kg), gravity-compensated."""
-    palm_bevel: float = math.radians(20.0)
-    """Angle of a chamfer under the palm's back (rad): its bottom face rises from the hinge line to
-    ``palm_depth · tan(palm_bevel)`` at the back, so pitching the palm back by up to this angle
-    (α ≥ −20°, the bound of α) keeps it above the scoop's plane instead of dipping into the
-    table. 0 gives the plain palm box of ``HandParams``."""
+    palm_bevel: float = 0.0
+    """Largest backward pitch (α = −palm_bevel, rad) at which the palm must clear the table; 0 (the
+    default) is the single palm box of ``HandParams``, which dips 3.8 mm into the table at
+    α = −20°. With ``math.radians(20)`` the palm is two boxes, a full-height front slab thin enough
+    not to dip and a back slab with its bottom raised just enough (``palm_boxes``). Not the default
+    yet: with it, C and MJX agreed on 13/16 plans of ``agreement_plans`` (16/16 with the plain box;
+    the flipped labels are borderline slips, see ``benchmarks/results/sim_fidelity.md``)."""
     scoop_mass: float = 0.08
     """Scoop mass (kg), gravity-compensated."""
     phalanx_mass: float = 0.015
@@ -155,9 +158,9 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
         f'{i1}<joint name="wrist_yaw" type="hinge" axis="0 0 1" armature="0.01"/>',
         f'{i1}<joint name="wrist_pitch" type="hinge" axis="0 1 0" armature="0.01"/>',
         f'{i1}<joint name="wrist_roll" type="hinge" axis="1 0 0" armature="0.01"/>',
-        f'{i1}<geom name="palm" {_palm_shape(hand, cfg)}'
-        f' mass="{_f(cfg.palm_mass)}" contype="{_HAND}" conaffinity="{_ENV | _OBJ}" friction="{_f(cfg.finger_friction)} 0.005 0.0001"'
-        f' rgba="0.3 0.3 0.35 1"/>',
+        *[f'{i1}<geom name="{nm}" type="box" pos="{_v(c)}" size="{_v(hs)}" mass="{_f(mass)}" contype="{_HAND}"'
+          f' conaffinity="{_ENV | _OBJ}" friction="{_f(cfg.finger_friction)} 0.005 0.0001" rgba="0.3 0.3 0.35 1"/>'
+          for nm, c, hs, mass in _palm_geoms(hand, cfg)],
         f'{i1}<site name="wrist_ft" pos="{_v([-pd, 0, ph / 2])}" size="0.005"/>',
         f'{i1}<site name="hand_u" pos="0 0 0" size="0.002"/>',
         f'{i1}<body name="scoop" pos="0 0 0" gravcomp="1">',
@@ -202,48 +205,45 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
     return "\n".join(s)
 
 
-def palm_vertices(hand: HandParams, bevel: float) -> np.ndarray:
-    """(8, 3) vertices of the palm in U (m): the box of ``HandParams`` with its back-bottom edge cut.
+def palm_boxes(hand: HandParams, bevel: float) -> list[tuple[np.ndarray, np.ndarray]]:
+    """The palm's collision boxes in U (m): (centre, half sizes) of each.
 
-    The bottom face rises from z = 0 at the hinge line (x = 0) to z = palm_depth · tan(bevel) at
-    the back face (x = −palm_depth); the front face, which caged objects are pushed against, is
-    whole.
+    Pitched back by ``bevel`` about the hinge line, a point (x, z) of U rises x·sin(bevel) +
+    z·cos(bevel) above H, which sits ``scoop_thickness`` above the plane. So the front slab
+    (full height, the face caged objects are pushed against) is at most
+    scoop_thickness / sin(bevel) deep, and the back slab's bottom is raised to
+    (palm_depth·sin(bevel) − scoop_thickness) / cos(bevel). Without bevel, or where the plain box
+    already clears, the one box x ∈ [−palm_depth, 0], z ∈ [0, palm_height].
 
     Args:
       hand: the hand dimensions.
-      bevel: chamfer angle (rad), in [0, atan(palm_height / palm_depth)).
+      bevel: the largest backward pitch to clear (rad), ≥ 0.
 
     Returns:
-      The vertices.
+      One or two ((3,) centre, (3,) half sizes) pairs.
 
     Example:
-      >>> v = palm_vertices(HandParams(), math.radians(20.0))
-      >>> round(float(v[:, 2][v[:, 0] < 0].min()), 5)  # back-bottom edge raised 20 mm · tan 20°
-      0.00728
+      >>> [(c.round(5).tolist(), h.round(5).tolist()) for c, h in palm_boxes(HandParams(), math.radians(20.0))]
+      [([-0.00439, 0.0, 0.05], [0.00439, 0.06, 0.05]), ([-0.01439, 0.0, 0.05204], [0.00561, 0.06, 0.04796])]
     """
     p = _hand_params_np(hand)
-    pd, pw, ph = p["palm_depth"], p["palm_half_width"], p["palm_height"]
-    zb = pd * math.tan(bevel)
-    if not 0.0 <= zb < ph:
-        raise ValueError(f"palm bevel {bevel} rad leaves no palm (back edge height {zb} m of {ph} m)")
-    return np.array([[x, y, z] for x, z in ((0.0, 0.0), (0.0, ph), (-pd, zb), (-pd, ph)) for y in (-pw, pw)])
+    pd, pw, ph, t = p["palm_depth"], p["palm_half_width"], p["palm_height"], p["scoop_thickness"]
+    if not 0.0 <= bevel < math.pi / 2:
+        raise ValueError(f"palm bevel must be in [0, pi/2) rad, got {bevel}")
+    box = lambda x0, x1, z0: (np.array([(x0 + x1) / 2, 0.0, (z0 + ph) / 2]), np.array([(x1 - x0) / 2, pw, (ph - z0) / 2]))
+    if pd * math.sin(bevel) <= t:
+        return [box(-pd, 0.0, 0.0)]
+    front = t / math.sin(bevel)
+    zb = (pd * math.sin(bevel) - t) / math.cos(bevel)
+    return [box(-front, 0.0, 0.0), box(-pd, -front, zb)]
 
 
-def _palm_shape(hand: HandParams, cfg: ModelConfig) -> str:
-    """Geom attributes of the palm: a box without bevel, else the bevelled ``palm`` mesh."""
-    if cfg.palm_bevel == 0.0:
-        p = _hand_params_np(hand)
-        pd, pw, ph = p["palm_depth"], p["palm_half_width"], p["palm_height"]
-        return f'type="box" pos="{_v([-pd / 2, 0, ph / 2])}" size="{_v([pd / 2, pw, ph / 2])}"'
-    return 'type="mesh" mesh="palm"'
-
-
-def _assets(hand: HandParams, cfg: ModelConfig) -> list[str]:
-    """Mesh assets of the hand: the scoop's knife-edge wedge and, when bevelled, the palm."""
-    out = [f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>']
-    if cfg.palm_bevel != 0.0:
-        out.append(f'    <mesh name="palm" vertex="{_v(palm_vertices(hand, cfg.palm_bevel).ravel())}"/>')
-    return out
+def _palm_geoms(hand: HandParams, cfg: ModelConfig) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
+    """(name, centre, half sizes, mass) of the palm boxes; names ``palm``, ``palm_back``."""
+    boxes = palm_boxes(hand, cfg.palm_bevel)
+    vol = np.array([np.prod(h) for _, h in boxes])
+    names = ["palm", "palm_back"]
+    return [(names[i], c, h, cfg.palm_mass * vol[i] / vol.sum()) for i, (c, h) in enumerate(boxes)]
 
 
 def _wedge_vertices(hand: HandParams) -> np.ndarray:
@@ -306,7 +306,7 @@ def hand_mjcf(hand: HandParams | None = None, cfg: ModelConfig | None = None) ->
     return (
         _header("ssg_hand", cfg)
         + "  <asset>\n"
-        + "\n".join(_assets(hand, cfg)) + "\n"
+        + f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>\n'
         + "  </asset>\n"
         + "  <worldbody>\n"
         + _hand_body(hand, cfg, "    ")
@@ -361,7 +361,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
     tendon, act = _tendon_actuators_sensors(hand, cfg)
     R_wp = scene.R_world_plane
     q_wp = _quat_from_R(R_wp)
-    assets = _assets(hand, cfg)
+    assets = [f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>']
     vols = np.array([_hull_volume(v) for v in scene.parts])
     masses = scene.mass * vols / vols.sum()
     obj_geoms = []
@@ -380,7 +380,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
         )
     p0 = scene.plane_origin
     ncontact = len(scene.parts)
-    pairs = ["scoop_plate", "scoop_wedge", "palm"] + [f"{s}{j}" for s in "rl" for j in range(1, int(hand.n_phalanges) + 1)]
+    pairs = ["scoop_plate", "scoop_wedge"] + [g[0] for g in _palm_geoms(hand, cfg)] + [f"{s}{j}" for s in "rl" for j in range(1, int(hand.n_phalanges) + 1)]
     sens = []
     for i in range(ncontact):
         for g in pairs + ["table"]:

@@ -151,9 +151,10 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
     finite = np.isfinite(sens).all()
     c0 = op[0]  # object body frame at the start
     lift = float(op[-1, 2] - c0[2]) if finite else float("nan")  # against gravity, world +z
-    p_h = _quat_rotate_inv(hq, op - hp)
     i_lift = min(ps["lift"], nstep) - 1
-    slip = float(np.linalg.norm(p_h[-1] - p_h[i_lift])) if finite else float("nan")
+    ends = [i_lift, nstep - 1]  # the object in H at the end of the lift and at the end
+    p_h = _quat_rotate_inv(hq[ends], op[ends] - hp[ends])
+    slip = float(np.linalg.norm(p_h[1] - p_h[0])) if finite else float("nan")
 
     names = [m.sensor(i).name for i in range(m.nsensor)]
     def found(prefix_geoms: Sequence[str]) -> np.ndarray:
@@ -174,7 +175,7 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
     first("scoop_object", found(["scoop_plate", "scoop_wedge"]))
     first("finger_r_object", found([h for h in hand_links if h.startswith("r")]))
     first("finger_l_object", found([h for h in hand_links if h.startswith("l")]))
-    first("palm_object", found(["palm"]))
+    first("palm_object", found(["palm", "palm_back"]))
     table = found(["table"])
     i_off = first("lift_off", ~table, ps["scoop"] - 1 if ps["scoop"] > 0 else 0)
     if i_off is not None:

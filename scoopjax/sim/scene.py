@@ -122,6 +122,8 @@ class SimScene:
     """Static axis-aligned boxes (walls, obstacles): ((3,) centre, (3,) half sizes) in the world (m)."""
     name: str = "object"
     """A label for reports."""
+    _cache: dict = dataclasses.field(default_factory=dict, init=False, repr=False)
+    """Derived quantities computed once (the scene is immutable)."""
 
     def __post_init__(self):
         if not self.parts:
@@ -175,6 +177,11 @@ class SimScene:
           >>> SimScene.box((0.06, 0.06, 0.04), xy=(0.1, 0.0)).object_center().round(6).tolist()
           [0.1, 0.0, 0.02]
         """
+        if "object_center" not in self._cache:
+            self._cache["object_center"] = self._object_center()
+        return self._cache["object_center"].copy()
+
+    def _object_center(self) -> np.ndarray:
         from scipy.spatial import ConvexHull
 
         R = _quat_to_R(self.object_quat)
