@@ -15,7 +15,7 @@ class ModelConfig:
 
     Raises:
       ValueError: ``n_points`` below 32, ``closing_step`` outside (0, 0.5] rad, a non-positive
-        ``length_unit`` or ``finger_points`` outside [1, n_points].
+        ``length_unit``, ``area_subsamples`` below 1 or ``finger_points`` outside [1, n_points].
 
     Example:
       >>> cfg = ModelConfig(n_points=256)
@@ -42,7 +42,10 @@ class ModelConfig:
     area_cell_min: float = 0.001
     """Smallest raster cell (m); cells grow with the object so the grid always covers it."""
     area_kernel_radius: int = 8
-    """Largest closing-disc radius in cells (static kernel size 2k+1)."""
+    """Largest closing-disc radius in cells (the raster's cells grow so that R ≤ this)."""
+    area_subsamples: int = 4
+    """Sub-cell centres per cell side (S) classified by the footprint closing; each cell stores
+    the covered fraction of its S × S, so outlines resolve to cell / S."""
     finger_points: int | None = None
     """Points kept per finger after the flexion-plane slab filter (None: all N, exact). Only points
     within a finger radius of a finger's flexion plane can touch it; with a limit M, the first M of
@@ -55,6 +58,8 @@ class ModelConfig:
             raise ValueError(f"closing_step must be in (0, 0.5] rad, got {self.closing_step}")
         if self.length_unit <= 0:
             raise ValueError(f"length_unit must be positive (metres), got {self.length_unit}")
+        if self.area_subsamples < 1:
+            raise ValueError(f"area_subsamples must be at least 1, got {self.area_subsamples}")
         if self.finger_points is not None and not (1 <= self.finger_points <= self.n_points):
             raise ValueError("finger_points must be in [1, n_points] or None")
 

@@ -28,7 +28,8 @@ class Footprint:
     """Raster of the object's projection on the sliding plane, in the plane frame P."""
 
     occupancy: Array
-    """(G, G) float32 in {0, 1}: cell (i, j) covers x = x0 + (i + ½)·cell, y = y0 + (j + ½)·cell."""
+    """(G, G) float32 in [0, 1]: the fraction of cell (i, j), centred at x = x0 + (i + ½)·cell,
+    y = y0 + (j + ½)·cell, that the footprint covers (estimated from S × S sub-cell centres)."""
     origin: Array
     """(2,) lower corner (x0, y0) of the raster in P (m)."""
     cell: Array
@@ -43,18 +44,73 @@ class Footprint:
         return self.occupancy.sum() * self.cell**2
 
 
-def _disc_conv(img: Array, radius_cells: Array, k: int) -> Array:
-    """(G, G) count of set cells of ``img`` within ``radius_cells`` of each cell (static k ≥ radius)."""
-    off = jnp.arange(-k, k + 1, dtype=jnp.float32)
-    kern = ((off[:, None] ** 2 + off[None, :] ** 2) <= radius_cells**2).astype(jnp.float32)
-    out = jax.lax.conv_general_dilated(
-        img[None, None], kern[None, None], window_strides=(1, 1), padding="SAME"
-    )
-    return out[0, 0]
+def _distance_cells(xy: Array, valid: Array, origin: Array, cell: Array, G: int, K: int) -> Array:
+    """(G, G) distance from each cell centre to the nearest valid point, in cells, clamped to K.
+
+    Exact (the points are not snapped to cells) wherever it is below K: each point updates the
+    (2K + 1)² cells around its own, and a cell outside every window is more than K cells from
+    every point, so the clamped value is a lower bound there.
+    """
+    f = (xy - origin) / cell  # points in cell units; the centre of cell i is at i + ½
+    base = jnp.floor(f).astype(jnp.int32)  # (N, 2)
+    off = jnp.arange(-K, K + 1, dtype=jnp.int32)
+    oi, oj = jnp.meshgrid(off, off, indexing="ij")
+    ci = base[:, 0:1] + oi.reshape(1, -1)  # (N, W)
+    cj = base[:, 1:2] + oj.reshape(1, -1)
+    dx = ci.astype(jnp.float32) + 0.5 - f[:, 0:1]
+    dy = cj.astype(jnp.float32) + 0.5 - f[:, 1:2]
+    ok = valid[:, None] & (ci >= 0) & (ci < G) & (cj >= 0) & (cj < G)
+    flat = jnp.where(ok, ci * G + cj, G * G)  # misses go to a dropped slot
+    d2 = jnp.full((G * G + 1,), float(K * K), jnp.float32).at[flat.reshape(-1)].min((dx * dx + dy * dy).reshape(-1))
+    return jnp.sqrt(d2[: G * G]).reshape(G, G)
+
+
+def _max_plus_parabola(F: Array, K: int, axis: int, shift: float, fill: float) -> Array:
+    """max over s ∈ [−K, K] of F[· + s] − (s − shift)² along ``axis`` (cells beyond: ``fill``)."""
+    pad = [(0, 0), (0, 0)]
+    pad[axis] = (K, K)
+    Fp = jnp.pad(F, pad, constant_values=fill)
+    n = F.shape[axis]
+    out = jnp.full(F.shape, -jnp.inf, F.dtype)
+    for s in range(-K, K + 1):
+        out = jnp.maximum(out, jax.lax.slice_in_dim(Fp, K + s, K + s + n, axis=axis) - float((s - shift) ** 2))
+    return out
+
+
+def _closing(D: Array, rc: Array, K: int, S: int) -> Array:
+    """(G, G) fraction of each cell's S × S sub-centres inside the closing by a disc of rc cells.
+
+    A point c is outside the closing iff some disc of radius rc holds c and no object point. A
+    cell centre q with D(q) ≥ rc is the centre of such a point-free disc, and since D is
+    1-Lipschitz so is every point within D(q) − rc of q on the way to c: c is outside when
+    |q − c| < D(q) for some such q. Witnesses q on the cell lattice miss a boundary by at most
+    ~(½ cell)² / (2 rc), a few hundredths of a cell. ``max_q D(q)² − |q − c|² > 0`` is separable
+    (a parabola max-plus per axis), also for points c offset from the lattice by a sub-cell phase.
+
+    Args:
+      D: (G, G) distance from each cell centre to the nearest point, in cells (see
+        :func:`_distance_cells`).
+      rc: () closing radius in cells.
+      K: static reach of the witnesses in cells (≥ rc + 1).
+      S: static sub-centres per cell side.
+    """
+    F = jnp.where(D >= rc, D * D, -jnp.inf)
+    fill = float(K * K)  # beyond the raster: far from every point
+    phases = [(m + 0.5) / S - 0.5 for m in range(S)]  # sub-centre offsets from the cell centre
+    inside = jnp.zeros(D.shape, jnp.float32)
+    for pi in phases:
+        A = _max_plus_parabola(F, K, 0, pi, fill)
+        for pj in phases:
+            inside = inside + (_max_plus_parabola(A, K, 1, pj, fill) <= 0.0)
+    return inside / (S * S)
 
 
 def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprint:
     """Rasterise the object's projection on the plane (closing of the projected points).
+
+    Each cell centre is classified exactly (the points are not snapped to cells): it is outside
+    the closing when a disc of radius R with no projected point in it covers it (see
+    :func:`_closing`), so the raster's area is unbiased, unlike counting the cells points fall in.
 
     Args:
       points_plane: (N, 3) object points in P (m).
@@ -62,8 +118,8 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
       config: static configuration (raster size, smallest cell, kernel radius).
 
     Returns:
-      The :class:`Footprint`: projected points splatted with discs of the closing radius R, then
-      eroded by R (a morphological closing), so concave outlines are kept, unlike a convex hull.
+      The :class:`Footprint`: a morphological closing of the projected points by a disc of the
+      closing radius R, so concave outlines are kept, unlike a convex hull.
     """
     xy = points_plane[:, :2]
     big = jnp.float32(1e6)
@@ -78,17 +134,10 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
     G, k = config.area_grid, config.area_kernel_radius
     cell = jnp.maximum(jnp.maximum(config.area_cell_min, 2.0 * half / (G - 2)), R / k)
     origin = -0.5 * G * cell * jnp.ones(2)
-    ij = jnp.floor((xy - origin) / cell).astype(jnp.int32)
-    inb = mask & jnp.all((ij >= 0) & (ij < G), axis=1)
-    ij = jnp.clip(ij, 0, G - 1)
-    hist = jnp.zeros((G, G), jnp.float32).at[ij[:, 0], ij[:, 1]].add(inb.astype(jnp.float32))
-    rc = R / cell
-    dil = (_disc_conv((hist > 0).astype(jnp.float32), rc, k) > 0.5).astype(jnp.float32)
-    # Known bias: points snap to cell centres, so the outline grows by up to half a cell (+1.5 to
-    # +6.5 % against a 0.125 mm reference raster; tests/test_reference.py xfails it). Eroding by
-    # half a cell more over-corrects concave and thin outlines, so it is not done.
-    ero = 1.0 - (_disc_conv(1.0 - dil, rc, k) > 0.5).astype(jnp.float32)
-    return Footprint(occupancy=ero, origin=origin, cell=cell, closing_radius=R)
+    K = k + 2  # witnesses are needed up to rc + 1 cells (rc ≤ k)
+    D = _distance_cells(xy, mask, origin, cell, G, K)
+    occ = _closing(D, R / cell, K, config.area_subsamples)
+    return Footprint(occupancy=occ, origin=origin, cell=cell, closing_radius=R)
 
 
 def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
@@ -105,8 +154,12 @@ def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
     cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
     u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
     v = -c[:, None] * sg + cy[None, :] * cg
-    inside = (u >= 0.0) & (u <= hand.scoop_length) & (jnp.abs(v) <= hand.scoop_half_width)
-    return jnp.sum(jnp.where(inside, fp.occupancy, 0.0)) * fp.cell**2 / hand.scoop_area
+    # Fraction of each cell on the rectangle: a linear ramp across the cell's width along each
+    # edge's normal (exact for edges parallel to the raster), so the term is continuous in d, γ.
+    w = fp.cell * (jnp.abs(cg) + jnp.abs(sg))
+    ramp = lambda s: jnp.clip(0.5 + s / w, 0.0, 1.0)
+    cover = ramp(u) * ramp(hand.scoop_length - u) * ramp(hand.scoop_half_width - jnp.abs(v))
+    return jnp.sum(cover * fp.occupancy) * fp.cell**2 / hand.scoop_area
 
 
 @pytree_dataclass

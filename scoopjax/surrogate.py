@@ -175,7 +175,7 @@ def gii_safe(G: Array) -> Array:
 
 
 def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Array:
-    """() smooth A_scoop/A_tot: footprint cells weighted by sigmoids of their rectangle distances.
+    """() smooth A_scoop/A_tot: footprint cells weighted by soft ramps of their rectangle distances.
 
     Args:
       x: (5,) decision vector (rad, m).
@@ -203,7 +203,12 @@ def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Ar
     u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
     v = -c[:, None] * sg + cy[None, :] * cg
     hw = hand.scoop_half_width
-    w = _sig(u / tau) * _sig((hand.scoop_length - u) / tau) * _sig((hw - v) / tau) * _sig((hw + v) / tau)
+    # The exact term's per-edge ramp clip(½ + s / wc, 0, 1) is a difference of two ReLUs; with
+    # softplus of temperature τ in their place it is smooth and tends to the ramp as τ → 0.
+    wc = fp.cell * (jnp.abs(cg) + jnp.abs(sg))
+    sp = lambda z: tau * jax.nn.softplus(z / tau)
+    ramp = lambda s_: (sp(s_ + 0.5 * wc) - sp(s_ - 0.5 * wc)) / wc
+    w = ramp(u) * ramp(hand.scoop_length - u) * ramp(hw - v) * ramp(hw + v)
     return jnp.sum(w * fp.occupancy) * fp.cell**2 / hand.scoop_area
 
 

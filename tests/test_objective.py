@@ -46,13 +46,27 @@ def test_footprint_area_matches_analytic(name):
     assert float(fp.area) == pytest.approx(area, rel=AREA_RTOL)
 
 
+def _l_prism_cloud(n: int = 2048, side: float = 0.08, height: float = 0.01, seed: int = 0) -> np.ndarray:
+    """Surface samples of an L-shaped prism: an 80 mm square minus its +x +y quarter, 10 mm tall."""
+    rng = np.random.default_rng(seed)
+    h = side / 2
+    outline = np.array([[0, 0], [side, 0], [side, h], [h, h], [h, side], [0, side]]) - h
+    edges = np.stack([outline, np.roll(outline, -1, axis=0)], axis=1)  # (6, 2, 2)
+    lengths = np.linalg.norm(edges[:, 1] - edges[:, 0], axis=1)
+    cap_area = 0.75 * side**2
+    n_wall = int(round(n * lengths.sum() * height / (lengths.sum() * height + 2 * cap_area)))
+    p = rng.uniform(0, side, size=(4 * n, 2))
+    p = p[~((p[:, 0] > h) & (p[:, 1] > h))][: n - n_wall] - h
+    caps = np.c_[p, height * rng.integers(0, 2, len(p))]
+    e = rng.choice(len(edges), n_wall, p=lengths / lengths.sum())
+    t = rng.uniform(0, 1, n_wall)[:, None]
+    walls = np.c_[edges[e, 0] + t * (edges[e, 1] - edges[e, 0]), rng.uniform(0, height, n_wall)]
+    return np.r_[caps, walls]
+
+
 def test_footprint_keeps_concavity_unlike_a_convex_hull():
-    """An L-shaped plate: its footprint is 3/4 of its bounding square, its hull 7/8."""
-    rng = np.random.default_rng(0)
-    p = rng.uniform(0, 0.08, size=(6000, 2))
-    p = p[~((p[:, 0] > 0.04) & (p[:, 1] > 0.04))][:2048]
-    pts = np.c_[p - 0.04, np.full(len(p), 0.0)]
-    pts = np.r_[pts, pts + [0, 0, 0.01]][:2048]
+    """An L-shaped prism: its footprint is 3/4 of its bounding square, its hull 7/8."""
+    pts = _l_prism_cloud()
     oc = cl.prepare(jnp.asarray(pts, jnp.float32), jnp.array([0.0, 0.0, 1.0]), n_points=2048)
     fp = ob.footprint(oc.points_plane, oc.mask, ModelConfig(n_points=2048))
     assert float(fp.area) == pytest.approx(0.75 * 0.08**2, rel=AREA_RTOL)

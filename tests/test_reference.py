@@ -352,13 +352,8 @@ def test_reference_footprint_within_5pc_of_analytic(name):
     assert abs(d["fp"].area / d["analytic"] - 1.0) <= RTOL_AREA_ANALYTIC
 
 
-AREA_BIAS = (
-    "JAX footprint biased high by ~½ cell × perimeter (+1.5 % to +6.5 % here): its erosion by a "
-    "disc of rc cells, measured between cell centres, keeps ~½ cell of extra border"
-)
 
-
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=AREA_BIAS)) for n in OBJECTS])
+@pytest.mark.parametrize("name", [n for n in OBJECTS])
 def test_area_ratio_matches_reference(name):
     """A_scoop/A_tot of every case of an object within RTOL_AREA of the object's footprint."""
     d = object_data(name)
@@ -366,7 +361,7 @@ def test_area_ratio_matches_reference(name):
     assert max(err) <= _area_tol(name), (max(err), _area_tol(name))
 
 
-@pytest.mark.parametrize("name", [pytest.param(n, marks=pytest.mark.xfail(strict=True, reason=AREA_BIAS)) for n in OBJECTS])
+@pytest.mark.parametrize("name", [n for n in OBJECTS])
 def test_footprint_area_matches_reference(name):
     """The whole footprint (objective.footprint on cloud.prepare's P points) within RTOL_AREA."""
     import jax.numpy as jnp
