@@ -111,12 +111,12 @@ def _hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
 def _half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
     """Squared 2D (x, z) distance from points to the half-strip swept by segment [a, b] along −x."""
     abx, abz = b[0] - a[0], b[1] - a[1]
-    safe = jnp.where(jnp.abs(abz) > 1e-9, abz, 1.0)
-    t = (pz - a[1]) / safe
+    inv = 1.0 / jnp.where(jnp.abs(abz) > 1e-9, abz, 1.0)
+    t = (pz - a[1]) * inv
     inside = (jnp.abs(abz) > 1e-9) & (t >= 0.0) & (t <= 1.0) & (px <= a[0] + t * abx)
     wx, wz = px - a[0], pz - a[1]
-    den = jnp.maximum(abx * abx + abz * abz, 1e-12)
-    ts = jnp.clip((wx * abx + wz * abz) / den, 0.0, 1.0)
+    inv_den = 1.0 / jnp.maximum(abx * abx + abz * abz, 1e-12)
+    ts = jnp.clip((wx * abx + wz * abz) * inv_den, 0.0, 1.0)
     d_seg = (wx - ts * abx) ** 2 + (wz - ts * abz) ** 2
 
     def ray(c: Array) -> Array:
@@ -132,7 +132,7 @@ def _feasible(x, p_h, p_u, mask, hand: HandParams, obs_n_h=None, obs_c_h=None) -
     lo, hi = hand_lib.palm_box_u(hand)
     in_palm = (xu > lo[0]) & (xu < hi[0]) & (yu > lo[1]) & (yu < hi[1]) & (zu > lo[2]) & (zu < hi[2])
     R = hand_lib.R_hand_upper(x[4])
-    base_h = hand_lib.finger_base_u(hand) @ R.T  # (2, 3)
+    base_h = _rotate(R, hand_lib.finger_base_u(hand))  # (2, 3)
     tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
     r2 = hand.finger_radius**2
     bad = in_palm
@@ -154,8 +154,8 @@ def _hand_crosses(x, hand: HandParams, obs_n_h: Array, obs_c_h: Array) -> Array:
     corners_u = jnp.stack(
         [jnp.stack([a, b, c]) for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
     )
-    corners = jnp.concatenate([hand_lib.scoop_corners_h(hand), corners_u @ hand_lib.R_hand_upper(x[4]).T])
-    s = corners @ obs_n_h.T - obs_c_h  # (12, K)
+    corners = jnp.concatenate([hand_lib.scoop_corners_h(hand), _rotate(hand_lib.R_hand_upper(x[4]), corners_u)])
+    s = jnp.sum(corners[:, None, :] * obs_n_h[None], axis=-1) - obs_c_h  # (12, K)
     on = jnp.sum(obs_n_h**2, -1) > 0.5
     return jnp.any((s < 0.0) & on[None, :])
 
@@ -175,12 +175,35 @@ def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
 
 
 def _seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
-    """Squared 2D distances (..., M) from points (pa, pc) to segments a→b of shape (..., 2)."""
-    abx, abc = (b[..., 0] - a[..., 0])[..., None], (b[..., 1] - a[..., 1])[..., None]
+    """Squared 2D distances (..., M) from points (pa, pc) to segments a→b of shape (..., 2).
+
+    Measured in the segment's own axes (along, across), so no per-point division is needed.
+    """
+    ab = b - a
+    length = jnp.sqrt(jnp.sum(ab * ab, axis=-1))
+    inv = 1.0 / jnp.maximum(length, 1e-12)
+    ea, ec = (ab[..., 0] * inv)[..., None], (ab[..., 1] * inv)[..., None]
     wa, wc = pa - a[..., 0:1], pc - a[..., 1:2]
-    den = jnp.maximum(abx * abx + abc * abc, 1e-12)
-    t = jnp.clip((wa * abx + wc * abc) / den, 0.0, 1.0)
-    return (wa - t * abx) ** 2 + (wc - t * abc) ** 2
+    along = wa * ea + wc * ec
+    across = wa * ec - wc * ea
+    beyond = along - jnp.clip(along, 0.0, length[..., None])
+    return beyond * beyond + across * across
+
+
+def _rotate(R: Array, v: Array) -> Array:
+    """R @ v for (..., 3) vectors, written out (tiny batched matmuls are slow on XLA:CPU)."""
+    return jnp.stack([jnp.sum(R[i] * v, axis=-1) for i in range(3)], axis=-1)
+
+
+def _any_in_capsules(a: Array, b: Array, pa: Array, pc: Array, slack: Array) -> Array:
+    """(2, n) bool: some point's in-plane squared distance to link a→b is below its ``slack``.
+
+    Args:
+      a, b: (2, n, 2) link end points in each finger's flexion-plane coordinates (m).
+      pa, pc: (2, 1, M) point coordinates in the same planes (m).
+      slack: (2, 1, M) r² minus the point's squared offset from the plane (m²; −∞: ignore).
+    """
+    return jnp.any(_seg_sqdist_2d(a, b, pa, pc) < slack, axis=-1)
 
 
 def close_hand(
@@ -240,8 +263,9 @@ def close_hand(
         take = lambda a_: jnp.take_along_axis(a_, sel, axis=1)
         slab = take(slab) & (jnp.arange(m)[None, :] < slab.sum(1, keepdims=True))
         pa, pc, ph2 = take(pa), take(pc), take(ph2)
-    # Points outside the slab get an infinite offset so they never count as inside.
-    ph2 = jnp.where(slab, ph2, jnp.inf)[:, None, :]  # (2, 1, M)
+    # r² minus each point's squared offset from the flexion plane: a point is inside link j's
+    # capsule when its in-plane squared distance to the link is below this; −∞ off the slab.
+    slack = jnp.where(slab, r2 - ph2, -jnp.inf)[:, None, :]  # (2, 1, M)
     pa, pc = pa[:, None, :], pc[:, None, :]
 
     lo, hi = hand_lib.palm_box_u(hand)
@@ -250,8 +274,8 @@ def close_hand(
     if obstacles is None:
         obstacles = jnp.zeros((0, 4), jnp.float32)
     T_ph = hand_lib.T_plane_hand(x, hand)
-    obs_n_h = obstacles[:, :3] @ T_ph[:3, :3]  # normals in H
-    obs_c_h = obstacles[:, 3] - obstacles[:, :3] @ T_ph[:3, 3]
+    obs_n_h = _rotate(T_ph[:3, :3].T, obstacles[:, :3])  # normals in H
+    obs_c_h = obstacles[:, 3] - jnp.sum(obstacles[:, :3] * T_ph[:3, 3], axis=-1)
     obs_on = jnp.sum(obstacles[:, :3] ** 2, -1) > 0.5
 
     def chains(q: Array) -> Array:
@@ -262,10 +286,10 @@ def close_hand(
 
     def blocked_links(chain: Array) -> Array:
         j_u = joints_u(chain)  # (2, n+1, 3)
-        j_h = j_u @ R_hu.T
+        j_h = _rotate(R_hu, j_u)
         z = j_h[..., 2]
         low = jnp.minimum(z[:, :-1], z[:, 1:]) < r  # sliding plane
-        s = j_h @ obs_n_h.T - obs_c_h  # (2, n+1, K)
+        s = jnp.sum(j_h[..., None, :] * obs_n_h, axis=-1) - obs_c_h  # (2, n+1, K)
         s = jnp.where(obs_on, s, jnp.inf)
         s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=jnp.inf)
         a, b = j_u[:, :-1], j_u[:, 1:]  # (2, n, 3)
@@ -293,8 +317,7 @@ def close_hand(
         q_new = jnp.where(stop, q, q_try)
         chain = chains(q_new)
         a, b = chain[:, :-1], chain[:, 1:]  # (2, n, 2)
-        d2 = _seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, M)
-        touch = jnp.min(d2, axis=-1) < r2
+        touch = _any_in_capsules(a, b, pa, pc, slack)  # (2, n)
         new = touch & ~found
         seg = jnp.where(new[..., None], jnp.concatenate([a, b], axis=-1), seg)
         frozen = frozen | stop | upto(touch)
@@ -306,11 +329,11 @@ def close_hand(
 
     # Each link's contact: the point closest to its axis at the sweep where it first touched.
     d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa_all[:, None], pc_all[:, None]) + ph2_all[:, None]
-    d2_at = jnp.where(mask[None, None, :], d2_at, jnp.inf)
+    d2_at = jnp.where(mask[None, None, :], d2_at, jnp.inf)  # (2, n, N)
     cidx = jnp.argmin(d2_at, axis=-1).astype(jnp.int32)  # (2, n)
     p_h_arr = jnp.stack(p_h, axis=-1)
     cp = p_h_arr[cidx.reshape(-1)]  # (2n, 3)
-    j_h = joints_u(chains(q)) @ R_hu.T
+    j_h = _rotate(R_hu, joints_u(chains(q)))
     a_h, b_h = j_h[:, :-1].reshape(-1, 3), j_h[:, 1:].reshape(-1, 3)
     _, tpar = jax.vmap(geometry.point_segment_sqdist)(cp, a_h, b_h)
     fn = geometry.normalize(cp - (a_h + tpar[:, None] * (b_h - a_h)))

@@ -237,9 +237,11 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
       >>> float(segment_segment_sqdist(o, ex, jnp.array([0.0, 1.0, 0.0]), jnp.array([1.0, 1.0, 0.0])))  # parallel
       1.0
     """
+    # Dot products as multiply-and-sum: under vmap, tiny dot_generals are slow on XLA:CPU.
+    dot = lambda u, v: jnp.sum(u * v, axis=-1)
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
-    a, e, f = jnp.dot(d1, d1), jnp.dot(d2, d2), jnp.dot(d2, r)
-    c, b = jnp.dot(d1, r), jnp.dot(d1, d2)
+    a, e, f = dot(d1, d1), dot(d2, d2), dot(d2, r)
+    c, b = dot(d1, r), dot(d1, d2)
     denom = a * e - b * b
     safe_a = jnp.where(a > _EPS, a, 1.0)
     safe_e = jnp.where(e > _EPS, e, 1.0)
@@ -256,7 +258,7 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
     t = jnp.where(a <= _EPS, jnp.clip(f / safe_e, 0.0, 1.0), t)
     s = jnp.where(a <= _EPS, 0.0, s)
     diff = (p1 + s * d1) - (p2 + t * d2)
-    return jnp.dot(diff, diff)
+    return dot(diff, diff)
 
 
 def point_box_sqdist(p: Array, lo: Array, hi: Array) -> Array:
