@@ -37,6 +37,8 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--mjx-repeats", type=int, default=1)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_sim.json"))
+    ap.add_argument("--keep-other-backends", action="store_true",
+                    help="keep the rows of backends not run now from the existing --out file (marked with their commit)")
     args = ap.parse_args()
 
     import jax
@@ -75,6 +77,11 @@ def main() -> None:
                 }
                 rows.append(row)
                 print(json.dumps(row))
+    if args.keep_other_backends and Path(args.out).exists():
+        old = json.loads(Path(args.out).read_text())
+        kept = [dict(r, measured_at_commit=r.get("measured_at_commit", old.get("git_commit")))
+                for r in old.get("results", []) if r["backend"] not in args.backends]
+        rows = rows + kept
     out = {
         "benchmark": "bench_sim",
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpu_count": os.cpu_count(),
@@ -82,6 +89,7 @@ def main() -> None:
         "versions": {"python": platform.python_version(), "jax": jax.__version__, "mujoco": mujoco.__version__,
                      "mujoco_mjx": _mjx_version(), "numpy": np.__version__},
         "git_commit": _git_commit(),
+        "note": "2-core machine shared with other jobs; rates may be lowered by their load",
         "config": {"scene": "box 60x60x40 mm, 100 g", "plans": "random x (seed 0)", "threads": os.cpu_count(),
                    "controller": cfg.__dict__ | {"transport": list(cfg.transport)}},
         "results": rows,

@@ -6,6 +6,7 @@ writes the success counts to ``benchmarks/results/sim_fidelity_table.md`` (the n
 
     python benchmarks/sim_fidelity.py              # the variant table (C backend)
     python benchmarks/sim_fidelity.py --backends   # C vs MJX success labels on ``agreement_plans``
+    python benchmarks/sim_fidelity.py --settings   # labels of cheaper physics settings vs the default
 
 The ``--backends`` mode runs the 16 fixed plans of ``scoopjax.sim.agreement_plans`` on the
 default box with C MuJoCo and with MJX, with and without the capsule–edge guard of
@@ -20,6 +21,8 @@ import json
 import math
 import time
 from pathlib import Path
+
+import numpy as np
 
 from scoopjax.sim import ControllerConfig, ModelConfig, SimScene, agreement_plans, plan_for, simulate_batch
 
@@ -80,12 +83,64 @@ def backends(out: Path) -> None:
     print(f"wrote {out}")
 
 
+SETTINGS = {
+    "baseline (dt 2 ms, Newton 20/10, tol 1e-8)": ModelConfig(),
+    "islands off (numerically different, physically equal: the chaos floor)": "noisland",
+    "dt 4 ms": ModelConfig(timestep=0.004),
+    "Newton 12 / line search 6": ModelConfig(iterations=12, ls_iterations=6),
+}
+"""Physics settings compared by ``--settings`` (label agreement with the baseline, speed)."""
+
+
+def settings(out: Path, n_plans: int = 64) -> None:
+    """Success labels of cheaper settings against the baseline on random plans, four scenes."""
+    import mujoco
+
+    from scoopjax.sim import build_model
+
+    scenes = {"box 60x60x40 100 g": SimScene.box((0.06, 0.06, 0.04), 0.1), "prism r35 h80 12-gon 150 g": SimScene.prism(),
+              "heavy box 70x90x60 510 g": SimScene.box((0.07, 0.09, 0.06), 0.51),
+              "sphere r40 + wall": SimScene.sphere(wall=0.0)}
+    rows = []
+    for sname, scene in scenes.items():
+        rng = np.random.default_rng(1)
+        plans = [plan_for(scene, [rng.uniform(-1.5, 0), rng.uniform(0, 1.5), rng.uniform(0, 0.06), rng.uniform(-3, 3),
+                                  rng.uniform(-0.3, 0.3)]) for _ in range(n_plans)]
+        base = None
+        for vname, mc in SETTINGS.items():
+            if mc == "noisland":  # same MJCF, island discovery switched off on the compiled model
+                mc = ModelConfig()
+                m = build_model(scene, None, mc)
+                m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+                res = simulate_batch(plans, scene, model_cfg=mc)
+                m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
+            else:
+                res = simulate_batch(plans, scene, model_cfg=mc)
+            lab = [r.success for r in res]
+            base = lab if base is None else base
+            rows.append({"scene": sname, "setting": vname, "successes": sum(lab), "n": n_plans,
+                         "agree_with_baseline": sum(a == b for a, b in zip(lab, base))})
+            print(json.dumps(rows[-1]), flush=True)
+    lines = ["| scene | setting | successes | labels equal to baseline |", "|---|---|---|---|"]
+    lines += [f"| {r['scene']} | {r['setting']} | {r['successes']}/{r['n']} | {r['agree_with_baseline']}/{r['n']} |" for r in rows]
+    out.with_suffix(".md").write_text(
+        f"Success labels of {n_plans} random plans (seed 1; d ∈ [0, 60] mm, |α| ≤ 0.3 rad) per scene, C backend, "
+        "against the baseline settings. Written by `python benchmarks/sim_fidelity.py --settings`.\n\n"
+        + "\n".join(lines) + "\n")
+    out.with_suffix(".json").write_text(json.dumps(rows, indent=1))
+    print("\n".join(lines))
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", action="store_true", help="compare C MuJoCo and MJX labels instead")
+    ap.add_argument("--settings", action="store_true", help="compare cheaper physics settings' labels instead")
     args = ap.parse_args()
     if args.backends:
         backends(Path(__file__).parent / "results" / "sim_fidelity_backends.json")
+        return
+    if args.settings:
+        settings(Path(__file__).parent / "results" / "sim_fidelity_settings")
         return
     rows = {}
     t0 = time.time()
