@@ -23,6 +23,7 @@ from scoopjax.sim import (
 from scoopjax.sim.controller import as_plan, schedule
 
 ATOL_TILT = 1e-9  # rad; the tilt law is evaluated in closed form, so it hits α exactly
+ATOL_LIFT_LAG = 0.005  # m; the stiff in-plane wrist servos lag their targets a little under load
 ATOL_PREGRASP = 0.004  # m; the in-plane servo lags its moving target by ≈ v·kv/kp ≈ 3 mm
 MIN_AGREEMENT = 0.9  # the issue's requirement for C vs MJX success labels
 
@@ -113,6 +114,24 @@ def test_lift_is_against_gravity_and_transport_horizontal(normal):
     move = world(ps["move"] - 1) - world(ps["lift"] - 1)
     assert abs(move[2]) <= ATOL_DIRECTION
     assert np.linalg.norm(move) == pytest.approx(np.hypot(*cfg.transport))
+
+
+def test_box_scooped_down_a_wall_is_lifted_upward():
+    """Sliding down a wall onto a box standing against it: the hand lifts it against gravity."""
+    from scoopjax.sim.scene import box_vertices
+
+    floor = (np.array([0.0, 0.0, -0.02]), np.array([0.5, 0.5, 0.02]))  # the table, as a box
+    sc = SimScene((box_vertices((0.06, 0.06, 0.04)),), 0.1, object_pos=np.array([0.0, 0.0, 0.02]),
+                  plane_normal=np.array([0.0, -1.0, 0.0]), plane_origin=np.array([0.0, 0.032, 0.0]), boxes=(floor,))
+    res = simulate(plan_for(sc, [-0.5, 0.5, 0.02, -math.pi / 2, 0.0]), sc)  # γ = −90°: slide down, world −z
+    assert res.success, res.reason
+    cfg = ControllerConfig()
+    i_caged = np.searchsorted(res.times, cfg.phase_times()["scoop"])
+    moved = res.hand_trajectory[-1, :3] - res.hand_trajectory[i_caged, :3]
+    assert moved[2] > 0.0  # up (the scoop tip had been stopped by the floor above its target)
+    assert abs(moved[1]) <= cfg.press_depth + ATOL_LIFT_LAG  # not pulled off the wall along the normal
+    assert abs(np.hypot(moved[0], moved[1]) - np.hypot(*cfg.transport)) <= ATOL_LIFT_LAG  # moved sideways
+    assert res.object_trajectory[-1, 2] - res.object_trajectory[0, 2] >= cfg.success_lift
 
 
 ATOL_PLANE = 1e-9  # m; kinematics only

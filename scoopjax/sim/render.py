@@ -26,7 +26,7 @@ def _offscreen_gl() -> None:
     from mujoco.rendering.classic import gl_context, renderer
 
     headless = not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY"))
-    if headless and getattr(gl_context, "GLContext", None).__module__ == "mujoco.glfw":
+    if headless and getattr(getattr(gl_context, "GLContext", None), "__module__", "") == "mujoco.glfw":
         try:
             from mujoco.egl import GLContext
         except (ImportError, RuntimeError, OSError):  # no EGL either: leave mujoco's choice
