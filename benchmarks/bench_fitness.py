@@ -4,17 +4,26 @@ Batches of 50 decision vectors (the GA's population) at N = 1024 points, on the 
 both. Writes ``benchmarks/results/bench_fitness.json`` with machine info, versions, config and
 git commit; compile time is reported apart from run time (median of ≥ 5 warm runs).
 
-    python benchmarks/bench_fitness.py [--reps 20] [--ref-evals 20]
+    python benchmarks/bench_fitness.py [--reps 20] [--ref-evals 20] [--devices N]
+
+The batch is split over ``--devices`` JAX CPU devices (default: one per core, see
+``scoopjax.parallel``); each row also reports the same batch on one device.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 import time
 
 import jax
+
+if __name__ == "__main__":  # the device count must be set before JAX starts
+    _dev = sys.argv[sys.argv.index("--devices") + 1] if "--devices" in sys.argv else os.cpu_count()
+    jax.config.update("jax_num_cpu_devices", int(_dev or 1))
+
 import jax.numpy as jnp
 import numpy as np
 
@@ -26,7 +35,7 @@ import reference as ref  # noqa: E402
 from conftest import box_cloud, cylinder_cloud, sphere_cloud  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import cloud as cl, io, objective as ob  # noqa: E402
+from scoopjax import cloud as cl, io, objective as ob, parallel  # noqa: E402
 
 
 def _population(seed: int, P: int = 50) -> np.ndarray:
@@ -34,16 +43,14 @@ def _population(seed: int, P: int = 50) -> np.ndarray:
     return np.random.default_rng(seed).uniform(np.asarray(b.lower), np.asarray(b.upper), (P, 5)).astype(np.float32)
 
 
-def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int) -> dict:
+def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int, split: bool = True) -> dict:
     hand = scoopjax.HandParams()
     oc = cl.prepare(jnp.asarray(pts, jnp.float32), jnp.array([0.0, 0.0, 1.0]), n_points=config.n_points)
     fp = ob.footprint(oc.points_plane, oc.mask, config)
-
-    @jax.jit
-    def fit(X):
-        return jax.vmap(
-            lambda x: ob.evaluate_one(x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config).fitness
-        )(X)
+    batch = jax.vmap(
+        lambda x: ob.evaluate_one(x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config).fitness
+    )
+    fit = jax.jit(parallel.split_leading(batch, 50) if split else batch)
 
     X = jnp.asarray(_population(0))
     t0 = time.perf_counter()
@@ -57,7 +64,8 @@ def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int) -> dict:
         jax.block_until_ready(fit(Xi))
         times.append(time.perf_counter() - t)
     med = float(np.median(times))
-    return {"compile_s": compile_s, "batch_median_s": med, "evals_per_s": 50 / med, "reps": reps}
+    return {"compile_s": compile_s, "batch_median_s": med, "evals_per_s": 50 / med, "reps": reps,
+            "devices": parallel.device_count() if split else 1}
 
 
 def bench_reference(pts: np.ndarray, n_evals: int) -> dict:
@@ -77,6 +85,7 @@ def main(argv=None) -> None:
     ap.add_argument("--reps", type=int, default=20)
     ap.add_argument("--ref-evals", type=int, default=20)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_fitness.json"))
+    ap.add_argument("--devices", type=int, default=os.cpu_count(), help="JAX CPU devices (set before JAX starts)")
     a = ap.parse_args(argv)
     N = 1024
     shapes = {"sphere": sphere_cloud(N), "box": box_cloud(N), "cylinder": cylinder_cloud(N)}
@@ -88,15 +97,18 @@ def main(argv=None) -> None:
             "slab_256": scoopjax.ModelConfig(n_points=N, finger_points=256),
         }.items():
             row[f"jax_{label}"] = bench_jax(pts, cfg, a.reps)
+        row["jax_exact_one_device"] = bench_jax(pts, scoopjax.ModelConfig(n_points=N), a.reps, split=False)
         row["numpy_reference"] = bench_reference(pts, a.ref_evals)
         row["speedup_exact_vs_reference"] = row["jax_exact"]["evals_per_s"] / row["numpy_reference"]["evals_per_s"]
         results[name] = row
-        print(f"{name:9s} JAX exact {row['jax_exact']['evals_per_s']:8.0f}/s  slab-256 "
+        print(f"{name:9s} JAX exact {row['jax_exact']['evals_per_s']:8.0f}/s on {parallel.device_count()} devices "
+              f"({row['jax_exact_one_device']['evals_per_s']:.0f}/s on one)  slab-256 "
               f"{row['jax_slab_256']['evals_per_s']:8.0f}/s  NumPy ref {row['numpy_reference']['evals_per_s']:6.1f}/s  "
               f"speed-up {row['speedup_exact_vs_reference']:.0f}x  (compile {row['jax_exact']['compile_s']:.1f} s)")
     io.write_json(a.out, {
         "benchmark": "bench_fitness", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
-        "config": {"n_points": N, "batch": 50, "closing_step_rad": 0.05, "reps": a.reps, "ref_evals": a.ref_evals},
+        "config": {"n_points": N, "batch": 50, "closing_step_rad": 0.05, "reps": a.reps, "ref_evals": a.ref_evals,
+                   "devices": parallel.device_count(), "load_avg_1min": os.getloadavg()[0]},
         "targets": {"evals_per_s": 10_000, "speedup_vs_reference": 100},
         "results": results,
     })

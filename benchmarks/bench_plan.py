@@ -8,17 +8,26 @@
 
 Writes ``benchmarks/results/bench_plan.json`` (machine, versions, config, git commit) and a PNG.
 
-    python benchmarks/bench_plan.py [--quick]
+    python benchmarks/bench_plan.py [--quick] [--devices N]
+
+Batched work is split over ``--devices`` JAX CPU devices (default: one per core; see
+``scoopjax.parallel``).
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import pathlib
 import sys
 import time
 
 import jax
+
+if __name__ == "__main__":  # the device count must be set before JAX starts
+    _dev = sys.argv[sys.argv.index("--devices") + 1] if "--devices" in sys.argv else os.cpu_count()
+    jax.config.update("jax_num_cpu_devices", int(_dev or 1))
+
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -106,6 +115,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="3 objects, fewer repetitions")
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_plan.json"))
+    ap.add_argument("--devices", type=int, default=os.cpu_count(), help="JAX CPU devices (set before JAX starts)")
     a = ap.parse_args(argv)
     names = objects.table_ii_names()[:3] if a.quick else objects.table_ii_names()
     cfg = scoopjax.ModelConfig(n_points=1024)
@@ -123,7 +133,8 @@ def main(argv=None) -> None:
     stall = stall_study(clouds, seeds, cfg)
     io.write_json(a.out, {
         "benchmark": "bench_plan", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
-        "config": {"n_points": 1024, "population": 50, "objects": list(names), "seeds": seeds, "quick": a.quick},
+        "config": {"n_points": 1024, "population": 50, "objects": list(names), "seeds": seeds, "quick": a.quick,
+                   "devices": len(jax.devices()), "load_avg_1min": os.getloadavg()[0]},
         "targets": {"warm_plan_s": 0.1, "compile_s": 30, "batch_55_warm_s": 3.0},
         "latency": lat, "batch": batch, "ga_comparison": cmp_, "stall_rule": stall,
     })

@@ -214,6 +214,11 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``scoopjax`` console script."""
     args = build_parser().parse_args(argv)
+    # One JAX CPU device per core, so batched work is split over all of them (scoopjax.parallel);
+    # a no-op when JAX is already running (tests, notebooks) or has an accelerator.
+    from scoopjax import parallel
+
+    parallel.use_all_cpu_cores()
     try:
         return int(args.func(args) or 0)
     except ValueError as e:

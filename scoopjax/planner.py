@@ -14,7 +14,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from scoopjax import cloud as cloud_lib
-from scoopjax import geometry, objective as obj_lib, search as search_lib
+from scoopjax import geometry, objective as obj_lib, parallel, search as search_lib
 from scoopjax.config import ModelConfig
 from scoopjax.hand import HandParams, T_plane_hand
 from scoopjax.search import SearchConfig
@@ -122,7 +122,7 @@ def _evaluate_core(x, pts, n, off, ref, obs, hand, *, config, objective):
         )
         return EvalResult(**world_fields(ev, oc.T_world_plane, xi, hand))
 
-    return jax.vmap(one)(x)
+    return parallel.split_leading(jax.vmap(one), x.shape[0])(x)
 
 
 def evaluate(
@@ -313,7 +313,7 @@ def contact_names(n_phalanges: int) -> list[str]:
 
 
 def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=None, *, config, search, objective,
-               refine=None):
+               refine=None, split_population=True):
     oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     span = hi - lo
 
@@ -323,7 +323,10 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=Non
         )
 
     def fitness_fn(u):
-        return jax.vmap(lambda ui: fit_one(lo + ui * span).fitness)(u)
+        f = jax.vmap(lambda ui: fit_one(lo + ui * span).fitness)
+        # The population's rows are independent: split them over the devices (one generation's
+        # fitness is one call either way).
+        return parallel.split_leading(f, u.shape[0])(u) if split_population else f(u)
 
     res = search_lib.optimize(key, fitness_fn, 5, search)
     x = lo + res.best_u * span
@@ -350,17 +353,21 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=Non
 
 
 _STATIC = ("config", "search", "objective")
-_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC + ("refine",))
+_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC + ("refine", "split_population"))
 
 
 def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective, batch_size):
     def one(args):
         k, p, m, nn = args
-        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective)
+        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective,
+                          split_population=False)
 
-    # lax.map vmaps chunks of ``batch_size`` problems and runs the chunks one after the other, all
-    # inside this one compiled call.
-    return jax.lax.map(one, (keys, pts, mask, n), batch_size=batch_size)
+    # The problems are split over the devices; on each, lax.map vmaps chunks of ``batch_size``
+    # problems and runs the chunks one after the other, all inside this one compiled call.
+    B = keys.shape[0]
+    local = B // parallel.device_count() if B % parallel.device_count() == 0 else B
+    run = lambda args: jax.lax.map(one, args, batch_size=min(batch_size, local))
+    return parallel.split_leading(run, B)((keys, pts, mask, n))
 
 
 _plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC + ("batch_size",))
@@ -515,7 +522,12 @@ def plan_batch(
         batch_size = 1 if jax.default_backend() == "cpu" else B
     if not (isinstance(batch_size, int) and batch_size >= 1):
         raise ValueError(f"batch_size must be a positive integer, got {batch_size!r}")
-    return _plan_batch_jit(
+    # Pad to a multiple of the device count with copies of the last problem, dropped afterwards.
+    pad = (-B) % parallel.device_count()
+    P, M, N = P + [P[-1]] * pad, M + [M[-1]] * pad, N + [N[-1]] * pad
+    keys = jnp.concatenate([keys, jnp.repeat(keys[-1:], pad, axis=0)]) if pad else keys
+    out = _plan_batch_jit(
         keys, np.stack(P), np.stack(M), np.stack(N), None, ref, obs, bounds.lower, bounds.upper, hand,
         config=config, search=search, objective=objective, batch_size=min(batch_size, B),
     )
+    return jax.tree.map(lambda a: a[:B], out) if pad else out

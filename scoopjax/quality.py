@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from typing import Literal
 
+import jax
 import jax.numpy as jnp
 
 from scoopjax.types import Array
@@ -24,7 +25,22 @@ RANK_TOL = 1e-5
 
 
 def skew(r: Array) -> Array:
-    """(..., 3, 3) cross-product matrices S(r) with S(r) f = r × f."""
+    """Cross-product matrices S(r) with S(r) f = r × f (the moment rows of the grasp matrix).
+
+    Args:
+      r: (..., 3) vectors (any frame and unit).
+
+    Returns:
+      (..., 3, 3) skew-symmetric matrices, same frame and unit as ``r``.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> S = skew(jnp.array([1.0, 0.0, 0.0]))
+      >>> (S @ jnp.array([0.0, 1.0, 0.0])).tolist()  # x × y = z
+      [0.0, 0.0, 1.0]
+      >>> skew(jnp.zeros((5, 3))).shape
+      (5, 3, 3)
+    """
     z = jnp.zeros_like(r[..., 0])
     return jnp.stack(
         [
@@ -82,12 +98,58 @@ def grasp_matrix(
     raise ValueError(f"contact_type must be 'hard' or 'soft', got {contact_type!r}")
 
 
+JACOBI_SWEEPS = 6
+"""Sweeps of the one-sided Jacobi SVD in :func:`singular_values` (float32 converges in ~5)."""
+
+
+def _round_robin(n: int) -> list[tuple[list[int], list[int]]]:
+    """Rounds of disjoint index pairs covering every pair of ``n`` (even) items once (circle method)."""
+    idx = list(range(n))
+    rounds = []
+    for _ in range(n - 1):
+        rounds.append(([idx[i] for i in range(n // 2)], [idx[n - 1 - i] for i in range(n // 2)]))
+        idx = [idx[0], idx[-1]] + idx[1:-1]
+    return rounds
+
+
 def singular_values(G: Array) -> Array:
-    """(6,) singular values of a (6, m) grasp matrix, descending (zeros where m < 6)."""
-    s = jnp.linalg.svd(G, compute_uv=False)
-    if s.shape[-1] < 6:
-        s = jnp.concatenate([s, jnp.zeros(6 - s.shape[-1], s.dtype)])
-    return s
+    """(6,) singular values of a (6, m) grasp matrix, descending (zeros where m < 6).
+
+    One-sided (Hestenes) Jacobi on the six rows, written in plain JAX: each round rotates three
+    disjoint row pairs until all rows are orthogonal, when the row norms are the singular values.
+    Small singular values come out with relative accuracy (unlike eigenvalues of G Gᵀ), it vmaps
+    into elementwise code, and it calls no LAPACK kernel, so it runs on any device and sharding.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> G = jnp.diag(jnp.array([3.0, 2.0, 1.0, 0.5, 0.25, 0.125]))
+      >>> [round(float(v), 4) for v in singular_values(G)]
+      [3.0, 2.0, 1.0, 0.5, 0.25, 0.125]
+    """
+    A = jnp.asarray(G, jnp.float32)
+    if A.shape[-1] < 6:  # pad with zero columns: the singular values do not change
+        A = jnp.concatenate([A, jnp.zeros((6, 6 - A.shape[-1]), A.dtype)], axis=1)
+    rounds = _round_robin(6)
+    tiny = jnp.finfo(jnp.float32).tiny
+
+    def sweep(_, A):
+        for p, q in rounds:
+            perm = p + q
+            inv = [perm.index(i) for i in range(6)]
+            P, Q = A[jnp.array(p)], A[jnp.array(q)]
+            a = jnp.sum(P * P, axis=1, keepdims=True)
+            b = jnp.sum(Q * Q, axis=1, keepdims=True)
+            g = jnp.sum(P * Q, axis=1, keepdims=True)
+            rot = jnp.abs(g) > 1e-12 * jnp.sqrt(a * b) + tiny
+            zeta = (b - a) / (2.0 * jnp.where(rot, g, 1.0))
+            t = jnp.where(zeta >= 0, 1.0, -1.0) / (jnp.abs(zeta) + jnp.sqrt(1.0 + zeta * zeta))
+            c = jnp.where(rot, 1.0 / jnp.sqrt(1.0 + t * t), 1.0)
+            sn = jnp.where(rot, c * t, 0.0)
+            A = jnp.concatenate([c * P - sn * Q, sn * P + c * Q], axis=0)[jnp.array(inv)]
+        return A
+
+    A = jax.lax.fori_loop(0, JACOBI_SWEEPS, sweep, A)
+    return -jnp.sort(-jnp.sqrt(jnp.sum(A * A, axis=1)))
 
 
 def gii(G: Array) -> Array:

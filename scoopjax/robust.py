@@ -30,7 +30,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, search as search_lib
+from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, parallel, search as search_lib
 from scoopjax.config import ModelConfig
 from scoopjax.hand import HandParams
 from scoopjax.planner import Bounds, Plan, check_bounds, prepare_problem, world_fields
@@ -365,7 +365,8 @@ def _robust_plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, pert, *, c
     def fit(x):
         return stat(x) if robust else obj_lib.evaluate_one(x, *args).fitness
 
-    res = search_lib.optimize(k_ga, lambda u: jax.vmap(lambda ui: fit(lo + ui * span))(u), 5, search)
+    batch = lambda u: jax.vmap(lambda ui: fit(lo + ui * span))(u)
+    res = search_lib.optimize(k_ga, lambda u: parallel.split_leading(batch, u.shape[0])(u), 5, search)
     x = lo + res.best_u * span
     ev = obj_lib.evaluate_one(x, *args)
     p = Plan(

@@ -1,0 +1,87 @@
+"""Spreading batched work over the available JAX devices (``jax.sharding``).
+
+The planner's batched calls split their leading axis (the GA population inside :func:`plan`, the
+problems of :func:`plan_batch`) over every device JAX sees, with ``jax.shard_map`` on a 1-D mesh.
+Each device works on its own slice; nothing crosses devices but the slices themselves.
+
+On a CPU machine JAX shows ONE device unless told otherwise, so set the device count once, before
+the first JAX computation, to use every core::
+
+    import os, jax
+    jax.config.update("jax_num_cpu_devices", os.cpu_count())
+
+(the ``scoopjax`` command line does this itself). Nothing here is needed on one device: the
+wrappers then return the function unchanged, so results are those of a plain ``vmap``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import jax
+import numpy as np
+from jax.sharding import Mesh, PartitionSpec
+
+AXIS = "batch"
+"""Name of the mesh axis the leading dimension is split over."""
+
+
+def device_count() -> int:
+    """Devices a batched call is split over (all of ``jax.devices()``).
+
+    Example:
+      >>> device_count() >= 1
+      True
+    """
+    return len(jax.devices())
+
+
+def use_all_cpu_cores() -> int:
+    """Expose one JAX CPU device per core; call before the first JAX computation.
+
+    Returns:
+      The number of devices JAX will use (unchanged when the backend is already running or the
+      machine has an accelerator).
+
+    Example:
+      >>> use_all_cpu_cores() >= 1
+      True
+    """
+    import os
+
+    try:
+        jax.config.update("jax_num_cpu_devices", os.cpu_count() or 1)
+    except RuntimeError:  # the backend already started: keep what it has
+        pass
+    return device_count()
+
+
+def split_leading(fn: Callable, size: int) -> Callable:
+    """``fn`` with its leading axis of length ``size`` split over the devices (else ``fn`` itself).
+
+    ``fn`` must map arrays with a leading axis of ``size`` to arrays with that same leading axis,
+    independently per row (a ``vmap``-ed function). Arguments and results are pytrees; every
+    leaf is split. When there is one device, or ``size`` is not a multiple of the device count,
+    ``fn`` is returned unchanged.
+
+    Args:
+      fn: the batched function.
+      size: static length of the leading axis.
+
+    Returns:
+      A function with the same signature and results.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> f = split_leading(jax.vmap(lambda v: 2.0 * v), 4)
+      >>> f(jnp.arange(4.0)).tolist()
+      [0.0, 2.0, 4.0, 6.0]
+    """
+    n = device_count()
+    if n == 1 or size % n:
+        return fn
+    mesh = Mesh(np.array(jax.devices()), (AXIS,))
+    spec = PartitionSpec(AXIS)
+    # check_vma=False: the row-wise functions close over replicated arrays (the cloud, the
+    # footprint), which shard_map's varying-axis check would otherwise ask to be cast.
+    return jax.shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
