@@ -47,6 +47,31 @@ def _write_outputs(cloud, plan, json_out, png_out, extra=None):
 
 
 def cmd_demo(args) -> int:
+    """``scoopjax demo``: plan for a built-in object on a table, print the plan, write JSON and PNG.
+
+    Plans twice (to report the compile and the warm time) with the default settings, writes
+    ``demo_plan.json`` and ``demo_plan.png`` into ``args.out`` and, with ``--simulate``, executes
+    the plan in C MuJoCo.
+
+    Args:
+      args: the parsed ``demo`` arguments (``object``, ``points``, ``objective``, ``seed``,
+        ``out``, ``simulate``; see :func:`build_parser`).
+
+    Returns:
+      0.
+
+    Raises:
+      ValueError: an unknown object name (``main`` prints it and returns 1).
+
+    Example:
+      >>> args = build_parser().parse_args(["demo", "--points", "512"])
+      >>> args.func is cmd_demo, args.object, args.points, args.out
+      (True, 'chips_can', 512, 'scoopjax_demo')
+      >>> cmd_demo(build_parser().parse_args(["demo", "--object", "teapot"]))
+      Traceback (most recent call last):
+      ...
+      ValueError: unknown object 'teapot'; known objects: ...
+    """
     import jax
 
     import scoopjax
@@ -75,6 +100,32 @@ def cmd_demo(args) -> int:
 
 
 def cmd_plan(args) -> int:
+    """``scoopjax plan FILE``: plan for an object cloud or mesh file and print the plan.
+
+    ``--gamma-range`` (deg) and ``--d-range`` (mm) narrow the default bounds; ``--json`` and
+    ``--png`` write the plan (SI fields plus labelled ``_deg`` / ``_mm`` ones) and a picture.
+
+    Args:
+      args: the parsed ``plan`` arguments (``file``, ``plane_normal`` (3,) in the file's frame,
+        ``objective``, ``seed``, ``scale``, ``gamma_range``, ``d_range``, ``json``, ``png``).
+
+    Returns:
+      0.
+
+    Raises:
+      ValueError: an unreadable file or invalid inputs, checked before anything compiles.
+
+    Example:
+      >>> import os, tempfile, numpy as np
+      >>> with tempfile.TemporaryDirectory() as tmp:
+      ...     path = os.path.join(tmp, "ball.npy")
+      ...     np.save(path, 0.03 * np.random.default_rng(0).normal(size=(100, 3)))
+      ...     args = build_parser().parse_args(["plan", path, "--plane-normal", "0", "0", "0"])
+      ...     cmd_plan(args)
+      Traceback (most recent call last):
+      ...
+      ValueError: plane_normal is zero: give the sliding plane's normal (unit vector)
+    """
     import jax
 
     import scoopjax
@@ -97,6 +148,29 @@ def cmd_plan(args) -> int:
 
 
 def cmd_simulate(args) -> int:
+    """``scoopjax simulate PLAN.json``: execute a plan in MuJoCo and print SUCCESS or FAILURE.
+
+    Args:
+      args: the parsed ``simulate`` arguments (``plan`` file, ``object``, ``scene`` (``table`` or
+        ``wall``), ``pose``, ``backend`` (``mujoco`` or ``mjx``), optional ``video`` path).
+
+    Returns:
+      0 when the object was lifted, 2 when the execution failed.
+
+    Raises:
+      ValueError: an unreadable plan file or an invalid plan.
+
+    Example:
+      >>> import json, os, tempfile
+      >>> from scoopjax import sim
+      >>> with tempfile.TemporaryDirectory() as tmp:
+      ...     path = os.path.join(tmp, "plan.json")
+      ...     with open(path, "w") as f:
+      ...         json.dump(sim.box_plan(sim.SimScene.from_object("box")), f)
+      ...     cmd_simulate(build_parser().parse_args(["simulate", path, "--object", "box"]))
+      SUCCESS:...
+      0
+    """
     from scoopjax import sim
 
     try:
@@ -115,6 +189,29 @@ def cmd_simulate(args) -> int:
 
 
 def cmd_grasp(args) -> int:
+    """``scoopjax grasp SCENE``: segment a scene, plan on each candidate plane, keep the best plan.
+
+    ``SCENE`` is a scene cloud file (segmented from ``--viewpoint``) or a built-in scene
+    ``KIND:OBJECT`` rendered with a seeded camera; ``--plane`` picks ``auto`` (all candidates),
+    a plane kind or an index. The best plan is printed and written to ``--json`` and ``--png``.
+
+    Args:
+      args: the parsed ``grasp`` arguments (``scene``, ``plane``, ``viewpoint`` (3,) in m,
+        ``seed``, ``json``, ``png``).
+
+    Returns:
+      0.
+
+    Raises:
+      ValueError: a bad scene name, no candidate plane, or no candidate of the asked kind/index.
+
+    Example:
+      >>> args = build_parser().parse_args(["grasp", "table:apple", "--plane", "wall"])
+      >>> cmd_grasp(args)  # an apple on a table: the only candidate plane is the table
+      Traceback (most recent call last):
+      ...
+      ValueError: no candidate plane of kind 'wall'; candidates: table
+    """
     import jax
 
     import scoopjax
@@ -165,6 +262,20 @@ def cmd_grasp(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``scoopjax`` command line (sub-commands demo, plan, simulate, grasp).
+
+    Each sub-command stores its handler in ``func``. Degrees and millimetres are accepted only
+    where the option says so (``--gamma-range`` deg, ``--d-range`` mm); the rest is SI.
+
+    Returns:
+      An ``argparse.ArgumentParser``.
+
+    Example:
+      >>> args = build_parser().parse_args(["plan", "mug.ply", "--plane-normal", "0", "0", "1",
+      ...                                   "--d-range", "0", "40"])
+      >>> args.func is cmd_plan, args.plane_normal, args.d_range, args.objective
+      (True, [0.0, 0.0, 1.0], [0.0, 40.0], 'fo2')
+    """
     ap = argparse.ArgumentParser(prog="scoopjax", description="Grasp planning for the Soft ScoopGripper.")
     sub = ap.add_subparsers(dest="command", required=True)
 
@@ -212,7 +323,24 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``scoopjax`` console script."""
+    """Entry point of the ``scoopjax`` console script.
+
+    Parses ``argv``, exposes one JAX CPU device per core (when JAX has not started yet) and runs
+    the sub-command; a ``ValueError`` is printed to stderr as ``scoopjax CMD: error: ...``.
+
+    Args:
+      argv: the arguments after the program name (default ``sys.argv[1:]``).
+
+    Returns:
+      The exit status: 0 on success, 1 on a user error, 2 when a simulated execution failed.
+
+    Example:
+      >>> import contextlib, sys
+      >>> with contextlib.redirect_stderr(sys.stdout):
+      ...     main(["grasp", "shelf:apple"])
+      scoopjax grasp: error: scene 'shelf:apple': give a file or KIND:OBJECT with KIND in ['box', 'object', 'table', 'wall']
+      1
+    """
     args = build_parser().parse_args(argv)
     # One JAX CPU device per core, so batched work is split over all of them (scoopjax.parallel);
     # a no-op when JAX is already running (tests, notebooks) or has an accelerator.

@@ -52,7 +52,20 @@ KIND_FINGER, KIND_SUPPORT, KIND_PALM = 0, 1, 2
 
 @pytree_dataclass
 class Contacts:
-    """The contacts of one closed grasp, in the hand frame H (fixed size C = 2·n_phalanges + 2)."""
+    """The contacts of one closed grasp, in the hand frame H (fixed size C = 2·n_phalanges + 2).
+
+    Slots are fixed: finger links (right proximal→distal, then left), the support contact on the
+    scoop, the palm contact; ``mask`` says which exist. Normally made by :func:`close_hand`.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> c = Contacts(points_h=jnp.zeros((10, 3)), normals_h=jnp.zeros((10, 3)).at[:, 2].set(1.0),
+      ...              mask=jnp.zeros(10, bool).at[8].set(True),
+      ...              kind=jnp.array([KIND_FINGER] * 8 + [KIND_SUPPORT, KIND_PALM]),
+      ...              point_index=jnp.full(10, -1))
+      >>> int(c.mask.sum()), int(c.kind[c.mask][0]) == KIND_SUPPORT
+      (1, True)
+    """
 
     points_h: Array
     """(C, 3) contact positions in H (m): finger slots (right links, then left), support, palm."""
@@ -69,7 +82,18 @@ class Contacts:
 
 @pytree_dataclass
 class Closure:
-    """The result of closing the hand at one decision vector."""
+    """The result of closing the hand at one decision vector (made by :func:`close_hand`).
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.config import ModelConfig
+      >>> pts = jnp.zeros((32, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 32))
+      >>> close = lambda x: close_hand(x, pts, jnp.ones(32, bool), HandParams(), ModelConfig())
+      >>> c = jax.eval_shape(close, jnp.zeros(5))  # shapes only, nothing compiled
+      >>> c.q.shape, c.finger_touch.shape, c.contacts.points_h.shape
+      ((2, 4), (2, 4), (10, 3))
+    """
 
     q: Array
     """(2, n) final flexion angles (rad): right finger, left finger."""
@@ -84,7 +108,23 @@ class Closure:
 
 
 def points_in_hand(x: Array, points_plane: Array, hand: HandParams) -> Array:
-    """Object points (N, 3) from the plane frame P to the hand frame H at pose ``x`` (m)."""
+    """Object points from the plane frame P to the hand frame H at pose ``x``.
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad); only d and γ move H.
+      points_plane: (N, 3) points in P (m).
+      hand: the hand (scoop centre offset).
+
+    Returns:
+      (N, 3) the same points in H (m).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> p_h = points_in_hand(jnp.zeros(5), jnp.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]]), HandParams())
+      >>> [[round(float(v), 3) for v in p] for p in p_h]  # P's origin sits over the scoop centre
+      [[0.08, 0.0, 0.0], [0.08, 0.0, 0.02]]
+    """
     T = hand_lib.T_plane_hand(x, hand)
     return (points_plane - T[:3, 3]) @ T[:3, :3]
 
@@ -163,11 +203,25 @@ def _hand_crosses(x, hand: HandParams, obs_n_h: Array, obs_c_h: Array) -> Array:
 def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
     """() bool: no valid point in the palm or in the straight fingers' approach sweep.
 
+    Obstacle planes are not checked here (:func:`close_hand` checks them too).
+
     Args:
-      x: (5,) decision vector (rad, m).
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
       p_h: (N, 3) object points in H (m).
-      mask: (N,) validity.
+      mask: (N,) bool validity of the points.
       hand: the hand.
+
+    Returns:
+      () bool, True when the open hand can reach the pose.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> on_scoop = jnp.array([[0.08, 0.0, 0.01]])  # above the scoop, in front of the palm
+      >>> in_palm = jnp.array([[-0.01, 0.0, 0.02]])  # inside the palm box
+      >>> ok = lambda p: bool(feasible(jnp.zeros(5), p, jnp.ones(1, bool), HandParams()))
+      >>> ok(on_scoop), ok(in_palm)
+      (True, False)
     """
     R = hand_lib.R_hand_upper(x[4])
     p_u = p_h @ R

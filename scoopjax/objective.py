@@ -25,7 +25,17 @@ OBJECTIVES = ("fo1", "fo2")
 
 @pytree_dataclass
 class Footprint:
-    """Raster of the object's projection on the sliding plane, in the plane frame P."""
+    """Raster of the object's projection on the sliding plane, in the plane frame P.
+
+    Made by :func:`footprint`; built by hand below: a fully covered 4 × 4 raster of 1 cm cells.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> fp = Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
+      ...                cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
+      >>> fp.occupancy.shape, round(float(fp.area), 6)  # m²
+      ((4, 4), 0.0016)
+    """
 
     occupancy: Array
     """(G, G) float32 in [0, 1]: the fraction of cell (i, j), centred at x = x0 + (i + ½)·cell,
@@ -40,7 +50,16 @@ class Footprint:
 
     @property
     def area(self) -> Array:
-        """() total footprint area (m²)."""
+        """() total footprint area (m²): the covered fractions of the cells times the cell area.
+
+        Example:
+          >>> import jax.numpy as jnp
+          >>> half = jnp.zeros((4, 4)).at[:2].set(1.0)  # the cells of the lower half in x
+          >>> fp = Footprint(occupancy=half, origin=jnp.zeros(2), cell=jnp.asarray(0.01),
+          ...                closing_radius=jnp.asarray(0.0))
+          >>> round(float(fp.area) * 1e4, 2)  # cm²
+          8.0
+        """
         return self.occupancy.sum() * self.cell**2
 
 
@@ -120,6 +139,16 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
     Returns:
       The :class:`Footprint`: a morphological closing of the projected points by a disc of the
       closing radius R, so concave outlines are kept, unlike a convex hull.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> g = jnp.linspace(-0.02, 0.02, 11)
+      >>> xy = jnp.stack(jnp.meshgrid(g, g), -1).reshape(-1, 2)  # a 4 cm × 4 cm grid of points
+      >>> pts = jnp.concatenate([xy, jnp.zeros((121, 1))], axis=1)
+      >>> cfg = ModelConfig(area_grid=64)
+      >>> fp = jax.jit(footprint, static_argnums=2)(pts, jnp.ones(121, bool), cfg)
+      >>> fp.occupancy.shape, round(float(fp.area) * 1e4, 1)  # cm², the square is 16
+      ((64, 64), 15.8)
     """
     xy = points_plane[:, :2]
     big = jnp.float32(1e6)
@@ -143,10 +172,27 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
 def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
     """() A_scoop(x) / A_tot: the footprint area inside the scoop rectangle over the scoop area.
 
+    Only d and γ matter: they place the scoop rectangle in P. Cells crossed by the rectangle's
+    edge count in part (a linear ramp across one cell), so the ratio is continuous in d and γ.
+
     Args:
-      x: (5,) decision vector [θR, θL, d, γ, α] (rad, m).
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
       fp: the footprint (in P).
       hand: the hand (scoop size).
+
+    Returns:
+      () the ratio in [0, 1] (dimensionless).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> fp = Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
+      ...                cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
+      >>> hand = HandParams()  # scoop 16 cm × 11 cm = 176 cm²
+      >>> round(float(area_ratio(jnp.zeros(5), fp, hand)), 4)  # 16 cm² all on the scoop
+      0.0909
+      >>> round(float(area_ratio(jnp.array([0.0, 0.0, 0.12, 0.0, 0.0]), fp, hand)), 4)  # d = 12 cm: past the tip
+      0.0
     """
     G = fp.occupancy.shape[0]
     c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
@@ -164,7 +210,22 @@ def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
 
 @pytree_dataclass
 class Evaluation:
-    """Everything the model computes for one decision vector (arrays gain a leading P if batched)."""
+    """Everything the model computes for one decision vector (arrays gain a leading P if batched).
+
+    Made by :func:`evaluate_one`.
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> pts = jnp.zeros((64, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 64))
+      >>> fp = Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
+      ...                cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
+      >>> one = lambda x: evaluate_one(x, pts, jnp.ones(64, bool), jnp.zeros(3), jnp.asarray(0.03),
+      ...                              fp, HandParams(), ModelConfig(n_points=64))
+      >>> ev = jax.eval_shape(one, jnp.zeros(5))  # shapes only, nothing compiled
+      >>> ev.fitness.shape, ev.feasible.dtype, ev.closure.q.shape
+      ((), dtype('bool'), (2, 4))
+    """
 
     fitness: Array
     """() fo1 or fo2 (0 for infeasible poses and grasps no finger touches)."""
@@ -201,6 +262,24 @@ def evaluate_one(
       hand, config: hand and static configuration.
       objective: ``"fo1"`` or ``"fo2"`` (static).
       obstacles: optional (K, 4) obstacle planes in P (see ``contact.close_hand``).
+
+    Returns:
+      The :class:`Evaluation` (fitness, GII, area ratio, feasibility, the closure in H).
+
+    Raises:
+      ValueError: ``objective`` is neither ``"fo1"`` nor ``"fo2"``.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> from scoopjax.hand import HandParams
+      >>> v = np.random.default_rng(0).normal(size=(64, 3))
+      >>> ball = jnp.asarray(0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0, 0, 0.03], jnp.float32)
+      >>> m, cfg = jnp.ones(64, bool), ModelConfig(n_points=64, area_grid=32)
+      >>> one = jax.jit(lambda x: evaluate_one(x, ball, m, jnp.array([0.0, 0.0, 0.03]), jnp.asarray(0.03),
+      ...                                      footprint(ball, m, cfg), HandParams(), cfg))
+      >>> ev = one(jnp.radians(jnp.array([-30.0, 30.0, 0.0, 0.0, 0.0])))
+      >>> bool(ev.feasible), int(ev.closure.contacts.mask.sum()), bool(ev.fitness > ev.gii > 0)
+      (True, 4, True)
     """
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
@@ -220,7 +299,22 @@ def evaluate_one(
 
 
 def obstacles_to_plane(obstacles_world: Array, R_world_plane: Array, origin_world: Array) -> Array:
-    """(K, 4) obstacle planes [n, c] (free where n·p ≥ c) from the world frame to P."""
+    """Obstacle planes [n, c] (free where n·p ≥ c) from the world frame to the plane frame P.
+
+    Args:
+      obstacles_world: (K, 4) rows [n_x, n_y, n_z, c] in the world (unit n, c in m).
+      R_world_plane: (3, 3) rotation of P in the world.
+      origin_world: (3,) origin of P in the world (m).
+
+    Returns:
+      (K, 4) the same planes in P.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> wall = jnp.array([[-1.0, 0.0, 0.0, -0.3]])  # free where x ≤ 0.3 m in the world
+      >>> obstacles_to_plane(wall, jnp.eye(3), jnp.array([0.1, 0.0, 0.0])).tolist()  # P at x = 0.1 m
+      [[-1.0, 0.0, 0.0, -0.2...]]
+    """
     n_w, c_w = obstacles_world[:, :3], obstacles_world[:, 3]
     n_p = n_w @ R_world_plane
     return jnp.concatenate([n_p, (c_w - n_w @ origin_world)[:, None]], axis=1)

@@ -26,7 +26,17 @@ DEFAULT_CONFIG = ModelConfig()
 
 @pytree_dataclass
 class EvalResult:
-    """What :func:`evaluate` returns (arrays gain a leading P for a batch of x)."""
+    """What :func:`evaluate` returns (arrays gain a leading P for a batch of x).
+
+    Example:
+      >>> import jax, numpy as np
+      >>> v = np.random.default_rng(0).normal(size=(64, 3))
+      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.03]
+      >>> xs = np.zeros((3, 5))
+      >>> r = jax.eval_shape(lambda: evaluate(xs, ball, [0, 0, 1], config=ModelConfig(n_points=64)))
+      >>> r.fitness.shape, r.contact_points.shape, r.T_world_hand.shape  # shapes only, nothing compiled
+      ((3,), (3, 10, 3), (3, 4, 4))
+    """
 
     fitness: Array
     """fo1 or fo2 (dimensionless; 0 for infeasible poses or grasps no finger touches)."""
@@ -54,9 +64,26 @@ def world_fields(ev: obj_lib.Evaluation, T_world_plane: Array, x: Array, hand: H
 
     Args:
       ev: the model's evaluation at ``x`` (contacts in the hand frame H).
-      T_world_plane: (4, 4) pose of the plane frame P in the world.
-      x: (5,) decision vector (rad, m).
+      T_world_plane: (4, 4) pose of the plane frame P in the world (m).
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
       hand: the hand.
+
+    Returns:
+      A dict with the fields of :class:`EvalResult`: contacts and normals in the world (m), the
+      pose ``T_world_hand`` (4, 4), and the scalars and joint angles of ``ev``.
+
+    Example:
+      >>> import dataclasses, jax, jax.numpy as jnp
+      >>> pts = jnp.zeros((64, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 64))
+      >>> fp = obj_lib.Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
+      ...                        cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
+      >>> def fields(x):
+      ...     ev = obj_lib.evaluate_one(x, pts, jnp.ones(64, bool), jnp.zeros(3), jnp.asarray(0.03), fp,
+      ...                               DEFAULT_HAND, ModelConfig(n_points=64))
+      ...     return world_fields(ev, jnp.eye(4), x, DEFAULT_HAND)
+      >>> f = jax.eval_shape(fields, jnp.zeros(5))  # shapes only, nothing compiled
+      >>> sorted(f) == sorted(fld.name for fld in dataclasses.fields(EvalResult)), f["contact_points"].shape
+      (True, (10, 3))
     """
     T = T_world_plane @ T_plane_hand(x, hand)
     c = ev.closure.contacts
@@ -77,12 +104,24 @@ def prepare_problem(pts, n, off, ref, obs, config: ModelConfig, mask=None):
     """Traced set-up shared by every jitted core: the cloud in P, its footprint, obstacles in P.
 
     Args:
-      pts: (M, 3) validated world cloud (m); n: (3,) unit normal; off: plane offset or None;
-      ref: reference axis or None; obs: (K, 4) world obstacle planes; config: static config;
-      mask: optional (M,) validity.
+      pts: (M, 3) validated world cloud (m); n: (3,) unit plane normal in the world;
+      off: () plane offset (m) or None (the lowest point along n);
+      ref: (3,) world reference axis for γ = 0, or None; obs: (K, 4) world obstacle planes
+      [n, c] (free where n·p ≥ c); config: static config (``n_points`` fixes N);
+      mask: optional (M,) bool validity.
 
     Returns:
-      ``(ObjectCloud, Footprint, (K, 4) obstacle planes in P)``.
+      ``(ObjectCloud, Footprint, (K, 4) obstacle planes in P)``, the cloud resampled to N points.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> v = np.random.default_rng(0).normal(size=(100, 3)).astype(np.float32)
+      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + np.float32([0, 0, 0.03])
+      >>> cfg = ModelConfig(n_points=64, area_grid=32)
+      >>> prep = lambda p: prepare_problem(p, jnp.array([0.0, 0.0, 1.0]), None, None, jnp.zeros((1, 4)), cfg)
+      >>> oc, fp, obs = jax.eval_shape(prep, ball)  # shapes only, nothing compiled
+      >>> oc.points_plane.shape, fp.occupancy.shape, obs.shape
+      ((64, 3), (32, 32), (1, 4))
     """
     oc = cloud_lib.prepare(pts, n, n_points=config.n_points, plane_offset=off, reference_axis=ref, mask=mask)
     fp = obj_lib.footprint(oc.points_plane, oc.mask, config)
@@ -190,7 +229,14 @@ VARIABLES = ("theta_r", "theta_l", "d", "gamma", "alpha")
 @pytree_dataclass
 class Bounds:
     """Box bounds of x = [θR, θL, d, γ, α] (rad, rad, m, rad, rad); traced: changing them never
-    recompiles."""
+    recompiles.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> b = Bounds(lower=jnp.array([-3.0, 0.0, 0.0, -1.0, -0.3]), upper=jnp.array([0.0, 3.0, 0.05, 1.0, 0.3]))
+      >>> round(float(b.upper[2]), 3), check_bounds(b) is b  # d ≤ 5 cm
+      (0.05, True)
+    """
 
     lower: Array
     """(5,) lower bounds."""
@@ -200,7 +246,17 @@ class Bounds:
     @staticmethod
     def default() -> "Bounds":
         """The defaults of SSG.md: θR ∈ [−180°, 0], θL ∈ [0, 180°], d ∈ [0, 80 mm],
-        γ ∈ [−180°, 180°], α ∈ [−20°, 20°]."""
+        γ ∈ [−180°, 180°], α ∈ [−20°, 20°].
+
+        Returns:
+          :class:`Bounds` in SI units (rad, rad, m, rad, rad), (5,) float32 each.
+
+        Example:
+          >>> import numpy as np
+          >>> b = Bounds.default()
+          >>> np.degrees(np.asarray(b.lower)).round(1).tolist(), round(float(b.upper[2]), 3)
+          ([-180.0, 0.0, 0.0, -180.0, -20.0], 0.08)
+        """
         return Bounds(
             lower=jnp.array([-np.pi, 0.0, 0.0, -np.pi, -np.radians(20.0)], jnp.float32),
             upper=jnp.array([0.0, np.pi, 0.08, np.pi, np.radians(20.0)], jnp.float32),
@@ -224,7 +280,26 @@ class Bounds:
 
 
 def check_bounds(bounds: Bounds) -> Bounds:
-    """Host-side validation of bounds (finite, lower ≤ upper, SI units)."""
+    """Host-side validation of bounds (finite, lower ≤ upper, SI units).
+
+    Args:
+      bounds: the bounds to check, (5,) lower and upper (rad, rad, m, rad, rad).
+
+    Returns:
+      ``bounds`` itself, unchanged.
+
+    Raises:
+      ValueError: wrong shapes, non-finite values, a lower bound above its upper bound, |d| above
+        1 m (millimetres given), angles beyond 2π (degrees given) or a negative d.
+
+    Example:
+      >>> check_bounds(Bounds.default()) is not None
+      True
+      >>> check_bounds(Bounds.default().narrowed(d=(0.0, 80.0)))  # d in mm by mistake
+      Traceback (most recent call last):
+      ...
+      ValueError: the d bound exceeds 1 m: give d in metres, not millimetres
+    """
     lo, hi = np.asarray(bounds.lower, np.float64), np.asarray(bounds.upper, np.float64)
     if lo.shape != (5,) or hi.shape != (5,):
         raise ValueError("bounds must have 5 lower and 5 upper values")
@@ -244,7 +319,19 @@ def check_bounds(bounds: Bounds) -> Bounds:
 
 @pytree_dataclass
 class Plan:
-    """A pre-grasp plan: the best x found and what the model says about it (SI units)."""
+    """A pre-grasp plan: the best x found and what the model says about it (SI units).
+
+    Made by :func:`plan` (arrays gain a leading B from :func:`plan_batch`).
+
+    Example:
+      >>> import jax, numpy as np
+      >>> v = np.random.default_rng(0).normal(size=(64, 3))
+      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.03]
+      >>> b, cfg = Bounds.default(), ModelConfig(n_points=64, area_grid=32)
+      >>> p = jax.eval_shape(lambda: plan(ball, [0, 0, 1], bounds=b, config=cfg))  # shapes only
+      >>> p.x.shape, p.contact_points.shape, p.history.shape  # history: 1 + max_generations
+      ((5,), (10, 3), (11,))
+    """
 
     x: Array
     """(5,) [θR, θL, d, γ, α] (rad, rad, m, rad, rad)."""
@@ -278,7 +365,25 @@ class Plan:
     """(max_generations + 1,) best fitness after each generation (NaN after the last)."""
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready values: SI fields plus labelled degree and millimetre fields."""
+        """JSON-ready values: SI fields plus labelled degree and millimetre fields.
+
+        Returns:
+          A dict of Python floats, ints, bools, strings and lists: ``x`` (SI) with
+          ``x_units``, ``theta_r_deg`` … ``alpha_deg`` and ``d_mm``, the scores, the existing
+          contacts (``contact_points_m``, ``contact_kinds``), ``finger_q_deg``, the poses and the
+          finite part of the history (``best_fitness_per_generation``).
+
+        Example:
+          >>> import dataclasses, jax.numpy as jnp, numpy as np
+          >>> shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,),
+          ...               q=(2, 4), T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
+          >>> p = Plan(**{f.name: jnp.zeros(shapes.get(f.name, ())) for f in dataclasses.fields(Plan)})
+          >>> p = dataclasses.replace(p, x=jnp.array([-np.pi / 4, np.pi / 4, 0.02, 0.0, 0.0]),
+          ...                         contact_mask=jnp.zeros(10, bool).at[8].set(True))
+          >>> d = p.to_dict()
+          >>> round(d["theta_r_deg"], 1), round(d["d_mm"], 1), d["contact_kinds"], d["x_units"]
+          (-45.0, 20.0, ['support'], 'rad, rad, m, rad, rad')
+        """
         a = jax.tree_util.tree_map(np.asarray, self)
         x = a.x.astype(float)
         hist = [float(v) for v in a.history if np.isfinite(v)]
@@ -308,7 +413,18 @@ class Plan:
 
 
 def contact_names(n_phalanges: int) -> list[str]:
-    """Names of the contact slots: right links, left links (proximal first), support, palm."""
+    """Names of the contact slots: right links, left links (proximal first), support, palm.
+
+    Args:
+      n_phalanges: links per finger (``HandParams.n_phalanges``).
+
+    Returns:
+      2·n + 2 names, in the order of the contact arrays of :class:`Plan` and :class:`EvalResult`.
+
+    Example:
+      >>> contact_names(2)
+      ['finger_r1', 'finger_r2', 'finger_l1', 'finger_l2', 'support', 'palm']
+    """
     return [f"finger_{side}{j + 1}" for side in "rl" for j in range(n_phalanges)] + ["support", "palm"]
 
 

@@ -37,7 +37,23 @@ ALGORITHMS = ("ga", "cma_es", "de", "pso", "simple_ga")
 
 @struct.dataclass
 class GAState(PBState):
-    """State of :class:`PaperGA` (fitness is minimised, as everywhere in evosax)."""
+    """State of :class:`PaperGA` (fitness is minimised, as everywhere in evosax).
+
+    A flax pytree dataclass: evosax's population-based state (``population`` (P, D),
+    ``fitness`` (P,), ``best_solution``, ``best_fitness``, ``generation_counter``) plus the two
+    fields below; ``replace`` returns an updated copy (it is never mutated).
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> ga = PaperGA(population_size=8, solution=jnp.zeros(2))
+      >>> key = jax.random.key(0)
+      >>> pop = jax.random.uniform(key, (8, 2))
+      >>> state = ga.init(key, pop, jnp.sum(pop**2, 1), ga.default_params)
+      >>> state.population.shape, float(state.step_scale)
+      ((8, 2), 0.5)
+      >>> float(state.replace(step_scale=jnp.asarray(0.25)).step_scale), float(state.step_scale)
+      (0.25, 0.5)
+    """
 
     step_scale: jax.Array
     """() current adaptive-mutation step scale (unit-cube lengths)."""
@@ -47,7 +63,16 @@ class GAState(PBState):
 
 @struct.dataclass
 class GAParams(PBParams):
-    """Traced hyper-parameters of :class:`PaperGA`."""
+    """Traced hyper-parameters of :class:`PaperGA` (changing them never recompiles).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> params = PaperGA(population_size=8, solution=jnp.zeros(2)).default_params
+      >>> round(float(params.crossover_fraction), 3), float(params.step_init)
+      (0.8, 0.5)
+      >>> float(params.replace(step_init=jnp.asarray(0.25)).step_init)  # a copy; params unchanged
+      0.25
+    """
 
     crossover_fraction: jax.Array
     """Fraction of the non-elite children made by crossover (MATLAB default 0.8)."""
@@ -164,7 +189,22 @@ class PaperGA(PopulationBasedAlgorithm):
 
 @dataclasses.dataclass(frozen=True)
 class SearchConfig:
-    """Static settings of the search (hashable; changing one recompiles, equal ones do not)."""
+    """Static settings of the search (hashable; changing one recompiles, equal ones do not).
+
+    Raises:
+      ValueError: an unknown ``algorithm``, ``population_size`` below 4, ``stall_window`` outside
+        [1, max_generations], ``min_generations`` above ``max_generations`` or a negative
+        ``tolerance``.
+
+    Example:
+      >>> cfg = SearchConfig(population_size=16)
+      >>> cfg.algorithm, cfg.max_generations, cfg == SearchConfig(population_size=16)
+      ('ga', 10, True)
+      >>> SearchConfig(algorithm="nelder_mead")
+      Traceback (most recent call last):
+      ...
+      ValueError: algorithm must be one of ('ga', 'cma_es', 'de', 'pso', 'simple_ga'), got 'nelder_mead'
+    """
 
     algorithm: str = "ga"
     """``"ga"`` (the paper's), ``"cma_es"``, ``"de"``, ``"pso"`` or ``"simple_ga"`` (evosax)."""
@@ -194,7 +234,22 @@ class SearchConfig:
 
 @functools.lru_cache(maxsize=32)
 def make_algorithm(config: SearchConfig, num_dims: int):
-    """The evosax algorithm object for ``config`` (cached: a new object would recompile)."""
+    """The evosax algorithm object for ``config`` (cached: a new object would recompile).
+
+    Args:
+      config: static search settings (``algorithm`` and ``population_size`` are used).
+      num_dims: D, the dimension of the unit cube searched.
+
+    Returns:
+      :class:`PaperGA` for ``"ga"``, else evosax's CMA_ES, DifferentialEvolution, PSO or
+      SimpleGA; the same object for equal arguments.
+
+    Example:
+      >>> cfg = SearchConfig(population_size=8)
+      >>> algo = make_algorithm(cfg, 5)
+      >>> type(algo).__name__, algo.population_size, algo is make_algorithm(SearchConfig(population_size=8), 5)
+      ('PaperGA', 8, True)
+    """
     sol = jnp.zeros(num_dims, jnp.float32)
     P = config.population_size
     if config.algorithm == "ga":
@@ -209,7 +264,23 @@ def make_algorithm(config: SearchConfig, num_dims: int):
 
 
 def default_params(config: SearchConfig, num_dims: int):
-    """Traced hyper-parameters for ``config``'s algorithm, scaled to the unit cube."""
+    """Traced hyper-parameters for ``config``'s algorithm, scaled to the unit cube.
+
+    evosax's defaults, except CMA-ES's initial standard deviation (0.3 of the cube's side).
+
+    Args:
+      config: static search settings.
+      num_dims: D, the dimension of the unit cube searched.
+
+    Returns:
+      The algorithm's ``Params`` pytree (:class:`GAParams` for ``"ga"``).
+
+    Example:
+      >>> round(float(default_params(SearchConfig(algorithm="cma_es", population_size=8), 5).std_init), 3)
+      0.3
+      >>> type(default_params(SearchConfig(population_size=8), 5)).__name__
+      'GAParams'
+    """
     algo = make_algorithm(config, num_dims)
     params = algo.default_params
     if config.algorithm == "cma_es":
@@ -219,7 +290,16 @@ def default_params(config: SearchConfig, num_dims: int):
 
 @pytree_dataclass
 class SearchResult:
-    """Outcome of :func:`optimize` (fitness is *maximised* here)."""
+    """Outcome of :func:`optimize` (fitness is *maximised* here).
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> f = lambda u: -jnp.sum((u - 0.3) ** 2, axis=1)
+      >>> cfg = SearchConfig(population_size=8, max_generations=4)
+      >>> r = jax.eval_shape(lambda k: optimize(k, f, 2, cfg), jax.random.key(0))  # shapes only
+      >>> r.best_u.shape, r.history.shape
+      ((2,), (5,))
+    """
 
     best_u: Array
     """(D,) best point found, in the unit cube."""
@@ -235,7 +315,22 @@ class SearchResult:
 
 
 def stall_change(history: Array, g: Array, window: int) -> Array:
-    """MATLAB's stall measure |f(g−W) − f(g)| / (W · max(1, |f(g)|)) on the best-so-far history."""
+    """MATLAB's stall measure |f(g−W) − f(g)| / (W · max(1, |f(g)|)) on the best-so-far history.
+
+    Args:
+      history: (G + 1,) best fitness so far after each generation (NaN-free where read).
+      g: () index of the current generation; indices below 0 are clamped to 0.
+      window: W, generations looked back (static).
+
+    Returns:
+      () the average relative change per generation (dimensionless, ≥ 0).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> h = jnp.array([0.1, 0.5, 0.52, 0.53, 0.0])
+      >>> round(float(stall_change(h, 3, 2)), 4)  # |0.5 − 0.53| / (2 · 1)
+      0.015
+    """
     fg = history[g]
     fw = history[jnp.maximum(g - window, 0)]
     return jnp.abs(fw - fg) / (window * jnp.maximum(1.0, jnp.abs(fg)))
