@@ -112,23 +112,13 @@ def _round_robin(n: int) -> list[tuple[list[int], list[int]]]:
     return rounds
 
 
-def singular_values(G: Array) -> Array:
-    """(6,) singular values of a (6, m) grasp matrix, descending (zeros where m < 6).
+def _jacobi_rows(A: Array, ncols: int) -> Array:
+    """Rotate row pairs of (6, k) ``A`` until its first ``ncols`` columns have orthogonal rows.
 
-    One-sided (Hestenes) Jacobi on the six rows, written in plain JAX: each round rotates three
-    disjoint row pairs until all rows are orthogonal, when the row norms are the singular values.
-    Small singular values come out with relative accuracy (unlike eigenvalues of G Gᵀ), it vmaps
-    into elementwise code, and it calls no LAPACK kernel, so it runs on any device and sharding.
-
-    Example:
-      >>> import jax.numpy as jnp
-      >>> G = jnp.diag(jnp.array([3.0, 2.0, 1.0, 0.5, 0.25, 0.125]))
-      >>> [round(float(v), 4) for v in singular_values(G)]
-      [3.0, 2.0, 1.0, 0.5, 0.25, 0.125]
+    One-sided (Hestenes) Jacobi: each of the 5 rounds of a sweep rotates three disjoint row pairs
+    (the rotation is chosen from the first ``ncols`` columns and applied to all k), for
+    :data:`JACOBI_SWEEPS` sweeps.
     """
-    A = jnp.asarray(G, jnp.float32)
-    if A.shape[-1] < 6:  # pad with zero columns: the singular values do not change
-        A = jnp.concatenate([A, jnp.zeros((6, 6 - A.shape[-1]), A.dtype)], axis=1)
     rounds = _round_robin(6)
     tiny = jnp.finfo(jnp.float32).tiny
 
@@ -137,9 +127,10 @@ def singular_values(G: Array) -> Array:
             perm = p + q
             inv = [perm.index(i) for i in range(6)]
             P, Q = A[jnp.array(p)], A[jnp.array(q)]
-            a = jnp.sum(P * P, axis=1, keepdims=True)
-            b = jnp.sum(Q * Q, axis=1, keepdims=True)
-            g = jnp.sum(P * Q, axis=1, keepdims=True)
+            Pg, Qg = P[:, :ncols], Q[:, :ncols]
+            a = jnp.sum(Pg * Pg, axis=1, keepdims=True)
+            b = jnp.sum(Qg * Qg, axis=1, keepdims=True)
+            g = jnp.sum(Pg * Qg, axis=1, keepdims=True)
             rot = jnp.abs(g) > 1e-12 * jnp.sqrt(a * b) + tiny
             zeta = (b - a) / (2.0 * jnp.where(rot, g, 1.0))
             t = jnp.where(zeta >= 0, 1.0, -1.0) / (jnp.abs(zeta) + jnp.sqrt(1.0 + zeta * zeta))
@@ -148,8 +139,61 @@ def singular_values(G: Array) -> Array:
             A = jnp.concatenate([c * P - sn * Q, sn * P + c * Q], axis=0)[jnp.array(inv)]
         return A
 
-    A = jax.lax.fori_loop(0, JACOBI_SWEEPS, sweep, A)
+    return jax.lax.fori_loop(0, JACOBI_SWEEPS, sweep, A)
+
+
+def _pad6(G: Array) -> Array:
+    A = jnp.asarray(G, jnp.float32)
+    if A.shape[-1] < 6:  # pad with zero columns: the singular values do not change
+        A = jnp.concatenate([A, jnp.zeros((6, 6 - A.shape[-1]), A.dtype)], axis=1)
+    return A
+
+
+def singular_values(G: Array) -> Array:
+    """(6,) singular values of a (6, m) grasp matrix, descending (zeros where m < 6).
+
+    One-sided (Hestenes) Jacobi on the six rows, written in plain JAX: rows are rotated in pairs
+    until they are orthogonal, when their norms are the singular values. Small singular values
+    come out with relative accuracy (unlike eigenvalues of G Gᵀ), it vmaps into elementwise
+    code, and it calls no LAPACK kernel, so it runs on any device and under any sharding.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> G = jnp.diag(jnp.array([3.0, 2.0, 1.0, 0.5, 0.25, 0.125]))
+      >>> [round(float(v), 4) for v in singular_values(G)]
+      [3.0, 2.0, 1.0, 0.5, 0.25, 0.125]
+    """
+    A = _pad6(G)
+    A = _jacobi_rows(A, A.shape[1])
     return -jnp.sort(-jnp.sqrt(jnp.sum(A * A, axis=1)))
+
+
+def svd(G: Array) -> tuple[Array, Array, Array]:
+    """Thin SVD ``G = U diag(s) Vt`` of a (6, m ≥ 6) matrix by the same Jacobi (no LAPACK).
+
+    Args:
+      G: (6, m) matrix, m ≥ 6.
+
+    Returns:
+      ``(U, s, Vt)``: (6, 6) orthogonal, (6,) descending singular values, (6, m) with orthonormal
+      rows (a zero row where s = 0).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> G = jnp.arange(36.0).reshape(6, 6) % 7 + jnp.eye(6)
+      >>> U, s, Vt = svd(G)
+      >>> bool(jnp.allclose(U @ jnp.diag(s) @ Vt, G, atol=1e-4))
+      True
+    """
+    A = jnp.asarray(G, jnp.float32)
+    m = A.shape[1]
+    B = _jacobi_rows(jnp.concatenate([A, jnp.eye(6, dtype=A.dtype)], axis=1), m)
+    rows, J = B[:, :m], B[:, m:]  # J G = rows, J orthogonal
+    s = jnp.sqrt(jnp.sum(rows * rows, axis=1))
+    order = jnp.argsort(-s)
+    s = s[order]
+    Vt = rows[order] / jnp.where(s > 0, s, 1.0)[:, None]
+    return J[order].T, s, Vt
 
 
 def gii(G: Array) -> Array:

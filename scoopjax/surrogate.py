@@ -142,13 +142,13 @@ def singular_values_safe(G: Array) -> Array:
       >>> bool(jnp.isfinite(jax.jacfwd(singular_values_safe)(jnp.eye(6))).all())  # all σ equal
       True
     """
-    return jnp.linalg.svd(G, compute_uv=False)
+    return quality.singular_values(G)
 
 
 @singular_values_safe.defjvp
 def _singular_values_safe_jvp(primals, tangents):
     (G,), (dG,) = primals, tangents
-    U, s, Vt = jnp.linalg.svd(G, full_matrices=False)
+    U, s, Vt = quality.svd(G)  # plain-JAX Jacobi: no LAPACK call, safe on several CPU devices
     ds = jnp.einsum("ki,kl,il->i", U, dG, Vt)
     return s, ds
 
