@@ -608,9 +608,11 @@ def plan_batch(
       >>> rng = np.random.default_rng(0)
       >>> v = rng.normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
       >>> ball = 0.0375 * v + [0, 0, 0.0375]
-      >>> ps = plan_batch([ball, ball], [0, 0, 1], config=ModelConfig(n_points=256))
-      >>> ps.x.shape
-      (2, 5)
+      >>> import jax  # eval_shape: shapes only, without the ~10 s compile (bounds made outside)
+      >>> b, cfg = Bounds.default(), ModelConfig(n_points=256)
+      >>> ps = jax.eval_shape(lambda: plan_batch([ball, ball], [0, 0, 1], bounds=b, config=cfg))
+      >>> ps.x.shape, ps.contact_points.shape
+      ((2, 5), (2, 10, 3))
     """
     hand, config, search, bounds = _resolve_settings(objective, hand, config, search, bounds)
     clouds = list(clouds)
