@@ -109,6 +109,10 @@ class ControllerConfig:
     def phase_times(self) -> dict[str, float]:
         """End time of every phase (s).
 
+        Returns:
+          Phase name → end time (s) from the start, in order: settle, approach, slide, flex,
+          scoop, lift, move, hold.
+
         Example:
           >>> round(ControllerConfig().phase_times()["slide"], 6)
           1.1
@@ -119,6 +123,9 @@ class ControllerConfig:
 
     def duration(self) -> float:
         """Total simulated time (s).
+
+        Returns:
+          The end time of the last phase (hold), s.
 
         Example:
           >>> round(ControllerConfig().duration(), 6)

@@ -427,6 +427,9 @@ def _hull_volume(verts: np.ndarray) -> float:
 def default_hand_path() -> Path:
     """Path of the committed ``models/ssg_hand.xml`` in the source tree.
 
+    Returns:
+      The absolute path (it need not exist in an installed wheel; see :func:`model_text`).
+
     Example:
       >>> default_hand_path().name
       'ssg_hand.xml'
@@ -436,6 +439,12 @@ def default_hand_path() -> Path:
 
 def model_text(name: str = "ssg_hand.xml") -> str:
     """Text of a file shipped in ``scoopjax.models`` (installed package, else the source tree).
+
+    Args:
+      name: the file name inside ``models/``.
+
+    Returns:
+      The file's text.
 
     Example:
       >>> model_text("ssg_hand.xml").startswith('<mujoco model="ssg_hand">')

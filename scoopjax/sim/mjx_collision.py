@@ -66,6 +66,9 @@ def patched_capsule_convex() -> Iterator[None]:
     MJX reads its collision table while tracing, so the guard applies to everything traced inside
     the block and compiled from it; the table is restored on exit.
 
+    Yields:
+      None; the guard is active inside the ``with`` block.
+
     Example:
       >>> from mujoco.mjx._src import collision_driver
       >>> from mujoco.mjx._src.types import GeomType

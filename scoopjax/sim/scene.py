@@ -35,6 +35,12 @@ def _quat_to_R(q: np.ndarray) -> np.ndarray:
 def box_vertices(size: Sequence[float]) -> np.ndarray:
     """(8, 3) corners of a box of full size ``size`` (m) centred at the origin.
 
+    Args:
+      size: (3,) full edge lengths along x, y, z (m).
+
+    Returns:
+      (8, 3) float64 corners in the part's own frame (m).
+
     Example:
       >>> box_vertices((0.06, 0.06, 0.04)).max(axis=0).tolist()
       [0.03, 0.03, 0.02]
@@ -45,6 +51,17 @@ def box_vertices(size: Sequence[float]) -> np.ndarray:
 
 def prism_vertices(radius: float, height: float, n_sides: int) -> np.ndarray:
     """(2 n_sides, 3) vertices of a regular prism along z, centred at the origin (m).
+
+    Args:
+      radius: circumradius of the polygon (m).
+      height: length along z (m).
+      n_sides: sides of the polygon, in [3, 20] (MJX decimates larger faces).
+
+    Returns:
+      (2 n_sides, 3) float64 vertices, the bottom ring (z = −height/2) first (m).
+
+    Raises:
+      ValueError: ``n_sides`` outside [3, 20].
 
     Example:
       >>> prism_vertices(0.035, 0.08, 12).shape
@@ -59,6 +76,14 @@ def prism_vertices(radius: float, height: float, n_sides: int) -> np.ndarray:
 
 def sphere_vertices(radius: float, n_lat: int = 7, n_lon: int = 12) -> np.ndarray:
     """Vertices of a small convex polyhedron approximating a sphere (≲ 100 vertices, m).
+
+    Args:
+      radius: sphere radius (m); every vertex lies on the sphere.
+      n_lat: rings of latitude between the poles.
+      n_lon: vertices per ring (alternate rings are offset by half a step).
+
+    Returns:
+      (2 + n_lat · n_lon, 3) float64 vertices centred at the origin (m), the two poles first.
 
     Example:
       >>> v = sphere_vertices(0.04)
@@ -76,6 +101,15 @@ def sphere_vertices(radius: float, n_lat: int = 7, n_lon: int = 12) -> np.ndarra
 
 def capsule_vertices(radius: float, length: float, n_ring: int = 10, n_lat: int = 3) -> np.ndarray:
     """Vertices of a convex polyhedral capsule along x (cylinder ``length`` + hemispherical caps, m).
+
+    Args:
+      radius: cap and cylinder radius (m).
+      length: length of the cylindrical part along x (m); the capsule spans length + 2 radius.
+      n_ring: vertices per ring around x.
+      n_lat: rings per cap, from the cylinder's rim toward the tip.
+
+    Returns:
+      (2 (1 + n_lat · n_ring), 3) float64 vertices centred at the origin (m).
 
     Example:
       >>> v = capsule_vertices(0.02, 0.12)
@@ -163,6 +197,9 @@ class SimScene:
     def world_vertices(self) -> np.ndarray:
         """(ΣV_i, 3) all part vertices in the world at the initial pose (m).
 
+        Returns:
+          (ΣV_i, 3) float64 vertices of every part, in order, in the world frame (m).
+
         Example:
           >>> float(SimScene.box((0.06, 0.06, 0.04)).world_vertices()[:, 2].min())
           0.0
@@ -172,6 +209,9 @@ class SimScene:
 
     def object_center(self) -> np.ndarray:
         """(3,) volume-weighted centroid of the parts' hulls in the world at the initial pose (m).
+
+        Returns:
+          (3,) float64 centroid in the world frame (m); a copy of a value cached per scene.
 
         Example:
           >>> SimScene.box((0.06, 0.06, 0.04), xy=(0.1, 0.0)).object_center().round(6).tolist()
@@ -204,6 +244,9 @@ class SimScene:
 
     def key(self) -> str:
         """A content hash (for caching compiled models).
+
+        Returns:
+          The SHA-1 hex digest of the parts, the object pose, the plane, the mass and the boxes.
 
         Example:
           >>> SimScene.box().key() == SimScene.box().key() != SimScene.box(mass=0.2).key()
@@ -265,6 +308,14 @@ class SimScene:
     def box(size: Sequence[float] = (0.06, 0.06, 0.04), mass: float = 0.1, **kw: Any) -> "SimScene":
         """A box of full ``size`` (m) and ``mass`` (kg) on the table; see ``on_table`` for ``kw``.
 
+        Args:
+          size: (3,) full edge lengths (m).
+          mass: object mass (kg).
+          **kw: see ``on_table`` (``xy``, ``yaw``, ``wall``, ``name``; default name ``"box"``).
+
+        Returns:
+          The :class:`SimScene`, the box resting on the table.
+
         Example:
           >>> SimScene.box((0.06, 0.06, 0.04), 0.1).name
           'box'
@@ -274,6 +325,14 @@ class SimScene:
     @staticmethod
     def prism(radius: float = 0.035, height: float = 0.08, n_sides: int = 12, mass: float = 0.15, **kw: Any) -> "SimScene":
         """A standing regular prism (a can) on the table; see ``on_table`` for ``kw``.
+
+        Args:
+          radius: circumradius (m); height: length along the world z (m); n_sides: in [3, 20].
+          mass: object mass (kg).
+          **kw: see ``on_table`` (default name ``"prism"``).
+
+        Returns:
+          The :class:`SimScene`.
 
         Example:
           >>> SimScene.prism(n_sides=12).parts[0].shape
@@ -285,6 +344,14 @@ class SimScene:
     def sphere(radius: float = 0.04, mass: float = 0.2, **kw: Any) -> "SimScene":
         """A polyhedral sphere (an apple) on the table; see ``on_table`` for ``kw``.
 
+        Args:
+          radius: sphere radius (m).
+          mass: object mass (kg).
+          **kw: see ``on_table`` (default name ``"sphere"``).
+
+        Returns:
+          The :class:`SimScene`.
+
         Example:
           >>> round(float(SimScene.sphere(0.04).object_pos[2]), 6)
           0.04
@@ -294,6 +361,15 @@ class SimScene:
     @staticmethod
     def capsule(radius: float = 0.02, length: float = 0.12, mass: float = 0.12, **kw: Any) -> "SimScene":
         """A lying polyhedral capsule (a banana-like short, round object) on the table.
+
+        Args:
+          radius: capsule radius (m).
+          length: cylindrical length along the world x before ``yaw`` (m).
+          mass: object mass (kg).
+          **kw: see ``on_table`` (default name ``"capsule"``).
+
+        Returns:
+          The :class:`SimScene`.
 
         Example:
           >>> SimScene.capsule(0.02, 0.12).parts[0].shape  # a 10-gon rim, lying on a flat
@@ -309,6 +385,9 @@ class SimScene:
           obj: the object, or its name for ``scoopjax.objects.load``.
           pose: which of ``obj.rest_poses`` to rest it in.
           **kw: see ``on_table`` (``xy``, ``yaw``, ``wall``).
+
+        Returns:
+          The :class:`SimScene` with the object's parts in that rest pose on the table.
 
         Example:
           >>> import types
