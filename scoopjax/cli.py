@@ -138,6 +138,8 @@ def cmd_plan(args) -> int:
         if args.gamma_range:
             bounds = bounds.narrowed(gamma=tuple(np.radians(args.gamma_range)))
         if args.d_range:
+            if max(abs(v) for v in args.d_range) > 1000.0:
+                raise ValueError(f"--d-range {args.d_range} mm exceeds 1000 mm (it takes millimetres)")
             bounds = bounds.narrowed(d=tuple(np.asarray(args.d_range) * 1e-3))
     p = scoopjax.plan(
         cloud, args.plane_normal, key=jax.random.key(args.seed), objective=args.objective, bounds=bounds
@@ -168,7 +170,7 @@ def cmd_simulate(args) -> int:
       ...     with open(path, "w") as f:
       ...         json.dump(sim.box_plan(sim.SimScene.from_object("box")), f)
       ...     cmd_simulate(build_parser().parse_args(["simulate", path, "--object", "box"]))
-      SUCCESS:...
+      SUCCESS
       0
     """
     from scoopjax import sim
@@ -180,7 +182,7 @@ def cmd_simulate(args) -> int:
     wall = {"table": None, "wall": 0.0}[args.scene]
     sc = sim.SimScene.from_object(args.object, pose=args.pose, wall=wall)
     r = sim.simulate(d, sc, backend=args.backend)
-    print(f"{'SUCCESS' if r.success else 'FAILURE'}: {r.reason}")
+    print(f"{'SUCCESS' if r.success else 'FAILURE'}" + (f": {r.reason}" if r.reason else ""))
     if args.video:
         from scoopjax.sim import render
 
