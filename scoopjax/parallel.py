@@ -29,6 +29,9 @@ AXIS = "batch"
 def device_count() -> int:
     """Devices a batched call is split over (all of ``jax.devices()``).
 
+    Returns:
+      The number of devices of JAX's default backend.
+
     Example:
       >>> device_count() >= 1
       True

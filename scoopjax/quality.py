@@ -157,6 +157,13 @@ def singular_values(G: Array) -> Array:
     come out with relative accuracy (unlike eigenvalues of G Gᵀ), it vmaps into elementwise
     code, and it calls no LAPACK kernel, so it runs on any device and under any sharding.
 
+    Args:
+      G: (6, m) matrix (a grasp matrix, any length unit); m < 6 is padded with zero columns.
+
+    Returns:
+      (6,) singular values, descending, in the units of ``G`` (accurate to ~5e-7 of σmax in
+      float32 after :data:`JACOBI_SWEEPS` sweeps).
+
     Example:
       >>> import jax.numpy as jnp
       >>> G = jnp.diag(jnp.array([3.0, 2.0, 1.0, 0.5, 0.25, 0.125]))
