@@ -286,7 +286,8 @@ def validate_obstacles(obstacles: Any) -> np.ndarray:
       (K, 4) float32 rows [n (unit, world), c (m)]; (0, 4) for None.
 
     Raises:
-      ValueError: non-finite values or a zero normal.
+      ValueError: a shape other than (K, 4) or (normal, point) pairs, non-finite values or a zero
+        normal.
 
     Example:
       >>> validate_obstacles([([0.0, 0.0, 2.0], [0.0, 0.0, 0.5])]).tolist()  # normal, point
@@ -296,14 +297,24 @@ def validate_obstacles(obstacles: Any) -> np.ndarray:
     """
     if obstacles is None:
         return np.zeros((0, 4), np.float32)
-    if isinstance(obstacles, (list, tuple)) and obstacles and isinstance(obstacles[0], (list, tuple)) and len(obstacles[0]) == 2:
+    pairs = isinstance(obstacles, (list, tuple)) and len(obstacles) > 0 and all(
+        isinstance(o, (list, tuple)) and len(o) == 2 for o in obstacles
+    )
+    if pairs:
         rows = []
-        for nrm, pt in obstacles:
-            nrm = np.asarray(nrm, float).reshape(3)
-            pt = np.asarray(pt, float).reshape(3)
+        for i, (nrm, pt) in enumerate(obstacles):
+            nrm, pt = np.asarray(nrm, float), np.asarray(pt, float)
+            if nrm.size != 3 or pt.size != 3:
+                raise ValueError(f"obstacle {i}: a (normal, point) pair needs two 3-vectors, got sizes "
+                                 f"{nrm.size} and {pt.size}")
+            nrm, pt = nrm.reshape(3), pt.reshape(3)
             rows.append([*nrm, float(nrm @ pt)])
         obstacles = rows
-    arr = np.asarray(obstacles, dtype=np.float64).reshape(-1, 4)
+    arr = np.asarray(obstacles, dtype=np.float64)
+    if arr.ndim not in (1, 2) or arr.shape[-1] != 4:
+        raise ValueError(f"obstacles must be rows [n_x, n_y, n_z, c] of shape (K, 4) or (normal, point) "
+                         f"pairs, got an array of shape {arr.shape}")
+    arr = arr.reshape(-1, 4)
     if not np.isfinite(arr).all():
         raise ValueError("obstacle planes must be finite")
     norms = np.linalg.norm(arr[:, :3], axis=1)

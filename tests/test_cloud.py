@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -78,3 +80,23 @@ def test_normals_on_a_sphere_point_outward():
     radial = (pts[:50] - c) / np.linalg.norm(pts[:50] - c, axis=1, keepdims=True)
     ang = np.degrees(np.arccos(np.clip(np.sum(nrm * radial, 1), -1, 1)))
     assert ang.max() < NORMAL_TOL_DEG
+
+
+@pytest.mark.parametrize("bad, words", [
+    ([1.0, 2.0, 3.0], "shape (3,)"),
+    (np.zeros((2, 3)), "shape (2, 3)"),
+    ([([0, 0, 1], [0, 0])], "two 3-vectors"),
+    ([[0, 0, 0, 1.0]], "zero normal"),
+    ([[0, 0, np.nan, 1.0]], "finite"),
+])
+def test_bad_obstacles_name_the_problem(bad, words):
+    with pytest.raises(ValueError, match=re.escape(words)):
+        cl.validate_obstacles(bad)
+
+
+def test_obstacle_pairs_and_rows_agree():
+    """(normal, point) pairs become unit rows [n, n·p]; unnormalised rows are scaled alike."""
+    pair = cl.validate_obstacles([([0.0, 0.0, 2.0], [0.0, 0.0, 0.25])])
+    row = cl.validate_obstacles(np.array([[0.0, 0.0, 4.0, 1.0]]))
+    np.testing.assert_allclose(pair, [[0.0, 0.0, 1.0, 0.25]], atol=ATOL_F32)
+    np.testing.assert_allclose(row, [[0.0, 0.0, 1.0, 0.25]], atol=ATOL_F32)

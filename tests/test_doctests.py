@@ -64,37 +64,19 @@ def test_some_examples_ran():
     assert total > 0
 
 
-FULLY_DOCUMENTED = [
-    "scoopjax",
-    "scoopjax.types",
-    "scoopjax.geometry",
-    "scoopjax.hand",
-    "scoopjax.config",
-    "scoopjax.cloud",
-    "scoopjax.contact",
-    "scoopjax.quality",
-    "scoopjax.objective",
-    "scoopjax.search",
-    "scoopjax.planner",
-    "scoopjax.objects",
-    "scoopjax.scene",
-    "scoopjax.segment",
-    "scoopjax.io",
-    "scoopjax.viz",
-    "scoopjax.cli",
-    "scoopjax.parallel",
-    "scoopjax.sim",
-    "scoopjax.sim.mjcf",
-    "scoopjax.sim.scene",
-    "scoopjax.sim.controller",
-    "scoopjax.sim.rollout",
-    "scoopjax.sim.render",
-    "scoopjax.sim.mjx_collision",
-    "scoopjax.surrogate",
-    "scoopjax.refine",
-    "scoopjax.robust",
-]
-"""Modules whose every public function, class and method has a doctest example (add yours here)."""
+FULLY_DOCUMENTED = MODULES + OPTIONAL
+"""Modules whose every public function, class and method has a doctest example: all of them."""
+
+
+def test_every_module_is_listed():
+    """A new module under scoopjax/ cannot skip the doctest run by being left off MODULES."""
+    import pkgutil
+
+    import scoopjax
+
+    found = {"scoopjax"} | {m.name for m in pkgutil.walk_packages(scoopjax.__path__, "scoopjax.")}
+    found -= {"scoopjax.models"}  # data (MJCF files), no code
+    assert found <= set(MODULES + OPTIONAL), sorted(found - set(MODULES + OPTIONAL))
 
 
 def _public_names(module):
