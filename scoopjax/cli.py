@@ -195,7 +195,8 @@ def cmd_grasp(args) -> int:
 
     ``SCENE`` is a scene cloud file (segmented from ``--viewpoint``) or a built-in scene
     ``KIND:OBJECT`` rendered with a seeded camera; ``--plane`` picks ``auto`` (all candidates),
-    a plane kind or an index. The best plan is printed and written to ``--json`` and ``--png``.
+    a plane kind or an index. Planning on one candidate plane, the other candidates are obstacle
+    planes for the hand. The best plan is printed and written to ``--json`` and ``--png``.
 
     Args:
       args: the parsed ``grasp`` arguments (``scene``, ``plane``, ``viewpoint`` (3,) in m,
@@ -250,7 +251,10 @@ def cmd_grasp(args) -> int:
     cloud = seg.object_cloud
     best = None
     for i, pl in enumerate(planes):
-        p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed))
+        # The other surfaces the object touches bound the hand: its fingers, scoop and palm must
+        # stay on their free (object) side while sliding on this one.
+        others = [[*q.normal, q.offset] for q in seg.candidates if q is not pl]
+        p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed), obstacles=others or None)
         print(f"plane {i} ({pl.kind}, {pl.evidence} contact): normal {np.round(pl.normal, 3).tolist()}, "
               f"fitness {float(p.fitness):.4f}")
         if best is None or float(p.fitness) > float(best[1].fitness):

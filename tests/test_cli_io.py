@@ -110,3 +110,17 @@ def test_cli_simulate_runs_a_plan_json_in_mujoco(tmp_path, capsys):
     assert rc in (0, 2) and ("SUCCESS" in out or "FAILURE" in out)
     assert (rc == 0) == ("SUCCESS" in out)
     assert cli.main(["simulate", str(tmp_path / "missing.json"), "--object", "gelatin_box"]) == 1
+
+
+def test_cli_grasp_plans_on_each_touched_plane(tmp_path, capsys):
+    """A gelatin box against a wall: both the table and the wall are candidates; the best is written."""
+    out = tmp_path / "g.json"
+    rc = cli.main(["grasp", "wall:gelatin_box", "--json", str(out), "--png", str(tmp_path / "g.png")])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "(table," in text and "(wall," in text
+    d = json.loads(out.read_text())
+    assert d["sliding_plane"] in ("table", "wall") and (tmp_path / "g.png").stat().st_size > 0
+    assert abs(np.linalg.norm(d["sliding_plane_normal"]) - 1.0) < 1e-6
+    assert cli.main(["grasp", "wall:gelatin_box", "--plane", "box_floor"]) == 1
+    assert "no candidate plane of kind 'box_floor'" in capsys.readouterr().err
