@@ -14,6 +14,36 @@ settings.load_profile("scoopjax")
 
 SEED = 0
 
+MAX_MEMORY_MAPS = 30_000
+"""Above this many memory mappings the compiled programs are dropped (see the fixture below)."""
+
+
+def _memory_maps() -> int:
+    try:
+        with open("/proc/self/maps", "rb") as f:
+            return sum(1 for _ in f)
+    except OSError:  # not Linux
+        return 0
+
+
+@pytest.fixture(autouse=True)
+def _bounded_compiled_programs():
+    """Drop JAX's compiled programs when the process nears the kernel's memory-map limit.
+
+    Every program XLA:CPU compiles keeps a few memory mappings for its machine code. One pytest
+    process compiles thousands, and past ``vm.max_map_count`` (65 530 by default) the next
+    compile dies with SIGSEGV or SIGABRT. Clearing the caches unmaps them; what a later test
+    needs is compiled again.
+    """
+    yield
+    if _memory_maps() > MAX_MEMORY_MAPS:
+        import gc
+
+        import jax
+
+        jax.clear_caches()
+        gc.collect()
+
 
 def sphere_cloud(n: int = 1024, radius: float = 0.0375, seed: int = SEED) -> np.ndarray:
     """(n, 3) points on a sphere of ``radius`` (m) resting on z = 0."""
