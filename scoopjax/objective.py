@@ -169,6 +169,36 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
     return Footprint(occupancy=occ, origin=origin, cell=cell, closing_radius=R)
 
 
+def scoop_cell_coords(x: Array, fp: Footprint, hand: HandParams) -> tuple[Array, Array, Array]:
+    """The footprint's cell centres in the scoop's axes at pose x, and a cell's width across an edge.
+
+    Args:
+      x: (5,) decision vector (rad, m); only d and γ are used.
+      fp: the footprint (in P).
+      hand: the hand (scoop geometry).
+
+    Returns:
+      ``(u, v, w)``: (G, G) distance from the scoop hinge along the scoop (m), (G, G) lateral
+      offset from the scoop's centre line (m), and () the extent of one cell along either
+      rectangle edge's normal (m).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> fp = Footprint(occupancy=jnp.ones((2, 2)), origin=jnp.array([-0.01, -0.01]),
+      ...                cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.002))
+      >>> u, v, w = scoop_cell_coords(jnp.zeros(5), fp, HandParams())
+      >>> [round(float(a), 3) for a in (u[0, 0], v[0, 0], w)]  # scoop centre 80 mm from the hinge
+      [0.075, -0.005, 0.01]
+    """
+    G = fp.occupancy.shape[0]
+    c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
+    cy = fp.origin[1] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
+    cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
+    u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
+    v = -c[:, None] * sg + cy[None, :] * cg
+    return u, v, fp.cell * (jnp.abs(cg) + jnp.abs(sg))
+
+
 def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
     """() A_scoop(x) / A_tot: the footprint area inside the scoop rectangle over the scoop area.
 
@@ -194,15 +224,9 @@ def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
       >>> round(float(area_ratio(jnp.array([0.0, 0.0, 0.12, 0.0, 0.0]), fp, hand)), 4)  # d = 12 cm: past the tip
       0.0
     """
-    G = fp.occupancy.shape[0]
-    c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
-    cy = fp.origin[1] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
-    cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
-    u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
-    v = -c[:, None] * sg + cy[None, :] * cg
+    u, v, w = scoop_cell_coords(x, fp, hand)
     # Fraction of each cell on the rectangle: a linear ramp across the cell's width along each
     # edge's normal (exact for edges parallel to the raster), so the term is continuous in d, γ.
-    w = fp.cell * (jnp.abs(cg) + jnp.abs(sg))
     ramp = lambda s: jnp.clip(0.5 + s / w, 0.0, 1.0)
     cover = ramp(u) * ramp(hand.scoop_length - u) * ramp(hand.scoop_half_width - jnp.abs(v))
     return jnp.sum(cover * fp.occupancy) * fp.cell**2 / hand.scoop_area

@@ -16,6 +16,7 @@ wrappers then return the function unchanged, so results are those of a plain ``v
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable
 
 import jax
@@ -50,8 +51,6 @@ def use_all_cpu_cores() -> int:
       >>> use_all_cpu_cores() >= 1
       True
     """
-    import os
-
     try:
         jax.config.update("jax_num_cpu_devices", os.cpu_count() or 1)
     except RuntimeError:  # the backend already started: keep what it has

@@ -32,7 +32,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax import contact, geometry, hand as hand_lib, quality
+from scoopjax import contact, geometry, hand as hand_lib, objective, quality
 from scoopjax.config import ModelConfig
 from scoopjax.hand import HandParams
 from scoopjax.objective import Footprint, Objective, OBJECTIVES
@@ -196,16 +196,10 @@ def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Ar
       >>> round(ratio(0.0), 4), round(ratio(0.08), 4)  # 1600 of 17600 mm²; then half past the tip
       (0.0909, 0.0455)
     """
-    G = fp.occupancy.shape[0]
-    c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
-    cy = fp.origin[1] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
-    cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
-    u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
-    v = -c[:, None] * sg + cy[None, :] * cg
+    u, v, wc = objective.scoop_cell_coords(x, fp, hand)
     hw = hand.scoop_half_width
     # The exact term's per-edge ramp clip(½ + s / wc, 0, 1) is a difference of two ReLUs; with
     # softplus of temperature τ in their place it is smooth and tends to the ramp as τ → 0.
-    wc = fp.cell * (jnp.abs(cg) + jnp.abs(sg))
     sp = lambda z: tau * jax.nn.softplus(z / tau)
     ramp = lambda s_: (sp(s_ + 0.5 * wc) - sp(s_ - 0.5 * wc)) / wc
     w = ramp(u) * ramp(hand.scoop_length - u) * ramp(hw - v) * ramp(hw + v)
