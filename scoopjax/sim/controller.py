@@ -197,7 +197,9 @@ def as_plan(plan: Any, bounds: tuple[tuple[float, float], ...] | None = None) ->
         if not lo - _BOUND_TOL <= x[i] <= hi + _BOUND_TOL:
             raise ValueError(f"plan.x[{i}] ({names[i]}) = {x[i]:.6g} is outside its bounds [{lo:.6g}, {hi:.6g}]")
     R = T[:3, :3]
-    if not np.allclose(R.T @ R, np.eye(3), atol=1e-4) or np.linalg.det(R) < 0 or not np.allclose(T[3], [0, 0, 0, 1]):
+    eye, last = np.eye(3), np.array([0.0, 0.0, 0.0, 1.0])
+    rigid = (np.abs(R.T @ R - eye) <= 1e-4 + 1e-5 * eye).all() and (np.abs(T[3] - last) <= 1e-8 + 1e-5 * last).all()
+    if not rigid or np.linalg.det(R) < 0:  # np.allclose's tests (atol 1e-4 and 1e-8), written out: they are faster
         raise ValueError("plan.T_world_hand is not a rigid transform")
     nn = np.linalg.norm(n)
     if nn < 1e-9:

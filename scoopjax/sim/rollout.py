@@ -130,25 +130,76 @@ def _initial_qpos(m: mujoco.MjModel, sch: Schedule, obj_offset: np.ndarray | Non
     return q
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Cross product of (..., 3) arrays; the same arithmetic as ``np.cross``, without its overhead."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """Rotate (..., 3) vectors by the inverse of (..., 4) unit quaternions (w, x, y, z)."""
     w, u = q[..., :1], q[..., 1:]
-    t = 2.0 * np.cross(-u, v)
-    return v + w * t + np.cross(-u, t)
+    t = 2.0 * _cross(-u, v)
+    return v + w * t + _cross(-u, t)
+
+
+_HAND_LINKS = tuple(f"{s}{j}" for s in "rl" for j in range(1, 17))
+_CONTACT_GROUPS = {
+    "scoop_object": ("scoop_plate", "scoop_wedge"),
+    "finger_r_object": tuple(h for h in _HAND_LINKS if h.startswith("r")),
+    "finger_l_object": tuple(h for h in _HAND_LINKS if h.startswith("l")),
+    "palm_object": ("palm", "palm_back"),
+    "table": ("table",),
+}
+"""Contact-sensor groups scored by ``_score``: event name → the geoms whose contact with the object counts."""
+
+_LAYOUTS: dict = {}
+
+
+def _layout(m: mujoco.MjModel) -> dict:
+    """Sensor slices and contact-sensor columns of ``m`` (computed once per model)."""
+    key = id(m)
+    if key not in _LAYOUTS:
+        names = [m.sensor(i).name for i in range(m.nsensor)]
+        lay = {nm: _sens(m, nm) for nm in ("obj_pos", "obj_quat", "hand_pos", "hand_quat", "wrist_force")}
+        for group, geoms in _CONTACT_GROUPS.items():
+            lay[group] = np.array([int(m.sensor(nm).adr[0]) for nm in names
+                                   if nm.startswith("c_obj") and nm.split("_", 2)[2] in geoms], dtype=int)
+        _LAYOUTS[key] = (m, lay)  # keep m alive so id(m) stays unique
+    return _LAYOUTS[key][1]
+
+
+def _batch_masks(m: mujoco.MjModel, sens: np.ndarray) -> list[dict]:
+    """Per rollout of a (B, nstep, nsensordata) record: finiteness and the (nstep,) contact masks of each group."""
+    lay = _layout(m)
+    finite = np.isfinite(sens).all(axis=(1, 2))
+    B, nstep = sens.shape[:2]
+    cols = np.concatenate([lay[g] for g in _CONTACT_GROUPS])
+    lo, hi = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
+    touch = sens[:, :, lo:hi] > 0  # contact counts ("found"): integers, never NaN
+    masks = {g: touch[:, :, lay[g] - lo].any(axis=2) if lay[g].size else np.zeros((B, nstep), bool)
+             for g in _CONTACT_GROUPS}
+    return [{"finite": bool(finite[b]), **{g: v[b] for g, v in masks.items()}} for b in range(B)]
 
 
 def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: SimScene, cfg: ControllerConfig,
-           model_cfg: ModelConfig, record_every: int, timings: dict, backend: str) -> SimResult:
-    """Success, events and trajectories from one rollout's (nstep, nsensordata) sensor record."""
+           model_cfg: ModelConfig, record_every: int, timings: dict, backend: str, pre: dict | None = None) -> SimResult:
+    """Success, events and trajectories from one rollout's (nstep, nsensordata) sensor record.
+
+    ``pre`` is this rollout's entry of ``_batch_masks`` (computed here when not given).
+    """
+    lay = _layout(m)
+    pre = _batch_masks(m, sens[None])[0] if pre is None else pre
     dt = model_cfg.timestep
     nstep = sens.shape[0]
     t = (np.arange(nstep) + 1) * dt
-    op, oq = sens[:, _sens(m, "obj_pos")], sens[:, _sens(m, "obj_quat")]
-    hp, hq = sens[:, _sens(m, "hand_pos")], sens[:, _sens(m, "hand_quat")]
-    f = sens[:, _sens(m, "wrist_force")]
+    op, oq = sens[:, lay["obj_pos"]], sens[:, lay["obj_quat"]]
+    hp, hq = sens[:, lay["hand_pos"]], sens[:, lay["hand_quat"]]
+    f = sens[:, lay["wrist_force"]]
     ps = sch.phase_steps
     f = f - f[max(ps["settle"] - 1, 0)]
-    finite = np.isfinite(sens).all()
+    finite = pre["finite"]
     c0 = op[0]  # object body frame at the start
     lift = float(op[-1, 2] - c0[2]) if finite else float("nan")  # against gravity, world +z
     i_lift = min(ps["lift"], nstep) - 1
@@ -156,13 +207,6 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
     p_h = _quat_rotate_inv(hq[ends], op[ends] - hp[ends])
     slip = float(np.linalg.norm(p_h[1] - p_h[0])) if finite else float("nan")
 
-    names = [m.sensor(i).name for i in range(m.nsensor)]
-    def found(prefix_geoms: Sequence[str]) -> np.ndarray:
-        cols = [sens[:, _sens(m, nm)][:, 0] for nm in names if nm.startswith("c_obj")
-                and nm.split("_", 2)[2] in prefix_geoms]
-        return (np.max(np.stack(cols), axis=0) > 0) if cols else np.zeros(nstep, bool)
-
-    hand_links = [f"{s}{j}" for s in "rl" for j in range(1, 17)]
     events = []
     def first(name: str, mask: np.ndarray, after: int = 0):
         idx = np.flatnonzero(mask[after:])
@@ -172,11 +216,9 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
         return None
 
     first("surface_touch", np.linalg.norm(f, axis=1) >= cfg.force_threshold, ps["settle"])
-    first("scoop_object", found(["scoop_plate", "scoop_wedge"]))
-    first("finger_r_object", found([h for h in hand_links if h.startswith("r")]))
-    first("finger_l_object", found([h for h in hand_links if h.startswith("l")]))
-    first("palm_object", found(["palm", "palm_back"]))
-    table = found(["table"])
+    for group in ("scoop_object", "finger_r_object", "finger_l_object", "palm_object"):
+        first(group, pre[group])
+    table = pre["table"]
     i_off = first("lift_off", ~table, ps["scoop"] - 1 if ps["scoop"] > 0 else 0)
     if i_off is not None:
         first("dropped", table, i_off)
@@ -194,9 +236,9 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
         success, reason = True, ""
     sl = slice(record_every - 1, None, record_every)
     return SimResult(
-        success=bool(success), reason=reason, times=t[sl], object_trajectory=np.c_[op, oq][sl],
-        hand_trajectory=np.c_[hp, hq][sl], wrist_force=f[sl], contact_events=tuple(events), lift=lift,
-        slip=slip, timings=dict(timings), backend=backend, qpos=None if qpos is None else qpos[sl],
+        success=bool(success), reason=reason, times=t[sl], object_trajectory=np.concatenate([op[sl], oq[sl]], axis=1),
+        hand_trajectory=np.concatenate([hp[sl], hq[sl]], axis=1), wrist_force=f[sl], contact_events=tuple(events),
+        lift=lift, slip=slip, timings=dict(timings), backend=backend, qpos=None if qpos is None else qpos[sl].copy(),
     )
 
 
@@ -215,23 +257,33 @@ _DATAS: dict = {}
 
 
 def _run_mujoco(m: mujoco.MjModel, qpos0: np.ndarray, ctrl: np.ndarray, nthread: int, want_qpos: bool):
-    """C MuJoCo rollouts: (B, nq) initial qpos, (B, nstep, nu) controls → sensordata (and qpos)."""
+    """C MuJoCo rollouts: (B, nq) initial qpos, (B, nstep, nu) controls → sensordata (and qpos).
+
+    The ``MjData`` of each thread are made once per model and reused; the full state is only
+    recorded when qpos is wanted (the rollout's own output, not a re-simulation).
+    """
     from mujoco import rollout
 
-    B = qpos0.shape[0]
+    B, nstep = qpos0.shape[0], ctrl.shape[1]
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    d = mujoco.MjData(m)
-    states = np.empty((B, mujoco.mj_stateSize(m, spec)))
-    for b in range(B):
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = qpos0[b]
-        mujoco.mj_forward(m, d)
-        mujoco.mj_getState(m, d, states[b], spec)
     key = (id(m), nthread)
     if key not in _DATAS:
-        _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(nthread)])
+        _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))])
     datas = _DATAS[key][1]
-    state, sens = rollout.rollout(m, datas, states, ctrl, persistent_pool=nthread > 1)
+    d = datas[0]
+    states = np.empty((B, mujoco.mj_stateSize(m, spec)))
+    for b in range(B):  # the state holds no derived quantities, so no mj_forward is needed here
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = qpos0[b]
+        mujoco.mj_getState(m, d, states[b], spec)
+    ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
+    sens = np.empty((B, nstep, m.nsensordata))
+    state = np.empty((B, nstep, states.shape[1])) if want_qpos else None
+    # Shapes and dtypes are made right above, so the wrapper's checks (and its state output,
+    # when qpos is not wanted) are skipped; one rollout per chunk balances the threads' loads.
+    rollout.rollout([m] * B, datas, states, ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                    skip_checks=True, nstep=nstep, state=state, sensordata=sens, chunk_size=1,
+                    persistent_pool=nthread > 1)
     qpos = state[:, :, 1:1 + m.nq] if want_qpos else None
     return sens, qpos
 
@@ -361,9 +413,10 @@ def simulate_batch(
         else:
             sens, qpos, compile_s, run_s = _run_mjx(m, qpos0, ctrl, return_qpos, model_cfg.mjx_capsule_guard)
             timings = {"build_s": build_s, "compile_s": compile_s, "run_s": run_s, "batch": len(idx)}
+        pre = _batch_masks(m, sens)
         for b, i in enumerate(idx):
             out[i] = _score(m, sens[b], None if qpos is None else qpos[b], schs[b], scene, cfg, model_cfg,
-                            record_every, timings, backend)
+                            record_every, timings, backend, pre[b])
     return out  # type: ignore[return-value]
 
 

@@ -181,7 +181,9 @@ class SimScene:
           >>> wall.R_world_plane[:, 2].tolist()
           [1.0, 0.0, 0.0]
         """
-        return _plane_frame_np(self.plane_normal)
+        if "R_world_plane" not in self._cache:
+            self._cache["R_world_plane"] = _plane_frame_np(self.plane_normal)
+        return self._cache["R_world_plane"].copy()
 
     @property
     def unit_normal(self) -> np.ndarray:
@@ -204,8 +206,10 @@ class SimScene:
           >>> float(SimScene.box((0.06, 0.06, 0.04)).world_vertices()[:, 2].min())
           0.0
         """
-        R = _quat_to_R(self.object_quat)
-        return np.concatenate([np.asarray(p) for p in self.parts]) @ R.T + np.asarray(self.object_pos)
+        if "world_vertices" not in self._cache:
+            R = _quat_to_R(self.object_quat)
+            self._cache["world_vertices"] = np.concatenate([np.asarray(p) for p in self.parts]) @ R.T + np.asarray(self.object_pos)
+        return self._cache["world_vertices"].copy()
 
     def object_center(self) -> np.ndarray:
         """(3,) volume-weighted centroid of the parts' hulls in the world at the initial pose (m).
