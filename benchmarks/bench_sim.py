@@ -62,6 +62,7 @@ def main() -> None:
                 compile_s = res[0].timings["compile_s"]
                 reps = args.repeats if backend == "mujoco" else args.mjx_repeats
                 walls, runs = [], []
+                load0 = os.getloadavg()[0]
                 for _ in range(reps):
                     t0 = time.perf_counter()
                     res = simulate_batch(plans[:B], scene, backend=backend, model_cfg=mc)
@@ -73,6 +74,8 @@ def main() -> None:
                     "sim_time_s": cfg.duration(), "compile_s": compile_s, "first_call_s": first,
                     "run_s_median": statistics.median(runs), "wall_s_median": wall,
                     "rollouts_per_s": B / wall, "rollouts_per_s_run_only": B / statistics.median(runs),
+                    "rollouts_per_s_best": B / min(walls), "repeats": reps,
+                    "load_1min_before_after": [round(load0, 2), round(os.getloadavg()[0], 2)],
                     "successes": int(sum(r.success for r in res)),
                 }
                 rows.append(row)
@@ -89,7 +92,9 @@ def main() -> None:
         "versions": {"python": platform.python_version(), "jax": jax.__version__, "mujoco": mujoco.__version__,
                      "mujoco_mjx": _mjx_version(), "numpy": np.__version__},
         "git_commit": _git_commit(),
-        "note": "2-core machine shared with other jobs; rates may be lowered by their load",
+        "note": ("2-core machine shared with other jobs; rates may be lowered by their load (see each row's "
+                 "load_1min_before_after: 1-minute load average, which includes this benchmark's own 2 threads). "
+                 "rollouts_per_s = batch / median wall time of the full simulate_batch call; _best uses the fastest repeat"),
         "config": {"scene": "box 60x60x40 mm, 100 g", "plans": "random x (seed 0)", "threads": os.cpu_count(),
                    "controller": cfg.__dict__ | {"transport": list(cfg.transport)}},
         "results": rows,

@@ -7,6 +7,14 @@ writes the success counts to ``benchmarks/results/sim_fidelity_table.md`` (the n
     python benchmarks/sim_fidelity.py              # the variant table (C backend)
     python benchmarks/sim_fidelity.py --backends   # C vs MJX success labels on ``agreement_plans``
     python benchmarks/sim_fidelity.py --settings   # labels of cheaper physics settings vs the default
+    python benchmarks/sim_fidelity.py --fingerprint OUT.json   # outcomes of 382 fixed rollouts
+    python benchmarks/sim_fidelity.py --compare A.json B.json  # are two fingerprints identical?
+
+``--fingerprint`` records, for every rollout of fixed sets (the 50 random plans of
+``bench_sim.py``, ``agreement_plans``, the 4 × 64 plans of ``--settings`` and the 5 × 12 grid of
+the variant table), the success label, lift, slip, reason, contact events and a SHA-1 of the
+recorded trajectories; ``--compare`` counts equal labels and fully identical rollouts per set.
+Run it before and after a change meant to be physics-neutral (e.g. a speed-up of the C backend).
 
 The ``--backends`` mode runs the 16 fixed plans of ``scoopjax.sim.agreement_plans`` on the
 default box with C MuJoCo and with MJX, with and without the capsule–edge guard of
@@ -131,11 +139,74 @@ def settings(out: Path, n_plans: int = 64) -> None:
     print("\n".join(lines))
 
 
+def fingerprint_sets() -> dict[str, tuple[SimScene, list]]:
+    """The fixed (scene, plans) sets of ``--fingerprint`` (382 rollouts)."""
+    from scoopjax.sim import box_plan
+
+    box = SimScene.box((0.06, 0.06, 0.04), mass=0.1)
+    rng = np.random.default_rng(0)  # the plans of benchmarks/bench_sim.py
+    sets = {"bench_sim 50 box": (box, [box_plan(box, d=rng.uniform(0, 0.05), gamma=rng.uniform(-3, 3),
+                                                alpha=rng.uniform(-0.3, 0.3), theta=(rng.uniform(-1.5, 0), rng.uniform(0, 1.5)))
+                                       for _ in range(50)]),
+            "agreement_plans 16 box": (box, agreement_plans(box))}
+    for sname, scene in {"box": SimScene.box((0.06, 0.06, 0.04), 0.1), "prism": SimScene.prism(),
+                         "heavy box": SimScene.box((0.07, 0.09, 0.06), 0.51), "sphere+wall": SimScene.sphere(wall=0.0)}.items():
+        rng = np.random.default_rng(1)  # the plans of --settings
+        sets[f"settings 64 {sname}"] = (scene, [plan_for(scene, [rng.uniform(-1.5, 0), rng.uniform(0, 1.5), rng.uniform(0, 0.06),
+                                                                 rng.uniform(-3, 3), rng.uniform(-0.3, 0.3)]) for _ in range(64)])
+    for oname, make in OBJECTS.items():
+        scene = make()
+        sets[f"grid 12 {oname}"] = (scene, plans(scene))
+    return sets
+
+
+def fingerprint(out: Path) -> None:
+    """Outcomes of the fixed sets (labels, lift, slip, events, trajectory hashes) with the C backend."""
+    import hashlib
+
+    rows = {}
+    for name, (scene, ps) in fingerprint_sets().items():
+        res = simulate_batch(ps, scene)
+        rows[name] = [{"success": r.success, "lift": r.lift, "slip": r.slip, "reason": r.reason,
+                       "events": [[e.name, e.time] for e in r.contact_events],
+                       "traj_sha1": hashlib.sha1(np.ascontiguousarray(
+                           np.c_[r.object_trajectory, r.hand_trajectory, r.wrist_force]).tobytes()).hexdigest()}
+                      for r in res]
+        print(name, sum(r.success for r in res), "/", len(res), flush=True)
+    out.write_text(json.dumps(rows, indent=0))
+    print(f"wrote {out}")
+
+
+def compare(a: Path, b: Path) -> list[str]:
+    """Markdown rows: per set, equal labels and fully identical rollouts between two fingerprints."""
+    fa, fb = json.loads(a.read_text()), json.loads(b.read_text())
+    lines = ["| set | labels equal | identical (labels, lift, slip, events, trajectories) | successes A → B | max abs Δlift (m) | max abs Δslip (m) |",
+             "|---|---|---|---|---|---|"]
+    for k in fa:
+        ra, rb = fa[k], fb[k]
+        lab = sum(x["success"] == y["success"] for x, y in zip(ra, rb))
+        same = sum(x == y for x, y in zip(ra, rb))
+        dl = max(abs(x["lift"] - y["lift"]) for x, y in zip(ra, rb))
+        ds = max(abs(x["slip"] - y["slip"]) for x, y in zip(ra, rb))
+        lines.append(f"| {k} | {lab}/{len(ra)} | {same}/{len(ra)} | {sum(x['success'] for x in ra)} → "
+                     f"{sum(y['success'] for y in rb)} | {dl:.2g} | {ds:.2g} |")
+    print("\n".join(lines))
+    return lines
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", action="store_true", help="compare C MuJoCo and MJX labels instead")
     ap.add_argument("--settings", action="store_true", help="compare cheaper physics settings' labels instead")
+    ap.add_argument("--fingerprint", metavar="OUT", help="write the outcomes of the fixed sets to OUT (JSON)")
+    ap.add_argument("--compare", nargs=2, metavar=("A", "B"), help="compare two --fingerprint files")
     args = ap.parse_args()
+    if args.fingerprint:
+        fingerprint(Path(args.fingerprint))
+        return
+    if args.compare:
+        compare(Path(args.compare[0]), Path(args.compare[1]))
+        return
     if args.backends:
         backends(Path(__file__).parent / "results" / "sim_fidelity_backends.json")
         return

@@ -175,6 +175,22 @@ def test_plan_object_and_dict_agree(scene):
     np.testing.assert_array_equal(a.object_trajectory, b.object_trajectory)  # C MuJoCo is deterministic
 
 
+def test_recording_and_threads_do_not_change_results(scene):
+    """The C rollouts are bit-identical with or without the recorded state (qpos), on 1 or 2 threads."""
+    plans = [box_plan(scene), box_plan(scene, d=0.0, theta=(-1.2, 1.2)), box_plan(scene, gamma=2.0)]
+    a = simulate_batch(plans, scene, nthread=2)
+    b = simulate_batch(plans, scene, nthread=2, return_qpos=True)
+    c = simulate_batch(plans, scene, nthread=1)
+    for ra, rb, rc in zip(a, b, c):
+        assert ra.qpos is None and rb.qpos.shape[0] == ra.times.size
+        for r in (rb, rc):
+            assert (r.success, r.reason, r.lift, r.slip, r.contact_events) == (ra.success, ra.reason, ra.lift, ra.slip,
+                                                                                ra.contact_events)
+            np.testing.assert_array_equal(r.object_trajectory, ra.object_trajectory)
+            np.testing.assert_array_equal(r.hand_trajectory, ra.hand_trajectory)
+            np.testing.assert_array_equal(r.wrist_force, ra.wrist_force)
+
+
 def test_key_perturbs_start_pose(scene):
     p = box_plan(scene)
     a = simulate(p, scene, key=jax.random.key(0))
