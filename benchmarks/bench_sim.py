@@ -95,7 +95,7 @@ def main() -> None:
         "note": ("2-core machine shared with other jobs; rates may be lowered by their load (see each row's "
                  "load_1min_before_after: 1-minute load average, which includes this benchmark's own 2 threads). "
                  "rollouts_per_s = batch / median wall time of the full simulate_batch call; _best uses the fastest repeat"),
-        "config": {"scene": "box 60x60x40 mm, 100 g", "plans": "random x (seed 0)", "threads": os.cpu_count(),
+        "config": {"scene": "box 60x60x40 mm, 100 g", "plans": "random x (seed 0)", "threads": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
                    "controller": cfg.__dict__ | {"transport": list(cfg.transport)}},
         "results": rows,
     }

@@ -253,6 +253,14 @@ def _noise(key: Any, batch: int, pose_noise: tuple[float, float]) -> np.ndarray 
     return np.c_[xy, np.zeros((batch, 1)), yaw]
 
 
+def _default_nthread() -> int:
+    """The CPUs this process may run on (its affinity mask, e.g. a CI container's share), else the CPU count."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except (AttributeError, OSError):  # no affinity on this platform
+        return os.cpu_count() or 1
+
+
 _DATAS: dict = {}
 
 
@@ -363,7 +371,7 @@ def simulate_batch(
         normal noise of std ``pose_noise`` = (position m, yaw rad).
       hand, model_cfg, cfg: hand dimensions, physics settings, controller settings.
       bounds: bounds of x (default ``controller.DEFAULT_BOUNDS``).
-      nthread: C backend threads (default: the CPU count).
+      nthread: C backend threads (default: the CPUs this process may run on).
       record_every: keep every k-th step in the returned trajectories.
       return_qpos: also return the recorded qpos (for ``render``).
       pose_noise: see ``key``.
@@ -392,7 +400,7 @@ def simulate_batch(
     if len(scenes) != len(pa):
         raise ValueError(f"got {len(pa)} plans but {len(scenes)} scenes")
     noise = _noise(key, len(pa), pose_noise)
-    nthread = (os.cpu_count() or 1) if nthread is None else int(nthread)
+    nthread = _default_nthread() if nthread is None else int(nthread)
 
     groups: dict[int, list[int]] = {}
     for i, s in enumerate(scenes):
