@@ -1,0 +1,197 @@
+"""Data types of the scene segmentation: its tolerances, a detected plane, the result.
+
+``SegmentConfig`` is the static configuration every stage of ``scoopjax.segment`` reads;
+``Plane`` and ``Scene`` are its results (host-side numpy, frozen). This module holds no logic and
+imports nothing from the project, so the segmentation stages (``scoopjax.planes``,
+``scoopjax.cluster``, ``scoopjax.plane_evidence``) and ``scoopjax.segment`` can all build on it.
+
+Frames and units: the input cloud's frame, metres.
+
+Example:
+  >>> from scoopjax.segment_types import SegmentConfig
+  >>> SegmentConfig().cluster_tol
+  0.012
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+
+
+@dataclasses.dataclass(frozen=True)
+class SegmentConfig:
+    """Tolerances of ``scoopjax.segment.segment`` (metres unless stated).
+
+    Example:
+      >>> cfg = SegmentConfig(contact_tol=0.02)
+      >>> cfg.contact_tol, SegmentConfig().contact_tol
+      (0.02, 0.03)
+    """
+
+    sigma_1m: float = 0.002
+    """Assumed depth noise at 1 m; inlier thresholds scale with σ(r) = sigma_1m · r²."""
+    k_sigma: float = 3.0
+    """Plane inliers lie within k_sigma · σ(r) (+ ``min_thr``) of the plane."""
+    min_thr: float = 0.001
+    """Floor added to every inlier threshold (model error of a real surface)."""
+    max_planes: int = 8
+    """At most this many RANSAC planes."""
+    min_plane_fraction: float = 0.01
+    """A plane needs at least this fraction of the valid points..."""
+    min_plane_points: int = 150
+    """...and at least this many points."""
+    ransac_hypotheses: int = 256
+    ransac_sample: int = 4096
+    """Points of the random subsample the hypotheses are scored on."""
+    cluster_tol: float = 0.012
+    """Neighbouring points closer than this belong to the same cluster or patch."""
+    min_cluster_points: int = 20
+    """Clusters (and plane patches) with fewer points are discarded (patches return to the pool)."""
+    behind_tol: float = 0.004
+    """Two touching pieces are faces of one object when the median signed distance of one's
+    points (within ``face_radius`` of the other) to the other's plane is below −behind_tol."""
+    face_radius: float = 0.03
+    """Radius of the neighbourhood used to test whether one piece lies behind another."""
+    min_patch_fraction: float = 0.002
+    """Plane patches smaller than this fraction of the valid points are not object-face candidates."""
+    max_rms_sigma: float = 1.6
+    """A plane's inlier residuals must have an RMS below this many σ: a curved surface that fits
+    inside the inlier band has residuals spread over the whole band (RMS ≈ 2σ)."""
+    merge_tol: float = 0.02
+    """Off-plane clusters this close to the target join it (one object split by the clustering)."""
+    max_object_extent: float = 0.35
+    """The target's largest principal extent is at most this (the paper's objects are ≤ 0.25 m)."""
+    contact_tol: float = 0.03
+    """Target points within this of a plane are contact evidence; the target touches a plane
+    whose robust gap is below it (the real contact is usually hidden from the camera)."""
+    support_radius: float = 0.06
+    """Contact evidence must lie within this of one of the plane's own points."""
+    min_contact_points: int = 5
+    """A candidate needs at least this many contact points."""
+    band: float = 0.012
+    """Plane points within this of the target are tested against the target's local surface: those
+    nearer to it than to their plane are the target's (the foot of an object on its support)."""
+    foot_k_sigma: float = 1.0
+    """...when they are at least this many σ(r) off their plane (closer ones stay the plane's)..."""
+    band_k_sigma: float = 2.0
+    """...and those farther than this many σ(r) from their plane are the target's in any case."""
+    foot_neighbours: int = 16
+    """Target points the local surface of that test is fitted to..."""
+    foot_flatness: float = 0.04
+    """...a plane, used only where it fits: surface variation λ₀ / (λ₀ + λ₁ + λ₂) of the neighbours'
+    covariance below this (a flat face, not a thin curved tube)."""
+    footprint_cell: float = 0.004
+    """Cell of the raster of the target's footprint on a plane (its projection along the normal)."""
+    layer_tol: float = 0.0015
+    """Plane points inside the target's footprint whose connected group lies on average this far in
+    front of the plane are a layer of the target (a mug's inner bottom, its inner back wall)."""
+    max_penetration: float = 0.01
+    """A plane whose robust gap to the target is below −max_penetration cuts through the target
+    (a box rim below a tall object's top): the target cannot touch it."""
+    up_angle_deg: float = 20.0
+    """Planes within this angle of ``up`` face up (supports); within it of horizontal, vertical."""
+    support_gap: float = 0.05
+    """The nearest up-facing plane below the target, under its footprint, is its support when the
+    target's robust gap to it is below this (its resting contact is usually hidden)."""
+    slice_height: float = 0.006
+    """Thickness of the slices across ``up`` in which the target's hidden back is completed."""
+    circle_min_points: int = 15
+    """A slice needs this many points for a circle fit."""
+    circle_tol: float = 0.004
+    """Slice points within this of the fitted circle are its inliers, metres."""
+    circle_rms: float = 0.0025
+    """A slice's circle is kept when the RMS distance of its inliers is below this..."""
+    circle_min_inliers: float = 0.85
+    """...when at least this fraction of its points are inliers..."""
+    circle_min_arc_deg: float = 120.0
+    """...and when they cover at least this much of the circle (10° bins)."""
+    min_overlap: float = 0.25
+    """A plane the target reaches (robust gap below ``contact_tol``) is touched when at least this
+    fraction of the target's footprint on it lies inside the plane's visible extent (a tall box
+    against a low box wall, whose contact is behind it)."""
+    wall_min_extent: float = 0.3
+    """A vertical plane whose visible extent reaches this is a wall; a smaller one an object face."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Plane:
+    """A detected plane: points x on it satisfy normal · x = offset.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene, segment
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> table = segment.segment_scene(c).planes[0]
+      >>> table.kind, table.touches, table.evidence, [round(float(v), 2) + 0.0 for v in table.normal]
+      ('table', True, 'visible', [0.0, 0.0, 1.0])
+    """
+
+    normal: np.ndarray
+    """(3,) unit normal (input frame), pointing toward the viewpoint: out of the surface."""
+    offset: float
+    """normal · x on the plane, metres."""
+    n_points: int
+    """Number of input points assigned to the plane."""
+    contact_points: int
+    """Target points within ``contact_tol`` of the plane and near its patch."""
+    gap: float
+    """Robust (2nd percentile) signed distance of the target's points to the plane, metres."""
+    touches: bool
+    """Whether the target touches the plane (a candidate sliding plane)."""
+    kind: str = "other"
+    """What the plane is: "table", "wall", "box_wall", "box_floor", "object_face" or "other"
+    (from its normal against ``up`` and its role in the scene; see ``scoopjax.segment``)."""
+    evidence: str = ""
+    """Why it touches: "visible" (target points near the plane's own points), "support" (the
+    nearest up-facing plane under the target), "hidden side" (the target's completed back),
+    "extent" (the target reaches the plane in front of its visible extent), or ""."""
+    hidden_contact_points: int = 0
+    """Points of the target's completed hidden side within ``contact_tol`` of the plane, inside
+    the plane's visible extent."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scene:
+    """Segmentation result. Masks follow the input's point order flattened to (N,).
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene, segment
+      >>> spec = scene.wall_scene("pasta_pack")
+      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+      >>> seg = segment.segment_scene(c)
+      >>> seg.object_mask.shape, int(seg.object_mask.sum()) == len(seg.object_cloud)
+      ((19200,), True)
+    """
+
+    planes: tuple[Plane, ...]
+    """All detected planes, in detection order (largest first)."""
+    plane_index: np.ndarray
+    """(N,) int: index into ``planes`` of each point's plane, −1 for none (or invalid point)."""
+    object_mask: np.ndarray
+    """(N,) bool: the target object's points."""
+    cluster_index: np.ndarray
+    """(N,) int: Euclidean cluster of each off-plane point, −1 for none."""
+    object_cloud: np.ndarray
+    """(M, 3) the target's points, metres, input frame."""
+    viewpoint: np.ndarray
+    """(3,) camera centre used to orient the normals."""
+    up: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    """(3,) unit anti-gravity direction used for supports, slices and plane kinds (input frame)."""
+
+    @property
+    def candidates(self) -> tuple[Plane, ...]:
+        """The planes the object touches, most contact evidence first.
+
+        Example:
+          >>> import jax
+          >>> from scoopjax import scene, segment
+          >>> spec = scene.wall_scene("pasta_pack")
+          >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
+          >>> sorted(p.kind for p in segment.segment_scene(c).candidates)
+          ['table', 'wall']
+        """
+        return tuple(sorted((p for p in self.planes if p.touches), key=lambda p: -p.contact_points))
