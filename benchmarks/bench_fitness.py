@@ -1,8 +1,10 @@
 """Fitness evaluations per second: the vmapped JAX model vs the slow NumPy reference.
 
 Batches of 50 decision vectors (the GA's population) at N = 1024 points, on the same inputs for
-both. Writes ``benchmarks/results/bench_fitness.json`` with machine info, versions, config and
-git commit; compile time is reported apart from run time (median of ≥ 5 warm runs).
+both: random populations over the default bounds, and "converged" ones around a plan's x (what
+late generations look like). The JAX rows run ``objective.evaluate_batch``, as the planner does;
+``jax_plain_vmap`` is the plain vmap of ``evaluate_one`` over every point and raster cell. Writes
+``benchmarks/results/bench_fitness.json`` with machine info, versions, config and git commit; compile time is reported apart from run time (median of ≥ 5 warm runs).
 
     python benchmarks/bench_fitness.py [--reps 20] [--ref-evals 20] [--devices N]
 
@@ -35,7 +37,7 @@ import reference as ref  # noqa: E402
 from conftest import box_cloud, cylinder_cloud, sphere_cloud  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import cloud as cl, io, objective as ob, parallel  # noqa: E402
+from scoopjax import cloud as cl, contact, io, objective as ob, parallel  # noqa: E402
 
 
 def _population(seed: int, P: int = 50) -> np.ndarray:
@@ -43,29 +45,49 @@ def _population(seed: int, P: int = 50) -> np.ndarray:
     return np.random.default_rng(seed).uniform(np.asarray(b.lower), np.asarray(b.upper), (P, 5)).astype(np.float32)
 
 
-def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int, split: bool = True) -> dict:
+def _converged(center: np.ndarray, seed: int, P: int = 50, spread: float = 0.05) -> np.ndarray:
+    """A late-generation population: the plan's x plus noise of ``spread`` × the bounds' span."""
+    b = scoopjax.Bounds.default()
+    lo, hi = np.asarray(b.lower), np.asarray(b.upper)
+    X = center + spread * (hi - lo) * np.random.default_rng(seed).normal(size=(P, 5))
+    return np.clip(X, lo, hi).astype(np.float32)
+
+
+def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int, split: bool = True, mode: str = "batch",
+              center: np.ndarray | None = None) -> dict:
+    """Batches of 50 through ``evaluate_batch`` (``mode="batch"``, what the planner runs) or the plain
+    vmap of ``evaluate_one`` (``"plain"``: every point and raster cell); random populations over the
+    default bounds, or populations around ``center`` (a plan's x) when given."""
     hand = scoopjax.HandParams()
     oc = cl.prepare(jnp.asarray(pts, jnp.float32), jnp.array([0.0, 0.0, 1.0]), n_points=config.n_points)
     fp = ob.footprint(oc.points_plane, oc.mask, config)
-    batch = jax.vmap(
-        lambda x: ob.evaluate_one(x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config).fitness
-    )
+    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config)
+    if mode == "batch":
+        batch = lambda X: ob.evaluate_batch(X, *args).fitness
+    else:
+        batch = jax.vmap(lambda x: ob.evaluate_one(x, *args).fitness)
     fit = jax.jit(parallel.split_leading(batch, 50) if split else batch)
+    pop = (lambda i: _population(i)) if center is None else (lambda i: _converged(center, i))
 
-    X = jnp.asarray(_population(0))
+    X = jnp.asarray(pop(0))
     t0 = time.perf_counter()
     fit.lower(X).compile()
     compile_s = time.perf_counter() - t0
     jax.block_until_ready(fit(X))  # warm-up
     times = []
     for i in range(reps):
-        Xi = jnp.asarray(_population(i + 1))
+        Xi = jnp.asarray(pop(i + 1))
         t = time.perf_counter()
         jax.block_until_ready(fit(Xi))
         times.append(time.perf_counter() - t)
     med = float(np.median(times))
-    return {"compile_s": compile_s, "batch_median_s": med, "evals_per_s": 50 / med, "reps": reps,
-            "devices": parallel.device_count() if split else 1}
+    need = jax.jit(jax.vmap(lambda x: contact.slab_count(x, oc.points_plane, oc.mask, hand)))
+    slab_max = [int(jnp.max(need(jnp.asarray(pop(i + 1))))) for i in range(reps)]
+    return {"compile_s": compile_s, "batch_median_s": med, "batch_min_s": float(np.min(times)),
+            "evals_per_s": 50 / med, "reps": reps, "devices": parallel.device_count() if split else 1,
+            "mode": mode, "population": "random" if center is None else "converged",
+            "largest_slab_per_batch_median": float(np.median(slab_max)), "covered_cells": int(fp.n_covered),
+            "raster_cells": int(fp.occupancy.size)}
 
 
 def bench_reference(pts: np.ndarray, n_evals: int) -> dict:
@@ -90,21 +112,24 @@ def main(argv=None) -> None:
     N = 1024
     shapes = {"sphere": sphere_cloud(N), "box": box_cloud(N), "cylinder": cylinder_cloud(N)}
     results = {}
+    cfg = scoopjax.ModelConfig(n_points=N)
     for name, pts in shapes.items():
-        row = {}
-        for label, cfg in {
-            "exact": scoopjax.ModelConfig(n_points=N),
-            "slab_256": scoopjax.ModelConfig(n_points=N, finger_points=256),
-        }.items():
-            row[f"jax_{label}"] = bench_jax(pts, cfg, a.reps)
-        row["jax_exact_one_device"] = bench_jax(pts, scoopjax.ModelConfig(n_points=N), a.reps, split=False)
-        row["numpy_reference"] = bench_reference(pts, a.ref_evals)
+        x_plan = np.asarray(scoopjax.plan(pts, [0.0, 0.0, 1.0], config=cfg, key=jax.random.key(0)).x)
+        row = {
+            "jax_exact": bench_jax(pts, cfg, a.reps),
+            "jax_exact_converged": bench_jax(pts, cfg, a.reps, center=x_plan),
+            "jax_exact_one_device": bench_jax(pts, cfg, a.reps, split=False),
+            "jax_plain_vmap": bench_jax(pts, cfg, a.reps, mode="plain"),
+            "numpy_reference": bench_reference(pts, a.ref_evals),
+        }
         row["speedup_exact_vs_reference"] = row["jax_exact"]["evals_per_s"] / row["numpy_reference"]["evals_per_s"]
         results[name] = row
-        print(f"{name:9s} JAX exact {row['jax_exact']['evals_per_s']:8.0f}/s on {parallel.device_count()} devices "
-              f"({row['jax_exact_one_device']['evals_per_s']:.0f}/s on one)  slab-256 "
-              f"{row['jax_slab_256']['evals_per_s']:8.0f}/s  NumPy ref {row['numpy_reference']['evals_per_s']:6.1f}/s  "
-              f"speed-up {row['speedup_exact_vs_reference']:.0f}x  (compile {row['jax_exact']['compile_s']:.1f} s)")
+        print(f"{name:9s} JAX {row['jax_exact']['evals_per_s']:6.0f}/s on {parallel.device_count()} devices "
+              f"(converged population {row['jax_exact_converged']['evals_per_s']:.0f}/s, one device "
+              f"{row['jax_exact_one_device']['evals_per_s']:.0f}/s, plain vmap "
+              f"{row['jax_plain_vmap']['evals_per_s']:.0f}/s)  NumPy ref {row['numpy_reference']['evals_per_s']:5.1f}/s"
+              f"  speed-up {row['speedup_exact_vs_reference']:.0f}x  (compile {row['jax_exact']['compile_s']:.1f} s)",
+              flush=True)
     io.write_json(a.out, {
         "benchmark": "bench_fitness", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
         "config": {"n_points": N, "batch": 50, "closing_step_rad": 0.05, "reps": a.reps, "ref_evals": a.ref_evals,

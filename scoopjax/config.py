@@ -15,7 +15,9 @@ class ModelConfig:
 
     Raises:
       ValueError: ``n_points`` below 32, ``closing_step`` outside (0, 0.5] rad, a non-positive
-        ``length_unit``, ``area_subsamples`` below 1 or ``finger_points`` outside [1, n_points].
+        ``length_unit``, ``area_subsamples`` below 1, ``finger_points`` outside [1, n_points] or
+        ``slab_tiers`` not increasing positive ints, ``area_tiers`` not increasing fractions in
+        (0, 1).
 
     Example:
       >>> cfg = ModelConfig(n_points=256)
@@ -50,6 +52,15 @@ class ModelConfig:
     """Points kept per finger after the flexion-plane slab filter (None: all N, exact). Only points
     within a finger radius of a finger's flexion plane can touch it; with a limit M, the first M of
     them are kept and any beyond M are ignored (faster, exact while no slab holds more than M)."""
+    slab_tiers: tuple[int, ...] = (128, 320)
+    """Exact speed-up of population evaluation (``objective.evaluate_batch``): each batch is closed
+    over the smallest of these per-finger point counts that holds every row's slab, else over all
+    N; results are identical to closing over all N. ``()`` turns it off (use that under ``vmap``).
+    Ignored when ``finger_points`` is set."""
+    area_tiers: tuple[float, ...] = (0.125, 0.25, 0.5)
+    """Exact speed-up of the area term in ``objective.evaluate_batch``: it is summed over the
+    covered raster cells only, padded to the smallest of these fractions of the raster that holds
+    them (else the whole raster). ``()`` turns it off."""
 
     def __post_init__(self) -> None:
         if self.n_points < 32:
@@ -62,6 +73,14 @@ class ModelConfig:
             raise ValueError(f"area_subsamples must be at least 1, got {self.area_subsamples}")
         if self.finger_points is not None and not (1 <= self.finger_points <= self.n_points):
             raise ValueError("finger_points must be in [1, n_points] or None")
+        tiers = tuple(self.slab_tiers)
+        object.__setattr__(self, "slab_tiers", tiers)  # a list given by the caller stays hashable
+        fracs = tuple(float(f) for f in self.area_tiers)
+        if any(not 0.0 < f < 1.0 for f in fracs) or list(fracs) != sorted(set(fracs)):
+            raise ValueError(f"area_tiers must be increasing fractions in (0, 1), got {self.area_tiers!r}")
+        object.__setattr__(self, "area_tiers", fracs)
+        if any(not isinstance(t, int) or t < 1 for t in tiers) or list(tiers) != sorted(set(tiers)):
+            raise ValueError(f"slab_tiers must be increasing positive ints, got {self.slab_tiers!r}")
 
     def n_sweeps(self, flex_max: float) -> int:
         """Closing sweeps after which every joint is frozen or at its limit ``flex_max`` (rad).

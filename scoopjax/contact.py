@@ -195,8 +195,8 @@ def _hand_crosses(x, hand: HandParams, obs_n_h: Array, obs_c_h: Array) -> Array:
         [jnp.stack([a, b, c]) for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
     )
     corners = jnp.concatenate([hand_lib.scoop_corners_h(hand), _rotate(hand_lib.R_hand_upper(x[4]), corners_u)])
-    s = jnp.sum(corners[:, None, :] * obs_n_h[None], axis=-1) - obs_c_h  # (12, K)
-    on = jnp.sum(obs_n_h**2, -1) > 0.5
+    s = geometry.dot(corners[:, None, :], obs_n_h[None]) - obs_c_h  # (12, K)
+    on = geometry.dot(obs_n_h, obs_n_h) > 0.5
     return jnp.any((s < 0.0) & on[None, :])
 
 
@@ -234,7 +234,7 @@ def _seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
     Measured in the segment's own axes (along, across), so no per-point division is needed.
     """
     ab = b - a
-    length = jnp.sqrt(jnp.sum(ab * ab, axis=-1))
+    length = jnp.sqrt(ab[..., 0] ** 2 + ab[..., 1] ** 2)
     inv = 1.0 / jnp.maximum(length, 1e-12)
     ea, ec = (ab[..., 0] * inv)[..., None], (ab[..., 1] * inv)[..., None]
     wa, wc = pa - a[..., 0:1], pc - a[..., 1:2]
@@ -244,9 +244,82 @@ def _seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
     return beyond * beyond + across * across
 
 
+def _flexion_plane_coords(x: Array, p_u: tuple[Array, Array, Array], hand: HandParams):
+    """Points (U) in each finger's flexion-plane coordinates: along the straight finger from its
+    base, across it toward flexion, and the squared offset from the plane; (2, N) each (m, m²)."""
+    base = hand_lib.finger_base_u(hand)
+    st, ct = jnp.sin(x[0:2]), jnp.cos(x[0:2])
+    ry = p_u[1][None, :] - base[:, 1:2]
+    rz = p_u[2][None, :] - base[:, 2:3]
+    pa = p_u[0][None, :] - base[:, 0:1]
+    pc = -st[:, None] * ry - ct[:, None] * rz
+    ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2
+    return pa, pc, ph2
+
+
+def _in_slab(pa: Array, pc: Array, ph2: Array, hand: HandParams) -> Array:
+    """(2, N) bool: within a finger radius of the finger's flexion plane and of the disc its links
+    can reach (radius n·L about the base). Only such points can touch one of its links."""
+    r = hand.finger_radius
+    reach = hand.n_phalanges * hand.phalanx_length + r
+    return (ph2 < r * r) & (pa * pa + pc * pc < reach * reach)
+
+
+def _compact(keep: Array, m: int) -> tuple[Array, Array]:
+    """The indices of the first ``m`` True entries of each row of ``keep`` (2, N), in order.
+
+    Returns:
+      (sel, valid), both (2, m): the indices (0 in unused slots) and which slots hold one.
+    """
+    pos = jnp.cumsum(keep.astype(jnp.int32), axis=1) - 1
+    dest = jnp.where(keep, pos, m)  # slot m and beyond: dropped
+    iota = jax.lax.broadcasted_iota(jnp.int32, keep.shape, 1)
+    put = lambda d, i: jnp.zeros(m, jnp.int32).at[d].set(i, mode="drop", unique_indices=True)
+    sel = jax.vmap(put)(dest, iota)
+    return sel, jnp.arange(m)[None, :] < jnp.sum(keep, axis=1, keepdims=True)
+
+
+def slab_count(x: Array, points_plane: Array, mask: Array, hand: HandParams) -> Array:
+    """() int: the most valid points that could touch one finger at ``x`` (its slab).
+
+    A point can touch a link only within a finger radius of the finger's flexion plane and of the
+    disc its links sweep, so :func:`close_hand` with ``slab_size >= slab_count(x, ...)`` gives
+    exactly the result over all N points.
+
+    Args:
+      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+      points_plane: (N, 3) object points in P (m).
+      mask: (N,) bool validity of the points.
+      hand: the hand.
+
+    Returns:
+      () int32, the larger of the two fingers' counts.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.hand import HandParams
+      >>> far = jnp.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # a metre away: out of reach
+      >>> int(slab_count(jnp.zeros(5), far, jnp.ones(2, bool), HandParams()))
+      0
+    """
+    _, p_u = _hand_coords(x, (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2]), hand)
+    slab = mask[None, :] & _in_slab(*_flexion_plane_coords(x, p_u, hand), hand)
+    return jnp.max(jnp.sum(slab, axis=1)).astype(jnp.int32)
+
+
+def _first_argmin(v: Array) -> Array:
+    """``jnp.argmin(v, axis=-1)`` as two plain reductions (XLA:CPU's variadic arg-reduce is slow).
+
+    The first index of the minimum, as ``argmin`` gives; ``v`` holds no NaN (±∞ is fine).
+    """
+    iota = jax.lax.broadcasted_iota(jnp.int32, v.shape, v.ndim - 1)
+    m = jnp.min(v, axis=-1, keepdims=True)
+    return jnp.min(jnp.where(v == m, iota, v.shape[-1] - 1), axis=-1)
+
+
 def _rotate(R: Array, v: Array) -> Array:
     """R @ v for (..., 3) vectors, written out (tiny batched matmuls are slow on XLA:CPU)."""
-    return jnp.stack([jnp.sum(R[i] * v, axis=-1) for i in range(3)], axis=-1)
+    return jnp.stack([geometry.dot(R[i], v) for i in range(3)], axis=-1)
 
 
 def _any_in_capsules(a: Array, b: Array, pa: Array, pc: Array, slack: Array) -> Array:
@@ -267,6 +340,8 @@ def close_hand(
     hand: HandParams,
     config: ModelConfig,
     obstacles: Array | None = None,
+    *,
+    slab_size: int | None = None,
 ) -> Closure:
     """Close the SSG's fingers over the object at decision vector ``x`` (rule in the module doc).
 
@@ -278,6 +353,9 @@ def close_hand(
       config: static model configuration (closing step, margins).
       obstacles: optional (K, 4) extra obstacle planes in P, rows [n_x, n_y, n_z, c] with unit n
         pointing to the free side (free where n·p ≥ c); rows with n = 0 are ignored.
+      slab_size: static; close over at most this many points per finger, the first of those that
+        can touch it (exact when ``slab_count(x, ...) <= slab_size``, see :func:`slab_count`).
+        Default ``config.finger_points`` (None: all N).
 
     Returns:
       The :class:`Closure` (final joint angles, feasibility, contacts in H).
@@ -302,21 +380,17 @@ def close_hand(
     R_hu = hand_lib.R_hand_upper(alpha)
     base = hand_lib.finger_base_u(hand)
     e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
-    st, ct = jnp.sin(theta), jnp.cos(theta)
     # Every point in each finger's flexion-plane coordinates: (2, N) each.
-    ry = p_u[1][None, :] - base[:, 1:2]
-    rz = p_u[2][None, :] - base[:, 2:3]
-    pa_all = jnp.broadcast_to(p_u[0][None, :], ry.shape)
-    pc_all = -st[:, None] * ry - ct[:, None] * rz
-    ph2_all = (ct[:, None] * ry - st[:, None] * rz) ** 2
-    pa, pc, ph2 = pa_all, pc_all, ph2_all
-    slab = mask[None, :] & (ph2 < r2)  # only points in a finger's slab can touch it
-    if config.finger_points is not None:
-        m = config.finger_points
-        sel = jax.vmap(lambda v: jnp.nonzero(v, size=m, fill_value=0)[0])(slab)
+    pa_all, pc_all, ph2_all = _flexion_plane_coords(x, p_u, hand)
+    slab = mask[None, :] & _in_slab(pa_all, pc_all, ph2_all, hand)  # only these can touch a finger
+    m = config.finger_points if slab_size is None else slab_size
+    if m is not None and m < slab.shape[1]:
+        sel, slab = _compact(slab, m)
         take = lambda a_: jnp.take_along_axis(a_, sel, axis=1)
-        slab = take(slab) & (jnp.arange(m)[None, :] < slab.sum(1, keepdims=True))
-        pa, pc, ph2 = take(pa), take(pc), take(ph2)
+        pa, pc, ph2 = take(pa_all), take(pc_all), take(ph2_all)
+    else:
+        sel = None
+        pa, pc, ph2 = pa_all, pc_all, ph2_all
     # r² minus each point's squared offset from the flexion plane: a point is inside link j's
     # capsule when its in-plane squared distance to the link is below this; −∞ off the slab.
     slack = jnp.where(slab, r2 - ph2, -jnp.inf)[:, None, :]  # (2, 1, M)
@@ -329,8 +403,8 @@ def close_hand(
         obstacles = jnp.zeros((0, 4), jnp.float32)
     T_ph = hand_lib.T_plane_hand(x, hand)
     obs_n_h = _rotate(T_ph[:3, :3].T, obstacles[:, :3])  # normals in H
-    obs_c_h = obstacles[:, 3] - jnp.sum(obstacles[:, :3] * T_ph[:3, 3], axis=-1)
-    obs_on = jnp.sum(obstacles[:, :3] ** 2, -1) > 0.5
+    obs_c_h = obstacles[:, 3] - geometry.dot(obstacles[:, :3], T_ph[:3, 3])
+    obs_on = geometry.dot(obstacles[:, :3], obstacles[:, :3]) > 0.5
 
     def chains(q: Array) -> Array:
         return jax.vmap(hand_lib.finger_chain_2d, in_axes=(0, None))(q, hand)  # (2, n+1, 2)
@@ -343,7 +417,7 @@ def close_hand(
         j_h = _rotate(R_hu, j_u)
         z = j_h[..., 2]
         low = jnp.minimum(z[:, :-1], z[:, 1:]) < r  # sliding plane
-        s = jnp.sum(j_h[..., None, :] * obs_n_h, axis=-1) - obs_c_h  # (2, n+1, K)
+        s = geometry.dot(j_h[..., None, :], obs_n_h) - obs_c_h  # (2, n+1, K)
         s = jnp.where(obs_on, s, jnp.inf)
         s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=jnp.inf)
         a, b = j_u[:, :-1], j_u[:, 1:]  # (2, n, 3)
@@ -360,7 +434,10 @@ def close_hand(
 
     def upto(flags: Array) -> Array:
         """(2, n) bool: joints at or proximal to the highest flagged link of each finger."""
-        return jnp.cumsum(flags[:, ::-1].astype(jnp.int32), axis=1)[:, ::-1] > 0
+        acc = [flags[:, -1]]  # a reverse running "or", written out (see hand.finger_chain_2d)
+        for j in range(flags.shape[1] - 2, -1, -1):
+            acc.append(acc[-1] | flags[:, j])
+        return jnp.stack(acc[::-1], axis=1)
 
     def sweep(carry, _):
         q, frozen, found, seg, blocked = carry
@@ -382,9 +459,13 @@ def close_hand(
     (q, _, found, seg, blocked), _ = jax.lax.scan(sweep, init, None, length=config.n_sweeps(qmax))
 
     # Each link's contact: the point closest to its axis at the sweep where it first touched.
-    d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa_all[:, None], pc_all[:, None]) + ph2_all[:, None]
-    d2_at = jnp.where(mask[None, None, :], d2_at, jnp.inf)  # (2, n, N)
-    cidx = jnp.argmin(d2_at, axis=-1).astype(jnp.int32)  # (2, n)
+    # The touching point lies in the slab (ph2 < r²) and every point off it is farther, so the slab
+    # suffices; compaction keeps the points' order, so ties resolve as they would over all N.
+    d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa, pc) + ph2[:, None]
+    d2_at = jnp.where(slab[:, None, :], d2_at, jnp.inf)  # (2, n, M)
+    cidx = _first_argmin(d2_at)
+    if sel is not None:
+        cidx = jnp.take_along_axis(sel, cidx, axis=1)  # (2, n)
     p_h_arr = jnp.stack(p_h, axis=-1)
     cp = p_h_arr[cidx.reshape(-1)]  # (2n, 3)
     j_h = _rotate(R_hu, joints_u(chains(q)))
@@ -411,7 +492,7 @@ def close_hand(
     ey = jnp.maximum(jnp.abs(yu) - hand.palm_half_width, 0.0)
     ez = jnp.maximum(jnp.maximum(-zu, zu - hand.palm_height), 0.0)
     d2_palm = jnp.where(mask, xu**2 + ey**2 + ez**2, jnp.inf)
-    ipalm = jnp.argmin(d2_palm).astype(jnp.int32)
+    ipalm = _first_argmin(d2_palm)
     has_palm = d2_palm[ipalm] <= config.contact_margin**2
 
     points_h = jnp.concatenate([cp, sup[None], p_h_arr[ipalm][None]], axis=0)

@@ -13,6 +13,26 @@ from scoopjax.types import Array
 _EPS = 1e-12
 
 
+def dot(u: Array, v: Array) -> Array:
+    """Dot products of (..., 3) vectors over the last axis, written out component by component.
+
+    Same numbers as ``jnp.sum(u * v, axis=-1)`` up to rounding, but with no reduction, so XLA fuses
+    it with its neighbours (tiny reductions each become a separate kernel on XLA:CPU).
+
+    Args:
+      u, v: (..., 3) vectors (broadcastable; any frame and units).
+
+    Returns:
+      (...,) the dot products.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> float(dot(jnp.array([1.0, 2.0, 3.0]), jnp.array([4.0, 5.0, 6.0])))
+      32.0
+    """
+    return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
+
+
 def safe_norm(v: Array, axis: int = -1, keepdims: bool = False) -> Array:
     """Euclidean norm whose gradient is finite at zero.
 
@@ -237,8 +257,7 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
       >>> float(segment_segment_sqdist(o, ex, jnp.array([0.0, 1.0, 0.0]), jnp.array([1.0, 1.0, 0.0])))  # parallel
       1.0
     """
-    # Dot products as multiply-and-sum: under vmap, tiny dot_generals are slow on XLA:CPU.
-    dot = lambda u, v: jnp.sum(u * v, axis=-1)
+    # Dot products written out: under vmap, tiny dot_generals and reductions are slow on XLA:CPU.
     d1, d2, r = q1 - p1, q2 - p2, p1 - p2
     a, e, f = dot(d1, d1), dot(d2, d2), dot(d2, r)
     c, b = dot(d1, r), dot(d1, d2)
@@ -279,4 +298,4 @@ def point_box_sqdist(p: Array, lo: Array, hi: Array) -> Array:
       [0.0, 1.0, 2.0]
     """
     d = jnp.maximum(jnp.maximum(lo - p, p - hi), 0.0)
-    return jnp.sum(d * d, axis=-1)
+    return dot(d, d)

@@ -154,9 +154,14 @@ def finger_chain_2d(q: Array, hand: HandParams) -> Array:
        [0.105 0.   ]
        [0.14  0.   ]]
     """
-    phi = jnp.cumsum(q)
-    steps = hand.phalanx_length * jnp.stack([jnp.cos(phi), jnp.sin(phi)], axis=-1)
-    return jnp.concatenate([jnp.zeros((1, 2), steps.dtype), jnp.cumsum(steps, axis=0)], axis=0)
+    # Prefix sums written out over the few phalanges (XLA:CPU runs a cumsum as a slow reduce-window).
+    phi = [q[..., 0]]
+    for j in range(1, q.shape[-1]):
+        phi.append(phi[-1] + q[..., j])
+    pos = [jnp.zeros(q.shape[:-1] + (2,), q.dtype)]
+    for p in phi:
+        pos.append(pos[-1] + hand.phalanx_length * jnp.stack([jnp.cos(p), jnp.sin(p)], axis=-1))
+    return jnp.stack(pos, axis=-2)
 
 
 def finger_points_u(theta: Array, q: Array, hand: HandParams) -> Array:

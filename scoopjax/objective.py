@@ -9,6 +9,7 @@ only the rectangle moves with d and γ.
 
 from __future__ import annotations
 
+import math
 from typing import Literal
 
 import jax
@@ -47,6 +48,12 @@ class Footprint:
     closing_radius: Array
     """() radius of the morphological closing disc (m): twice the 99th percentile of the projected
     points' nearest-neighbour distances."""
+    cells: Array | None = None
+    """Optional (G², 3) the covered cells first, in raster order, as rows (x, y, occupancy) with
+    the cell centre in P (m); zero rows after them. Made by :func:`footprint`; lets
+    :func:`evaluate_batch` sum the area term over the covered cells only."""
+    n_covered: Array | None = None
+    """Optional () int32: how many rows of ``cells`` are covered cells."""
 
     @property
     def area(self) -> Array:
@@ -166,7 +173,21 @@ def footprint(points_plane: Array, mask: Array, config: ModelConfig) -> Footprin
     K = k + 2  # witnesses are needed up to rc + 1 cells (rc ≤ k)
     D = _distance_cells(xy, mask, origin, cell, G, K)
     occ = _closing(D, R / cell, K, config.area_subsamples)
-    return Footprint(occupancy=occ, origin=origin, cell=cell, closing_radius=R)
+    cells, n_covered = _covered_cells(occ, origin, cell)
+    return Footprint(occupancy=occ, origin=origin, cell=cell, closing_radius=R, cells=cells, n_covered=n_covered)
+
+
+def _covered_cells(occ: Array, origin: Array, cell: Array) -> tuple[Array, Array]:
+    """(G², 3) rows (x, y, occupancy) of the covered cells first, in raster order; and their count."""
+    G = occ.shape[0]
+    c = origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * cell
+    cy = origin[1] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * cell
+    rows = jnp.stack([jnp.broadcast_to(c[:, None], (G, G)), jnp.broadcast_to(cy[None, :], (G, G)), occ], -1)
+    rows = rows.reshape(G * G, 3)
+    covered = rows[:, 2] > 0
+    dest = jnp.where(covered, jnp.cumsum(covered.astype(jnp.int32)) - 1, G * G)  # G²: dropped
+    out = jnp.zeros_like(rows).at[dest].set(rows, mode="drop", unique_indices=True)
+    return out, jnp.sum(covered).astype(jnp.int32)
 
 
 def scoop_cell_coords(x: Array, fp: Footprint, hand: HandParams) -> tuple[Array, Array, Array]:
@@ -193,10 +214,31 @@ def scoop_cell_coords(x: Array, fp: Footprint, hand: HandParams) -> tuple[Array,
     G = fp.occupancy.shape[0]
     c = fp.origin[0] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
     cy = fp.origin[1] + (jnp.arange(G, dtype=jnp.float32) + 0.5) * fp.cell
+    return _in_scoop_axes(x, c[:, None], cy[None, :], fp.cell, hand)
+
+
+def _in_scoop_axes(x: Array, px: Array, py: Array, cell: Array, hand: HandParams):
+    """Points (px, py) of P in the scoop's axes (u along it from the hinge, v across), and the
+    extent of one cell along either rectangle edge's normal (m)."""
     cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
-    u = c[:, None] * cg + cy[None, :] * sg + hand.scoop_center_x + x[2]
-    v = -c[:, None] * sg + cy[None, :] * cg
-    return u, v, fp.cell * (jnp.abs(cg) + jnp.abs(sg))
+    u = px * cg + py * sg + hand.scoop_center_x + x[2]
+    v = -px * sg + py * cg
+    return u, v, cell * (jnp.abs(cg) + jnp.abs(sg))
+
+
+def _rect_cover(u: Array, v: Array, w: Array, hand: HandParams) -> Array:
+    """Fraction of each cell on the scoop rectangle: a linear ramp across the cell's width ``w``
+    along each edge's normal (exact for edges parallel to the raster), continuous in d and γ."""
+    inv_w = 1.0 / w  # one division per x, not three per cell
+    ramp = lambda s: jnp.clip(0.5 + s * inv_w, 0.0, 1.0)
+    return ramp(u) * ramp(hand.scoop_length - u) * ramp(hand.scoop_half_width - jnp.abs(v))
+
+
+def _area_ratio_covered(x: Array, fp: Footprint, hand: HandParams, k: int) -> Array:
+    """:func:`area_ratio` summed over the first ``k`` rows of ``fp.cells`` (exact when k ≥ n_covered)."""
+    rows = fp.cells[:k]
+    u, v, w = _in_scoop_axes(x, rows[:, 0], rows[:, 1], fp.cell, hand)
+    return jnp.sum(_rect_cover(u, v, w, hand) * rows[:, 2]) * fp.cell**2 / hand.scoop_area
 
 
 def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
@@ -225,11 +267,7 @@ def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
       0.0
     """
     u, v, w = scoop_cell_coords(x, fp, hand)
-    # Fraction of each cell on the rectangle: a linear ramp across the cell's width along each
-    # edge's normal (exact for edges parallel to the raster), so the term is continuous in d, γ.
-    ramp = lambda s: jnp.clip(0.5 + s / w, 0.0, 1.0)
-    cover = ramp(u) * ramp(hand.scoop_length - u) * ramp(hand.scoop_half_width - jnp.abs(v))
-    return jnp.sum(cover * fp.occupancy) * fp.cell**2 / hand.scoop_area
+    return jnp.sum(_rect_cover(u, v, w, hand) * fp.occupancy) * fp.cell**2 / hand.scoop_area
 
 
 @pytree_dataclass
@@ -274,6 +312,8 @@ def evaluate_one(
     config: ModelConfig,
     objective: Objective = "fo2",
     obstacles: Array | None = None,
+    *,
+    slab_size: int | None = None,
 ) -> Evaluation:
     """Model of ``SSG.md`` for one x: close, collect contacts, GII, area term and fitness.
 
@@ -286,6 +326,7 @@ def evaluate_one(
       hand, config: hand and static configuration.
       objective: ``"fo1"`` or ``"fo2"`` (static).
       obstacles: optional (K, 4) obstacle planes in P (see ``contact.close_hand``).
+      slab_size: static; see ``contact.close_hand`` (exact when no finger's slab holds more).
 
     Returns:
       The :class:`Evaluation` (fitness, GII, area ratio, feasibility, the closure in H).
@@ -305,21 +346,109 @@ def evaluate_one(
       >>> bool(ev.feasible), int(ev.closure.contacts.mask.sum()), bool(ev.fitness > ev.gii > 0)
       (True, 4, True)
     """
+    _check_objective(objective)
+    clo, g = _closure_gii(x, points_plane, mask, center_plane, radius, hand, config, obstacles, slab_size)
+    return _evaluation(clo, g, area_ratio(x, fp, hand), objective)
+
+
+def _check_objective(objective: str) -> None:
     if objective not in OBJECTIVES:
         raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
-    clo = contact.close_hand(x, points_plane, mask, hand, config, obstacles)
+
+
+def _closure_gii(x, points_plane, mask, center_plane, radius, hand, config, obstacles, slab_size):
+    """The closed hand at x and the GII of its grasp (0 when infeasible or no finger touches)."""
+    clo = contact.close_hand(x, points_plane, mask, hand, config, obstacles, slab_size=slab_size)
     c = clo.contacts
     center_h = contact.points_in_hand(x, center_plane[None], hand)[0]
     unit = radius if config.normalize_length else config.length_unit
     G = quality.grasp_matrix(c.points_h, c.normals_h, center_h, mask=c.mask, length_unit=unit)
     any_finger = jnp.any(clo.finger_touch)
-    g = jnp.where(any_finger & clo.feasible, quality.gii(G), 0.0)
-    a = area_ratio(x, fp, hand)
-    if objective == "fo1":
-        fit = g
-    else:
-        fit = jnp.where(g > 0, g + a, 0.0)
+    return clo, jnp.where(any_finger & clo.feasible, quality.gii(G), 0.0)
+
+
+def _evaluation(clo: contact.Closure, g: Array, a: Array, objective: str) -> Evaluation:
+    fit = g if objective == "fo1" else jnp.where(g > 0, g + a, 0.0)
     return Evaluation(fitness=fit, gii=g, area_ratio=a, feasible=clo.feasible, closure=clo)
+
+
+def evaluate_batch(
+    X: Array,
+    points_plane: Array,
+    mask: Array,
+    center_plane: Array,
+    radius: Array,
+    fp: Footprint,
+    hand: HandParams,
+    config: ModelConfig,
+    objective: Objective = "fo2",
+    obstacles: Array | None = None,
+) -> Evaluation:
+    """:func:`evaluate_one` over a population, computed over only the points and cells that matter.
+
+    Two exact shortcuts, each one ``lax.switch`` on a quantity shared by the whole batch:
+
+    * Only points near a finger's flexion plane can touch it (``contact.slab_count``). The batch
+      is closed over the smallest of ``config.slab_tiers`` points per finger that holds every
+      row's slab, or over all N when none does.
+    * Only covered raster cells add to the area term: it is summed over the first
+      ``ceil(f · G²)`` rows of ``fp.cells`` for the smallest ``f`` of ``config.area_tiers`` that
+      holds ``fp.n_covered`` (the whole raster when none does, or when ``fp`` has no ``cells``).
+
+    The result equals the plain ``vmap`` of :func:`evaluate_one` (the area term up to float
+    rounding of its sum). Under an outer ``vmap`` over problems, a switch whose index is batched
+    runs every branch: pass a config with ``slab_tiers=()`` and ``area_tiers=()`` there.
+
+    Args:
+      X: (P, 5) decision vectors (rad, m).
+      points_plane, mask, center_plane, radius, fp, hand, config, objective, obstacles: as in
+        :func:`evaluate_one` (shared by all rows).
+
+    Returns:
+      The :class:`Evaluation` with a leading axis P.
+
+    Raises:
+      ValueError: ``objective`` is neither ``"fo1"`` nor ``"fo2"``.
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> from scoopjax.hand import HandParams
+      >>> v = np.random.default_rng(0).normal(size=(64, 3))
+      >>> ball = jnp.asarray(0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0, 0, 0.03], jnp.float32)
+      >>> m, c, r = jnp.ones(64, bool), jnp.array([0.0, 0.0, 0.03]), jnp.asarray(0.03)
+      >>> cfg = ModelConfig(n_points=64, area_grid=32, slab_tiers=(16,))
+      >>> fp, X = footprint(ball, m, cfg), jnp.radians(jnp.array([[-30.0, 30, 0, 0, 0], [0, 0, 10, 0, 0]]))
+      >>> fast = evaluate_batch(X, ball, m, c, r, fp, HandParams(), cfg)
+      >>> plain = jax.vmap(lambda x: evaluate_one(x, ball, m, c, r, fp, HandParams(), cfg))(X)
+      >>> bool(jnp.allclose(fast.fitness, plain.fitness, atol=1e-6)), fast.fitness.shape
+      (True, (2,))
+    """
+    _check_objective(objective)
+
+    def closures(size: int | None):
+        return jax.vmap(
+            lambda x: _closure_gii(x, points_plane, mask, center_plane, radius, hand, config, obstacles, size)
+        )(X)
+
+    n = points_plane.shape[0]
+    tiers = [t for t in config.slab_tiers if t < n] if config.finger_points is None else []
+    if tiers:
+        need = jnp.max(jax.vmap(lambda x: contact.slab_count(x, points_plane, mask, hand))(X))
+        branch = jnp.searchsorted(jnp.asarray(tiers, jnp.int32), need)  # len(tiers): all N points
+        clo, g = jax.lax.switch(branch, [lambda t=t: closures(t) for t in tiers] + [lambda: closures(None)])
+    else:
+        clo, g = closures(None)
+
+    full = lambda: jax.vmap(lambda x: area_ratio(x, fp, hand))(X)
+    n_cells = fp.occupancy.shape[-1] * fp.occupancy.shape[-2]
+    sizes = sorted({math.ceil(f * n_cells) for f in config.area_tiers if 0 < f < 1})
+    if fp.cells is not None and sizes:
+        part = lambda k: jax.vmap(lambda x: _area_ratio_covered(x, fp, hand, k))(X)
+        branch = jnp.searchsorted(jnp.asarray(sizes, jnp.int32), fp.n_covered)
+        a = jax.lax.switch(branch, [lambda k=k: part(k) for k in sizes] + [full])
+    else:
+        a = full()
+    return jax.vmap(lambda c_, g_, a_: _evaluation(c_, g_, a_, objective))(clo, g, a)
 
 
 def obstacles_to_plane(obstacles_world: Array, R_world_plane: Array, origin_world: Array) -> Array:

@@ -6,6 +6,7 @@ with static shapes. A second call with the same point count and static config ne
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from typing import Any
 
@@ -155,13 +156,12 @@ def _check_x(x: np.ndarray) -> np.ndarray:
 def _evaluate_core(x, pts, n, off, ref, obs, hand, *, config, objective):
     oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config)
 
-    def one(xi):
-        ev = obj_lib.evaluate_one(
-            xi, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
-        )
-        return EvalResult(**world_fields(ev, oc.T_world_plane, xi, hand))
+    def rows(X):
+        ev = obj_lib.evaluate_batch(X, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config,
+                                    objective, obs_p)
+        return EvalResult(**jax.vmap(lambda e, xi: world_fields(e, oc.T_world_plane, xi, hand))(ev, X))
 
-    return parallel.split_leading(jax.vmap(one), x.shape[0])(x)
+    return parallel.split_leading(rows, x.shape[0])(x)
 
 
 def evaluate(
@@ -439,7 +439,9 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=Non
         )
 
     def fitness_fn(u):
-        f = jax.vmap(lambda ui: fit_one(lo + ui * span).fitness)
+        f = lambda U: obj_lib.evaluate_batch(
+            lo + U * span, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
+        ).fitness
         # The population's rows are independent: split them over the devices (one generation's
         # fitness is one call either way).
         return parallel.split_leading(f, u.shape[0])(u) if split_population else f(u)
@@ -482,7 +484,10 @@ def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config,
     # problems and runs the chunks one after the other, all inside this one compiled call.
     B = keys.shape[0]
     local = B // parallel.device_count() if B % parallel.device_count() == 0 else B
-    run = lambda args: jax.lax.map(one, args, batch_size=min(batch_size, local))
+    chunk = min(batch_size, local)
+    if chunk > 1:  # vmapped problems: evaluate_batch's switches would run every branch
+        config = dataclasses.replace(config, slab_tiers=(), area_tiers=())
+    run = lambda args: jax.lax.map(one, args, batch_size=chunk)
     return parallel.split_leading(run, B)((keys, pts, mask, n))
 
 

@@ -280,7 +280,7 @@ def refine_in_core(
         ).fitness
 
     def exact(X):
-        return jax.vmap(lambda x: obj_lib.evaluate_one(x, *args, objective, obs_p).fitness)(X)
+        return obj_lib.evaluate_batch(X, *args, objective, obs_p).fitness
 
     starts = jitter_starts(key, x0, lo, hi, rconfig.k, params.jitter)
     return refine_x(key, starts, lo, hi, soft, exact, params, steps=rconfig.steps)

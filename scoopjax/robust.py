@@ -309,6 +309,18 @@ def scenario_fitness(
     return jax.vmap(one)(scen.points_plane, scen.mask, scen.center_plane, scen.radius, scen.footprint)
 
 
+def _population_scenario_fitness(X, scen: Scenarios, hand, config, objective, obstacles) -> Array:
+    """(P, K) exact fitness of a population X (P, 5) on every scenario: one scenario at a time
+    (``lax.map``), each with ``objective.evaluate_batch`` over the whole population, so its
+    shortcuts see one cloud at a time (under a vmap over scenarios they would run every branch)."""
+
+    def one(s):
+        p, m, c, r, fp = s
+        return obj_lib.evaluate_batch(X, p, m, c, r, fp, hand, config, objective, obstacles).fitness
+
+    return jax.lax.map(one, (scen.points_plane, scen.mask, scen.center_plane, scen.radius, scen.footprint)).T
+
+
 def _stats(f: Array, nominal: Array, q: float) -> RobustStats:
     return RobustStats(
         nominal=nominal,
@@ -358,14 +370,13 @@ def _robust_plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, pert, *, c
     span = hi - lo
     args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, base, obs_p)
 
-    def stat(x):
-        f = scenario_fitness(x, scen, hand, config, base, obs_p)
-        return jnp.mean(f) if rconfig.statistic == "mean" else jnp.quantile(f, rconfig.quantile)
+    def batch(u):
+        X = lo + u * span
+        if not robust:
+            return obj_lib.evaluate_batch(X, *args).fitness
+        F = _population_scenario_fitness(X, scen, hand, config, base, obs_p)  # (P, K)
+        return jnp.mean(F, axis=1) if rconfig.statistic == "mean" else jnp.quantile(F, rconfig.quantile, axis=1)
 
-    def fit(x):
-        return stat(x) if robust else obj_lib.evaluate_one(x, *args).fitness
-
-    batch = lambda u: jax.vmap(lambda ui: fit(lo + ui * span))(u)
     res = search_lib.optimize(k_ga, lambda u: parallel.split_leading(batch, u.shape[0])(u), 5, search)
     x = lo + res.best_u * span
     ev = obj_lib.evaluate_one(x, *args)
