@@ -73,7 +73,8 @@ def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int, split: b
     t0 = time.perf_counter()
     fit.lower(X).compile()
     compile_s = time.perf_counter() - t0
-    jax.block_until_ready(fit(X))  # warm-up
+    for _ in range(5):  # warm-up
+        jax.block_until_ready(fit(X))
     times = []
     for i in range(reps):
         Xi = jnp.asarray(pop(i + 1))

@@ -386,8 +386,9 @@ def close_hand(
     m = config.finger_points if slab_size is None else slab_size
     if m is not None and m < slab.shape[1]:
         sel, slab = _compact(slab, m)
-        take = lambda a_: jnp.take_along_axis(a_, sel, axis=1)
-        pa, pc, ph2 = take(pa_all), take(pc_all), take(ph2_all)
+        # One gather of the stacked coordinates (three separate gathers cost ~8× more on XLA:CPU).
+        picked = jnp.take_along_axis(jnp.stack([pa_all, pc_all, ph2_all], -1), sel[..., None], axis=1)
+        pa, pc, ph2 = picked[..., 0], picked[..., 1], picked[..., 2]
     else:
         sel = None
         pa, pc, ph2 = pa_all, pc_all, ph2_all
@@ -423,11 +424,9 @@ def close_hand(
         a, b = j_u[:, :-1], j_u[:, 1:]  # (2, n, 3)
         samp = a[:, :, None, :] + t_samples[None, None, :, None] * (b - a)[:, :, None, :]
         palm = jnp.any((geometry.point_box_sqdist(samp, lo, hi) < r2) & palm_sample_ok, axis=-1)
-        seg_d2 = jax.vmap(
-            lambda p1, q1: jax.vmap(lambda p2, q2: geometry.segment_segment_sqdist(p1, q1, p2, q2))(
-                a[1], b[1]
-            )
-        )(a[0], b[0])  # (n, n): right link i vs left link j
+        # (n, n): right link i vs left link j, every quantity at the pair shape so XLA fuses it.
+        pair = lambda v, f, ax: jnp.broadcast_to(jnp.expand_dims(v[f], ax), (n, n, 3))
+        seg_d2 = geometry.segment_segment_sqdist(pair(a, 0, 1), pair(b, 0, 1), pair(a, 1, 0), pair(b, 1, 0))
         hit = seg_d2 < (2 * r) ** 2
         other = jnp.stack([jnp.any(hit, axis=1), jnp.any(hit, axis=0)])
         return low | (s_min < r) | palm | other

@@ -243,11 +243,12 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
     Detection*, 5.1.9) with guarded divisions.
 
     Args:
-      p1, q1: (3,) ends of the first segment (any frame, m).
-      p2, q2: (3,) ends of the second segment (same frame, m); either segment may have zero length.
+      p1, q1: (..., 3) ends of the first segment(s) (any frame, m).
+      p2, q2: (..., 3) ends of the second segment(s) (same frame and shape, m); either segment may
+        have zero length.
 
     Returns:
-      () squared distance between the closest points (m²).
+      (...,) squared distance between the closest points (m²).
 
     Example:
       >>> import jax.numpy as jnp
@@ -276,7 +277,7 @@ def segment_segment_sqdist(p1: Array, q1: Array, p2: Array, q2: Array) -> Array:
     t = jnp.where(e <= _EPS, 0.0, t)
     t = jnp.where(a <= _EPS, jnp.clip(f / safe_e, 0.0, 1.0), t)
     s = jnp.where(a <= _EPS, 0.0, s)
-    diff = (p1 + s * d1) - (p2 + t * d2)
+    diff = (p1 + s[..., None] * d1) - (p2 + t[..., None] * d2)
     return dot(diff, diff)
 
 
