@@ -52,12 +52,13 @@ class ModelConfig:
     """Points kept per finger after the flexion-plane slab filter (None: all N, exact). Only points
     within a finger radius of a finger's flexion plane can touch it; with a limit M, the first M of
     them are kept and any beyond M are ignored (faster, exact while no slab holds more than M)."""
-    slab_tiers: tuple[int, ...] = (128, 320)
+    slab_tiers: tuple[int, ...] = (320,)
     """Exact speed-up of population evaluation (``objective.evaluate_batch``): each batch is closed
     over the smallest of these per-finger point counts that holds every row's slab, else over all
     N; results are identical to closing over all N. ``()`` turns it off (use that under ``vmap``).
-    Ignored when ``finger_points`` is set."""
-    area_tiers: tuple[float, ...] = (0.125, 0.25, 0.5)
+    Ignored when ``finger_points`` is set. Each tier is one more compiled closure (≈ 2 s of the
+    first ``plan`` call); a random population's largest slab is 140–280 of 1024 points."""
+    area_tiers: tuple[float, ...] = (0.25, 0.5)
     """Exact speed-up of the area term in ``objective.evaluate_batch``: it is summed over the
     covered raster cells only, padded to the smallest of these fractions of the raster that holds
     them (else the whole raster). ``()`` turns it off."""

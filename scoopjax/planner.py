@@ -487,7 +487,9 @@ def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config,
     chunk = min(batch_size, local)
     if chunk > 1:  # vmapped problems: evaluate_batch's switches would run every branch
         config = dataclasses.replace(config, slab_tiers=(), area_tiers=())
-    run = lambda args: jax.lax.map(one, args, batch_size=chunk)
+        run = lambda args: jax.lax.map(one, args, batch_size=chunk)
+    else:  # no batch_size: lax.map would vmap chunks of one, and batch the switches all the same
+        run = lambda args: jax.lax.map(one, args)
     return parallel.split_leading(run, B)((keys, pts, mask, n))
 
 
