@@ -74,14 +74,14 @@ class ModelConfig:
             raise ValueError(f"area_subsamples must be at least 1, got {self.area_subsamples}")
         if self.finger_points is not None and not (1 <= self.finger_points <= self.n_points):
             raise ValueError("finger_points must be in [1, n_points] or None")
-        tiers = tuple(self.slab_tiers)
-        object.__setattr__(self, "slab_tiers", tiers)  # a list given by the caller stays hashable
-        fracs = tuple(float(f) for f in self.area_tiers)
+        tiers, fracs = tuple(self.slab_tiers), tuple(float(f) for f in self.area_tiers)
+        if any(int(t) != t or t < 1 for t in tiers) or list(tiers) != sorted(set(tiers)):
+            raise ValueError(f"slab_tiers must be increasing positive ints, got {self.slab_tiers!r}")
         if any(not 0.0 < f < 1.0 for f in fracs) or list(fracs) != sorted(set(fracs)):
             raise ValueError(f"area_tiers must be increasing fractions in (0, 1), got {self.area_tiers!r}")
+        # Stored as tuples of Python numbers, so a list given by the caller stays hashable.
+        object.__setattr__(self, "slab_tiers", tuple(int(t) for t in tiers))
         object.__setattr__(self, "area_tiers", fracs)
-        if any(not isinstance(t, int) or t < 1 for t in tiers) or list(tiers) != sorted(set(tiers)):
-            raise ValueError(f"slab_tiers must be increasing positive ints, got {self.slab_tiers!r}")
 
     def n_sweeps(self, flex_max: float) -> int:
         """Closing sweeps after which every joint is frozen or at its limit ``flex_max`` (rad).

@@ -441,7 +441,7 @@ def evaluate_batch(
 
     full = lambda: jax.vmap(lambda x: area_ratio(x, fp, hand))(X)
     n_cells = fp.occupancy.shape[-1] * fp.occupancy.shape[-2]
-    sizes = sorted({math.ceil(f * n_cells) for f in config.area_tiers if 0 < f < 1})
+    sizes = sorted({math.ceil(f * n_cells) for f in config.area_tiers})  # fractions in (0, 1)
     if fp.cells is not None and sizes:
         part = lambda k: jax.vmap(lambda x: _area_ratio_covered(x, fp, hand, k))(X)
         branch = jnp.searchsorted(jnp.asarray(sizes, jnp.int32), fp.n_covered)

@@ -475,18 +475,20 @@ _plan_jit = jax.jit(_plan_core, static_argnames=_STATIC + ("refine", "split_popu
 
 
 def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective, batch_size):
-    def one(args):
-        k, p, m, nn = args
-        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective,
-                          split_population=False)
-
-    # The problems are split over the devices; on each, lax.map vmaps chunks of ``batch_size``
-    # problems and runs the chunks one after the other, all inside this one compiled call.
+    # The problems are split over the devices; on each, lax.map runs them one after the other, or
+    # vmaps chunks of ``batch_size`` problems, all inside this one compiled call.
     B = keys.shape[0]
     local = B // parallel.device_count() if B % parallel.device_count() == 0 else B
     chunk = min(batch_size, local)
     if chunk > 1:  # vmapped problems: evaluate_batch's switches would run every branch
         config = dataclasses.replace(config, slab_tiers=(), area_tiers=())
+
+    def one(args):
+        k, p, m, nn = args
+        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective,
+                          split_population=False)
+
+    if chunk > 1:
         run = lambda args: jax.lax.map(one, args, batch_size=chunk)
     else:  # no batch_size: lax.map would vmap chunks of one, and batch the switches all the same
         run = lambda args: jax.lax.map(one, args)
