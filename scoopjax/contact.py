@@ -246,12 +246,15 @@ def _seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
 
 def _flexion_plane_coords(x: Array, p_u: tuple[Array, Array, Array], hand: HandParams):
     """Points (U) in each finger's flexion-plane coordinates: along the straight finger from its
-    base, across it toward flexion, and the squared offset from the plane; (2, N) each (m, m²)."""
+    base, across it toward flexion, and the squared offset from the plane; (2, N) each (m, m²).
+
+    ``p_u`` holds (N,) coordinates shared by both fingers, or (2, M) ones, row f for finger f.
+    """
     base = hand_lib.finger_base_u(hand)
     st, ct = jnp.sin(x[0:2]), jnp.cos(x[0:2])
-    ry = p_u[1][None, :] - base[:, 1:2]
-    rz = p_u[2][None, :] - base[:, 2:3]
-    pa = p_u[0][None, :] - base[:, 0:1]
+    ry = p_u[1] - base[:, 1:2]  # (N,) or per-finger (2, M) coordinates: (2, ·) either way
+    rz = p_u[2] - base[:, 2:3]
+    pa = p_u[0] - base[:, 0:1]
     pc = -st[:, None] * ry - ct[:, None] * rz
     ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2
     return pa, pc, ph2
@@ -265,13 +268,29 @@ def _in_slab(pa: Array, pc: Array, ph2: Array, hand: HandParams) -> Array:
     return (ph2 < r * r) & (pa * pa + pc * pc < reach * reach)
 
 
+def _prefix_count(keep: Array, block: int = 32) -> Array:
+    """``cumsum(keep, axis=-1)`` (int32) as two small matmuls over blocks of ``block`` entries.
+
+    XLA:CPU runs a cumsum as a reduce-window, about 10× slower here. The counts are small
+    integers, exact in float32.
+    """
+    n = keep.shape[-1]
+    nb = -(-n // block)
+    k = jnp.pad(keep.astype(jnp.float32), [(0, 0)] * (keep.ndim - 1) + [(0, nb * block - n)])
+    k = k.reshape(*keep.shape[:-1], nb, block)
+    inner = k @ jnp.triu(jnp.ones((block, block), jnp.float32))  # inclusive, within each block
+    offset = inner[..., -1] @ jnp.triu(jnp.ones((nb, nb), jnp.float32), 1)  # earlier blocks' totals
+    total = (inner + offset[..., None]).reshape(*keep.shape[:-1], nb * block)[..., :n]
+    return total.astype(jnp.int32)
+
+
 def _compact(keep: Array, m: int) -> tuple[Array, Array]:
     """The indices of the first ``m`` True entries of each row of ``keep`` (2, N), in order.
 
     Returns:
       (sel, valid), both (2, m): the indices (0 in unused slots) and which slots hold one.
     """
-    pos = jnp.cumsum(keep.astype(jnp.int32), axis=1) - 1
+    pos = _prefix_count(keep) - 1
     dest = jnp.where(keep, pos, m)  # slot m and beyond: dropped
     iota = jax.lax.broadcasted_iota(jnp.int32, keep.shape, 1)
     put = lambda d, i: jnp.zeros(m, jnp.int32).at[d].set(i, mode="drop", unique_indices=True)
@@ -330,7 +349,14 @@ def _any_in_capsules(a: Array, b: Array, pa: Array, pc: Array, slack: Array) -> 
       pa, pc: (2, 1, M) point coordinates in the same planes (m).
       slack: (2, 1, M) r² minus the point's squared offset from the plane (m²; −∞: ignore).
     """
-    return jnp.any(_seg_sqdist_2d(a, b, pa, pc) < slack, axis=-1)
+    t = _seg_sqdist_2d(a, b, pa, pc) < slack
+    # Halve with elementwise ORs down to 20 candidates: XLA:CPU would otherwise store the whole
+    # (2, n, M) pred array and reduce it with a slow reduce-window.
+    while t.shape[-1] > 20:
+        h = t.shape[-1] // 2
+        folded = t[..., :h] | t[..., h : 2 * h]
+        t = jnp.concatenate([folded, t[..., 2 * h :]], axis=-1) if t.shape[-1] % 2 else folded
+    return jnp.any(t, axis=-1)
 
 
 def close_hand(
@@ -386,9 +412,12 @@ def close_hand(
     m = config.finger_points if slab_size is None else slab_size
     if m is not None and m < slab.shape[1]:
         sel, slab = _compact(slab, m)
-        # One gather of the stacked coordinates (three separate gathers cost ~8× more on XLA:CPU).
-        picked = jnp.take_along_axis(jnp.stack([pa_all, pc_all, ph2_all], -1), sel[..., None], axis=1)
-        pa, pc, ph2 = picked[..., 0], picked[..., 1], picked[..., 2]
+        # Gather the selected points from the cloud, shared by the whole population (a gather
+        # from per-row arrays costs ~15× more on XLA:CPU), and redo their coordinates: the same
+        # float operations on the same values as for all N.
+        picked = points_plane[sel]  # (2, m, 3)
+        _, p_u_sel = _hand_coords(x, (picked[..., 0], picked[..., 1], picked[..., 2]), hand)
+        pa, pc, ph2 = _flexion_plane_coords(x, p_u_sel, hand)
     else:
         sel = None
         pa, pc, ph2 = pa_all, pc_all, ph2_all
@@ -465,8 +494,14 @@ def close_hand(
     cidx = _first_argmin(d2_at)
     if sel is not None:
         cidx = jnp.take_along_axis(sel, cidx, axis=1)  # (2, n)
-    p_h_arr = jnp.stack(p_h, axis=-1)
-    cp = p_h_arr[cidx.reshape(-1)]  # (2n, 3)
+
+    def cloud_in_h(idx: Array) -> Array:
+        """(K, 3) the cloud's points ``idx`` in H: gathered from the shared cloud (cheap on XLA:CPU,
+        unlike a gather from per-row arrays), with the same float operations as ``p_h``."""
+        q = points_plane[idx]
+        return jnp.stack(_hand_coords(x, (q[:, 0], q[:, 1], q[:, 2]), hand)[0], axis=-1)
+
+    cp = cloud_in_h(cidx.reshape(-1))  # (2n, 3)
     j_h = _rotate(R_hu, joints_u(chains(q)))
     a_h, b_h = j_h[:, :-1].reshape(-1, 3), j_h[:, 1:].reshape(-1, 3)
     _, tpar = jax.vmap(geometry.point_segment_sqdist)(cp, a_h, b_h)
@@ -494,7 +529,7 @@ def close_hand(
     ipalm = _first_argmin(d2_palm)
     has_palm = d2_palm[ipalm] <= config.contact_margin**2
 
-    points_h = jnp.concatenate([cp, sup[None], p_h_arr[ipalm][None]], axis=0)
+    points_h = jnp.concatenate([cp, sup[None], cloud_in_h(ipalm[None])], axis=0)
     normals_h = jnp.concatenate(
         [fn, jnp.array([[0.0, 0.0, 1.0]], jnp.float32), R_hu[:, 0][None]], axis=0
     )

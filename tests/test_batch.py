@@ -117,10 +117,17 @@ def test_slab_count_bounds_the_points_that_touch():
 
 
 @settings(max_examples=60, deadline=None)
-@given(st.lists(st.sampled_from([0.0, 1.0, 2.0, np.inf]), min_size=1, max_size=12))
+@given(st.lists(st.sampled_from([0.0, 1.0, 2.0, np.inf]), min_size=1, max_size=40))
 def test_first_argmin_matches_numpy_with_ties(values):
     v = np.asarray(values, np.float32)
     assert int(contact._first_argmin(jnp.asarray(v))) == int(np.argmin(v))
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 3), st.integers(1, 200), st.integers(0, 2**31 - 1))
+def test_prefix_count_matches_numpy_cumsum(rows, n, seed):
+    keep = np.random.default_rng(seed).uniform(size=(rows, n)) < 0.4
+    np.testing.assert_array_equal(np.asarray(contact._prefix_count(jnp.asarray(keep))), np.cumsum(keep, axis=-1))
 
 
 def test_footprint_lists_its_covered_cells_first():
