@@ -124,19 +124,20 @@ def _jacobi_rows(A: Array, ncols: int) -> Array:
 
     def sweep(_, A):
         for p, q in rounds:
-            perm = p + q
-            inv = [perm.index(i) for i in range(6)]
-            P, Q = A[jnp.array(p)], A[jnp.array(q)]
+            # Static row slices and one stacked reduction: on XLA:CPU a gather with constant indices
+            # and each small reduction is its own kernel, run 5 × JACOBI_SWEEPS times.
+            P, Q = jnp.stack([A[i] for i in p]), jnp.stack([A[i] for i in q])
             Pg, Qg = P[:, :ncols], Q[:, :ncols]
-            a = jnp.sum(Pg * Pg, axis=1, keepdims=True)
-            b = jnp.sum(Qg * Qg, axis=1, keepdims=True)
-            g = jnp.sum(Pg * Qg, axis=1, keepdims=True)
+            abg = jnp.sum(jnp.concatenate([Pg * Pg, Qg * Qg, Pg * Qg]), axis=1, keepdims=True)  # (9, 1)
+            a, b, g = abg[0:3], abg[3:6], abg[6:9]
             rot = jnp.abs(g) > 1e-12 * jnp.sqrt(a * b) + tiny
             zeta = (b - a) / (2.0 * jnp.where(rot, g, 1.0))
             t = jnp.where(zeta >= 0, 1.0, -1.0) / (jnp.abs(zeta) + jnp.sqrt(1.0 + zeta * zeta))
             c = jnp.where(rot, 1.0 / jnp.sqrt(1.0 + t * t), 1.0)
             sn = jnp.where(rot, c * t, 0.0)
-            A = jnp.concatenate([c * P - sn * Q, sn * P + c * Q], axis=0)[jnp.array(inv)]
+            Pn, Qn = c * P - sn * Q, sn * P + c * Q
+            row = {i: Pn[j] for j, i in enumerate(p)} | {i: Qn[j] for j, i in enumerate(q)}
+            A = jnp.stack([row[i] for i in range(6)])
         return A
 
     return jax.lax.fori_loop(0, JACOBI_SWEEPS, sweep, A)
