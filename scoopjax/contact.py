@@ -449,15 +449,22 @@ def close_hand(
         low = jnp.minimum(z[:, :-1], z[:, 1:]) < r  # sliding plane
         s = geometry.dot(j_h[..., None, :], obs_n_h) - obs_c_h  # (2, n+1, K)
         s = jnp.where(obs_on, s, jnp.inf)
-        s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=jnp.inf)
+        s = jnp.minimum(s[:, :-1], s[:, 1:])  # (2, n, K)
+        s_min = jnp.full(s.shape[:-1], jnp.inf, s.dtype)
+        for k in range(s.shape[-1]):  # the min over the few planes, written out (no tiny reduce)
+            s_min = jnp.minimum(s_min, s[..., k])
         a, b = j_u[:, :-1], j_u[:, 1:]  # (2, n, 3)
         samp = a[:, :, None, :] + t_samples[None, None, :, None] * (b - a)[:, :, None, :]
-        palm = jnp.any((geometry.point_box_sqdist(samp, lo, hi) < r2) & palm_sample_ok, axis=-1)
+        near = (geometry.point_box_sqdist(samp, lo, hi) < r2) & palm_sample_ok  # (2, n, 5)
+        palm = near[..., 0] | near[..., 1] | near[..., 2] | near[..., 3] | near[..., 4]  # no tiny reduce
         # (n, n): right link i vs left link j, every quantity at the pair shape so XLA fuses it.
         pair = lambda v, f, ax: jnp.broadcast_to(jnp.expand_dims(v[f], ax), (n, n, 3))
         seg_d2 = geometry.segment_segment_sqdist(pair(a, 0, 1), pair(b, 0, 1), pair(a, 1, 0), pair(b, 1, 0))
         hit = seg_d2 < (2 * r) ** 2
-        other = jnp.stack([jnp.any(hit, axis=1), jnp.any(hit, axis=0)])
+        right, left = hit[:, 0], hit[0, :]  # any over the other finger's links, written out
+        for j in range(1, n):
+            right, left = right | hit[:, j], left | hit[j, :]
+        other = jnp.stack([right, left])
         return low | (s_min < r) | palm | other
 
     def upto(flags: Array) -> Array:
