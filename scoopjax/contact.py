@@ -271,7 +271,7 @@ def _in_slab(pa: Array, pc: Array, ph2: Array, hand: HandParams) -> Array:
 def _prefix_count(keep: Array, block: int = 32) -> Array:
     """``cumsum(keep, axis=-1)`` (int32) as two small matmuls over blocks of ``block`` entries.
 
-    XLA:CPU runs a cumsum as a reduce-window, about 10× slower here. The counts are small
+    XLA:CPU runs a cumsum as a reduce-window, about 4× slower here. The counts are small
     integers, exact in float32.
     """
     n = keep.shape[-1]
