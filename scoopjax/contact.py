@@ -278,8 +278,9 @@ def _prefix_count(keep: Array, block: int = 32) -> Array:
     nb = -(-n // block)
     k = jnp.pad(keep.astype(jnp.float32), [(0, 0)] * (keep.ndim - 1) + [(0, nb * block - n)])
     k = k.reshape(*keep.shape[:-1], nb, block)
-    inner = k @ jnp.triu(jnp.ones((block, block), jnp.float32))  # inclusive, within each block
-    offset = inner[..., -1] @ jnp.triu(jnp.ones((nb, nb), jnp.float32), 1)  # earlier blocks' totals
+    exact = jax.lax.Precision.HIGHEST  # no reduced-precision passes on accelerators
+    inner = jnp.matmul(k, jnp.triu(jnp.ones((block, block), jnp.float32)), precision=exact)  # within blocks
+    offset = jnp.matmul(inner[..., -1], jnp.triu(jnp.ones((nb, nb), jnp.float32), 1), precision=exact)
     total = (inner + offset[..., None]).reshape(*keep.shape[:-1], nb * block)[..., :n]
     return total.astype(jnp.int32)
 
