@@ -238,7 +238,7 @@ def _area_ratio_covered(x: Array, fp: Footprint, hand: HandParams, k: int) -> Ar
     """:func:`area_ratio` summed over the first ``k`` rows of ``fp.cells`` (exact when k ≥ n_covered)."""
     rows = fp.cells[:k]
     u, v, w = _in_scoop_axes(x, rows[:, 0], rows[:, 1], fp.cell, hand)
-    # A dot, not a sum of products: XLA:CPU's reduce is ~3× slower over these few thousand cells.
+    # A dot, not a sum of products: XLA:CPU's reduce was ~2.5× slower over these few thousand cells.
     cover = jnp.dot(_rect_cover(u, v, w, hand), rows[:, 2], precision=jax.lax.Precision.HIGHEST)
     return cover * fp.cell**2 / hand.scoop_area
 
