@@ -364,7 +364,61 @@ class Plan:
     history: Array
     """(max_generations + 1,) best fitness after each generation (NaN after the last)."""
 
-    def to_dict(self) -> dict[str, Any]:
+    @property
+    def grasp_found(self) -> Array:
+        """() bool (or (B,) for a batch): the model found a grasp at x.
+
+        True only when the pose is feasible, the fitness is positive and at least one finger link
+        touches the object (support and palm contacts alone hold nothing). A plan where this is
+        False must not be executed as a grasp; :attr:`no_grasp_reason` says why.
+
+        Example:
+          >>> import dataclasses, jax.numpy as jnp
+          >>> shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,),
+          ...               q=(2, 4), T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
+          >>> p = Plan(**{f.name: jnp.zeros(shapes.get(f.name, ())) for f in dataclasses.fields(Plan)})
+          >>> p = dataclasses.replace(p, feasible=jnp.array(True), fitness=jnp.array(0.3),
+          ...                         contact_mask=jnp.zeros(10, bool).at[8].set(True))  # support only
+          >>> bool(p.grasp_found), bool(dataclasses.replace(p, contact_mask=p.contact_mask.at[1].set(True)).grasp_found)
+          (False, True)
+        """
+        n_finger = 2 * self.q.shape[-1]
+        finger = jnp.any(self.contact_mask[..., :n_finger], axis=-1)
+        return jnp.logical_and(jnp.logical_and(self.feasible, self.fitness > 0), finger)
+
+    @property
+    def no_grasp_reason(self) -> str | list[str]:
+        """Why the model found no grasp: ``""`` when :attr:`grasp_found`, else one of
+        ``"infeasible"`` (the open hand would go through the object on its way to the pre-grasp
+        pose), ``"no finger contact"`` (the closed fingers touch nothing) or ``"zero fitness"``.
+        A list of reasons for a batch of plans.
+
+        Example:
+          >>> import dataclasses, jax.numpy as jnp
+          >>> shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,),
+          ...               q=(2, 4), T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
+          >>> p = Plan(**{f.name: jnp.zeros(shapes.get(f.name, ())) for f in dataclasses.fields(Plan)})
+          >>> p = dataclasses.replace(p, feasible=jnp.array(True), fitness=jnp.array(0.3),
+          ...                         contact_mask=jnp.zeros(10, bool).at[8].set(True))  # support only
+          >>> p.no_grasp_reason, dataclasses.replace(p, feasible=jnp.array(False)).no_grasp_reason
+          ('no finger contact', 'infeasible')
+          >>> batch = jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), p)
+          >>> batch.no_grasp_reason, batch.grasp_found.shape
+          (['no finger contact', 'no finger contact'], (2,))
+        """
+        a = jax.tree_util.tree_map(np.asarray, self)
+        if a.x.ndim == 2:
+            return [_index(self, i).no_grasp_reason for i in range(a.x.shape[0])]
+        n_finger = 2 * a.q.shape[-1]
+        if not bool(a.feasible):
+            return "infeasible"
+        if not a.contact_mask[:n_finger].any():
+            return "no finger contact"
+        if not float(a.fitness) > 0:
+            return "zero fitness"
+        return ""
+
+    def to_dict(self) -> dict[str, Any] | list[dict[str, Any]]:
         """JSON-ready values: SI fields plus labelled degree and millimetre fields.
 
         Returns:
@@ -383,8 +437,14 @@ class Plan:
           >>> d = p.to_dict()
           >>> round(d["theta_r_deg"], 1), round(d["d_mm"], 1), d["contact_kinds"], d["x_units"]
           (-45.0, 20.0, ['support'], 'rad, rad, m, rad, rad')
+          >>> d["grasp_found"], d["no_grasp_reason"]  # support alone, and feasible is False here
+          (False, 'infeasible')
+          >>> [r["d_mm"] for r in jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), p).to_dict()]  # a batch
+          [20.0, 20.0]
         """
         a = jax.tree_util.tree_map(np.asarray, self)
+        if a.x.ndim == 2:  # a plan_batch result: one dict per problem
+            return [_index(self, i).to_dict() for i in range(a.x.shape[0])]
         x = a.x.astype(float)
         hist = [float(v) for v in a.history if np.isfinite(v)]
         mask = a.contact_mask.astype(bool)
@@ -400,6 +460,8 @@ class Plan:
             "gii": float(a.gii),
             "area_ratio": float(a.area_ratio),
             "feasible": bool(a.feasible),
+            "grasp_found": bool(self.grasp_found),
+            "no_grasp_reason": self.no_grasp_reason,
             "contact_points_m": a.contact_points[mask].astype(float).tolist(),
             "contact_kinds": [contact_names(a.q.shape[-1])[i] for i in np.flatnonzero(mask)],
             "finger_q_deg": np.degrees(a.q).astype(float).tolist(),
@@ -409,7 +471,14 @@ class Plan:
             "generations": int(a.generations),
             "evaluations": int(a.evaluations),
             "best_fitness_per_generation": hist,
+            "initial_best_fitness": hist[0] if hist else None,
+            "improvement_over_initial": (hist[-1] - hist[0]) if hist else 0.0,
         }
+
+
+def _index(plan: "Plan", i: int) -> "Plan":
+    """Problem ``i`` of a batched :class:`Plan` (host-side)."""
+    return jax.tree_util.tree_map(lambda v: v[i], plan)
 
 
 def contact_names(n_phalanges: int) -> list[str]:
