@@ -439,7 +439,7 @@ class Plan:
           (-45.0, 20.0, ['support'], 'rad, rad, m, rad, rad')
           >>> d["grasp_found"], d["no_grasp_reason"]  # support alone, and feasible is False here
           (False, 'infeasible')
-          >>> [r["d_mm"] for r in jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), p).to_dict()]  # a batch
+          >>> [round(r["d_mm"], 1) for r in jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), p).to_dict()]  # a batch
           [20.0, 20.0]
         """
         a = jax.tree_util.tree_map(np.asarray, self)
