@@ -1,0 +1,255 @@
+"""From a scene cloud to one grasp: segment, list the candidate planes, plan on each, keep the best.
+
+The steps behind ``scoopjax grasp`` as host-side library functions (the planning itself is the
+jitted :func:`scoopjax.plan` core):
+
+1. :func:`grasp_scene` segments a rendered ``SceneCloud`` (``scoopjax.segment.segment_scene``);
+   its candidate planes are the surfaces the object touches.
+2. :func:`plan_on_planes` plans on each candidate plane with the *other* candidates as obstacle
+   planes (the fingers, scoop and palm stay on their free side while sliding on this one), and
+   picks the plan of highest fitness (the first on ties).
+3. :func:`plan_fixed` is one such plan at fixed shapes: the cloud is resampled on the host to
+   ``config.n_points`` slots with a validity mask and the obstacles are padded with far-away
+   planes that never bind (:data:`DUMMY_OBSTACLE`) to a multiple of ``pad_obstacles``, so every
+   call with the same configs runs one compiled program (datasets plan thousands of scenes).
+
+Planes are any objects with ``normal`` ((3,) unit, out of the surface toward the object) and
+``offset`` (n·p on the plane, m): ``segment.Plane`` and ``scene.TruePlane`` both qualify. By
+default the plane's offset is passed to the planner (``use_plane_offset``): a partial view of an
+object against a wall does not show its back, so the lowest *visible* point along the wall's
+normal lies in front of the wall.
+
+Frames and units: world frame, metres, radians.
+
+Example:
+  >>> from scoopjax import scene, pipeline
+  >>> planes = [p for p in scene.wall_scene("apple").planes if p.touches]
+  >>> [p.name for p in planes], pipeline.obstacle_rows(planes, 0).tolist()  # on the table, the wall bounds the hand
+  (['table', 'wall'], [[0.0, -1.0, 0.0, -0.25]])
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Sequence
+
+import jax
+import numpy as np
+
+DUMMY_OBSTACLE = (0.0, 0.0, 1.0, -10.0)
+"""A padding obstacle row [n, c]: free side z ≥ −10 m, which no hand pose near a scene reaches."""
+
+
+def obstacle_rows(planes: Sequence[Any], index: int, pad_to: int | None = None) -> np.ndarray:
+    """Obstacle planes for sliding on ``planes[index]``: every other plane, as rows [n, c].
+
+    Args:
+      planes: candidate planes (``normal`` (3,) toward the object, ``offset`` m).
+      index: the sliding plane's index in ``planes``.
+      pad_to: pad with :data:`DUMMY_OBSTACLE` rows to the next multiple of this (None: no padding;
+        zero rows then pad to one multiple).
+
+    Returns:
+      (K, 4) float32 rows [n_x, n_y, n_z, c] (world, free side n·p ≥ c, m).
+
+    Example:
+      >>> from scoopjax.scene import wall_scene
+      >>> obstacle_rows(wall_scene("apple").planes, 0, pad_to=2).tolist()  # the wall, one dummy
+      [[0.0, -1.0, 0.0, -0.25], [0.0, 0.0, 1.0, -10.0]]
+    """
+    rows = [[*np.asarray(q.normal, float), float(q.offset)] for i, q in enumerate(planes) if i != index]
+    if pad_to is not None:
+        if pad_to < 1:
+            raise ValueError(f"pad_to must be a positive integer, got {pad_to}")
+        k = max(pad_to, -(-len(rows) // pad_to) * pad_to)
+        rows += [list(DUMMY_OBSTACLE)] * (k - len(rows))
+    return np.asarray(rows, np.float32).reshape(-1, 4)
+
+
+def plan_fixed(key, cloud: Any, plane_normal: Any, obstacles: Any = None, *, plane_offset: float | None = None,
+               objective: str = "fo2", hand=None, bounds=None, config=None, search=None,
+               split_population: bool = True):
+    """:func:`scoopjax.plan` at fixed shapes: the cloud resampled on the host to ``config.n_points``.
+
+    M ≥ N input points give N evenly strided ones, fewer are padded with masked slots — the same
+    points :func:`scoopjax.plan` selects inside its compiled call, so the plans agree; here the
+    compiled program depends only on N, the obstacle count and the static configs.
+
+    Args:
+      key: PRNG key of the search.
+      cloud: (M, 3) object points, world frame, m.
+      plane_normal: (3,) sliding-plane normal toward the object.
+      obstacles: (K, 4) obstacle rows [n, c] or None (see :func:`obstacle_rows`).
+      plane_offset: c of the plane n·p = c (m); None: the lowest cloud point along n.
+      objective, hand, bounds, config, search: as in :func:`scoopjax.plan`.
+      split_population: split the GA population over the JAX devices (a no-op on one device);
+        False gives results that do not depend on the device count.
+
+    Returns:
+      The ``scoopjax.Plan``.
+
+    Example:
+      >>> import jax, numpy as np, scoopjax
+      >>> v = np.random.default_rng(0).normal(size=(300, 3))
+      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0, 0, 0.03]
+      >>> cfg, b = scoopjax.ModelConfig(n_points=256), scoopjax.Bounds.default()
+      >>> p = jax.eval_shape(lambda: plan_fixed(jax.random.key(0), ball, [0, 0, 1], config=cfg, bounds=b))
+      >>> p.x.shape  # shapes only; a real call compiles for ~15 s
+      (5,)
+    """
+    from scoopjax import cloud as cloud_lib, planner
+
+    hand, config, search, bounds = planner._resolve_settings(objective, hand, config, search, bounds)
+    pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset)
+    idx, mask = cloud_lib.resample_indices(len(pts), config.n_points)
+    obs = cloud_lib.validate_obstacles(obstacles)
+    off = None if plane_offset is None else np.float32(plane_offset)
+    return planner._plan_jit(
+        jax.random.key(0) if key is None else key, pts[idx], mask, n, off, None, obs, bounds.lower, bounds.upper,
+        hand, None, config=config, search=search, objective=objective, refine=None,
+        split_population=split_population,
+    )
+
+
+def grasp_found(plan) -> bool:
+    """Whether the model found a grasp: feasible, fitness > 0 and at least one finger contact.
+
+    Uses ``Plan.grasp_found`` where the planner has it, else the same rule on the plan's fields.
+
+    Example:
+      >>> import dataclasses, jax.numpy as jnp
+      >>> from scoopjax.planner import Plan
+      >>> shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,),
+      ...               q=(2, 4), T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
+      >>> p = Plan(**{f.name: jnp.zeros(shapes.get(f.name, ())) for f in dataclasses.fields(Plan)})
+      >>> p = dataclasses.replace(p, feasible=jnp.array(True), fitness=jnp.array(0.4),
+      ...                         contact_mask=jnp.zeros(10, bool).at[0].set(True))
+      >>> grasp_found(p), grasp_found(dataclasses.replace(p, fitness=jnp.array(0.0)))
+      (True, False)
+    """
+    if hasattr(type(plan), "grasp_found"):
+        return bool(plan.grasp_found)
+    mask = np.asarray(plan.contact_mask, bool)
+    n_finger = 2 * np.asarray(plan.q).shape[-1]
+    return bool(np.asarray(plan.feasible)) and float(plan.fitness) > 0 and bool(mask[:n_finger].any())
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class GraspChoice:
+    """Plans on every candidate plane and the chosen one.
+
+    Example:
+      >>> c = GraspChoice(planes=(), plans=(), best=-1)
+      >>> c.plan is None, c.plane is None, c.found
+      (True, True, False)
+    """
+
+    planes: tuple
+    """The candidate planes, in the order planned."""
+    plans: tuple
+    """One ``Plan`` per plane."""
+    best: int
+    """Index of the plan of highest fitness (first on ties); −1 without planes."""
+
+    @property
+    def plan(self):
+        """The chosen ``Plan`` (None without planes).
+
+        Example:
+          >>> GraspChoice((), (), -1).plan is None
+          True
+        """
+        return self.plans[self.best] if self.best >= 0 else None
+
+    @property
+    def plane(self):
+        """The chosen sliding plane (None without planes).
+
+        Example:
+          >>> GraspChoice(("table",), ("plan",), 0).plane
+          'table'
+        """
+        return self.planes[self.best] if self.best >= 0 else None
+
+    @property
+    def found(self) -> bool:
+        """Whether the chosen plan is a grasp (:func:`grasp_found`).
+
+        Example:
+          >>> GraspChoice((), (), -1).found
+          False
+        """
+        return self.best >= 0 and grasp_found(self.plan)
+
+
+def plan_on_planes(key, cloud: Any, planes: Sequence[Any], *, pad_obstacles: int | None = None,
+                   use_plane_offset: bool = True, **plan_kw: Any) -> GraspChoice:
+    """Plan on each candidate plane (the others as obstacles) and keep the plan of highest fitness.
+
+    Every plane's search uses the same ``key`` (as ``scoopjax grasp`` does).
+
+    Args:
+      key: PRNG key of the searches.
+      cloud: (M, 3) object points, world frame, m.
+      planes: candidate planes (``normal``, ``offset``), e.g. ``Scene.candidates``.
+      pad_obstacles: pad each plane's obstacle rows to a multiple of this (fixed shapes); None:
+        exactly the other planes.
+      use_plane_offset: pass each plane's ``offset`` to the planner (else the lowest cloud point).
+      **plan_kw: ``objective``, ``hand``, ``bounds``, ``config``, ``search``, ``split_population``
+        (see :func:`plan_fixed`).
+
+    Returns:
+      A :class:`GraspChoice`.
+
+    Raises:
+      ValueError: no plane, or a cloud or plane the planner rejects.
+
+    Example:
+      >>> plan_on_planes(None, np.zeros((64, 3)), [])
+      Traceback (most recent call last):
+      ...
+      ValueError: no candidate sliding plane touches the object
+    """
+    planes = tuple(planes)
+    if not planes:
+        raise ValueError("no candidate sliding plane touches the object")
+    plans = []
+    for i, pl in enumerate(planes):
+        obs = obstacle_rows(planes, i, pad_obstacles)
+        off = float(pl.offset) if use_plane_offset else None
+        plans.append(plan_fixed(key, cloud, pl.normal, obs if len(obs) else None, plane_offset=off, **plan_kw))
+    fit = [float(p.fitness) for p in plans]
+    return GraspChoice(planes, tuple(plans), int(np.argmax(fit)))
+
+
+def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan_kw: Any):
+    """Segment a rendered scene and plan on its candidate planes: ``(Scene, GraspChoice)``.
+
+    Args:
+      key: PRNG key of the searches.
+      cloud: a ``scoopjax.scene.SceneCloud`` (``scene.render``).
+      segment_key: RANSAC seed of the segmentation.
+      segment_config: a ``segment.SegmentConfig`` (default tolerances).
+      **plan_kw: see :func:`plan_on_planes`.
+
+    Returns:
+      The segmentation (``segment.Scene``) and the :class:`GraspChoice` on its candidates.
+
+    Raises:
+      ValueError: the segmentation found no plane, no object or no candidate plane.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax import scene
+      >>> spec = scene.table_scene("apple")
+      >>> empty = scene.render(jax.random.key(0), spec, scene.Camera.kinect((0, 0, 3.0), (0, 0, 5.0), 32, 24))
+      >>> grasp_scene(None, empty)  # the camera looks away: nothing to segment
+      Traceback (most recent call last):
+      ...
+      ValueError: no valid point: the cloud (depth image) is all NaN or infinite
+    """
+    from scoopjax import segment
+
+    cfg = segment.SegmentConfig() if segment_config is None else segment_config
+    seg = segment.segment_scene(cloud, key=segment_key, config=cfg)
+    return seg, plan_on_planes(key, seg.object_cloud, seg.candidates, **plan_kw)
