@@ -1,0 +1,212 @@
+"""Fingerprints of planning, evaluation and segmentation results, to prove a refactor changes nothing.
+
+A change meant to be result-neutral (a redesign of the module layout, a speed-up) must leave every
+plan, every model evaluation and every segmentation bit-identical. This script computes them on a
+fixed set of problems and writes, per item, a SHA-256 of the exact bytes of every result array
+(plus a few readable numbers), so two runs can be compared:
+
+    PYTHONPATH=. python benchmarks/fingerprint.py --out before.json      # on the old commit
+    PYTHONPATH=. python benchmarks/fingerprint.py --out after.json       # on the new one
+    PYTHONPATH=. python benchmarks/fingerprint.py --compare before.json after.json
+
+The physics has its own fingerprint (``benchmarks/sim_fidelity.py --fingerprint``: 382 fixed
+rollouts); run both.
+
+Fixed sets (all seeds fixed, all inputs made by ``scoopjax.scene``):
+
+* ``plan``: the 11 Table II objects, each a full-surface cloud of 2048 points on a table, planned
+  with fo1 and with fo2 (default ``ModelConfig``, ``SearchConfig``, ``Bounds``), plus three wall
+  slides (normal −y, the table as an obstacle plane, d narrowed to [0, 30] mm).
+* ``evaluate``: 64 random x in the default bounds on each of the 11 clouds, fo2.
+* ``segment``: the four built-in scene kinds (``table:apple``, ``wall:banana``,
+  ``object:candy_tube``, ``box:box``) rendered at 160 × 120 and segmented.
+
+Only the public API is used (``scoopjax.plan``, ``scoopjax.evaluate``, ``scoopjax.segment``), so the
+same script runs before and after a change of internal names.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import os
+import pathlib
+import sys
+import tempfile
+import time
+from typing import Any
+
+import numpy as np
+
+
+def _digest(tree: Any) -> str:
+    """SHA-256 over the exact bytes, dtypes and shapes of every array leaf of ``tree``."""
+    import jax
+
+    h = hashlib.sha256()
+    leaves, treedef = jax.tree_util.tree_flatten(tree)
+    h.update(str(treedef).encode())
+    for leaf in leaves:
+        a = np.asarray(leaf)
+        h.update(f"{a.dtype}{a.shape}".encode())
+        h.update(np.ascontiguousarray(a).tobytes())
+    return h.hexdigest()
+
+
+def _arrays(obj: Any) -> dict[str, Any]:
+    """The array-valued fields of a result dataclass (host copies), by name."""
+    return {f.name: np.asarray(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+
+
+def _clouds() -> dict[str, np.ndarray]:
+    import jax
+
+    from scoopjax import objects, scene
+
+    return {name: scene.sample_cloud(jax.random.key(i), name, 2048) for i, name in enumerate(objects.table_ii_names())}
+
+
+def plan_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
+    """Plans of the fixed table and wall problems: digest, x and fitness per problem."""
+    import jax
+
+    import scoopjax
+
+    out = {}
+    for objective in ("fo1", "fo2"):
+        for i, (name, cloud) in enumerate(clouds.items()):
+            p = scoopjax.plan(cloud, [0.0, 0.0, 1.0], key=jax.random.key(100 + i), objective=objective)
+            out[f"table/{objective}/{name}"] = _record(p)
+    bounds = scoopjax.Bounds.default().narrowed(d=(0.0, 0.03))
+    for i, name in enumerate(("apple", "gelatin_box", "banana")):
+        # The wall is the plane y = y_max of the object (normal −y); the table z = 0 is an obstacle.
+        cloud = clouds[name]
+        p = scoopjax.plan(cloud, [0.0, -1.0, 0.0], key=jax.random.key(200 + i), reference_axis=[0.0, 0.0, 1.0],
+                          obstacles=[([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])], bounds=bounds)
+        out[f"wall/fo2/{name}"] = _record(p)
+    return out
+
+
+def _record(p: Any) -> dict:
+    return {"sha256": _digest(_arrays(p)), "x": np.asarray(p.x, float).tolist(), "fitness": float(p.fitness)}
+
+
+def evaluate_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
+    """Model evaluations of 64 fixed random x per cloud (fo2)."""
+    import scoopjax
+
+    b = scoopjax.Bounds.default()
+    lo, hi = np.asarray(b.lower, np.float32), np.asarray(b.upper, np.float32)
+    out = {}
+    for i, (name, cloud) in enumerate(clouds.items()):
+        u = np.random.default_rng(300 + i).random((64, 5), dtype=np.float32)
+        r = scoopjax.evaluate(lo + u * (hi - lo), cloud, [0.0, 0.0, 1.0])
+        a = _arrays(r)
+        out[name] = {"sha256": _digest(a), "fitness_sum": float(np.asarray(r.fitness, np.float64).sum())}
+    return out
+
+
+def segment_set() -> dict[str, dict]:
+    """Segmentations of the four built-in scene kinds."""
+    import jax
+
+    from scoopjax import scene, segment
+
+    makers = {"table:apple": (scene.table_scene, "apple"), "wall:banana": (scene.wall_scene, "banana"),
+              "object:candy_tube": (scene.object_scene, "candy_tube"), "box:box": (scene.box_scene, "box")}
+    out = {}
+    for i, (label, (make, name)) in enumerate(makers.items()):
+        spec = make(name)
+        cloud = scene.render(jax.random.key(400 + i), spec, spec.camera(160, 120))
+        seg = segment.segment_scene(cloud, key=0)
+        arrays = {
+            "plane_index": seg.plane_index, "object_mask": seg.object_mask, "cluster_index": seg.cluster_index,
+            "object_cloud": seg.object_cloud,
+            "planes": [np.r_[np.asarray(pl.normal, float), float(pl.offset)] for pl in seg.planes],
+            "candidates": [np.r_[np.asarray(pl.normal, float), float(pl.offset)] for pl in seg.candidates],
+        }
+        out[label] = {"sha256": _digest(arrays), "n_object_points": int(np.asarray(seg.object_mask).sum()),
+                      "candidate_kinds": [pl.kind for pl in seg.candidates]}
+    return out
+
+
+def fingerprint() -> dict:
+    """All three sets, with the time each took."""
+    t0 = time.perf_counter()
+    clouds = _clouds()
+    sets, seconds = {}, {}
+    for name, fn in (("plan", lambda: plan_set(clouds)), ("evaluate", lambda: evaluate_set(clouds)),
+                     ("segment", segment_set)):
+        t = time.perf_counter()
+        sets[name] = fn()
+        seconds[name] = round(time.perf_counter() - t, 2)
+        print(f"{name}: {len(sets[name])} items in {seconds[name]:.1f} s", file=sys.stderr)
+    return {"sets": sets, "seconds": seconds, "total_s": round(time.perf_counter() - t0, 2), "git": _git()}
+
+
+def _git() -> str:
+    import subprocess
+
+    try:
+        return subprocess.run(["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True,
+                              cwd=pathlib.Path(__file__).parent).stdout.strip()
+    except OSError:
+        return "unknown"
+
+
+def compare(a: dict, b: dict) -> tuple[int, list[str]]:
+    """Items present in both fingerprints that are identical, and the names of those that differ.
+
+    Example:
+      >>> a = {"sets": {"plan": {"p1": {"sha256": "x"}, "p2": {"sha256": "y"}}}}
+      >>> b = {"sets": {"plan": {"p1": {"sha256": "x"}, "p2": {"sha256": "z"}}}}
+      >>> compare(a, b)
+      (1, ['plan/p2'])
+    """
+    same, differ = 0, []
+    for set_name, items in a["sets"].items():
+        other = b["sets"].get(set_name, {})
+        for item, rec in items.items():
+            if item not in other or other[item]["sha256"] != rec["sha256"]:
+                differ.append(f"{set_name}/{item}")
+            else:
+                same += 1
+    for set_name, items in b["sets"].items():
+        differ += [f"{set_name}/{i}" for i in items if i not in a["sets"].get(set_name, {})]
+    return same, differ
+
+
+def _write_json(path: pathlib.Path, data: dict) -> None:
+    """Atomic write, mode 0644."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+    with os.fdopen(fd, "w") as f:
+        json.dump(data, f, indent=1)
+    os.chmod(tmp, 0o644)
+    os.replace(tmp, path)
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--out", type=pathlib.Path, help="write the fingerprint to this JSON file")
+    ap.add_argument("--compare", nargs=2, type=pathlib.Path, metavar=("A", "B"), help="compare two fingerprints")
+    args = ap.parse_args(argv)
+    if args.compare:
+        a, b = (json.loads(p.read_text()) for p in args.compare)
+        same, differ = compare(a, b)
+        print(f"{same} identical, {len(differ)} different" + (": " + ", ".join(differ) if differ else ""))
+        return 0 if not differ else 1
+    if not args.out:
+        ap.error("give --out OUT.json or --compare A B")
+    from scoopjax import parallel
+
+    parallel.use_all_cpu_cores()
+    _write_json(args.out, fingerprint())
+    print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
