@@ -2,7 +2,7 @@
   <compiler angle="radian" autolimits="true"/>
   <option timestep="0.002" integrator="implicitfast" solver="Newton" iterations="20" ls_iterations="10"/>
   <asset>
-    <mesh name="scoop_wedge" vertex="0.14 -0.055 0 0.14 0.055 0 0.14 -0.055 -0.003 0.14 0.055 -0.003 0.16 -0.055 -0.003 0.16 0.055 -0.003"/>
+    <mesh name="scoop_wedge" vertex="0.12 -0.055 0 0.12 0.055 0 0.12 -0.055 -0.0015 0.12 0.055 -0.0015 0.16 -0.055 -0.0015 0.16 0.055 -0.0015"/>
   </asset>
   <worldbody>
     <body name="palm" pos="0 0 0" gravcomp="1">
@@ -17,8 +17,8 @@
       <site name="hand_u" pos="0 0 0" size="0.002"/>
       <body name="scoop" pos="0 0 0" gravcomp="1">
         <joint name="scoop_hinge" type="hinge" axis="0 -1 0" range="-0.6 2.2" limited="true" armature="0.002"/>
-        <geom name="scoop_plate" type="box" pos="0.07 0 -0.0015" size="0.07 0.055 0.0015" mass="0.07" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>
-        <geom name="scoop_wedge" type="mesh" mesh="scoop_wedge" mass="0.01" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>
+        <geom name="scoop_plate" type="box" pos="0.06 0 -0.00075" size="0.06 0.055 0.00075" mass="0.06" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>
+        <geom name="scoop_wedge" type="mesh" mesh="scoop_wedge" mass="0.02" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>
         <site name="hand_h" pos="0 0 0" size="0.002"/>
       </body>
       <body name="finger_r" pos="0 -0.05 0.085" gravcomp="1">
@@ -26,18 +26,18 @@
         <joint name="dove_r" type="hinge" axis="-1 0 0" range="-3.141592654 0" limited="true" armature="0.002"/>
         <site name="r_j0" pos="0 0 0" size="0.002"/>
         <body name="r1" pos="0 0 0" gravcomp="1">
-          <joint name="flex_r1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+          <joint name="flex_r1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
           <geom name="r1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
           <body name="r2" pos="0.035 0 0" gravcomp="1">
-            <joint name="flex_r2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+            <joint name="flex_r2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
             <geom name="r2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
             <site name="r_j1" pos="0 0 0" size="0.002"/>
             <body name="r3" pos="0.035 0 0" gravcomp="1">
-              <joint name="flex_r3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+              <joint name="flex_r3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
               <geom name="r3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
               <site name="r_j2" pos="0 0 0" size="0.002"/>
               <body name="r4" pos="0.035 0 0" gravcomp="1">
-                <joint name="flex_r4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+                <joint name="flex_r4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
                 <geom name="r4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
                 <site name="r_j3" pos="0 0 0" size="0.002"/>
                 <site name="r_j4" pos="0.035 0 0" size="0.002"/>
@@ -51,18 +51,18 @@
         <joint name="dove_l" type="hinge" axis="-1 0 0" range="0 3.141592654" limited="true" armature="0.002"/>
         <site name="l_j0" pos="0 0 0" size="0.002"/>
         <body name="l1" pos="0 0 0" gravcomp="1">
-          <joint name="flex_l1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+          <joint name="flex_l1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
           <geom name="l1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
           <body name="l2" pos="0.035 0 0" gravcomp="1">
-            <joint name="flex_l2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+            <joint name="flex_l2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
             <geom name="l2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
             <site name="l_j1" pos="0 0 0" size="0.002"/>
             <body name="l3" pos="0.035 0 0" gravcomp="1">
-              <joint name="flex_l3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+              <joint name="flex_l3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
               <geom name="l3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
               <site name="l_j2" pos="0 0 0" size="0.002"/>
               <body name="l4" pos="0.035 0 0" gravcomp="1">
-                <joint name="flex_l4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.15" damping="0.01" armature="0.0005"/>
+                <joint name="flex_l4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
                 <geom name="l4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
                 <site name="l_j3" pos="0 0 0" size="0.002"/>
                 <site name="l_j4" pos="0.035 0 0" size="0.002"/>
@@ -94,8 +94,8 @@
     <position name="wrist_roll" joint="wrist_roll" kp="300" kv="6"/>
     <position name="dove_r" joint="dove_r" kp="5" kv="0.3"/>
     <position name="dove_l" joint="dove_l" kp="5" kv="0.3"/>
-    <motor name="tendon" tendon="flex" gear="1" ctrlrange="0 1" ctrllimited="true"/>
-    <position name="scoop" joint="scoop_hinge" kp="30" kv="1" forcerange="-3 3" forcelimited="true"/>
+    <motor name="tendon" tendon="flex" gear="1" ctrlrange="0 0.3" ctrllimited="true"/>
+    <position name="scoop" joint="scoop_hinge" kp="30" kv="1" forcerange="-1.5 1.5" forcelimited="true"/>
   </actuator>
   <sensor>
     <force name="wrist_force" site="wrist_ft"/>

@@ -44,10 +44,14 @@ class HandParams:
     """Scoop plate length along H's +x from the hinge (m)."""
     scoop_half_width: float = 0.055
     """Half the scoop width along H's y (m)."""
-    scoop_thickness: float = 0.003
-    """Scoop plate thickness (m); the plate's top surface is z = 0 of H."""
-    scoop_wedge_length: float = 0.020
-    """Length of the knife-edge wedge at the scoop tip (m)."""
+    scoop_thickness: float = 0.0015
+    """Scoop plate thickness (m); the plate's top surface is z = 0 of H. 1.5 mm: a thin sheet
+    (the simulator only; the planning model's scoop has no thickness). With 3 mm the edge met
+    objects high enough to push them in 85–96 % of the Exp. 1 slides (SIMULATION.md)."""
+    scoop_wedge_length: float = 0.040
+    """Length of the knife-edge bevel at the scoop tip (m): 1.5 mm over 40 mm is a 2.1° ramp, so
+    the contact force on an object riding onto the edge leans ≈ 2° + atan(μ) from the normal
+    instead of ≈ 25° with the first release's 3 mm over 20 mm (simulator only)."""
     palm_depth: float = 0.020
     """Palm box depth behind the hinge, along −x of U (m)."""
     palm_half_width: float = 0.060

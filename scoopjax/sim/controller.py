@@ -1,34 +1,46 @@
-"""The paper's execution (Sec. II.C) as open-loop actuator targets computed from a plan.
+"""The paper's execution (Sec. II.C) as a closed-loop controller on the simulated hand.
 
-Phases (durations in ``ControllerConfig``):
+The controller runs at ``ControllerConfig.control_period`` (20 ms, the rate of the camera that
+measures the object): between two control instants the simulator integrates a chunk of steps with the targets
+computed from the state measured at the start of the chunk (``ClosedLoop.controls``); the C and
+MJX backends both roll out chunk by chunk (``scoopjax.sim.rollout``). What is measured is what the
+real set-up measures: the wrist joint values (the arm's encoders), the wrist force (the ATI
+sensor), the scoop motor's torque and angle, and the object's position (the camera tracking the
+object; here the simulated object body, so d(t) is the object's real distance as it moves).
 
-1. **Set θR, θL and rotate by γ** — done in the initial state: the dovetails start at θ and the
-   wrist yaw at the plan's heading, the hand ``approach_height`` above the plane and
-   ``slide length`` behind the pre-grasp pose.
-2. **Approach until the wrist force reaches the threshold** — the normal wrist axis is a soft
-   position servo (kp = ``normal_kp``); its target descends to ``press_depth`` below the contact
-   height, so the pressing force settles at kp × press_depth (≈ 6 N) whatever the exact contact
-   time: the closed loop "until force ≥ threshold" is realised by the actuator's compliance, and
-   the time the measured wrist force first exceeds ``force_threshold`` is logged as an event.
-3. **Slide at constant speed with constant normal force, tilting by α** — the in-plane target
-   moves at constant speed v = s / T_slide along the hand's +x (s = slide length). The tilt obeys
-   the paper's law ω(t) = k · (v / D(t)) · α with D(t) the distance from the scoop hinge line to
-   the object centre's projection. Integrated, ω = (v/D)·α alone gives α·ln(D0/D*), not α; we
-   pick k = 1 / ln(D0 / D*), so the tilt is θ(t) = α · ln(D0 / D(t)) / ln(D0 / D*), which has the
-   paper's 1/D(t) shape and reaches exactly α at d*. The scoop hinge follows the tilt so the
-   scoop stays flat on the plane (the real hinge's compliance does that).
-4. **Stop at d*, flex the fingers until touch or stall** — the tendon motor's force ramps to
-   ``tendon_force``; the soft joints stop where links touch (the distal ones go on), or at their
-   limits.
-5. **Close the scoop to cage** — the scoop servo's target ramps by ``scoop_close``; its torque
-   limit makes it stall on the caged object (pushed against the palm).
-6. **Lift and move** — the press is released and the hand rises by ``lift_height`` against gravity
-   (world +z, whatever the sliding plane), then moves by ``transport`` (the hand frame's x, y made
-   horizontal, see ``lift_and_transport``), then holds.
+Phases (``PHASES``), each ended by an event or a duration:
 
-**Success** (the paper's: lifted and moved to the final position without falling): at the end of
-the hold the object centre is ≥ ``success_lift`` above its start (world +z, against gravity), and its
-position in the hand frame H moved ≤ ``success_slip`` between the end of the lift and the end.
+1. **settle** — the dovetails at θ, the wrist yaw at the plan's heading, the hand
+   ``approach_height`` above the plane and ``slide length`` behind the pre-grasp pose.
+2. **approach** — the hand descends along the normal at ``approach_speed`` until the wrist force
+   reaches ``force_threshold`` (or ``t_approach_max``), then holds ``t_press`` in force control.
+3. **slide** (hybrid force–velocity) — along the normal a force controller: every control step the
+   normal servo's target is put ``normal_force / normal_kp`` below the measured wrist position,
+   so the servo presses with ``normal_force`` whatever the plane's height; in the plane the target
+   moves at the constant speed ``slide_speed`` along the hand's +x. The tilt follows the paper's
+   ω(t) = k · (v / D(t)) · α with D(t) the *measured* distance from the scoop hinge line to the
+   object centre; k = 1 / ln(D0 / D*) (D0 the planned start distance) so an object that does not
+   move receives exactly α at D* (ω = (v/D)·α alone integrates to α·ln(D0/D*)). The slide ends when
+   the measured D reaches the planned D* (= x of the object centre in H at d*), or after the hand
+   travelled ``slide_overshoot`` beyond the planned slide length (the object is being pushed and
+   d* cannot be reached).
+4. **flex** — the tendon motor's force ramps to ``tendon_force`` over ``t_flex`` (one tendon over
+   the 8 soft joints: a blocked link stops while the distal ones go on); the tilt, if the slide
+   ended short of α, completes to α over the same ramp.
+5. **scoop** — the scoop servo's target closes at ``scoop_speed`` and stops as soon as the scoop
+   motor's torque reaches ``scoop_stop_torque`` (the object is caged against the fingers) or the
+   object touches the palm (pushed against it, the paper's "until it is caged"), or at
+   ``scoop_close``; then ``t_scoop_hold``.
+6. **lift**, **move**, **hold** — the press is released at the measured wrist position and the
+   hand rises by ``lift_height`` against gravity (world +z, whatever the sliding plane), moves by
+   ``transport`` (the hand frame's x, y made horizontal, ``lift_and_transport``), holds; lift and
+   move follow minimum-jerk profiles, as an arm carrying a load does.
+
+A rollout whose object was not lifted at the end of the lift is stopped there: its outcome
+(failure) is decided. **Success** (``rollout``): at the end the object centre is ≥
+``success_lift`` above its start (world +z), it moved ≤ ``success_slip`` in H from the end of the
+lift to the end, and at least one finger touched it at the end of the lift (an object caught by
+the scoop alone is reported as "caught without fingers", not a success).
 """
 
 from __future__ import annotations
@@ -55,48 +67,75 @@ DEFAULT_BOUNDS = (
 _BOUND_TOL = 1e-6
 
 
+PHASES = ("settle", "approach", "slide", "flex", "scoop", "lift", "move", "hold")
+"""Phase names in order; ``Schedule``/``ClosedLoop`` number them 0 … 7 (8 = done)."""
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
-    """Timing and set-points of the scripted execution (SI units).
+    """Set-points, speeds and limits of the closed-loop execution (SI units).
 
     Example:
-      >>> ControllerConfig(t_slide=1.6).t_slide
-      1.6
+      >>> ControllerConfig(slide_speed=0.1).slide_speed
+      0.1
     """
 
+    control_period: float = 0.02
+    """Outer control loop period (s): targets are recomputed from the measured state every 20 ms
+    (50 Hz). The object's distance d(t) comes from a camera (the paper's Kinect One delivers 30
+    frames/s), so a faster loop would not see d any sooner; between two control instants the
+    servos (the arm's inner loops) track the targets at every step."""
     t_settle: float = 0.05
     """Initial settle (s)."""
     approach_height: float = 0.02
     """Start height of the scoop above the plane (m)."""
-    t_approach: float = 0.25
-    """Approach duration (s) including ≈ 0.05 s of settling on the plane."""
-    press_depth: float = 0.015
-    """Normal target below the contact height (m): force ≈ normal_kp × press_depth."""
+    approach_speed: float = 0.1
+    """Descent speed toward the plane (m/s)."""
+    t_approach_max: float = 0.4
+    """Longest approach (s); the slide starts then even if the force threshold was not reached."""
+    t_press: float = 0.05
+    """Force-controlled settle on the plane after touching it (s)."""
     force_threshold: float = 3.0
-    """Wrist normal force that marks "touched the surface" in the event log (N)."""
+    """Wrist force that ends the approach: "until it touches the surface" (N)."""
+    normal_force: float = 6.0
+    """Normal force held on the sliding plane (N): it keeps the scoop flat under the reaction of
+    an object riding onto its edge (≤ 5 N for the 510 g pasta pack)."""
     start_gap: float = 0.015
     """Gap between the scoop tip and the object's nearest point at the start of the slide (m)."""
     min_slide: float = 0.03
     """Minimum slide length (m)."""
-    t_slide: float = 0.8
-    """Slide duration (s); the speed is slide length / t_slide (constant within a rollout)."""
+    slide_speed: float = 0.2
+    """Constant slide speed v (m/s): quasi-static for these objects (kinetic energy of a 0.5 kg
+    object ≈ 10 mJ)."""
+    slide_overshoot: float = 0.04
+    """How far the hand may travel beyond the planned slide length while the measured d has not
+    reached d* (m); then the slide ends with the object pushed."""
+    stall_travel: float = 0.01
+    """Window of hand travel over which the slide checks that the object still approaches (m)."""
+    stall_ratio: float = 0.5
+    """The slide ends ("object moves with the hand") when the measured d decreased by less than
+    this fraction of the hand's travel over the last ``stall_travel``: the object rides on the
+    scoop or is pushed, and sliding on would only push it further."""
     t_flex: float = 0.3
     """Finger flexion ramp (s)."""
-    tendon_force: float = 0.6
-    """Final tendon motor force (N m per joint)."""
-    preflex: float = 0.0
-    """Tendon force held from the approach on (N m per joint): pre-flexed fingers form a backstop
-    in front of the object during the slide (0 = straight fingers, the paper's default)."""
-    t_scoop: float = 0.3
-    """Scoop closing ramp (s)."""
+    tendon_force: float = 0.12
+    """Final tendon motor force (N m of joint torque on each flexion joint); see
+    ``ModelConfig.flex_stiffness`` for the contact forces it gives."""
+    scoop_speed: float = 1.5
+    """Closing speed of the scoop servo's target (rad/s)."""
     scoop_close: float = 1.0
-    """Scoop servo target increment (rad); the torque limit stalls it on the object."""
-    t_lift: float = 0.3
-    """Lift duration (s)."""
+    """Largest closing of the scoop from flat (rad)."""
+    scoop_stop_torque: float = 1.0
+    """Scoop motor torque at which the closing stops (N m): above the 0.7 N m the heaviest object
+    (510 g) needs at the scoop tip, below the servo's torque limit."""
+    t_scoop_hold: float = 0.1
+    """Hold after the scoop stopped (s)."""
+    t_lift: float = 0.4
+    """Lift duration (s), minimum-jerk profile (peak acceleration 5.8 × 0.1 m / 0.4² ≈ 3.6 m/s²)."""
     lift_height: float = 0.10
     """Lift against gravity, world +z (m)."""
-    t_move: float = 0.35
-    """Transport duration (s)."""
+    t_move: float = 0.5
+    """Transport duration (s), minimum-jerk profile (peak acceleration ≈ 3.5 m/s² for 15 cm)."""
     transport: tuple[float, float] = (0.0, 0.15)
     """Transport move in the hand frame's (x, y) after the lift (m)."""
     t_hold: float = 0.15
@@ -105,33 +144,27 @@ class ControllerConfig:
     """Minimum rise of the object centre at the end (m)."""
     success_slip: float = 0.03
     """Maximum motion of the object in the hand frame from end of lift to end (m)."""
+    early_stop: bool = True
+    """Stop a rollout at the end of the lift when its object was not lifted (its failure is
+    decided; the outcome does not change)."""
 
-    def phase_times(self) -> dict[str, float]:
-        """End time of every phase (s).
+    def max_duration(self, slide_length: float) -> float:
+        """Longest simulated time of a rollout with this slide length (s).
 
-        Returns:
-          Phase name → end time (s) from the start, in order: settle, approach, slide, flex,
-          scoop, lift, move, hold.
-
-        Example:
-          >>> round(ControllerConfig().phase_times()["slide"], 6)
-          1.1
-        """
-        names = ["settle", "approach", "slide", "flex", "scoop", "lift", "move", "hold"]
-        durs = [self.t_settle, self.t_approach, self.t_slide, self.t_flex, self.t_scoop, self.t_lift, self.t_move, self.t_hold]
-        return dict(zip(names, np.cumsum(durs).tolist()))
-
-    def duration(self) -> float:
-        """Total simulated time (s).
+        Args:
+          slide_length: the planned slide length (m).
 
         Returns:
-          The end time of the last phase (hold), s.
+          Seconds from the start to the end of the hold when every phase runs to its limit.
 
         Example:
-          >>> round(ControllerConfig().duration(), 6)
-          2.5
+          >>> round(ControllerConfig().max_duration(0.2), 3)
+          3.817
         """
-        return self.phase_times()["hold"]
+        slide = (slide_length + self.slide_overshoot) / self.slide_speed
+        scoop = self.scoop_close / self.scoop_speed + self.t_scoop_hold
+        return (self.t_settle + self.t_approach_max + self.t_press + slide + self.t_flex + scoop + self.t_lift
+                + self.t_move + self.t_hold)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -249,56 +282,90 @@ def lift_and_transport(R_world_plane: np.ndarray, x_a: np.ndarray, y_a: np.ndarr
 
 @dataclasses.dataclass(frozen=True)
 class Schedule:
-    """Open-loop controls and the initial configuration of one rollout (made by ``schedule``).
+    """What the controller derives from a plan before the rollout (host NumPy, SI; made by ``schedule``).
+
+    Positions are in the arm-base frame P (the sliding-plane frame of the scene), the frame of
+    the wrist joints.
 
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
       >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
-      >>> sch.ctrl.shape, sch.phase_steps["hold"]
-      ((1250, 10), 1250)
+      >>> round(sch.slide_length, 4), round(sch.D_star, 4)
+      (0.105, 0.1)
     """
 
-    ctrl: np.ndarray
-    """(nstep, nu) actuator targets, in ``ACTUATORS`` order."""
     wrist0: np.ndarray
-    """(6,) initial wrist joint values (arm-base frame: m, m, m, rad, rad, rad)."""
+    """(6,) initial wrist joint values (m, m, m, rad, rad, rad)."""
     theta: np.ndarray
     """(2,) dovetail angles (rad)."""
-    phase_steps: dict
-    """Step index at which every phase ends."""
+    x_a: np.ndarray
+    """(3,) slide direction (the hand's +x) in P, unit, in the plane."""
+    up: np.ndarray
+    """(3,) world +z in P (the lift direction)."""
+    move: np.ndarray
+    """(3,) the transport move in P (m)."""
+    alpha: float
+    """Planned tilt α (rad)."""
     slide_length: float
-    """Slide length (m)."""
-    slide_speed: float
-    """Constant slide speed (m/s)."""
+    """Planned slide length s (m): from the start pose to the pre-grasp pose."""
     D_star: float
-    """Hinge-line-to-object-centre distance at d* (m)."""
+    """Planned hinge-line-to-object-centre distance at d* (m)."""
+    D0: float
+    """Planned distance at the start of the slide, D* + s (m)."""
+    center_local: np.ndarray
+    """(3,) the object centre (the planner's) in the object's body frame (m)."""
+    z_touch: float
+    """Normal coordinate of H when the scoop lies on the plane (m): the plate's thickness."""
+
+    def nstep_max(self, cfg: ControllerConfig, dt: float) -> int:
+        """Most steps the rollout may take (every phase at its limit).
+
+        Args:
+          cfg: the controller settings.
+          dt: the model's timestep (s).
+
+        Returns:
+          ``ceil(cfg.max_duration(slide_length) / dt)`` rounded up to whole control periods.
+
+        Example:
+          >>> from scoopjax.sim.rollout import box_plan
+          >>> sc = SimScene.box()
+          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+          >>> sch.nstep_max(ControllerConfig(), 0.002)
+          1680
+        """
+        k = max(int(round(cfg.control_period / dt)), 1)
+        n = int(math.ceil(cfg.max_duration(self.slide_length) / dt))
+        return k * int(math.ceil(n / k))
 
 
 def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: ModelConfig,
              cfg: ControllerConfig) -> Schedule:
-    """Actuator targets for the whole execution of ``plan`` in ``scene`` (see module docstring).
+    """The plan's start pose, slide geometry and set-points in the arm-base frame (see module docstring).
 
     Args:
       plan: a validated plan.
       scene: the scene (its plane must be the plan's plane).
       hand: the hand the model was built from.
-      model_cfg: the model's physics settings (timestep, normal stiffness).
+      model_cfg: the model's physics settings.
       cfg: the controller settings.
 
     Returns:
-      The ``Schedule``; ``ctrl`` has ``round(duration / timestep)`` rows.
+      The ``Schedule``.
+
+    Raises:
+      ValueError: the plan's plane normal is not the scene's.
 
     Example:
-      >>> import math
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
       >>> sch = schedule(as_plan(box_plan(sc, alpha=0.2)), sc, hand=HandParams(), model_cfg=ModelConfig(),
       ...                cfg=ControllerConfig())
-      >>> round(float(sch.ctrl[sch.phase_steps["slide"] - 1, 4]), 9)  # the tilt reaches α at d*
-      0.2
+      >>> round(sch.alpha, 6), sch.wrist0.round(4).tolist()
+      (0.2, [-0.205, 0.0, 0.0215, 0.0, 0.0, 0.0])
     """
-    dt = model_cfg.timestep
+    del model_cfg  # the settings the controller needs are passed to ClosedLoop
     R_wp, o = scene.R_world_plane, np.asarray(scene.plane_origin, dtype=float)
     n = scene.unit_normal
     if plan.plane_normal @ n < math.cos(math.radians(5.0)):
@@ -315,51 +382,330 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
     y_a = np.array([-x_a[1], x_a[0], 0.0])
     yaw = math.atan2(x_a[1], x_a[0])
     verts = (scene.world_vertices() - o) @ R_wp
-    c = (scene.object_center() - o) @ R_wp
+    c_w = scene.object_center()
+    c = (c_w - o) @ R_wp
     x_min = float(((verts - p_pre) @ x_a).min())
     L = float(hand.scoop_length)
     s = max(L - x_min + cfg.start_gap, cfg.min_slide)
     D_star = max(float((c - p_pre) @ x_a), 0.03)
-    D0 = D_star + s
-    alpha = float(plan.x[4])
-    theta = plan.x[:2].copy()
-
-    ph = cfg.phase_times()
-    nstep = int(round(cfg.duration() / dt))
-    t = (np.arange(nstep) + 1) * dt  # control applied during step k acts until time t[k]
-
-    def ramp(t0, t1):
-        return np.clip((t - t0) / (t1 - t0), 0.0, 1.0)
-
     p_start = p_pre - s * x_a
-    z_hi = p_pre[2] + cfg.approach_height
-    z_press = p_pre[2] - cfg.press_depth
-    r_app = ramp(ph["settle"], ph["approach"] - 0.05)
-    r_slide = ramp(ph["approach"], ph["slide"])
-    r_flex = ramp(ph["slide"], ph["flex"])
-    r_scoop = ramp(ph["flex"], ph["scoop"])
-    r_lift = ramp(ph["scoop"], ph["lift"])
-    r_move = ramp(ph["lift"], ph["move"])
     up, move = lift_and_transport(R_wp, x_a, y_a, cfg)
+    R_wo = _quat_R(scene.object_quat)
+    center_local = R_wo.T @ (c_w - np.asarray(scene.object_pos, dtype=float))
+    wrist0 = np.array([p_start[0], p_start[1], t_sc + cfg.approach_height, yaw, 0.0, 0.0])
+    return Schedule(wrist0=wrist0, theta=plan.x[:2].copy(), x_a=x_a, up=up, move=move, alpha=float(plan.x[4]),
+                    slide_length=s, D_star=D_star, D0=D_star + s, center_local=center_local, z_touch=t_sc)
 
-    xy = p_start[None, :2] + (s * r_slide)[:, None] * x_a[None, :2] + r_move[:, None] * move[None, :2]
-    xy += (cfg.lift_height * r_lift)[:, None] * up[None, :2]
-    # Lift: release the press back to the contact height (along the normal), and rise by
-    # lift_height against gravity (world +z); on a table both are along the normal.
-    z = z_hi + (z_press - z_hi) * r_app + (p_pre[2] - z_press) * r_lift + cfg.lift_height * up[2] * r_lift
-    z += r_move * move[2]
-    D = D_star + s * (1.0 - r_slide)
-    tilt = alpha * np.log(D0 / D) / math.log(D0 / D_star)
-    ctrl = np.zeros((nstep, len(ACTUATORS)))
-    ctrl[:, 0:2] = xy
-    ctrl[:, 2] = z
-    ctrl[:, 3] = yaw
-    ctrl[:, 4] = tilt
-    ctrl[:, 5] = 0.0
-    ctrl[:, 6:8] = theta
-    ctrl[:, 8] = np.maximum(cfg.tendon_force * r_flex, cfg.preflex * r_app)
-    ctrl[:, 9] = tilt + cfg.scoop_close * r_scoop
-    wrist0 = np.array([p_start[0], p_start[1], z_hi, yaw, 0.0, 0.0])
-    steps = {k: int(round(v / dt)) for k, v in ph.items()}
-    return Schedule(ctrl=ctrl, wrist0=wrist0, theta=theta, phase_steps=steps, slide_length=s,
-                    slide_speed=s / cfg.t_slide, D_star=D_star)
+
+def _quat_R(q: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of (..., 4) unit quaternions (w, x, y, z)."""
+    q = np.asarray(q, dtype=float)
+    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
+    R = np.empty(q.shape[:-1] + (3, 3))
+    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
+    R[..., 0, 1] = 2 * (x * y - w * z)
+    R[..., 0, 2] = 2 * (x * z + w * y)
+    R[..., 1, 0] = 2 * (x * y + w * z)
+    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
+    R[..., 1, 2] = 2 * (y * z - w * x)
+    R[..., 2, 0] = 2 * (x * z - w * y)
+    R[..., 2, 1] = 2 * (y * z + w * x)
+    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def _min_jerk(r: np.ndarray) -> np.ndarray:
+    """Minimum-jerk profile 10 r³ − 15 r⁴ + 6 r⁵ of the clipped phase fraction r (0 → 1, zero velocity
+    and acceleration at both ends: how an arm moves a held object)."""
+    r = np.clip(r, 0.0, 1.0)
+    return r * r * r * (10.0 + r * (-15.0 + 6.0 * r))
+
+
+@dataclasses.dataclass
+class Measurement:
+    """What the controller reads at a control instant, for B rollouts (SI; world frame unless said).
+
+    Example:
+      >>> B = 1
+      >>> m = Measurement(q=np.zeros((B, 7)), wrist_force=np.zeros((B, 3)), obj_pos=np.zeros((B, 3)),
+      ...                 obj_quat=np.tile([1.0, 0, 0, 0], (B, 1)), hand_pos=np.zeros((B, 3)),
+      ...                 hand_quat=np.tile([1.0, 0, 0, 0], (B, 1)), f_scoop=np.zeros(B), palm_contact=np.zeros(B, bool))
+      >>> m.q.shape
+      (1, 7)
+    """
+
+    q: np.ndarray
+    """(B, 7) the six wrist joints (P frame: m, m, m, rad, rad, rad) and the scoop hinge (rad)."""
+    wrist_force: np.ndarray
+    """(B, 3) the wrist force/torque sensor's force (N, palm frame)."""
+    obj_pos: np.ndarray
+    """(B, 3) object body position (m)."""
+    obj_quat: np.ndarray
+    """(B, 4) object body orientation (w, x, y, z)."""
+    hand_pos: np.ndarray
+    """(B, 3) position of H (the scoop frame) (m)."""
+    hand_quat: np.ndarray
+    """(B, 4) orientation of H."""
+    f_scoop: np.ndarray
+    """(B,) scoop motor torque (N m; positive closes)."""
+    palm_contact: np.ndarray
+    """(B,) the object touches the palm."""
+
+
+class ClosedLoop:
+    """The phase machine of B rollouts: ``controls`` maps a measurement to the next chunk's targets.
+
+    Mutable host-side state (phase, phase start times, targets) lives here, one entry per
+    rollout; everything is vectorised over the batch.
+
+    Example:
+      >>> from scoopjax.sim.rollout import box_plan
+      >>> sc = SimScene.box()
+      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+      >>> cl = ClosedLoop([sch], ModelConfig(), ControllerConfig())
+      >>> cl.k, cl.phase.tolist()
+      (10, [0])
+    """
+
+    def __init__(self, schedules: list[Schedule], model_cfg: ModelConfig, cfg: ControllerConfig):
+        self.cfg, self.mc = cfg, model_cfg
+        self.dt = model_cfg.timestep
+        self.k = max(int(round(cfg.control_period / self.dt)), 1)
+        B = len(schedules)
+        st = lambda f: np.stack([np.asarray(getattr(s, f), dtype=float) for s in schedules])
+        self.wrist0, self.theta, self.x_a = st("wrist0"), st("theta"), st("x_a")
+        self.up, self.move = st("up"), st("move")
+        self.alpha, self.s, self.D_star, self.D0 = st("alpha"), st("slide_length"), st("D_star"), st("D0")
+        self.c_local, self.z_touch = st("center_local"), st("z_touch")
+        self.k_tilt = 1.0 / np.log(self.D0 / self.D_star)
+        self.phase = np.zeros(B, int)
+        self.t0 = np.zeros(B)  # start time of the current phase
+        self.start_step = np.zeros((B, len(PHASES) + 1), int)  # step at which each phase started (8: done)
+        self.target = np.tile(self.wrist0, 1).copy()  # (B, 6) wrist targets
+        self.tilt = np.zeros(B)
+        self.tilt_end = np.zeros(B)  # tilt at the end of the slide
+        self.closing = np.zeros(B)
+        self.scoop_stopped = np.zeros(B, bool)
+        self.tendon = np.zeros(B)
+        self.f_ref = None  # wrist force at the end of the settle
+        self.z_app0 = self.wrist0[:, 2].copy()
+        self.lift0 = np.zeros((B, 3))
+        self.slide_reached = np.zeros(B, bool)
+        self.slide_start_c = np.full((B, 3), np.nan)  # object centre (world) at the start / end of the slide
+        self.slide_end_c = np.full((B, 3), np.nan)
+        self.touched = np.zeros(B, bool)
+        self.D_end = np.full(B, np.nan)
+        self.D_ref = np.zeros(B)
+        self.travel_ref = np.zeros(B)
+        self.slide_stalled = np.zeros(B, bool)
+
+    def center(self, m: Measurement) -> np.ndarray:
+        """(B, 3) the object centre in the world (m), from the measured body pose.
+
+        Example:
+          >>> from scoopjax.sim.rollout import box_plan
+          >>> sc = SimScene.box()
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(),
+          ...                           cfg=ControllerConfig())], ModelConfig(), ControllerConfig())
+          >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.1, 0.0, 0.02]]),
+          ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
+          ...                 hand_quat=np.array([[1.0, 0, 0, 0]]), f_scoop=np.zeros(1), palm_contact=np.zeros(1, bool))
+          >>> cl.center(m).round(3).tolist(), cl.distance(m).round(3).tolist()
+          ([[0.1, 0.0, 0.02]], [0.1])
+        """
+        return m.obj_pos + np.einsum("bij,bj->bi", _quat_R(m.obj_quat), self.c_local)
+
+    def distance(self, m: Measurement, center: np.ndarray | None = None) -> np.ndarray:
+        """(B,) measured D: x of the object centre in H (m), the distance from the hinge line.
+
+        Example:
+          >>> from scoopjax.sim.rollout import box_plan
+          >>> sc = SimScene.box()
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(),
+          ...                           cfg=ControllerConfig())], ModelConfig(), ControllerConfig())
+          >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.0, 0.2, 0.02]]),
+          ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
+          ...                 hand_quat=np.array([[0.7071068, 0, 0, 0.7071068]]), f_scoop=np.zeros(1),
+          ...                 palm_contact=np.zeros(1, bool))
+          >>> cl.distance(m).round(4).tolist()  # H yawed by 90°: its x axis is world y
+          [0.2]
+        """
+        w, x, y, z = m.hand_quat.T
+        ex = np.stack([1 - 2 * (y * y + z * z), 2 * (x * y + w * z), 2 * (x * z - w * y)], axis=1)  # H's x axis
+        c = self.center(m) if center is None else center
+        return np.einsum("bi,bi->b", ex, c - m.hand_pos)
+
+    def _enter(self, mask: np.ndarray, phase: int, t: float, step: int) -> None:
+        self.phase[mask] = phase
+        self.t0[mask] = t
+        self.start_step[mask, phase] = step
+
+    def horizon(self, t: float, active: np.ndarray) -> int:
+        """Steps until the next decision of any active rollout (≥ 1).
+
+        Phases that wait for a measured event (approach, slide, scoop) decide every control
+        period; timed phases (settle, flex, lift, move, hold) decide at their end only, so they are
+        rolled out as one chunk when no other rollout needs the controller sooner.
+
+        Args:
+          t: the current simulated time (s).
+          active: (B,) rollouts still running.
+
+        Returns:
+          The number of steps of the next chunk.
+
+        Example:
+          >>> from scoopjax.sim.rollout import box_plan
+          >>> sc = SimScene.box()
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(),
+          ...                           cfg=ControllerConfig())], ModelConfig(), ControllerConfig())
+          >>> cl.horizon(0.0, np.ones(1, bool))  # the settle (50 ms at 2 ms) is one chunk
+          25
+        """
+        cfg = self.cfg
+        dur = np.array([cfg.t_settle, 0.0, 0.0, cfg.t_flex, 0.0, cfg.t_lift, cfg.t_move, cfg.t_hold, 0.0])
+        ph = self.phase[active]
+        timed = np.isin(ph, (0, 3, 5, 6, 7))
+        left = np.where(timed, self.t0[active] + dur[np.minimum(ph, 8)] - t, self.k * self.dt)
+        n = int(np.ceil(np.min(left) / self.dt - 1e-6)) if left.size else self.k
+        return max(n, 1)
+
+    def controls(self, t: float, step: int, m: Measurement, active: np.ndarray, n_steps: int | None = None,
+                 max_steps: int | None = None) -> np.ndarray:
+        """Update the phases from the measurement at time ``t`` and return the next chunk's controls.
+
+        Args:
+          t: simulated time of the measurement (s).
+          step: steps done so far.
+          m: the measurement (rows of the active rollouts are used).
+          active: (B,) rollouts still running.
+          n_steps: length of the chunk; None: ``horizon`` after this update (one control period
+            while a rollout waits for an event, a whole timed phase otherwise).
+          max_steps: cap on the chunk length when ``n_steps`` is None.
+
+        Returns:
+          (B, n, nu) actuator targets for the next n steps, in ``ACTUATORS`` order.
+
+        Example:
+          >>> from scoopjax.sim.rollout import box_plan
+          >>> sc = SimScene.box()
+          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+          >>> cl = ClosedLoop([sch], ModelConfig(), ControllerConfig())
+          >>> m = Measurement(q=np.r_[sch.wrist0, 0.0][None], wrist_force=np.zeros((1, 3)), obj_pos=sc.object_pos[None],
+          ...                 obj_quat=sc.object_quat[None], hand_pos=np.zeros((1, 3)), hand_quat=np.array([[1.0, 0, 0, 0]]),
+          ...                 f_scoop=np.zeros(1), palm_contact=np.zeros(1, bool))
+          >>> u = cl.controls(0.0, 0, m, np.ones(1, bool))
+          >>> u.shape, bool(np.allclose(u[0, -1, :3], sch.wrist0[:3]))  # the settle holds the start pose
+          ((1, 25, 10), True)
+        """
+        cfg, B = self.cfg, len(self.phase)
+        ph = self.phase
+        q = m.q
+        cen = self.center(m)
+        D = self.distance(m, cen)
+        if self.f_ref is None:
+            self.f_ref = m.wrist_force.copy()
+        # settle -> approach
+        e = active & (ph == 0) & (t >= cfg.t_settle - 1e-9)
+        self.f_ref[e] = m.wrist_force[e]
+        self._enter(e, 1, t, step)
+        # approach: descend until the wrist force reaches the threshold, then press t_press
+        a = active & (ph == 1)
+        touch = a & ~self.touched & (np.linalg.norm(m.wrist_force - self.f_ref, axis=1) >= cfg.force_threshold)
+        self.touched |= touch
+        self.t_touch = getattr(self, "t_touch", np.full(B, np.nan))
+        self.t_touch[touch] = t
+        late = a & ~self.touched & (t - self.t0 >= cfg.t_approach_max - 1e-9)
+        self.touched |= late
+        self.t_touch[late] = t
+        go = a & self.touched & (t - self.t_touch >= cfg.t_press - 1e-9)
+        self.slide_start_c[go] = cen[go]
+        self.slide_x0 = getattr(self, "slide_x0", np.zeros((B, 2)))
+        self.slide_x0[go] = self.target[go, :2]
+        self._enter(go, 2, t, step)
+        # slide: ends at the measured D*, or after the travel limit
+        sl = active & (ph == 2)
+        travel = np.einsum("bi,bi->b", q[:, :2] - self.slide_x0, self.x_a[:, :2])  # measured hand travel
+        reached = sl & (D <= self.D_star)
+        start = sl & (self.t0 >= t - 1e-9)
+        self.D_ref[start], self.travel_ref[start] = D[start], travel[start]
+        win = sl & ~reached & (travel - self.travel_ref >= cfg.stall_travel - 1e-9)
+        stall = win & (self.D_ref - D < cfg.stall_ratio * (travel - self.travel_ref))
+        self.D_ref[win], self.travel_ref[win] = D[win], travel[win]
+        limit = (t - self.t0) * cfg.slide_speed >= self.s + cfg.slide_overshoot - 1e-9  # the target's travel
+        over = sl & ~reached & (stall | limit)
+        self.slide_stalled[stall & sl & ~reached] = True
+        done = reached | over
+        self.slide_reached[reached] = True
+        self.slide_end_c[done] = cen[done]
+        self.D_end[done] = D[done]
+        self.tilt_end[done] = self.tilt[done]
+        self._enter(done, 3, t, step)
+        # flex -> scoop
+        f = active & (ph == 3) & (t - self.t0 >= cfg.t_flex - 1e-9)
+        self._enter(f, 4, t, step)
+        self.target[f, 2] = q[f, 2]  # the scoop closes with the hand held in place, not pressed
+        # scoop: stop on torque or palm contact or the closing limit; then hold
+        sc = active & (ph == 4)
+        stop = sc & ~self.scoop_stopped & ((m.f_scoop >= cfg.scoop_stop_torque) | m.palm_contact
+                                           | (self.closing >= cfg.scoop_close - 1e-9))
+        self.scoop_stopped |= stop
+        self.t_stop = getattr(self, "t_stop", np.zeros(B))
+        self.t_stop[stop] = t
+        lift = sc & self.scoop_stopped & (t - self.t_stop >= cfg.t_scoop_hold - 1e-9)
+        self.lift0[lift] = q[lift, :3]
+        self._enter(lift, 5, t, step)
+        for p_from, dur in ((5, cfg.t_lift), (6, cfg.t_move), (7, cfg.t_hold)):
+            nxt = active & (ph == p_from) & (t - self.t0 >= dur - 1e-9)
+            self._enter(nxt, p_from + 1, t, step)
+
+        # ---- targets for the next chunk (piecewise per step inside the chunk) ----
+        k = self.horizon(t, active) if n_steps is None else int(n_steps)
+        k = k if max_steps is None else max(min(k, int(max_steps)), 1)
+        dt = self.dt
+        tau = t + dt * (np.arange(k) + 1)  # (k,) times at the end of each step
+        ctrl = np.zeros((B, k, 10))
+        tgt = np.repeat(self.target[:, None, :], k, axis=1)  # (B, k, 6)
+        ph = self.phase
+        force_ctl = (ph >= 1) & (ph <= 3) & self.touched
+        z_force = q[:, 2] - cfg.normal_force / self.mc.normal_kp
+        # approach (before touch): descend at approach_speed from the start height
+        app = (ph == 1) & ~self.touched
+        z_app = self.z_app0[:, None] - cfg.approach_speed * np.clip(tau[None] - self.t0[:, None], 0, None)
+        tgt[:, :, 2] = np.where(app[:, None], z_app, tgt[:, :, 2])
+        tgt[:, :, 2] = np.where(force_ctl[:, None], z_force[:, None], tgt[:, :, 2])
+        # slide: velocity along x_a from the slide start; tilt integrates ω = k (v / D) α
+        sl = ph == 2
+        xy = self.slide_x0[:, None, :] + cfg.slide_speed * np.clip(tau[None] - self.t0[:, None], 0, None)[..., None] * self.x_a[:, None, :2]
+        tgt[:, :, :2] = np.where(sl[:, None, None], xy, tgt[:, :, :2])
+        D = np.maximum(D, self.D_star)
+        omega = self.k_tilt * cfg.slide_speed / D * self.alpha  # ω = k (v / D) α, D measured at this instant
+        tilt = self.tilt[:, None] + np.where(sl, omega, 0.0)[:, None] * (dt * (np.arange(k) + 1))[None]
+        tilt = np.where(self.alpha[:, None] >= 0, np.minimum(tilt, self.alpha[:, None]), np.maximum(tilt, self.alpha[:, None]))
+        self.tilt = tilt[:, -1].copy()
+        # flex: tendon ramps up; the tilt completes to α
+        r_flex = np.clip((tau[None] - self.t0[:, None]) / cfg.t_flex, 0.0, 1.0)
+        fl = ph == 3
+        tilt = np.where(fl[:, None], self.tilt_end[:, None] + (self.alpha - self.tilt_end)[:, None] * r_flex, tilt)
+        tendon = np.where(fl[:, None], cfg.tendon_force * r_flex, np.where(ph[:, None] >= 4, cfg.tendon_force, 0.0))
+        self.tilt = np.where(ph >= 3, tilt[:, -1], self.tilt)
+        # scoop: the target closes at scoop_speed until stopped
+        grow = (ph == 4) & ~self.scoop_stopped
+        closing = self.closing[:, None] + np.where(grow[:, None], cfg.scoop_speed * dt * (np.arange(k) + 1)[None], 0.0)
+        closing = np.minimum(closing, cfg.scoop_close)
+        self.closing = closing[:, -1]
+        # lift and move: from the measured wrist position at the lift's start (the press released)
+        r_lift = np.where((ph == 5)[:, None], _min_jerk((tau[None] - self.t0[:, None]) / cfg.t_lift), (ph >= 6).astype(float)[:, None])
+        r_move = np.where((ph == 6)[:, None], _min_jerk((tau[None] - self.t0[:, None]) / cfg.t_move), (ph >= 7).astype(float)[:, None])
+        lifting = ph >= 5
+        pos = self.lift0[:, None, :] + cfg.lift_height * r_lift[..., None] * self.up[:, None, :] + r_move[..., None] * self.move[:, None, :]
+        tgt[:, :, :3] = np.where(lifting[:, None, None], pos, tgt[:, :, :3])
+        self.target = tgt[:, -1].copy()
+        ctrl[:, :, 0:3] = tgt[:, :, :3]
+        ctrl[:, :, 3] = self.wrist0[:, 3:4]
+        ctrl[:, :, 4] = tilt
+        ctrl[:, :, 5] = 0.0
+        ctrl[:, :, 6:8] = self.theta[:, None, :]
+        ctrl[:, :, 8] = tendon
+        ctrl[:, :, 9] = tilt + closing
+        return ctrl

@@ -89,20 +89,28 @@ class ModelConfig:
     """Dovetail servo stiffness (N m/rad)."""
     dove_kv: float = 0.3
     """Dovetail servo damping (N m s/rad)."""
-    flex_stiffness: float = 0.15
-    """Stiffness of each soft flexion joint (N m/rad)."""
+    flex_stiffness: float = 0.04
+    """Stiffness of each soft flexion joint (N m/rad). Sized with ``ControllerConfig.tendon_force``
+    so that a free finger still curls to its 60° limit (0.04 × 1.05 = 0.042 N m < 0.12 N m) and a
+    blocked link presses with a few newtons: the net joint torque 0.12 − 0.04 q ≈ 0.08–0.12 N m
+    acting at 17–35 mm (half to one phalanx) gives 2.5–7 N, i.e. 2–7 × the weight of the 66–200 g
+    objects that make up most of Table II. The first release's 0.15 N m/rad against 0.6 N m gave
+    17–60 N on 68–147 g objects (SIMULATION.md)."""
     flex_damping: float = 0.01
     """Damping of each flexion joint (N m s/rad)."""
-    tendon_max: float = 1.0
+    tendon_max: float = 0.3
     """Upper bound of the tendon motor's control (N m of joint torque per unit coefficient)."""
     scoop_kp: float = 30.0
     """Scoop hinge servo stiffness (N m/rad)."""
     scoop_kv: float = 1.0
     """Scoop hinge servo damping (N m s/rad)."""
-    scoop_force: float = 3.0
-    """Torque limit of the scoop servo (N m): it stalls on a caged object."""
+    scoop_force: float = 1.5
+    """Torque limit of the scoop servo (N m): three times what lifting the heaviest Table II object
+    (510 g) at the scoop centre needs (0.51 × 9.81 × 0.08 ≈ 0.4 N m), so the scoop can still cage
+    it, but not the first release's 3 N m that threw light objects."""
     scoop_friction: float = 0.3
-    """Scoop friction (≤ 0.3, with priority so it wins; SIMULATION.md)."""
+    """Scoop friction: a smooth sheet on plastic, cardboard or fruit skin (0.2–0.4); applied with
+    ``priority`` so it wins over the object's own friction on the scoop (SIMULATION.md)."""
     object_friction: float = 0.8
     """Friction of the object and the table."""
     finger_friction: float = 0.8
@@ -113,7 +121,7 @@ class ModelConfig:
     """Palm mass (kg), gravity-compensated."""
     palm_bevel: float = 0.0
     """Largest backward pitch (α = −palm_bevel, rad) at which the palm must clear the table; 0 (the
-    default) is the single palm box of ``HandParams``, which dips 3.8 mm into the table at
+    default) is the single palm box of ``HandParams``, which dips 5.3 mm into the table at
     α = −20°. With ``math.radians(20)`` the palm is two boxes, a full-height front slab thin enough
     not to dip and a back slab with its bottom raised just enough (``palm_boxes``). Not the default
     yet: with it, C and MJX agreed on 13/16 plans of ``agreement_plans`` (16/16 with the plain box;
@@ -224,7 +232,7 @@ def palm_boxes(hand: HandParams, bevel: float) -> list[tuple[np.ndarray, np.ndar
 
     Example:
       >>> [(c.round(5).tolist(), h.round(5).tolist()) for c, h in palm_boxes(HandParams(), math.radians(20.0))]
-      [([-0.00439, 0.0, 0.05], [0.00439, 0.06, 0.05]), ([-0.01439, 0.0, 0.05204], [0.00561, 0.06, 0.04796])]
+      [([-0.00219, 0.0, 0.05], [0.00219, 0.06, 0.05]), ([-0.01219, 0.0, 0.05284], [0.00781, 0.06, 0.04716])]
     """
     p = _hand_params_np(hand)
     pd, pw, ph, t = p["palm_depth"], p["palm_half_width"], p["palm_height"], p["scoop_thickness"]
@@ -247,7 +255,7 @@ def _palm_geoms(hand: HandParams, cfg: ModelConfig) -> list[tuple[str, np.ndarra
 
 
 def _wedge_vertices(hand: HandParams) -> np.ndarray:
-    """(6, 3) knife-edge wedge vertices in H (m): 3 mm thick at the root, 0 at the tip."""
+    """(6, 3) knife-edge bevel vertices in H (m): ``scoop_thickness`` at the root, 0 at the tip."""
     p = _hand_params_np(hand)
     L, w, t, wl = p["scoop_length"], p["scoop_half_width"], p["scoop_thickness"], p["scoop_wedge_length"]
     x0 = L - wl
@@ -384,10 +392,14 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
     sens = []
     for i in range(ncontact):
         for g in pairs + ["table"]:
-            sens.append(f'    <contact name="c_obj{i}_{g}" geom1="obj{i}" geom2="{g}" num="1" data="found"/>')
+            sens.append(f'    <contact name="c_obj{i}_{g}" geom1="obj{i}" geom2="{g}" num="1" data="found force"'
+                        ' reduce="maxforce"/>')
     extra = (
         '    <framepos name="obj_pos" objtype="body" objname="object"/>\n'
         '    <framequat name="obj_quat" objtype="body" objname="object"/>\n'
+        + "".join(f'    <jointpos name="q_{j}" joint="{j}"/>\n' for j in (*WRIST_JOINTS, "scoop_hinge"))
+        + '    <actuatorfrc name="f_scoop" actuator="scoop"/>\n'
+        + '    <actuatorfrc name="f_wrist_z" actuator="wrist_z"/>\n'
         + "\n".join(sens) + "\n"
     )
     oq = scene.object_quat

@@ -93,8 +93,10 @@ def render_keyframes(plan: Any, scene: SimScene, out_dir: str | Path, *, result:
 
     res = _rollout(plan, scene, result, **kw)
     m = build_model(scene, kw.get("hand"), kw.get("model_cfg"))
-    ph = (kw.get("cfg") or ControllerConfig()).phase_times()
-    times = [ph["settle"], ph["slide"], ph["flex"], ph["scoop"], ph["lift"], ph["hold"]]
+    ev = {e.name: e.time for e in res.contact_events}  # the closed loop's phase starts of this rollout
+    end = float(res.times[-1])
+    times = [ev.get("phase_approach", 0.0), ev.get("phase_flex", end), ev.get("phase_scoop", end),
+             ev.get("phase_lift", end), ev.get("phase_move", end), end]
     idx = [min(int(np.searchsorted(res.times, t)), len(res.times) - 1) for t in times]
     imgs = _frames(m, res.qpos[idx], scene, width, height)
     out_dir = Path(out_dir)

@@ -1,7 +1,11 @@
-"""Rollouts of the scripted execution: C MuJoCo (``mujoco.rollout``, threads) and MJX (jit/vmap/scan).
+"""Rollouts of the closed-loop execution: C MuJoCo (``mujoco.rollout``, threads) and MJX (jit/vmap/scan).
 
-Both backends run the same MJCF (``scene_mjcf``) with the same precomputed controls
-(``controller.schedule``) and are scored by the same host-side code (``_score``).
+Both backends run the same MJCF (``scene_mjcf``) in chunks of one control period: the host-side
+controller (``controller.ClosedLoop``) reads the state at the end of a chunk and sets the next
+chunk's targets, so the slide ends where the *simulated* object is, not where it was planned to
+be. The C backend rolls out only the rollouts still running (a rollout stops once its outcome is
+decided); MJX keeps its compiled batch shape and ignores finished rows. Both are scored by the
+same host-side code (``_score``).
 """
 
 from __future__ import annotations
@@ -18,12 +22,15 @@ import mujoco
 import numpy as np
 
 from scoopjax.hand import HandParams
-from scoopjax.sim.controller import ControllerConfig, Schedule, as_plan, schedule
-from scoopjax.sim.mjcf import ModelConfig, scene_mjcf
+from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, schedule
+from scoopjax.sim.mjcf import WRIST_JOINTS, ModelConfig, scene_mjcf
 from scoopjax.sim.scene import SimScene
 
 BACKENDS = ("mujoco", "mjx")
 """Names accepted by ``simulate(backend=...)``."""
+
+FAILURES = ("diverged", "thrown", "pushed_off", "not_lifted", "slipped", "caught_without_fingers")
+"""Failure kinds of ``SimResult.failure`` ("" on success), see ``_score``."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -36,7 +43,8 @@ class ContactEvent:
     """
 
     name: str
-    """e.g. ``surface_touch``, ``scoop_object``, ``finger_r_object``, ``lift_off``, ``dropped``."""
+    """e.g. ``surface_touch``, ``scoop_object``, ``finger_r_object``, ``lift_off``, ``dropped``, or
+    ``phase_<name>`` (the start of a controller phase)."""
     time: float
     """Simulated time (s)."""
 
@@ -47,12 +55,13 @@ class SimResult:
 
     Example:
       >>> res = simulate(box_plan(SimScene.box()), SimScene.box())
-      >>> res.success, res.backend, res.object_trajectory.shape
-      (True, 'mujoco', (125, 7))
+      >>> res.success, res.backend, res.failure
+      (True, 'mujoco', '')
     """
 
     success: bool
-    """Lifted ≥ ``success_lift`` and held (slip ≤ ``success_slip``) after the transport move."""
+    """Lifted ≥ ``success_lift``, held (slip ≤ ``success_slip``) through the transport, and at least
+    one finger on the object at the end of the lift."""
     reason: str
     """Why it failed ("" on success)."""
     times: np.ndarray
@@ -68,13 +77,32 @@ class SimResult:
     lift: float
     """Rise of the object centre against gravity (world +z) at the end (m)."""
     slip: float
-    """Motion of the object in H from the end of the lift to the end (m)."""
+    """Motion of the object in H from the end of the lift to the end (m); NaN when stopped early."""
     timings: dict
     """``build_s``, ``compile_s`` (MJX only), ``run_s`` (per batch, wall clock), ``batch``."""
     backend: str
     """``mujoco`` or ``mjx``."""
     qpos: np.ndarray | None = None
     """(T, nq) recorded joint positions (only with ``return_qpos=True``; for rendering)."""
+    failure: str = ""
+    """One of ``FAILURES`` ("" on success)."""
+    finger_at_lift: bool = False
+    """A finger touched the object during the last 20 ms of the lift."""
+    push: float = float("nan")
+    """In-plane displacement of the object centre during the slide (m): how far the scoop pushed it."""
+    slide_reached: bool = False
+    """The slide ended because the measured d reached d* (False: the travel limit ended it)."""
+    d_error: float = float("nan")
+    """Measured D − planned D* at the end of the slide (m); > 0 when the object was pushed."""
+    peak_finger_force: float = float("nan")
+    """Largest normal force of one finger–object contact pair over the rollout (N)."""
+    peak_scoop_force: float = float("nan")
+    """Largest normal force of one scoop–object contact pair over the rollout (N)."""
+    start_collisions: tuple[str, ...] = ()
+    """Geom pairs in contact (penetrating) at the rollout's initial state that involve the hand; a
+    valid start has none."""
+    steps: int = 0
+    """Steps simulated (fewer than the maximum when stopped early)."""
 
 
 @functools.lru_cache(maxsize=32)
@@ -130,6 +158,33 @@ def _initial_qpos(m: mujoco.MjModel, sch: Schedule, obj_offset: np.ndarray | Non
     return q
 
 
+
+def _qadr(m: mujoco.MjModel, joint: str) -> int:
+    return int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)])
+
+
+def _sens(m: mujoco.MjModel, name: str) -> slice:
+    s = m.sensor(name)
+    return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
+
+
+def _initial_qpos(m: mujoco.MjModel, sch: Schedule, obj_offset: np.ndarray | None) -> np.ndarray:
+    q = m.qpos0.copy()
+    for name, v in zip(WRIST_JOINTS, sch.wrist0):
+        q[_qadr(m, name)] = v
+    q[_qadr(m, "dove_r")], q[_qadr(m, "dove_l")] = sch.theta
+    q[_qadr(m, "scoop_hinge")] = 0.0
+    if obj_offset is not None:
+        a = _qadr(m, "object")
+        q[a:a + 3] += obj_offset[:3]
+        yaw = obj_offset[3]
+        dq = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        qq = np.zeros(4)
+        mujoco.mju_mulQuat(qq, dq, q[a + 3:a + 7])
+        q[a + 3:a + 7] = qq
+    return q
+
+
 def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Cross product of (..., 3) arrays; the same arithmetic as ``np.cross``, without its overhead."""
     a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
@@ -142,6 +197,7 @@ def _quat_rotate_inv(q: np.ndarray, v: np.ndarray) -> np.ndarray:
     w, u = q[..., :1], q[..., 1:]
     t = 2.0 * _cross(-u, v)
     return v + w * t + _cross(-u, t)
+
 
 
 _HAND_LINKS = tuple(f"{s}{j}" for s in "rl" for j in range(1, 17))
@@ -162,7 +218,9 @@ def _layout(m: mujoco.MjModel) -> dict:
     key = id(m)
     if key not in _LAYOUTS:
         names = [m.sensor(i).name for i in range(m.nsensor)]
-        lay = {nm: _sens(m, nm) for nm in ("obj_pos", "obj_quat", "hand_pos", "hand_quat", "wrist_force")}
+        lay = {nm: _sens(m, nm) for nm in ("obj_pos", "obj_quat", "hand_pos", "hand_quat", "wrist_force",
+                                          "f_scoop", "f_wrist_z")}
+        lay["q"] = np.array([int(m.sensor(f"q_{j}").adr[0]) for j in (*WRIST_JOINTS, "scoop_hinge")])
         for group, geoms in _CONTACT_GROUPS.items():
             lay[group] = np.array([int(m.sensor(nm).adr[0]) for nm in names
                                    if nm.startswith("c_obj") and nm.split("_", 2)[2] in geoms], dtype=int)
@@ -170,44 +228,219 @@ def _layout(m: mujoco.MjModel) -> dict:
     return _LAYOUTS[key][1]
 
 
-def _batch_masks(m: mujoco.MjModel, sens: np.ndarray) -> list[dict]:
-    """Per rollout of a (B, nstep, nsensordata) record: finiteness and the (nstep,) contact masks of each group."""
-    lay = _layout(m)
-    finite = np.isfinite(sens).all(axis=(1, 2))
-    B, nstep = sens.shape[:2]
-    cols = np.concatenate([lay[g] for g in _CONTACT_GROUPS])
-    lo, hi = (int(cols.min()), int(cols.max()) + 1) if cols.size else (0, 0)
-    touch = sens[:, :, lo:hi] > 0  # contact counts ("found"): integers, never NaN
-    masks = {g: touch[:, :, lay[g] - lo].any(axis=2) if lay[g].size else np.zeros((B, nstep), bool)
-             for g in _CONTACT_GROUPS}
-    return [{"finite": bool(finite[b]), **{g: v[b] for g, v in masks.items()}} for b in range(B)]
+def _measure(lay: dict, row: np.ndarray) -> Measurement:
+    """The controller's measurement from (B, nsensordata) sensor rows."""
+    return Measurement(q=row[:, lay["q"]], wrist_force=row[:, lay["wrist_force"]], obj_pos=row[:, lay["obj_pos"]],
+                       obj_quat=row[:, lay["obj_quat"]], hand_pos=row[:, lay["hand_pos"]],
+                       hand_quat=row[:, lay["hand_quat"]], f_scoop=row[:, lay["f_scoop"]][:, 0],
+                       palm_contact=(row[:, lay["palm_object"]] > 0).any(axis=1))
 
 
-def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: SimScene, cfg: ControllerConfig,
-           model_cfg: ModelConfig, record_every: int, timings: dict, backend: str, pre: dict | None = None) -> SimResult:
-    """Success, events and trajectories from one rollout's (nstep, nsensordata) sensor record.
+def _start_collisions(m: mujoco.MjModel, qpos0: np.ndarray) -> list[tuple[str, ...]]:
+    """Per rollout, the penetrating geom pairs at the initial state that involve a hand geom."""
+    d = mujoco.MjData(m)
+    hand_bodies = set()
+    palm = m.body("palm").id
+    for b in range(m.nbody):
+        a = b
+        while a > 0 and a != palm:
+            a = int(m.body_parentid[a])
+        if a == palm:
+            hand_bodies.add(b)
+    out = []
+    for q in qpos0:
+        mujoco.mj_resetData(m, d)
+        d.qpos[:] = q
+        mujoco.mj_forward(m, d)
+        pairs = []
+        for c in d.contact[:d.ncon]:
+            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+            if c.dist < -1e-4 and (b1 in hand_bodies) != (b2 in hand_bodies):
+                pairs.append(f"{m.geom(c.geom1).name}/{m.geom(c.geom2).name}")
+        out.append(tuple(sorted(set(pairs))))
+    return out
 
-    ``pre`` is this rollout's entry of ``_batch_masks`` (computed here when not given).
-    """
-    lay = _layout(m)
-    pre = _batch_masks(m, sens[None])[0] if pre is None else pre
+
+_DATAS: dict = {}
+
+
+class _CChunks:
+    """C MuJoCo chunk stepper: ``mujoco.rollout`` over the active rollouts, states carried between chunks."""
+
+    def __init__(self, m: mujoco.MjModel, qpos0: np.ndarray, nthread: int):
+        from mujoco import rollout
+
+        self.rollout, self.m = rollout, m
+        self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        key = (id(m), nthread)
+        if key not in _DATAS:
+            _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))])
+        self.datas = _DATAS[key][1]
+        self.nthread = nthread
+        d = self.datas[0]
+        B = qpos0.shape[0]
+        self.state = np.empty((B, mujoco.mj_stateSize(m, self.spec)))
+        self.sens0 = np.empty((B, m.nsensordata))
+        for b in range(B):
+            mujoco.mj_resetData(m, d)
+            d.qpos[:] = qpos0[b]
+            mujoco.mj_forward(m, d)  # sensors of the initial state: the controller's first measurement
+            self.sens0[b] = d.sensordata
+            mujoco.mj_getState(m, d, self.state[b], self.spec)
+
+    def step(self, idx: np.ndarray, ctrl: np.ndarray, want_qpos: bool):
+        """Advance rollouts ``idx`` by ctrl's (len(idx), k, nu) steps → (len(idx), k, ns) sensors, qpos or None."""
+        m = self.m
+        n, k = ctrl.shape[:2]
+        sens = np.empty((n, k, m.nsensordata))
+        state = np.empty((n, k, self.state.shape[1]))
+        # shapes and dtypes are made right here, so the wrapper's checks are skipped
+        self.rollout.rollout([m] * n, self.datas, np.ascontiguousarray(self.state[idx]),
+                             np.ascontiguousarray(ctrl, dtype=np.float64), control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
+                             skip_checks=True, nstep=k, state=state, sensordata=sens, chunk_size=1,
+                             persistent_pool=self.nthread > 1)
+        self.state[idx] = state[:, -1]
+        return sens, (state[:, :, 1:1 + m.nq] if want_qpos else None)
+
+
+_MJX_CACHE: dict = {}
+
+
+def _mjx_fns(m: mujoco.MjModel, B: int, k: int, guard: bool = True):
+    """Jitted MJX init ``(B, nq) qpos → data, sensors`` and chunk ``data, (B, k, nu) → data, sensors, qpos``."""
+    key = (id(m), B, k, guard)
+    if key in _MJX_CACHE:
+        return _MJX_CACHE[key][1], 0.0
+    import jax
+    import jax.numpy as jnp
+    from mujoco import mjx
+
+    from scoopjax.sim.mjx_collision import patched_capsule_convex
+
+    mx = mjx.put_model(m)
+
+    def init(qpos0):
+        d = mjx.make_data(mx).replace(qpos=qpos0)
+        d = mjx.forward(mx, d)
+        return d, d.sensordata
+
+    def chunk(d, ctrl):
+        def step(d, u):
+            d = mjx.step(mx, d.replace(ctrl=u))
+            return d, (d.sensordata, d.qpos)
+
+        return jax.lax.scan(step, d, ctrl)
+
+    t0 = time.perf_counter()
+    with patched_capsule_convex() if guard else contextlib.nullcontext():  # see mjx_collision
+        f_init = jax.jit(jax.vmap(init)).lower(jnp.zeros((B, m.nq), jnp.float32)).compile()
+        d_shape = jax.eval_shape(jax.vmap(init), jnp.zeros((B, m.nq), jnp.float32))[0]
+        f_chunk = jax.jit(jax.vmap(chunk)).lower(d_shape, jnp.zeros((B, k, m.nu), jnp.float32)).compile()
+    _MJX_CACHE[key] = (m, (f_init, f_chunk))  # keep m alive so id(m) stays unique
+    return (f_init, f_chunk), time.perf_counter() - t0
+
+
+class _MjxChunks:
+    """MJX chunk stepper: the whole batch every chunk (one compiled shape); finished rows are ignored."""
+
+    def __init__(self, m: mujoco.MjModel, qpos0: np.ndarray, k: int, guard: bool):
+        import jax.numpy as jnp
+
+        (self.f_init, self.f_chunk), self.compile_s = _mjx_fns(m, qpos0.shape[0], k, guard)
+        self.d, sens0 = self.f_init(jnp.asarray(qpos0, jnp.float32))
+        self.sens0 = np.asarray(sens0, dtype=float)
+        self.B, self.nu = qpos0.shape[0], m.nu
+        self.fixed_chunk = k
+        self.last = np.zeros((self.B, k, m.nu))
+
+    def step(self, idx: np.ndarray, ctrl: np.ndarray, want_qpos: bool):
+        import jax.numpy as jnp
+
+        full = self.last.copy()
+        full[idx] = ctrl
+        self.last = full
+        self.d, (sens, qpos) = self.f_chunk(self.d, jnp.asarray(full, jnp.float32))
+        sens = np.asarray(sens, dtype=float)[idx]
+        return sens, (np.asarray(qpos, dtype=float)[idx] if want_qpos else None)
+
+
+def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: ModelConfig, cfg: ControllerConfig, want_qpos: bool):
+    """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (NaN after a rollout stopped), qpos, controller, steps."""
+    B = len(schs)
     dt = model_cfg.timestep
-    nstep = sens.shape[0]
-    t = (np.arange(nstep) + 1) * dt
+    ctl = ClosedLoop(schs, model_cfg, cfg)
+    nmax = max(s.nstep_max(cfg, dt) for s in schs)
+    ns = stepper.sens0.shape[1]
+    sens = np.full((B, nmax, ns), np.nan)
+    qpos = None
+    last = stepper.sens0.copy()
+    active = np.ones(B, bool)
+    steps = np.zeros(B, int)
+    z0 = last[:, lay["obj_pos"]][:, 2].copy()
+    step = 0
+    nstep_each = np.array([s.nstep_max(cfg, dt) for s in schs])
+    while active.any() and step < nmax:
+        fixed = getattr(stepper, "fixed_chunk", None)
+        ctrl = ctl.controls(step * dt, step, _measure(lay, last), active, fixed, nmax - step)
+        kk = ctrl.shape[1]
+        idx = np.flatnonzero(active)
+        s_chunk, q_chunk = stepper.step(idx, ctrl[idx, :kk], want_qpos)
+        sens[idx, step:step + kk] = s_chunk
+        if want_qpos:
+            if qpos is None:
+                qpos = np.full((B, nmax, q_chunk.shape[2]), np.nan)
+            qpos[idx, step:step + kk] = q_chunk
+        last[idx] = s_chunk[:, -1]
+        step += kk
+        steps[idx] = step
+        bad = ~np.isfinite(s_chunk).all(axis=(1, 2))
+        # decided: done, diverged, past its own horizon, or (early stop) not lifted at the end of the lift
+        done = (ctl.phase[idx] >= len(PHASES)) | bad | (step >= nstep_each[idx])
+        if cfg.early_stop:
+            rise = s_chunk[:, -1, lay["obj_pos"]][:, 2] - z0[idx]
+            done |= (ctl.phase[idx] >= PHASES.index("move")) & (rise < cfg.success_lift)
+        active[idx[done]] = False
+    return sens, qpos, ctl, steps
+
+
+def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int, n: int, cfg: ControllerConfig,
+           model_cfg: ModelConfig, record_every: int, timings: dict, backend: str, start_coll: tuple) -> SimResult:
+    """Success, failure kind, events, forces and trajectories of rollout ``b`` from its first ``n`` sensor rows."""
+    lay = _layout(m)
+    sens = sens[:n]
+    dt = model_cfg.timestep
+    t = (np.arange(n) + 1) * dt
     op, oq = sens[:, lay["obj_pos"]], sens[:, lay["obj_quat"]]
     hp, hq = sens[:, lay["hand_pos"]], sens[:, lay["hand_quat"]]
     f = sens[:, lay["wrist_force"]]
-    ps = sch.phase_steps
-    f = f - f[max(ps["settle"] - 1, 0)]
-    finite = pre["finite"]
-    c0 = op[0]  # object body frame at the start
-    lift = float(op[-1, 2] - c0[2]) if finite else float("nan")  # against gravity, world +z
-    i_lift = min(ps["lift"], nstep) - 1
-    ends = [i_lift, nstep - 1]  # the object in H at the end of the lift and at the end
-    p_h = _quat_rotate_inv(hq[ends], op[ends] - hp[ends])
-    slip = float(np.linalg.norm(p_h[1] - p_h[0])) if finite else float("nan")
+    st = ctl.start_step[b]
+    phase_at = lambda name: int(st[PHASES.index(name)])
+    i_settle = max(min(phase_at("approach"), n) - 1, 0)
+    f = f - f[i_settle]
+    finite = bool(np.isfinite(sens).all())
+    cols = {g: lay[g] for g in _CONTACT_GROUPS}
+    touch = {g: (sens[:, c] > 0).any(axis=1) if c.size else np.zeros(n, bool) for g, c in cols.items()}
+    fnorm = lambda c: float(np.nanmax(sens[:, c + 1])) if c.size and n else 0.0
+    peak_f = max(fnorm(cols["finger_r_object"]), fnorm(cols["finger_l_object"]))
+    peak_s = fnorm(cols["scoop_object"])
+    c0 = op[0]
+    lift = float(op[-1, 2] - c0[2]) if finite else float("nan")
+    reached_lift_end = ctl.phase[b] >= PHASES.index("move") and phase_at("move") > 0
+    i_lift = (phase_at("move") - 1) if reached_lift_end else n - 1
+    i_lift = min(max(i_lift, 0), n - 1)
+    full = ctl.phase[b] >= len(PHASES)
+    if full:
+        p_h = _quat_rotate_inv(hq[[i_lift, n - 1]], op[[i_lift, n - 1]] - hp[[i_lift, n - 1]])
+        slip = float(np.linalg.norm(p_h[1] - p_h[0])) if finite else float("nan")
+    else:
+        slip = float("nan")
+    w = max(int(round(0.02 / dt)), 1)
+    fingers = touch["finger_r_object"] | touch["finger_l_object"]
+    finger_at_lift = bool(fingers[max(i_lift - w + 1, 0):i_lift + 1].any())
+    lift_at_end_of_lift = float(op[i_lift, 2] - c0[2]) if finite else float("nan")
 
     events = []
+
     def first(name: str, mask: np.ndarray, after: int = 0):
         idx = np.flatnonzero(mask[after:])
         if idx.size:
@@ -215,30 +448,65 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, sch: Schedule, scene: S
             return after + int(idx[0])
         return None
 
-    first("surface_touch", np.linalg.norm(f, axis=1) >= cfg.force_threshold, ps["settle"])
+    first("surface_touch", np.linalg.norm(f, axis=1) >= cfg.force_threshold, i_settle)
     for group in ("scoop_object", "finger_r_object", "finger_l_object", "palm_object"):
-        first(group, pre[group])
-    table = pre["table"]
-    i_off = first("lift_off", ~table, ps["scoop"] - 1 if ps["scoop"] > 0 else 0)
+        first(group, touch[group])
+    i_scoop = phase_at("scoop")
+    i_off = first("lift_off", ~touch["table"], max(i_scoop - 1, 0)) if i_scoop > 0 else None
     if i_off is not None:
-        first("dropped", table, i_off)
+        first("dropped", touch["table"], i_off)
+    for j, name in enumerate(PHASES[1:], start=1):
+        if 0 < st[j] <= n:
+            events.append(ContactEvent(f"phase_{name}", float(st[j] * dt)))
     events.sort(key=lambda e: e.time)
 
+    # the slide: push and how it ended
+    c_start, c_end = ctl.slide_start_c[b], ctl.slide_end_c[b]
+    n_w = ctl.up[b]  # not used for the push: the push is measured in the sliding plane
+    del n_w
+    push = float("nan")
+    if np.isfinite(c_start).all() and np.isfinite(c_end).all():
+        R_hs = _quat_rotate_inv(hq[0:1], (c_end - c_start)[None])[0]  # in H: the plane is H's xy
+        push = float(np.hypot(R_hs[0], R_hs[1]))
+    d_err = float(ctl.D_end[b] - ctl.D_star[b]) if np.isfinite(ctl.D_end[b]) else float("nan")
+    # airborne before the lift (no contact with anything for 20 ms): thrown
+    i_lift0 = phase_at("lift") if phase_at("lift") > 0 else n
+    anyc = touch["table"] | touch["scoop_object"] | fingers | touch["palm_object"]
+    env_cols = [c for nm in ("obj_pos",) for c in ()]  # boxes are not sensed; a wall contact counts as airborne
+    del env_cols
+    free = ~anyc[:i_lift0]
+    run = np.convolve(free.astype(int), np.ones(w, int), mode="valid") >= w if free.size >= w else np.zeros(0, bool)
+    rose = (op[:i_lift0, 2] - c0[2]).max() if i_lift0 > 0 and finite else 0.0
+    thrown = bool(run.any()) and rose > 0.01
+
     if not finite:
-        success, reason = False, "simulation diverged (non-finite state)"
-    elif lift < cfg.success_lift:
-        touched = any(e.name == "scoop_object" for e in events)
-        why = "the scoop never touched the object" if not touched else "the object was not lifted with the hand"
-        success, reason = False, f"{why}: object rose {100 * lift:.1f} cm < {100 * cfg.success_lift:.1f} cm"
-    elif slip > cfg.success_slip:
-        success, reason = False, f"the object slipped {100 * slip:.1f} cm in the hand during the transport (> {100 * cfg.success_slip:.1f} cm)"
+        failure, reason = "diverged", "simulation diverged (non-finite state)"
+    elif lift >= cfg.success_lift and full and slip <= cfg.success_slip and finger_at_lift:
+        failure, reason = "", ""
+    elif lift >= cfg.success_lift and full and slip <= cfg.success_slip:
+        failure, reason = "caught_without_fingers", "caught without fingers: lifted and held by the scoop alone"
+    elif lift_at_end_of_lift >= cfg.success_lift:
+        failure = "slipped"
+        reason = (f"the object slipped {100 * slip:.1f} cm in the hand during the transport (> {100 * cfg.success_slip:.1f} cm)"
+                  if np.isfinite(slip) and slip > cfg.success_slip else
+                  f"the object fell during the transport: object rose {100 * lift:.1f} cm < {100 * cfg.success_lift:.1f} cm")
+    elif thrown:
+        failure, reason = "thrown", f"the object was thrown before the lift: rose {100 * rose:.1f} cm with no contact for 20 ms"
+    elif not ctl.slide_reached[b] and np.isfinite(push) and (push > 0.02 or d_err > 0.02):
+        failure = "pushed_off"
+        reason = f"the scoop pushed the object: moved {100 * push:.1f} cm during the slide, d* not reached"
     else:
-        success, reason = True, ""
+        touched = touch["scoop_object"].any()
+        why = "the scoop never touched the object" if not touched else "the object was not lifted with the hand"
+        failure, reason = "not_lifted", f"{why}: object rose {100 * lift_at_end_of_lift:.1f} cm < {100 * cfg.success_lift:.1f} cm"
     sl = slice(record_every - 1, None, record_every)
     return SimResult(
-        success=bool(success), reason=reason, times=t[sl], object_trajectory=np.concatenate([op[sl], oq[sl]], axis=1),
+        success=failure == "", reason=reason, times=t[sl], object_trajectory=np.concatenate([op[sl], oq[sl]], axis=1),
         hand_trajectory=np.concatenate([hp[sl], hq[sl]], axis=1), wrist_force=f[sl], contact_events=tuple(events),
-        lift=lift, slip=slip, timings=dict(timings), backend=backend, qpos=None if qpos is None else qpos[sl].copy(),
+        lift=lift, slip=slip, timings=dict(timings), backend=backend,
+        qpos=None if qpos is None else qpos[:n][sl].copy(), failure=failure, finger_at_lift=finger_at_lift,
+        push=push, slide_reached=bool(ctl.slide_reached[b]), d_error=d_err, peak_finger_force=peak_f,
+        peak_scoop_force=peak_s, start_collisions=tuple(start_coll), steps=int(n),
     )
 
 
@@ -260,88 +528,6 @@ def _default_nthread() -> int:
     except (AttributeError, OSError):  # no affinity on this platform
         return os.cpu_count() or 1
 
-
-_DATAS: dict = {}
-
-
-def _run_mujoco(m: mujoco.MjModel, qpos0: np.ndarray, ctrl: np.ndarray, nthread: int, want_qpos: bool):
-    """C MuJoCo rollouts: (B, nq) initial qpos, (B, nstep, nu) controls → sensordata (and qpos).
-
-    The ``MjData`` of each thread are made once per model and reused; the full state is only
-    recorded when qpos is wanted (the rollout's own output, not a re-simulation).
-    """
-    from mujoco import rollout
-
-    B, nstep = qpos0.shape[0], ctrl.shape[1]
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    key = (id(m), nthread)
-    if key not in _DATAS:
-        _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))])
-    datas = _DATAS[key][1]
-    d = datas[0]
-    states = np.empty((B, mujoco.mj_stateSize(m, spec)))
-    for b in range(B):  # the state holds no derived quantities, so no mj_forward is needed here
-        mujoco.mj_resetData(m, d)
-        d.qpos[:] = qpos0[b]
-        mujoco.mj_getState(m, d, states[b], spec)
-    ctrl = np.ascontiguousarray(ctrl, dtype=np.float64)
-    sens = np.empty((B, nstep, m.nsensordata))
-    state = np.empty((B, nstep, states.shape[1])) if want_qpos else None
-    # Shapes and dtypes are made right above, so the wrapper's checks (and its state output,
-    # when qpos is not wanted) are skipped; one rollout per chunk balances the threads' loads.
-    rollout.rollout([m] * B, datas, states, ctrl, control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                    skip_checks=True, nstep=nstep, state=state, sensordata=sens, chunk_size=1,
-                    persistent_pool=nthread > 1)
-    qpos = state[:, :, 1:1 + m.nq] if want_qpos else None
-    return sens, qpos
-
-
-_MJX_CACHE: dict = {}
-
-
-def _mjx_fn(m: mujoco.MjModel, B: int, nstep: int, guard: bool = True):
-    """The jitted ``vmap(scan(mjx.step))`` for this model and batch shape, compiled once."""
-    key = (id(m), B, nstep, guard)
-    if key in _MJX_CACHE:
-        return _MJX_CACHE[key][1], 0.0
-    import jax
-    import jax.numpy as jnp
-    from mujoco import mjx
-
-    from scoopjax.sim.mjx_collision import patched_capsule_convex
-
-    mx = mjx.put_model(m)
-    qadr = slice(0, m.nq)
-
-    def one(qpos0, ctrl):
-        d = mjx.make_data(mx).replace(qpos=qpos0)
-        d = mjx.forward(mx, d)
-
-        def step(d, u):
-            d = mjx.step(mx, d.replace(ctrl=u))
-            return d, (d.sensordata, d.qpos[qadr])
-
-        _, out = jax.lax.scan(step, d, ctrl)
-        return out
-
-    fn = jax.jit(jax.vmap(one))
-    t0 = time.perf_counter()
-    with patched_capsule_convex() if guard else contextlib.nullcontext():  # see mjx_collision
-        compiled = fn.lower(jnp.zeros((B, m.nq), jnp.float32), jnp.zeros((B, nstep, m.nu), jnp.float32)).compile()
-    _MJX_CACHE[key] = (m, compiled)  # keep m alive so id(m) stays unique
-    return compiled, time.perf_counter() - t0
-
-
-def _run_mjx(m: mujoco.MjModel, qpos0: np.ndarray, ctrl: np.ndarray, want_qpos: bool, guard: bool = True):
-    import jax
-    import jax.numpy as jnp
-
-    fn, compile_s = _mjx_fn(m, qpos0.shape[0], ctrl.shape[1], guard)
-    t0 = time.perf_counter()
-    sens, qpos = fn(jnp.asarray(qpos0, jnp.float32), jnp.asarray(ctrl, jnp.float32))
-    sens = np.asarray(jax.block_until_ready(sens), dtype=float)
-    run_s = time.perf_counter() - t0
-    return sens, (np.asarray(qpos, dtype=float) if want_qpos else None), compile_s, run_s
 
 
 def simulate_batch(
@@ -366,7 +552,8 @@ def simulate_batch(
         their JSON dicts), all validated first (``ValueError`` on NaN / out-of-bounds x).
       scenes: one ``SimScene`` or B of them.
       backend: ``"mujoco"`` (C MuJoCo, ``mujoco.rollout`` with threads; the CPU default) or
-        ``"mjx"`` (``jit(vmap(scan))``, for GPUs; compiles once per model and batch shape).
+        ``"mjx"`` (``jit(vmap(scan))`` per control chunk, for GPUs; compiles once per model and
+        batch shape).
       key: optional JAX PRNG key; if given, each rollout's object start pose is perturbed by
         normal noise of std ``pose_noise`` = (position m, yaw rad).
       hand, model_cfg, cfg: hand dimensions, physics settings, controller settings.
@@ -383,8 +570,8 @@ def simulate_batch(
       >>> from scoopjax.sim import SimScene, simulate_batch, box_plan
       >>> scene = SimScene.box()
       >>> res = simulate_batch([box_plan(scene)], scene)
-      >>> res[0].success
-      True
+      >>> res[0].success, res[0].start_collisions
+      (True, ())
     """
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
@@ -410,21 +597,25 @@ def simulate_batch(
         scene = scenes[idx[0]]
         t0 = time.perf_counter()
         m = build_model(scene, hand, model_cfg)
+        lay = _layout(m)
         schs = [schedule(pa[i], scene, hand=hand, model_cfg=model_cfg, cfg=cfg) for i in idx]
         qpos0 = np.stack([_initial_qpos(m, sch, None if noise is None else noise[i]) for sch, i in zip(schs, idx)])
-        ctrl = np.stack([sch.ctrl for sch in schs])
+        coll = _start_collisions(m, qpos0)
         build_s = time.perf_counter() - t0
+        t0 = time.perf_counter()
         if backend == "mujoco":
-            t0 = time.perf_counter()
-            sens, qpos = _run_mujoco(m, qpos0, ctrl, nthread, return_qpos)
-            timings = {"build_s": build_s, "compile_s": 0.0, "run_s": time.perf_counter() - t0, "batch": len(idx)}
+            stepper = _CChunks(m, qpos0, nthread)
+            compile_s = 0.0
         else:
-            sens, qpos, compile_s, run_s = _run_mjx(m, qpos0, ctrl, return_qpos, model_cfg.mjx_capsule_guard)
-            timings = {"build_s": build_s, "compile_s": compile_s, "run_s": run_s, "batch": len(idx)}
-        pre = _batch_masks(m, sens)
+            k = max(int(round(cfg.control_period / model_cfg.timestep)), 1)
+            stepper = _MjxChunks(m, qpos0, k, model_cfg.mjx_capsule_guard)
+            compile_s = stepper.compile_s
+            t0 = time.perf_counter()
+        sens, qpos, ctl, steps = _run(stepper, lay, schs, model_cfg, cfg, return_qpos)
+        timings = {"build_s": build_s, "compile_s": compile_s, "run_s": time.perf_counter() - t0, "batch": len(idx)}
         for b, i in enumerate(idx):
-            out[i] = _score(m, sens[b], None if qpos is None else qpos[b], schs[b], scene, cfg, model_cfg,
-                            record_every, timings, backend, pre[b])
+            out[i] = _score(m, sens[b], None if qpos is None else qpos[b], ctl, b, int(steps[b]), cfg, model_cfg,
+                            record_every, timings, backend, coll[b])
     return out  # type: ignore[return-value]
 
 
