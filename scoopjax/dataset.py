@@ -535,6 +535,9 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
         row.update(status="error", failure_reason=f"{type(e).__name__}: {e}")
     finally:
         row["total_s"] = time.perf_counter() - t_all
+    for k, v in row.items():  # no NaN in a dataset: a value the simulator could not define is null
+        if isinstance(v, float) and not math.isfinite(v):
+            row[k] = None
     return row
 
 
@@ -562,12 +565,14 @@ def _fill_plan(row: dict, choice) -> None:
 _PROCESS_READY = False
 
 
-def setup_worker(cache_dir: str | None = None, single_thread: bool = True) -> None:
-    """Prepare a worker process (once): one JAX CPU device, single-threaded XLA, a shared cache.
+def setup_worker(cache_dir: str | None = None, single_thread: bool = False) -> None:
+    """Prepare a worker process (once): one JAX CPU device, a shared compilation cache.
 
     Call before the process's first JAX computation (``ProcessPoolExecutor`` initializer, first
     Ray task); later calls do nothing. ``cache_dir`` is JAX's persistent compilation cache, shared
-    by the workers of one machine so that only the first compiles.
+    by the workers of one machine so that only the first compiles. ``single_thread`` also turns
+    XLA's intra-op thread pool off; it is off by default because the pool's flags change the
+    compiled program (last-bit differences from an in-process run, and no shared cache entry).
 
     Example:
       >>> setup_worker(None, single_thread=False)  # in a running process: keeps its devices
@@ -591,19 +596,22 @@ def setup_worker(cache_dir: str | None = None, single_thread: bool = True) -> No
 
 
 def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, cache_dir: str | None = None,
-              single_thread: bool = True) -> dict:
-    """Label a shard's units in this process; returns ``{"index", "rows", "rss_mib", "seconds"}``.
+              setup: bool = True) -> dict:
+    """Label a shard's units in this process; returns ``{"index", "rows", "rss_mib", "seconds", "pid"}``.
 
-    ``sources`` maps object ids to a built-in name or a mesh ``(path, scale, density)``.
+    ``sources`` maps object ids to a built-in name or a mesh ``(path, scale, density)``. With
+    ``setup`` the process is first made a worker (:func:`setup_worker`); the in-process engine
+    leaves its caller's JAX settings alone.
 
     Example:
-      >>> out = run_shard(0, [], {}, JobConfig(), single_thread=False)
+      >>> out = run_shard(0, [], {}, JobConfig(), setup=False)
       >>> out["index"], out["rows"]
       (0, [])
     """
     import resource
 
-    setup_worker(cache_dir, single_thread)
+    if setup:
+        setup_worker(cache_dir)
     t0 = time.perf_counter()
     rows = []
     cache: dict = {}
@@ -729,7 +737,7 @@ def _load_source(source: str, scale: float, density: float, max_poses: int | Non
 def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), kinds: Sequence[str] = SCENE_KINDS,
         seeds: int = 1, max_poses: int | None = None, shard_size: int = 8, workers: int | None = None,
         ray: str | None = None, scale: float = 1.0, density: float = DEFAULT_DENSITY, progress: bool = True,
-        max_units: int | None = None) -> dict:
+        max_units: int | None = None, cache_dir: str | os.PathLike | None = None) -> dict:
     """Make (or resume) a dataset in ``out``; returns the manifest.
 
     Args:
@@ -743,6 +751,8 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
       ray: a Ray address or ``"auto"``: run the shards as Ray tasks instead.
       scale, density: folder meshes' unit factor to metres and density (kg/m³).
       progress: show a progress bar and the summary table (rich).
+      cache_dir: JAX's persistent compilation cache of the worker processes (default
+        ``out/.jax_cache``); the in-process engine leaves this process's JAX settings alone.
 
     Returns:
       The manifest (also in ``out/manifest.json``).
@@ -784,7 +794,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     n_workers = len(os.sched_getaffinity(0)) if workers is None else workers
     engine = f"ray {ray}" if ray else ("in-process" if n_workers == 0 else f"{n_workers} local processes")
     manifest["engine"] = engine
-    cache = str((outp / ".jax_cache").resolve())
+    cache = str(pathlib.Path(cache_dir or outp / ".jax_cache").resolve())
 
     def save():
         manifest["updated"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -808,7 +818,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
             _run_ray(ray, jobs, cfg, cache, done, bar)
         elif n_workers == 0:
             for i, us, src in jobs:
-                res = run_shard(i, us, src, cfg, cache, single_thread=False)
+                res = run_shard(i, us, src, cfg, setup=False)
                 done(res)
                 bar.advance(len(us))
         else:
@@ -835,7 +845,7 @@ def _run_local(n: int, jobs, cfg, cache, done, bar, retries: int = 3) -> None:
         ctx = mp.get_context("spawn")
         try:
             with cf.ProcessPoolExecutor(max_workers=min(n, len(pending)), mp_context=ctx, initializer=setup_worker,
-                                        initargs=(cache, True)) as pool:
+                                        initargs=(cache,)) as pool:
                 futs = {pool.submit(run_shard, i, us, src, cfg, cache): i for i, us, src in pending}
                 for f in cf.as_completed(futs):
                     res = f.result()
@@ -946,6 +956,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--shard-size", type=int, default=8, help="units per Parquet shard")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default one per core; 0: in-process)")
     ap.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster (address or 'auto')")
+    ap.add_argument("--cache-dir", default=None, help="JAX compilation cache (default OUT/.jax_cache)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return ap
 
@@ -961,6 +972,8 @@ def main(argv: list[str] | None = None) -> int:
       1
     """
     a = build_parser().parse_args(argv)
+    if a.workers == 0 and not a.ray:  # this process plans: one device and the shared cache, as a worker
+        setup_worker(a.cache_dir or os.path.join(a.out, ".jax_cache"))
     try:
         cfg = JobConfig(objective=a.objective, n_points=a.points, population=a.population,
                         max_generations=a.generations, min_generations=a.min_generations, perception=a.perception,
@@ -968,7 +981,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg.planner_configs()
         m = run(a.source, a.out, cfg=cfg, kinds=a.kinds, seeds=a.seeds, max_poses=a.poses, shard_size=a.shard_size,
                 workers=a.workers, ray=a.ray, scale=a.scale, density=a.density, progress=not a.quiet,
-                max_units=a.max_units)
+                max_units=a.max_units, cache_dir=a.cache_dir)
     except ValueError as e:
         print(f"scoopjax dataset: error: {e}", file=sys.stderr)
         return 1

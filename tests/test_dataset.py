@@ -1,0 +1,153 @@
+"""scoopjax.dataset: equal rows on every engine, resume after a kill, corrupt meshes skipped.
+
+The reference is a serial run (``--workers 0``, one process labelling unit after unit). Tiny
+settings keep it cheap: 64 planner points, a GA of 16 individuals and 3 generations, and the
+planner given the camera's view of the object (``--perception none``: segmentation time varies
+from 0.3 s to many seconds a scene on a loaded 2-core machine); the corrupt-mesh test runs the
+segmentation path. The first process compiles the planner once into a shared JAX compilation
+cache that every later process (local workers, Ray workers, the resumed run) loads.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import os
+import pathlib
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+pa = pytest.importorskip("pyarrow")
+
+from scoopjax import dataset  # noqa: E402
+
+TINY = ["--points", "64", "--population", "16", "--generations", "3", "--min-generations", "2",
+        "--perception", "none", "--quiet"]
+CFG = dataset.JobConfig(n_points=64, population=16, max_generations=3, min_generations=2, perception="none")
+SOURCE = "gelatin_box"
+KINDS = ("table",)
+MAX_UNITS = 3
+TIMING = {name for name, _, _ in dataset.FIELDS if name.endswith("_s")}
+"""Wall-clock fields: the only ones allowed to differ between runs."""
+RUN_TIMEOUT_S = 600
+
+
+def _cli(out, *extra, cache, wait=True):
+    cmd = [sys.executable, "-m", "scoopjax.dataset", SOURCE, "--out", str(out), "--kinds", *KINDS,
+           "--max-units", str(MAX_UNITS), "--shard-size", "1", "--cache-dir", str(cache), *TINY, *extra]
+    if wait:
+        return subprocess.run(cmd, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
+    return subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def _rows(out) -> list[dict]:
+    return [{k: v for k, v in r.items() if k not in TIMING} for r in dataset.read_dataset(out).to_pylist()]
+
+
+@pytest.fixture(scope="module")
+def serial(tmp_path_factory):
+    """The serial reference dataset (a subprocess that also fills the compilation cache)."""
+    root = tmp_path_factory.mktemp("dataset")
+    cache = root / "jax_cache"
+    r = _cli(root / "serial", "--workers", "0", cache=cache)
+    assert r.returncode == 0, r.stderr[-2000:]
+    return root, cache, _rows(root / "serial")
+
+
+def test_serial_rows_follow_the_schema(serial):
+    _, _, rows = serial
+    expected = dataset.list_units(SOURCE.split(","), KINDS, 1)[:MAX_UNITS]
+    assert [r["unit_id"] for r in rows] == [u.id for u in expected]
+    for r in rows:
+        assert set(r) | TIMING == {name for name, _, _ in dataset.FIELDS}
+        assert r["status"] in ("ok", "no_grasp", "perception_failed", "sim_rejected"), r["failure_reason"]
+        if r["candidate_fitness"]:  # the chosen plane is the best one
+            assert r["fitness"] == max(r["candidate_fitness"])
+            assert r["d_mm"] == pytest.approx(1e3 * r["x"][2], rel=1e-6)
+        assert r["sim_executed"] == (r["status"] == "ok")
+    assert any(r["sim_executed"] for r in rows), "no unit reached the simulator: the test checks too little"
+
+
+def test_two_local_workers_give_the_serial_rows(serial, tmp_path):
+    root, cache, ref = serial
+    m = dataset.run(SOURCE, tmp_path, cfg=CFG, kinds=KINDS, max_units=MAX_UNITS, shard_size=1, workers=2,
+                    progress=False, cache_dir=cache)
+    assert m["complete"] and len({s["pid"] for s in m["shards"].values()}) == 2  # both workers took shards
+    assert _rows(tmp_path) == ref
+    assert max(s["worker_rss_mib"] for s in m["shards"].values()) < 2048
+
+
+def test_ray_local_cluster_gives_the_serial_rows(serial, tmp_path):
+    ray = pytest.importorskip("ray")
+    _, cache, ref = serial
+    os.environ.setdefault("RAY_USAGE_STATS_ENABLED", "0")
+    ray.init(num_cpus=2, include_dashboard=False, _node_ip_address="127.0.0.1", log_to_driver=False)
+    try:
+        m = dataset.run(SOURCE, tmp_path, cfg=CFG, kinds=KINDS, max_units=MAX_UNITS, shard_size=1, ray="auto",
+                        progress=False, cache_dir=cache)
+    finally:
+        ray.shutdown()
+    assert m["complete"] and m["engine"] == "ray auto"
+    assert _rows(tmp_path) == ref
+
+
+def test_killed_run_resumes_without_loss_or_duplicates(serial, tmp_path):
+    _, cache, ref = serial
+    out = tmp_path / "ds"
+    proc = _cli(out, "--workers", "0", cache=cache, wait=False)
+    try:
+        deadline = time.monotonic() + RUN_TIMEOUT_S
+        while not list(out.glob(dataset.SHARD_GLOB)) and time.monotonic() < deadline and proc.poll() is None:
+            time.sleep(0.2)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+    first = {p.name: p.read_bytes() for p in out.glob(dataset.SHARD_GLOB)}
+    assert 1 <= len(first), "the run wrote no shard before it was killed"
+    r = _cli(out, "--workers", "0", cache=cache)
+    assert r.returncode == 0, r.stderr[-2000:]
+    rows = _rows(out)
+    ids = [x["unit_id"] for x in rows]
+    assert len(ids) == len(set(ids)) == MAX_UNITS
+    assert rows == ref
+    for name, data in first.items():  # shards written before the kill were kept, not redone
+        assert (out / name).read_bytes() == data
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["complete"] and m["units"] == MAX_UNITS
+    assert not list(out.glob(".*tmp*")), "a temporary file was left behind"
+    assert all(oct(p.stat().st_mode & 0o777) == "0o644" for p in out.glob(dataset.SHARD_GLOB))
+
+
+def test_corrupt_mesh_is_reported_and_skipped(serial, tmp_path):
+    import trimesh
+
+    _, cache, _ = serial
+    meshes = tmp_path / "meshes"
+    meshes.mkdir()
+    trimesh.creation.box((60.0, 50.0, 40.0)).export(meshes / "brick.stl")  # millimetres
+    (meshes / "broken.obj").write_text("v 0 0 0\nv 1 nan 0\nf 1 2 3\n")
+    (meshes / "empty.ply").write_bytes(b"")
+    (meshes / "notes.txt").write_text("not a mesh: ignored")
+    cfg = dataclasses.replace(CFG, perception="segment")  # a box on a table: segments in ~0.4 s
+    m = dataset.run(str(meshes), tmp_path / "ds", cfg=cfg, kinds=("table",), max_poses=1, shard_size=1, workers=1,
+                    scale=1e-3, progress=False, cache_dir=cache)
+    assert sorted(s["file"] for s in m["skipped"]) == ["broken.obj", "empty.ply"]
+    assert all(s["reason"] for s in m["skipped"])
+    rows = _rows(tmp_path / "ds")
+    assert [r["object_id"] for r in rows] == ["brick"] and m["complete"]
+    assert rows[0]["mesh_sha256"] == hashlib.sha256((meshes / "brick.stl").read_bytes()).hexdigest()
+    assert rows[0]["status"] != "error", rows[0]["failure_reason"]
+
+
+def test_rerun_with_other_settings_is_refused(serial, tmp_path):
+    root, _, _ = serial
+    r = subprocess.run([sys.executable, "-m", "scoopjax.dataset", SOURCE, "--out", str(root / "serial"),
+                        "--kinds", "table", "wall", "--quiet"], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 1 and "other settings" in r.stderr
+    assert pathlib.Path(root / "serial" / "manifest.json").exists()
