@@ -31,6 +31,8 @@ MODULES = [
     "scoopjax.io",
     "scoopjax.cli",
     "scoopjax.parallel",
+    "scoopjax.pipeline",
+    "scoopjax.dataset",
     "scoopjax.sim",
     "scoopjax.sim.mjcf",
     "scoopjax.sim.scene",
