@@ -1,49 +1,317 @@
-"""The ``scoopjax`` command line: ``demo``, ``plan``, ``simulate``, ``grasp``.
+"""The ``scoopjax`` command line: ``demo``, ``plan``, ``simulate``, ``grasp``, ``objects``, ``view``.
 
 Degrees and millimetres appear only here, in printed summaries and JSON (labelled fields).
+
+Exit codes (the one place they are defined; the README's table copies it):
+
+====  ==========================================================================================
+0     success: a grasp was found (and, with ``--simulate``, the simulated execution lifted it)
+1     bad input: a file or option value is wrong; one line on stderr names it and the fix
+2     usage error: unknown option, missing argument (argparse)
+3     no grasp found: the model found no grasp (infeasible, no finger contact, zero fitness);
+      the plan is still printed and written, marked ``"grasp_found": false``
+4     simulation failed: the plan was executed in physics and the object was not lifted and held
+====  ==========================================================================================
+
+With several input files the exit code is the most serious one over the files, in the order
+1 > 4 > 3 > 0; every file is still planned. JAX's persistent compilation cache is on for every
+command (``scoopjax.cache``: ``SCOOPJAX_CACHE_DIR`` moves it, ``SCOOPJAX_CACHE_DIR=off`` disables
+it).
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import sys
 import time
+import warnings
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 DEMO_OBJECT = "chips_can"
 
+EXIT_OK = 0
+"""A grasp was found (and, when simulated, the execution succeeded)."""
+EXIT_BAD_INPUT = 1
+"""A file or option value is wrong (one line on stderr says which and how to fix it)."""
+EXIT_USAGE = 2
+"""argparse's usage error."""
+EXIT_NO_GRASP = 3
+"""The model found no grasp (the plan is written, marked ``grasp_found: false``)."""
+EXIT_SIM_FAILED = 4
+"""The simulated execution did not lift and hold the object."""
+_SEVERITY = (EXIT_OK, EXIT_NO_GRASP, EXIT_SIM_FAILED, EXIT_BAD_INPUT)
+
+
+def worst(codes: list[int]) -> int:
+    """The most serious of several exit codes (1 > 4 > 3 > 0).
+
+    Args:
+      codes: exit codes of the files of one call.
+
+    Returns:
+      The code to exit with (0 for an empty list).
+
+    Example:
+      >>> worst([0, 3, 0]), worst([3, 4]), worst([4, 1, 0]), worst([])
+      (3, 4, 1, 0)
+    """
+    return max(codes, key=_SEVERITY.index, default=EXIT_OK)
+
+
+def _err(command: str, msg: str) -> None:
+    print(f"scoopjax {command}: error: {msg}", file=sys.stderr)
+
+
+# --------------------------------------------------------------------------------------------
+# Summaries and outputs
+# --------------------------------------------------------------------------------------------
+
+
+def _verdict(d: dict) -> str:
+    if d["grasp_found"]:
+        return "GRASP FOUND"
+    return f"NO GRASP FOUND ({d['no_grasp_reason']}): do not execute this plan"
+
 
 def _summary(plan, name: str = "object") -> str:
+    """The printed block of one plan: verdict, x in degrees and mm, scores, contacts, search."""
     d = plan.to_dict()
     kinds = ", ".join(d["contact_kinds"]) or "none"
+    init = d["initial_best_fitness"]
+    search = f"  search: {d['generations']} generations, {d['evaluations']} evaluations; best fitness {d['fitness']:.4f}"
+    if init is not None:
+        search += f", initial population {init:.4f} (improvement {d['improvement_over_initial']:+.4f})"
     return "\n".join(
         [
-            f"plan for {name}:",
+            f"plan for {name}: {_verdict(d)}",
             f"  θR = {d['theta_r_deg']:8.2f} deg    θL = {d['theta_l_deg']:8.2f} deg",
             f"  d  = {d['d_mm']:8.2f} mm     γ  = {d['gamma_deg']:8.2f} deg    α = {d['alpha_deg']:7.2f} deg",
             f"  fitness = {d['fitness']:.4f}   GII = {d['gii']:.5f}   A_scoop/A_tot = {d['area_ratio']:.3f}",
             f"  contacts: {kinds}",
-            f"  generations: {d['generations']}, evaluations: {d['evaluations']}",
+            search,
         ]
     )
 
 
-def _write_outputs(cloud, plan, json_out, png_out, extra=None):
+def _one_line(plan, name: str) -> str:
+    d = plan.to_dict()
+    return (f"{name}: {'grasp' if d['grasp_found'] else 'NO GRASP (' + d['no_grasp_reason'] + ')'}, "
+            f"fitness {d['fitness']:.4f}, {d['generations']} generations, "
+            f"improvement {d['improvement_over_initial']:+.4f}")
+
+
+def _candidates_table(cands) -> str:
+    rows = ["  rank  fitness  grasp  θR(deg)  θL(deg)   d(mm)  γ(deg)  α(deg)"]
+    for i, d in enumerate(cands.to_dict()):
+        rows.append(f"  {i + 1:4d}  {d['fitness']:7.4f}  {'yes' if d['grasp_found'] else 'no ':>5}  "
+                    f"{d['theta_r_deg']:7.1f}  {d['theta_l_deg']:7.1f}  {d['d_mm']:6.1f}  "
+                    f"{d['gamma_deg']:6.1f}  {d['alpha_deg']:6.1f}")
+    return "\n".join(rows)
+
+
+def _write_outputs(cloud, plan, json_out, png_out, extra=None, *, candidates=None, obstacles=None,
+                   trajectory_out=None, up=(0.0, 0.0, 1.0)):
     from scoopjax import io, viz
 
     if json_out:
         d = plan.to_dict()
         if extra:
             d.update(extra)
+        if candidates is not None:
+            d["candidates"] = candidates.to_dict()
         io.write_json(json_out, d)
         print(f"wrote {json_out}")
     if png_out:
-        fig = viz.plot_plan(cloud, plan)
-        viz.save(fig, png_out)
+        import matplotlib
+
+        matplotlib.use("Agg")  # files only: no display needed
+        import matplotlib.pyplot as plt
+
+        fig = viz.plot_report(cloud, plan, obstacles=obstacles)
+        viz.save(fig, str(png_out))
+        plt.close(fig)
         print(f"wrote {png_out}")
+    if trajectory_out:
+        from scoopjax import trajectory
+
+        io.write_json(trajectory_out, trajectory.from_plan(plan, cloud, up=up))
+        print(f"wrote {trajectory_out}")
+
+
+def _sim_line(r) -> str:
+    return f"  simulated execution (C MuJoCo): {'SUCCESS' if r.success else 'FAILURE'}" + (f" ({r.reason})" if r.reason else "")
+
+
+# --------------------------------------------------------------------------------------------
+# Planning options shared by plan (and the lead's dataset command)
+# --------------------------------------------------------------------------------------------
+
+
+def add_planning_options(p: argparse.ArgumentParser) -> None:
+    """Add the options that configure ``scoopjax.plan`` to a sub-command's parser.
+
+    Args:
+      p: the sub-command's parser (see :func:`planning_kwargs` for how they are read).
+
+    Example:
+      >>> ap = argparse.ArgumentParser()
+      >>> add_planning_options(ap)
+      >>> a = ap.parse_args(["--obstacle", "1", "0", "0", "0.1", "0", "0", "--points", "256"])
+      >>> a.obstacle, a.points
+      ([[1.0, 0.0, 0.0, 0.1, 0.0, 0.0]], 256)
+    """
+    p.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
+    p.add_argument("--seed", type=int, default=0, help="PRNG seed of the search (default 0)")
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--plane-offset", type=float, metavar="C",
+                   help="sliding plane n·p = C (m); default: the plane through the cloud's lowest point along n")
+    g.add_argument("--plane-point", nargs=3, type=float, metavar=("PX", "PY", "PZ"),
+                   help="a point of the sliding plane (m), instead of --plane-offset")
+    p.add_argument("--reference-axis", nargs=3, type=float, metavar=("AX", "AY", "AZ"),
+                   help="world axis that fixes γ = 0 (e.g. toward the robot base)")
+    p.add_argument("--obstacle", nargs=6, type=float, action="append", metavar=("NX", "NY", "NZ", "PX", "PY", "PZ"),
+                   help="a plane the hand must stay on the free side of: normal toward the free side, a point "
+                        "(m); repeatable (e.g. the table for a wall plan)")
+    p.add_argument("--gamma-range", nargs=2, type=float, metavar=("LO_DEG", "HI_DEG"), help="γ bounds (deg)")
+    p.add_argument("--d-range", nargs=2, type=float, metavar=("LO_MM", "HI_MM"), help="d bounds (mm)")
+    p.add_argument("--points", type=int, default=1024, help="points of the planning model (default 1024)")
+    p.add_argument("--population", type=int, default=50, help="search population per generation (default 50)")
+    p.add_argument("--generations", type=int, default=10, help="most generations of the search (default 10)")
+    p.add_argument("--algorithm", choices=("ga", "cma_es", "de", "pso", "simple_ga"), default="ga",
+                   help="search algorithm (default: the paper's GA)")
+    p.add_argument("--refine", action="store_true", help="refine the GA's best x by gradient steps on a surrogate")
+    p.add_argument("--robust", action="store_true", help="plan on the fitness averaged over pose/cloud perturbations")
+    p.add_argument("--top-k", type=int, metavar="K", help="also report the K best distinct candidates (ranked)")
+
+
+def planning_kwargs(args: argparse.Namespace) -> dict[str, Any]:
+    """Keyword arguments of ``scoopjax.plan`` from the options of :func:`add_planning_options`.
+
+    Converts degrees and millimetres to SI and checks values before anything compiles.
+
+    Args:
+      args: the parsed options.
+
+    Returns:
+      dict with ``objective``, ``bounds``, ``config``, ``search``, ``plane_offset``,
+      ``reference_axis`` and ``obstacles`` (the key and ``top_k`` are the caller's).
+
+    Raises:
+      ValueError: out-of-range values, naming the option.
+
+    Example:
+      >>> ap = argparse.ArgumentParser(); add_planning_options(ap)
+      >>> kw = planning_kwargs(ap.parse_args(["--d-range", "0", "30", "--plane-point", "0", "0", "0.7"]))
+      >>> round(float(kw["bounds"].upper[2]), 3), kw["plane_point"]
+      (0.03, [0.0, 0.0, 0.7])
+      >>> planning_kwargs(ap.parse_args(["--d-range", "0", "3000"]))
+      Traceback (most recent call last):
+      ...
+      ValueError: --d-range [0.0, 3000.0] mm exceeds 1000 mm (it takes millimetres; the default range is 0 80)
+    """
+    import scoopjax
+    from scoopjax.search import SearchConfig
+
+    bounds = None
+    if args.gamma_range or args.d_range:
+        bounds = scoopjax.Bounds.default()
+        if args.gamma_range:
+            if max(abs(v) for v in args.gamma_range) > 360.0:
+                raise ValueError(f"--gamma-range {args.gamma_range} deg: give degrees in [-180, 180]")
+            bounds = bounds.narrowed(gamma=tuple(np.radians(args.gamma_range)))
+        if args.d_range:
+            if max(abs(v) for v in args.d_range) > 1000.0:
+                raise ValueError(f"--d-range {args.d_range} mm exceeds 1000 mm (it takes millimetres; the default range is 0 80)")
+            bounds = bounds.narrowed(d=tuple(np.asarray(args.d_range) * 1e-3))
+    if args.points < 32:
+        raise ValueError(f"--points {args.points}: give at least 32 (default 1024)")
+    if args.population < 4:
+        raise ValueError(f"--population {args.population}: give at least 4 (default 50)")
+    if args.generations < 1:
+        raise ValueError(f"--generations {args.generations}: give at least 1 (default 10)")
+    if args.top_k is not None and args.top_k < 1:
+        raise ValueError(f"--top-k {args.top_k}: give a positive number of candidates")
+    if args.robust and (args.top_k or args.refine):
+        raise ValueError("--robust cannot be combined with --top-k or --refine")
+    window = min(3, args.generations)
+    search = SearchConfig(algorithm=args.algorithm, population_size=args.population, max_generations=args.generations,
+                          min_generations=min(3, args.generations), stall_window=window)
+    obstacles = None
+    if args.obstacle:
+        obstacles = []
+        for row in args.obstacle:
+            nrm, pt = np.asarray(row[:3], float), np.asarray(row[3:], float)
+            if np.linalg.norm(nrm) < 1e-9:
+                raise ValueError(f"--obstacle {' '.join(f'{v:g}' for v in row)}: the normal (first three numbers) is zero")
+            obstacles.append((nrm.tolist(), pt.tolist()))
+    return dict(
+        objective=args.objective,
+        bounds=bounds,
+        config=scoopjax.ModelConfig(n_points=args.points),
+        search=search,
+        plane_offset=args.plane_offset,
+        plane_point=args.plane_point,
+        reference_axis=args.reference_axis,
+        obstacles=obstacles,
+    )
+
+
+def _plan_one(cloud, normal, kw: dict, args) -> tuple[Any, Any, str]:
+    """(plan, candidates or None, extra report line) for one cloud."""
+    import jax
+
+    import scoopjax
+
+    kw = dict(kw)
+    point = kw.pop("plane_point")
+    if point is not None:
+        n = np.asarray(normal, float)
+        if np.linalg.norm(n) > 0:
+            kw["plane_offset"] = float(np.dot(n / np.linalg.norm(n), point))
+    key = jax.random.key(args.seed)
+    if args.robust:
+        from scoopjax import robust
+
+        kw["objective"] = kw["objective"] + "_robust"
+        rp = robust.robust_plan(cloud, normal, key=key, **kw)
+        st = rp.stats_heldout
+        note = "  robust (held-out perturbations): " + ", ".join(
+            f"{k} {float(v):.4f}" for k, v in vars(st).items() if np.ndim(v) == 0) if hasattr(st, "__dict__") else ""
+        return rp.plan, None, note
+    if args.top_k:
+        cands = scoopjax.plan(cloud, normal, key=key, refine=args.refine or None, top_k=args.top_k, **kw)
+        best = jax.tree_util.tree_map(lambda v: v[0], cands)
+        return best, cands, ""
+    return scoopjax.plan(cloud, normal, key=key, refine=args.refine or None, **kw), None, ""
+
+
+def _plane_below_warning(cloud, normal, kw) -> None:
+    """Refuse a plane offset that puts the plane above points of the object (flipped normal)."""
+    n = np.asarray(normal, float)
+    if np.linalg.norm(n) == 0:
+        return
+    n = n / np.linalg.norm(n)
+    off = kw.get("plane_offset")
+    if kw.get("plane_point") is not None:
+        off = float(n @ np.asarray(kw["plane_point"], float))
+    if off is None:
+        return
+    h = np.asarray(cloud, float) @ n - off
+    if (h < -0.005).mean() > 0.5:
+        raise ValueError(
+            f"most of the object lies below the sliding plane (n·p < C by up to {-h.min() * 1e3:.0f} mm): "
+            "flip --plane-normal (it points out of the surface toward the object) or fix the plane offset/point"
+        )
+
+
+# --------------------------------------------------------------------------------------------
+# Sub-commands
+# --------------------------------------------------------------------------------------------
 
 
 def cmd_demo(args) -> int:
@@ -58,7 +326,7 @@ def cmd_demo(args) -> int:
         ``out``, ``simulate``; see :func:`build_parser`).
 
     Returns:
-      0.
+      0, 3 when the model found no grasp, 4 when the simulated execution failed.
 
     Raises:
       ValueError: an unknown object name (``main`` prints it and returns 1).
@@ -88,79 +356,178 @@ def cmd_demo(args) -> int:
     jax.block_until_ready(p)
     t2 = time.perf_counter()
     print(_summary(p, obj))
-    print(f"  first call (with compile) {t1 - t0:.1f} s, warm call {1e3 * (t2 - t1):.0f} ms")
+    print(f"  first call (with compile or cache load) {t1 - t0:.1f} s, warm call {1e3 * (t2 - t1):.0f} ms")
     out = Path(args.out)
     _write_outputs(cloud, p, out / "demo_plan.json", out / "demo_plan.png")
+    code = EXIT_OK if bool(p.grasp_found) else EXIT_NO_GRASP
     if args.simulate:
         from scoopjax import sim
 
         r = sim.simulate(p, sim.SimScene.from_object(obj))
-        print(f"  simulated execution (C MuJoCo): {'SUCCESS' if r.success else 'FAILURE'} ({r.reason})")
-    return 0
+        print(_sim_line(r))
+        if not r.success:
+            code = EXIT_SIM_FAILED
+    return code
+
+
+def _expand_inputs(files: list[str]) -> list[Path]:
+    from scoopjax import io
+
+    out: list[Path] = []
+    for f in files:
+        p = Path(f)
+        if p.is_dir():
+            found = sorted(q for q in p.iterdir() if q.is_file() and q.suffix.lower() in io.SUFFIXES)
+            if not found:
+                raise ValueError(f"{p}: folder holds no cloud or mesh file ({' '.join(io.SUFFIXES)})")
+            out += found
+        else:
+            out.append(p)
+    return out
+
+
+def _out_path(opt: str | None, src: Path, suffix: str, many: bool) -> Path | None:
+    if not opt:
+        return None
+    return Path(opt) / f"{src.stem}{suffix}" if many else Path(opt)
 
 
 def cmd_plan(args) -> int:
-    """``scoopjax plan FILE``: plan for an object cloud or mesh file and print the plan.
+    """``scoopjax plan FILE [FILE ...]``: plan for object cloud or mesh files (or folders of them).
 
-    ``--gamma-range`` (deg) and ``--d-range`` (mm) narrow the default bounds; ``--json`` and
-    ``--png`` write the plan (SI fields plus labelled ``_deg`` / ``_mm`` ones) and a picture.
+    Every file is planned in one process with one compile (the clouds are resampled to
+    ``--points``). With one file, ``--json``, ``--png`` and ``--trajectory`` name the output
+    files; with several (or a folder), they name folders that receive ``<stem>.json``,
+    ``<stem>.png`` and ``<stem>_trajectory.json``. ``--simulate`` executes each plan in MuJoCo
+    with the file's mesh (convex parts by CoACD).
 
     Args:
-      args: the parsed ``plan`` arguments (``file``, ``plane_normal`` (3,) in the file's frame,
-        ``objective``, ``seed``, ``scale``, ``gamma_range``, ``d_range``, ``json``, ``png``).
+      args: the parsed ``plan`` arguments (``files``, ``plane_normal`` (3,) in the file's frame,
+        ``scale``, the planning options of :func:`add_planning_options`, outputs, simulation).
 
     Returns:
-      0.
+      The exit code (see the module docstring; the worst over the files).
 
     Raises:
-      ValueError: an unreadable file or invalid inputs, checked before anything compiles.
+      ValueError: bad options, checked before anything compiles (a bad file is reported on its
+        own line and the others are still planned).
 
     Example:
-      >>> import os, tempfile, numpy as np
+      >>> import contextlib, io, os, tempfile, numpy as np
       >>> with tempfile.TemporaryDirectory() as tmp:
       ...     path = os.path.join(tmp, "ball.npy")
       ...     np.save(path, 0.03 * np.random.default_rng(0).normal(size=(100, 3)))
       ...     args = build_parser().parse_args(["plan", path, "--plane-normal", "0", "0", "0"])
-      ...     cmd_plan(args)
-      Traceback (most recent call last):
-      ...
-      ValueError: plane_normal is zero: give the sliding plane's normal (unit vector)
+      ...     with contextlib.redirect_stderr(io.StringIO()) as err:
+      ...         code = cmd_plan(args)
+      >>> code, err.getvalue().split(": error: ")[1].strip()
+      (1, "ball.npy: plane_normal is zero: give the sliding plane's normal (unit vector)")
     """
-    import jax
-
-    import scoopjax
     from scoopjax import io
 
-    cloud = io.load_points(args.file, scale=args.scale)
-    bounds = None
-    if args.gamma_range or args.d_range:
-        bounds = scoopjax.Bounds.default()
-        if args.gamma_range:
-            bounds = bounds.narrowed(gamma=tuple(np.radians(args.gamma_range)))
-        if args.d_range:
-            if max(abs(v) for v in args.d_range) > 1000.0:
-                raise ValueError(f"--d-range {args.d_range} mm exceeds 1000 mm (it takes millimetres)")
-            bounds = bounds.narrowed(d=tuple(np.asarray(args.d_range) * 1e-3))
-    p = scoopjax.plan(
-        cloud, args.plane_normal, key=jax.random.key(args.seed), objective=args.objective, bounds=bounds
-    )
-    print(_summary(p, Path(args.file).name))
-    _write_outputs(cloud, p, args.json, args.png)
-    return 0
+    kw = planning_kwargs(args)
+    n, up = np.asarray(args.plane_normal, float), np.asarray(args.up, float)
+    if np.linalg.norm(up) == 0:
+        raise ValueError("--up 0 0 0: give the world direction against gravity (default 0 0 1)")
+    if np.linalg.norm(n) > 0 and n @ up / (np.linalg.norm(n) * np.linalg.norm(up)) < -0.7:
+        raise ValueError(
+            f"--plane-normal {' '.join(f'{v:g}' for v in n)} points down (against --up {' '.join(f'{v:g}' for v in up)}):"
+            " the scoop would slide under a ceiling; the normal points out of the surface toward the object, so flip"
+            " it (or set --up if your file's frame is not z-up)")
+    files = _expand_inputs(args.files)
+    many = len(files) > 1
+    if args.simulate and (args.mass is not None and args.density is not None):
+        raise ValueError("give --mass or --density, not both")
+    codes = []
+    t_start = time.perf_counter()
+    for i, f in enumerate(files):
+        label = f.name if not many else f"[{i + 1}/{len(files)}] {f.name}"
+        try:
+            n_samples = max(4096, args.points)
+            cloud = io.load_points(f, scale=args.scale, n_samples=n_samples)
+            io.check_extent(cloud, f)
+            _plane_below_warning(cloud, args.plane_normal, kw)
+            try:
+                p, cands, note = _plan_one(cloud, args.plane_normal, kw, args)
+            except ValueError as e:
+                msg = str(e)
+                if "millimetres" in msg and "--scale" not in msg:
+                    msg += " (pass --scale 1e-3 for a file in mm)"
+                raise ValueError(f"{f.name}: {msg}") from None
+        except ValueError as e:
+            _err("plan", str(e))
+            codes.append(EXIT_BAD_INPUT)
+            continue
+        if many:
+            print(_one_line(p, label) + f"  ({time.perf_counter() - t_start:.1f} s so far)", flush=True)
+        else:
+            print(_summary(p, f.name))
+            if note:
+                print(note)
+        if cands is not None and not many:
+            print(_candidates_table(cands))
+        d = p.to_dict()
+        code = EXIT_OK if d["grasp_found"] else EXIT_NO_GRASP
+        extra = {"source_file": str(f), "scale": args.scale}
+        if args.simulate:
+            try:
+                r = _simulate_mesh(d, f, args)
+            except ValueError as e:
+                _err("plan", f"{f.name}: --simulate: {e}")
+                codes.append(EXIT_BAD_INPUT)
+                continue
+            print(_sim_line(r))
+            extra["simulation"] = {"success": bool(r.success), "reason": r.reason, "lift_m": float(r.lift)}
+            if not r.success:
+                code = EXIT_SIM_FAILED
+        _write_outputs(cloud, p, _out_path(args.json, f, ".json", many), _out_path(args.png, f, ".png", many), extra,
+                       candidates=cands, obstacles=_obstacle_rows(kw["obstacles"]),
+                       trajectory_out=_out_path(args.trajectory, f, "_trajectory.json", many), up=args.up)
+        codes.append(code)
+    if many:
+        n_ok = sum(c == EXIT_OK for c in codes)
+        print(f"{len(files)} files in {time.perf_counter() - t_start:.1f} s: {n_ok} with a grasp, "
+              f"{codes.count(EXIT_NO_GRASP)} without, {codes.count(EXIT_SIM_FAILED)} failed in simulation, "
+              f"{codes.count(EXIT_BAD_INPUT)} unreadable or invalid")
+    return worst(codes)
+
+
+def _obstacle_rows(obstacles) -> np.ndarray | None:
+    if not obstacles:
+        return None
+    return np.array([[*n, float(np.dot(np.asarray(n) / np.linalg.norm(n), pt))] for n, pt in obstacles]) if obstacles else None
+
+
+def _simulate_mesh(plan_dict: dict, mesh_file: Path, args):
+    from scoopjax import sim
+    from scoopjax.sim import mesh as mesh_lib
+
+    m = mesh_lib.load_mesh(mesh_file, scale=args.scale)
+    if args.mass is None and args.density is None:
+        print(f"  note: no --mass or --density given; using {mesh_lib.DEFAULT_DENSITY:g} kg/m³", file=sys.stderr)
+    print(f"  decomposing {mesh_file.name} into convex parts (CoACD; cached after the first time)...", flush=True)
+    sc, T = mesh_lib.scene_from_mesh(m, mass=args.mass, density=args.density, plane_normal=plan_dict["plane_normal"],
+                                     name=mesh_file.stem)
+    print(f"  {len(sc.parts)} convex parts, mass {sc.mass * 1e3:.0f} g")
+    return sim.simulate(mesh_lib.transform_plan(plan_dict, T), sc, backend=getattr(args, "backend", "mujoco"))
 
 
 def cmd_simulate(args) -> int:
     """``scoopjax simulate PLAN.json``: execute a plan in MuJoCo and print SUCCESS or FAILURE.
 
+    The object is a built-in one (``--object NAME [--pose P]``) or the user's mesh (``--mesh
+    FILE [--scale S] [--mass KG | --density KG_M3]``, the frame the plan was made in).
+
     Args:
-      args: the parsed ``simulate`` arguments (``plan`` file, ``object``, ``scene`` (``table`` or
-        ``wall``), ``pose``, ``backend`` (``mujoco`` or ``mjx``), optional ``video`` path).
+      args: the parsed ``simulate`` arguments (``plan`` file, ``object`` or ``mesh``, ``scene``
+        (``table`` or ``wall``), ``pose``, ``backend`` (``mujoco`` or ``mjx``), ``video`` path).
 
     Returns:
-      0 when the object was lifted, 2 when the execution failed.
+      0 when the object was lifted and held, 4 when the execution failed.
 
     Raises:
-      ValueError: an unreadable plan file or an invalid plan.
+      ValueError: an unreadable plan file, an invalid plan, an unknown object or pose, a video
+        format that cannot be written.
 
     Example:
       >>> import json, os, tempfile
@@ -173,37 +540,81 @@ def cmd_simulate(args) -> int:
       SUCCESS
       0
     """
-    from scoopjax import sim
+    from scoopjax import objects, sim
 
+    p = Path(args.plan)
+    if p.is_dir():
+        raise ValueError(f"{p}: is a folder; give the plan JSON written by 'scoopjax plan --json'")
     try:
-        d = json.loads(Path(args.plan).read_text())
-    except (OSError, json.JSONDecodeError) as e:
-        raise ValueError(f"{args.plan}: not a readable plan JSON ({e})") from None
-    wall = {"table": None, "wall": 0.0}[args.scene]
-    sc = sim.SimScene.from_object(args.object, pose=args.pose, wall=wall)
-    r = sim.simulate(d, sc, backend=args.backend)
+        d = json.loads(p.read_text())
+    except OSError as e:
+        raise ValueError(f"{p}: cannot read the plan ({e.strerror or e})") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise ValueError(f"{p}: not a plan JSON (write one with 'scoopjax plan FILE --json {p.name}')") from None
+    if not isinstance(d, dict):
+        raise ValueError(f"{p}: not a plan JSON object (write one with 'scoopjax plan FILE --json {p.name}')")
+    if args.video:
+        v = Path(args.video)
+        if v.suffix.lower() not in (".mp4", ".gif"):
+            raise ValueError(f"--video {v}: give a .mp4 or .gif path")
+        if v.suffix.lower() == ".mp4":
+            try:
+                import imageio_ffmpeg  # noqa: F401
+            except ImportError:
+                raise ValueError(f'--video {v}: MP4 needs imageio-ffmpeg (pip install "scoopjax[video]"), '
+                                 "or give a .gif path") from None
+    if d.get("grasp_found") is False:
+        print(f"note: the model found no grasp in this plan ({d.get('no_grasp_reason') or 'no reason given'}); "
+              "simulating it anyway", file=sys.stderr)
+    if args.mesh:
+        from scoopjax.sim import mesh as mesh_lib
+
+        if args.scene != "table":
+            raise ValueError("--scene wall is only available with --object (a --mesh rests on the table alone)")
+        if "plane_normal" not in d:
+            raise ValueError(f"{p}: the plan lacks plane_normal (write it with 'scoopjax plan FILE --json')")
+        m = mesh_lib.load_mesh(args.mesh, scale=args.scale)
+        if args.mass is None and args.density is None:
+            print(f"note: no --mass or --density given; using {mesh_lib.DEFAULT_DENSITY:g} kg/m³", file=sys.stderr)
+        sc, T = mesh_lib.scene_from_mesh(m, mass=args.mass, density=args.density, plane_normal=d["plane_normal"],
+                                         name=Path(args.mesh).stem)
+        d = mesh_lib.transform_plan(d, T)
+    else:
+        names = objects.names()
+        if args.object not in names:
+            raise ValueError(f"--object {args.object!r}: unknown; one of {', '.join(names)} (or --mesh FILE)")
+        poses = list(objects.load(args.object).rest_poses)
+        if args.pose not in poses:
+            raise ValueError(f"--pose {args.pose!r}: {args.object} has the poses {', '.join(poses)}")
+        wall = {"table": None, "wall": 0.0}[args.scene]
+        sc = sim.SimScene.from_object(args.object, pose=args.pose, wall=wall)
+    try:
+        r = sim.simulate(d, sc, backend=args.backend)
+    except ValueError as e:
+        raise ValueError(f"{p}: {e}") from None
     print(f"{'SUCCESS' if r.success else 'FAILURE'}" + (f": {r.reason}" if r.reason else ""))
     if args.video:
         from scoopjax.sim import render
 
         print(f"wrote {render.render_video(d, sc, args.video, result=r)}")
-    return 0 if r.success else 2
+    return EXIT_OK if r.success else EXIT_SIM_FAILED
 
 
 def cmd_grasp(args) -> int:
     """``scoopjax grasp SCENE``: segment a scene, plan on each candidate plane, keep the best plan.
 
-    ``SCENE`` is a scene cloud file (segmented from ``--viewpoint``) or a built-in scene
-    ``KIND:OBJECT`` rendered with a seeded camera; ``--plane`` picks ``auto`` (all candidates),
-    a plane kind or an index. Planning on one candidate plane, the other candidates are obstacle
-    planes for the hand. The best plan is printed and written to ``--json`` and ``--png``.
+    ``SCENE`` is a scene cloud file (segmented from ``--viewpoint``, the camera position in the
+    file's frame) or a built-in scene ``KIND:OBJECT`` rendered with a seeded camera; ``--plane``
+    picks ``auto`` (all candidates), a plane kind or an index. Planning on one candidate plane,
+    the other candidates are obstacle planes for the hand. The best plan (a found grasp before
+    any that is not, then the highest fitness) is printed and written to ``--json`` and ``--png``.
 
     Args:
       args: the parsed ``grasp`` arguments (``scene``, ``plane``, ``viewpoint`` (3,) in m,
         ``seed``, ``json``, ``png``).
 
     Returns:
-      0.
+      0, or 3 when no candidate plane gave a grasp.
 
     Raises:
       ValueError: a bad scene name, no candidate plane, or no candidate of the asked kind/index.
@@ -221,12 +632,18 @@ def cmd_grasp(args) -> int:
     from scoopjax import scene as scene_lib, segment
 
     src = args.scene
+    hint = ""
     if Path(src).exists():
         from scoopjax import io
 
         cloud = io.load_points(src)
         viewpoint = np.asarray(args.viewpoint, float)
-        seg = segment.segment(cloud, viewpoint)
+        hint = (f" (the camera was taken at --viewpoint {' '.join(f'{v:g}' for v in viewpoint)}: give the camera "
+                "position in the file's frame)")
+        try:
+            seg = segment.segment(cloud, viewpoint)
+        except ValueError as e:
+            raise ValueError(f"{src}: {e}{hint}") from None
     else:
         kind, _, obj = src.partition(":")
         makers = {"table": scene_lib.table_scene, "wall": scene_lib.wall_scene,
@@ -237,7 +654,7 @@ def cmd_grasp(args) -> int:
         seg = segment.segment_scene(sc)
     planes = list(seg.candidates)
     if not planes:
-        raise ValueError("no candidate sliding plane touches the object")
+        raise ValueError(f"no candidate sliding plane touches the object{hint}")
     if args.plane != "auto":
         if args.plane.isdigit():
             if int(args.plane) >= len(planes):
@@ -255,20 +672,164 @@ def cmd_grasp(args) -> int:
         # stay on their free (object) side while sliding on this one.
         others = [[*q.normal, q.offset] for q in seg.candidates if q is not pl]
         p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed), obstacles=others or None)
+        found = bool(p.grasp_found)
         print(f"plane {i} ({pl.kind}, {pl.evidence} contact): normal {np.round(pl.normal, 3).tolist()}, "
-              f"fitness {float(p.fitness):.4f}")
-        if best is None or float(p.fitness) > float(best[1].fitness):
-            best = (pl, p)
-    pl, p = best
+              f"fitness {float(p.fitness):.4f}, {'grasp' if found else 'no grasp (' + p.no_grasp_reason + ')'}")
+        rank = (found, float(p.fitness))
+        if best is None or rank > best[0]:
+            best = (rank, pl, p, others)
+    _, pl, p, others = best
     print(_summary(p, f"scene object (plane: {pl.kind})"))
     _write_outputs(cloud, p, args.json, args.png,
                    extra={"sliding_plane": pl.kind, "sliding_plane_normal": [float(c) for c in pl.normal],
-                          "sliding_plane_offset": float(pl.offset), "sliding_plane_evidence": pl.evidence})
-    return 0
+                          "sliding_plane_offset": float(pl.offset), "sliding_plane_evidence": pl.evidence},
+                   obstacles=np.asarray(others) if others else None)
+    return EXIT_OK if bool(p.grasp_found) else EXIT_NO_GRASP
+
+
+def cmd_objects(args) -> int:
+    """``scoopjax objects``: list the built-in objects, their mass, size and rest poses.
+
+    Args:
+      args: the parsed ``objects`` arguments (none).
+
+    Returns:
+      0.
+
+    Example:
+      >>> import contextlib, io
+      >>> with contextlib.redirect_stdout(io.StringIO()) as out:
+      ...     code = cmd_objects(build_parser().parse_args(["objects"]))
+      >>> code, out.getvalue().splitlines()[0].split()[:3], "chips_can" in out.getvalue()
+      (0, ['name', 'mass(g)', 'size(mm)'], True)
+    """
+    from scoopjax import objects
+
+    meta = objects.metadata()
+    print(f"{'name':16s} {'mass(g)':>8s}  {'size(mm)':18s}  rest poses (simulate --pose)")
+    for name in objects.names():
+        m = meta[name]
+        size = " x ".join(f"{v * 1e3:.0f}" for v in m["extents_m"])
+        print(f"{name:16s} {m['mass_kg'] * 1e3:8.0f}  {size:18s}  {', '.join(m['rest_poses'])}")
+    print("scenes for 'scoopjax grasp': table:NAME, wall:NAME, object:NAME, box:NAME")
+    return EXIT_OK
+
+
+def cmd_view(args) -> int:
+    """``scoopjax view PLAN.json``: an interactive 3D viewer in the browser (needs ``scoopjax[viewer]``).
+
+    Args:
+      args: the parsed ``view`` arguments (``plan``, ``cloud``, ``port``, ``scale``).
+
+    Returns:
+      0 when the server was stopped (Ctrl-C).
+
+    Raises:
+      ValueError: viser missing (with the install line), an unreadable plan or cloud.
+
+    Example:
+      >>> a = build_parser().parse_args(["view", "plan.json", "--cloud", "mug.ply", "--port", "8081"])
+      >>> a.func is cmd_view, a.port
+      (True, 8081)
+    """
+    from scoopjax import viewer
+
+    return viewer.main(args)
+
+
+def _version() -> str:
+    import scoopjax
+
+    return f"scoopjax {scoopjax.__version__}"
+
+
+SUBCOMMANDS: list = []
+"""``(name, builder)`` pairs; a builder adds one sub-command to the parser (one more: append)."""
+
+
+def _build_demo(sub) -> None:
+    d = sub.add_parser("demo", help="plan for a built-in object on a table, print it and draw it")
+    d.add_argument("--object", default=DEMO_OBJECT, help=f"built-in object (default {DEMO_OBJECT}; see 'scoopjax objects')")
+    d.add_argument("--points", type=int, default=2048, help="surface samples of the object")
+    d.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
+    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--out", default="scoopjax_demo", help="folder for demo_plan.json and demo_plan.png")
+    d.add_argument("--simulate", action="store_true", help="also execute the plan in MuJoCo")
+    d.set_defaults(func=cmd_demo)
+
+
+def _add_mesh_options(p) -> None:
+    g = p.add_mutually_exclusive_group()
+    g.add_argument("--mass", type=float, metavar="KG", help="object mass for the simulation (kg)")
+    g.add_argument("--density", type=float, metavar="KG_M3", help="object density (kg/m³); mass = density × volume")
+
+
+def _build_plan(sub) -> None:
+    p = sub.add_parser("plan", help="plan for object cloud or mesh files (or folders of them)")
+    p.add_argument("files", nargs="+", metavar="FILE",
+                   help="cloud (.ply .pcd .xyz .txt .csv .npy) or mesh (.obj .stl .ply .off .glb) in metres, or a folder")
+    p.add_argument("--plane-normal", nargs=3, type=float, required=True, metavar=("NX", "NY", "NZ"),
+                   help="sliding-plane normal in the file's frame, pointing out of the surface toward the object")
+    p.add_argument("--scale", type=float, default=1.0, help="coordinate scale (1e-3 for a file in mm, 1e-2 in cm)")
+    add_planning_options(p)
+    p.add_argument("--json", help="write the plan as JSON (a folder with several files)")
+    p.add_argument("--png", help="write a picture of the plan (a folder with several files)")
+    p.add_argument("--trajectory", help="write the execution as timed world-frame waypoints (scoopjax.trajectory)")
+    p.add_argument("--up", nargs=3, type=float, default=(0.0, 0.0, 1.0), metavar=("UX", "UY", "UZ"),
+                   help="the world direction against gravity, for the trajectory's lift (default 0 0 1)")
+    p.add_argument("--simulate", action="store_true", help="execute each plan in MuJoCo with the file's mesh")
+    _add_mesh_options(p)
+    p.set_defaults(func=cmd_plan)
+
+
+def _build_simulate(sub) -> None:
+    s = sub.add_parser("simulate", help="execute a plan JSON in MuJoCo")
+    s.add_argument("plan", help="plan JSON written by 'scoopjax plan --json'")
+    g = s.add_mutually_exclusive_group(required=True)
+    g.add_argument("--object", help="built-in object name (see 'scoopjax objects')")
+    g.add_argument("--mesh", help="the object's mesh file, in the frame the plan was made in")
+    s.add_argument("--scale", type=float, default=1.0, help="mesh coordinate scale (1e-3 for a file in mm)")
+    _add_mesh_options(s)
+    s.add_argument("--scene", choices=("table", "wall"), default="table",
+                   help="the object alone on a table, or touching a wall beyond it (--object only)")
+    s.add_argument("--pose", default="default", help="rest pose of a built-in object (see 'scoopjax objects')")
+    s.add_argument("--backend", choices=("mujoco", "mjx"), default="mujoco")
+    s.add_argument("--video", help="write a video of the execution (.mp4 needs scoopjax[video]; or .gif)")
+    s.set_defaults(func=cmd_simulate)
+
+
+def _build_grasp(sub) -> None:
+    g = sub.add_parser("grasp", help="segment a scene, plan on each candidate plane, keep the best")
+    g.add_argument("scene", help="scene cloud file, or a built-in scene KIND:OBJECT (table:apple, wall:banana, object:candy_tube, box:box)")
+    g.add_argument("--plane", default="auto", help="auto, a plane kind (table, wall, ...) or an index")
+    g.add_argument("--viewpoint", nargs=3, type=float, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
+                   help="camera position in the scene file's frame (m; default 0 0 0, the camera frame's origin)")
+    g.add_argument("--seed", type=int, default=0)
+    g.add_argument("--json", default="grasp_plan.json")
+    g.add_argument("--png", default="grasp_plan.png")
+    g.set_defaults(func=cmd_grasp)
+
+
+def _build_objects(sub) -> None:
+    o = sub.add_parser("objects", help="list the built-in objects and their rest poses")
+    o.set_defaults(func=cmd_objects)
+
+
+def _build_view(sub) -> None:
+    v = sub.add_parser("view", help="interactive 3D viewer of a plan in the browser (scoopjax[viewer])")
+    v.add_argument("plan", help="plan JSON written by 'scoopjax plan --json'")
+    v.add_argument("--cloud", help="the object's cloud or mesh file (default: the plan's source_file)")
+    v.add_argument("--scale", type=float, help="coordinate scale of --cloud (default: the plan's)")
+    v.add_argument("--port", type=int, default=8080)
+    v.set_defaults(func=cmd_view)
+
+
+SUBCOMMANDS += [("demo", _build_demo), ("plan", _build_plan), ("simulate", _build_simulate), ("grasp", _build_grasp),
+                ("objects", _build_objects), ("view", _build_view)]
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of the ``scoopjax`` command line (sub-commands demo, plan, simulate, grasp).
+    """The argument parser of the ``scoopjax`` command line (one sub-command per :data:`SUBCOMMANDS`).
 
     Each sub-command stores its handler in ``func``. Degrees and millimetres are accepted only
     where the option says so (``--gamma-range`` deg, ``--d-range`` mm); the rest is SI.
@@ -282,63 +843,35 @@ def build_parser() -> argparse.ArgumentParser:
       >>> args.func is cmd_plan, args.plane_normal, args.d_range, args.objective
       (True, [0.0, 0.0, 1.0], [0.0, 40.0], 'fo2')
     """
-    ap = argparse.ArgumentParser(prog="scoopjax", description="Grasp planning for the Soft ScoopGripper.")
+    ap = argparse.ArgumentParser(
+        prog="scoopjax", description="Grasp planning for the Soft ScoopGripper.",
+        epilog="exit codes: 0 grasp found (and simulated success), 1 bad input, 2 usage error, "
+               "3 no grasp found, 4 simulation failed",
+    )
+    ap.add_argument("--version", action="version", version=_version())
     sub = ap.add_subparsers(dest="command", required=True)
-
-    d = sub.add_parser("demo", help="plan for a built-in object on a table, print it and draw it")
-    d.add_argument("--object", default=DEMO_OBJECT, help=f"built-in object (default {DEMO_OBJECT})")
-    d.add_argument("--points", type=int, default=2048, help="surface samples of the object")
-    d.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
-    d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", default="scoopjax_demo", help="folder for demo_plan.json and demo_plan.png")
-    d.add_argument("--simulate", action="store_true", help="also execute the plan in MuJoCo")
-    d.set_defaults(func=cmd_demo)
-
-    p = sub.add_parser("plan", help="plan for an object cloud or mesh file")
-    p.add_argument("file", help="cloud (.ply .pcd .xyz .txt .csv .npy) or mesh (.obj .stl .ply) in metres")
-    p.add_argument("--plane-normal", nargs=3, type=float, required=True, metavar=("NX", "NY", "NZ"),
-                   help="sliding-plane normal in the file's frame, pointing toward the object")
-    p.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--scale", type=float, default=1.0, help="coordinate scale (1e-3 for a file in mm)")
-    p.add_argument("--gamma-range", nargs=2, type=float, metavar=("LO_DEG", "HI_DEG"), help="γ bounds (deg)")
-    p.add_argument("--d-range", nargs=2, type=float, metavar=("LO_MM", "HI_MM"), help="d bounds (mm)")
-    p.add_argument("--json", help="write the plan as JSON (SI fields plus _deg/_mm fields)")
-    p.add_argument("--png", help="write a 3D picture of the plan")
-    p.set_defaults(func=cmd_plan)
-
-    s = sub.add_parser("simulate", help="execute a plan JSON in MuJoCo")
-    s.add_argument("plan", help="plan JSON written by 'scoopjax plan --json'")
-    s.add_argument("--object", required=True, help="built-in object name")
-    s.add_argument("--scene", choices=("table", "wall"), default="table",
-                   help="the object alone on a table, or touching a wall beyond it")
-    s.add_argument("--pose", default="default", help="rest pose of the object (see scoopjax.objects)")
-    s.add_argument("--backend", choices=("mujoco", "mjx"), default="mujoco")
-    s.add_argument("--video", help="write a video (MP4, or GIF without imageio-ffmpeg)")
-    s.set_defaults(func=cmd_simulate)
-
-    g = sub.add_parser("grasp", help="segment a scene, plan on each candidate plane, keep the best")
-    g.add_argument("scene", help="scene cloud file, or a built-in scene KIND:OBJECT (table:apple, wall:banana, object:candy_tube, box:box)")
-    g.add_argument("--plane", default="auto", help="auto, a plane kind (table, wall, ...) or an index")
-    g.add_argument("--viewpoint", nargs=3, type=float, default=(0.0, 0.0, 0.0), help="camera position for a scene file (m)")
-    g.add_argument("--seed", type=int, default=0)
-    g.add_argument("--json", default="grasp_plan.json")
-    g.add_argument("--png", default="grasp_plan.png")
-    g.set_defaults(func=cmd_grasp)
+    for _, build in SUBCOMMANDS:
+        build(sub)
     return ap
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, compile_cache: bool | None = None) -> int:
     """Entry point of the ``scoopjax`` console script.
 
-    Parses ``argv``, exposes one JAX CPU device per core (when JAX has not started yet) and runs
-    the sub-command; a ``ValueError`` is printed to stderr as ``scoopjax CMD: error: ...``.
+    Parses ``argv``, turns JAX's persistent compilation cache on (``scoopjax.cache``; by default
+    only for the console script itself, which passes no ``argv``, so that a program or test that
+    calls ``main([...])`` keeps its own JAX settings), exposes one JAX CPU device per core (when
+    JAX has not started yet) and runs the sub-command. A
+    ``ValueError`` or ``OSError`` is printed to stderr as one line ``scoopjax CMD: error: ...``;
+    readers' warnings are not shown.
 
     Args:
       argv: the arguments after the program name (default ``sys.argv[1:]``).
+      compile_cache: turn the persistent compilation cache on (default: when ``argv`` is None).
 
     Returns:
-      The exit status: 0 on success, 1 on a user error, 2 when a simulated execution failed.
+      The exit status (see the module docstring): 0, 1 bad input, 2 usage, 3 no grasp, 4
+      simulation failed.
 
     Example:
       >>> import contextlib, sys
@@ -346,18 +879,32 @@ def main(argv: list[str] | None = None) -> int:
       ...     main(["grasp", "shelf:apple"])
       scoopjax grasp: error: scene 'shelf:apple': give a file or KIND:OBJECT with KIND in ['box', 'object', 'table', 'wall']
       1
+      >>> with contextlib.redirect_stderr(sys.stdout):
+      ...     main(["plan"])  # argparse: usage error
+      usage: scoopjax plan ...
+      2
     """
-    args = build_parser().parse_args(argv)
+    try:
+        args = build_parser().parse_args(argv)
+    except SystemExit as e:  # --help, --version (0) and usage errors (2)
+        return int(e.code or 0) if not isinstance(e.code, str) else EXIT_USAGE
+    from scoopjax import cache, parallel
+
+    if compile_cache if compile_cache is not None else argv is None:
+        cache.enable()
     # One JAX CPU device per core, so batched work is split over all of them (scoopjax.parallel);
     # a no-op when JAX is already running (tests, notebooks) or has an accelerator.
-    from scoopjax import parallel
-
     parallel.use_all_cpu_cores()
-    try:
-        return int(args.func(args) or 0)
-    except ValueError as e:
-        print(f"scoopjax {args.command}: error: {e}", file=sys.stderr)
-        return 1
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return int(args.func(args) or 0)
+        except ValueError as e:
+            _err(args.command, " ".join(str(e).split()))
+            return EXIT_BAD_INPUT
+        except OSError as e:  # an output that cannot be written
+            _err(args.command, f"{e.filename or ''}: {e.strerror or e}".lstrip(": "))
+            return EXIT_BAD_INPUT
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -1,16 +1,25 @@
 """Files (host-side): reading point clouds and meshes, writing JSON atomically.
 
-Clouds: ``.ply`` (vertices; a PLY with faces is treated as a mesh), ``.pcd`` (ASCII or binary,
-x y z fields), ``.xyz`` / ``.txt`` / ``.csv`` (first three columns), ``.npy`` ((M, 3)). Meshes:
-``.obj``, ``.stl``, ``.ply`` with faces, sampled uniformly on the surface. Values are taken as
-metres; ``scale`` converts (e.g. 1e-3 for a file in millimetres).
+Clouds: ``.ply`` (vertices; a PLY with faces is treated as a mesh), ``.pcd`` (as Open3D and PCL
+write it: ``DATA ascii``, ``binary`` or ``binary_compressed``, x y z fields; rows with NaN, the
+invalid pixels of organised clouds, are dropped), ``.xyz`` / ``.txt`` / ``.csv`` (first three
+columns, or the columns named x y z in a header line), ``.npy`` ((M, 3)). Meshes: ``.obj``,
+``.stl``, ``.ply`` with faces, ``.off``, ``.glb``, sampled uniformly on the surface. Values are
+taken as metres; ``scale`` converts (e.g. 1e-3 for a file in millimetres).
+
+Every error is a one-line ``ValueError`` that starts with the file's path and says what is wrong
+(and, where it can, what to do); no reader's warning text reaches the user. Files are written
+atomically (temporary file, rename) with mode 0644 less the umask, like any ordinary file.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import re
+import struct
 import tempfile
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -18,14 +27,94 @@ import numpy as np
 
 CLOUD_SUFFIXES = (".ply", ".pcd", ".xyz", ".txt", ".csv", ".npy")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
+SUFFIXES = tuple(sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES)))
+"""Every suffix :func:`load_points` reads."""
+MAX_EXTENT_M = 0.3
+"""Largest object extent (m) :func:`check_extent` accepts: about twice the scoop's 160 mm; larger
+clouds are almost always in the wrong unit (or a whole scene)."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def publish(tmp: str | os.PathLike, path: str | os.PathLike) -> None:
+    """Give a finished temporary file ordinary permissions (0644 less the umask) and rename it.
+
+    ``tempfile.mkstemp`` creates files readable by their owner only (0600); a plan, picture or
+    trajectory is meant to be read by others (a robot driver running as another user).
+
+    Args:
+      tmp: the temporary file, in the same folder as ``path``.
+      path: the final name (replaced atomically if it exists).
+
+    Example:
+      >>> import os, stat, tempfile
+      >>> d = tempfile.TemporaryDirectory()
+      >>> fd, tmp = tempfile.mkstemp(dir=d.name); os.close(fd)
+      >>> publish(tmp, os.path.join(d.name, "out.txt"))
+      >>> stat.S_IMODE(os.stat(os.path.join(d.name, "out.txt")).st_mode) == 0o644 & ~_umask()
+      True
+      >>> d.cleanup()
+    """
+    os.chmod(tmp, 0o644 & ~_umask())
+    os.replace(tmp, path)
+
+
+def lzf_decompress(data: bytes, size: int) -> bytes:
+    """Decompress LZF (the codec of PCD's ``binary_compressed``) to exactly ``size`` bytes.
+
+    Args:
+      data: the compressed bytes.
+      size: the uncompressed size stored in the PCD header of the data block.
+
+    Returns:
+      The ``size`` decompressed bytes.
+
+    Raises:
+      ValueError: corrupt data (a back reference before the start, or the wrong length).
+
+    Example:
+      >>> lzf_decompress(bytes([2]) + b"abc" + bytes([0x20, 2]), 6)  # 3 literals, then copy 3 from 3 back
+      b'abcabc'
+    """
+    out = bytearray()
+    i, n = 0, len(data)
+    while i < n:
+        ctrl = data[i]
+        i += 1
+        if ctrl < 32:  # a run of ctrl + 1 literal bytes
+            out += data[i : i + ctrl + 1]
+            i += ctrl + 1
+            continue
+        length = ctrl >> 5
+        if length == 7:
+            length += data[i]
+            i += 1
+        ref = len(out) - ((ctrl & 0x1F) << 8) - data[i] - 1
+        i += 1
+        if ref < 0:
+            raise ValueError("corrupt LZF data (reference before the start)")
+        for k in range(length + 2):  # byte by byte: the source may overlap what is written
+            out.append(out[ref + k])
+    if len(out) != size:
+        raise ValueError(f"corrupt LZF data ({len(out)} bytes instead of {size})")
+    return bytes(out)
+
+
+_PCD_KIND = {("F", 4): "f4", ("F", 8): "f8", ("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4", ("U", 8): "u8",
+             ("I", 1): "i1", ("I", 2): "i2", ("I", 4): "i4", ("I", 8): "i8"}
 
 
 def _read_pcd(path: Path) -> np.ndarray:
     raw = path.read_bytes()
-    head_end = raw.find(b"DATA")
-    if head_end < 0:
-        raise ValueError(f"{path}: not a PCD file (no DATA line)")
+    head_end = raw.find(b"\nDATA") + 1 if not raw.startswith(b"DATA") else 0
+    if head_end <= 0 and not raw.startswith(b"DATA"):
+        raise ValueError(f"{path}: not a PCD file (no DATA line in the header)")
     line_end = raw.find(b"\n", head_end)
+    line_end = len(raw) if line_end < 0 else line_end
     header = raw[:line_end].decode("ascii", "replace").splitlines()
     meta: dict[str, list[str]] = {}
     for line in header:
@@ -34,28 +123,122 @@ def _read_pcd(path: Path) -> np.ndarray:
             meta[parts[0].upper()] = parts[1:]
     fields = meta.get("FIELDS", [])
     if not {"x", "y", "z"} <= set(fields):
-        raise ValueError(f"{path}: PCD has no x y z fields (fields: {fields})")
-    mode = meta["DATA"][0].lower()
-    n = int(meta.get("POINTS", meta.get("WIDTH", ["0"]))[0])
+        raise ValueError(f"{path}: PCD has no x y z fields (fields: {' '.join(fields) or 'none'})")
+    mode = meta["DATA"][0].lower() if meta.get("DATA") else ""
+    try:
+        n = int(meta.get("POINTS", [None])[0] or int(meta["WIDTH"][0]) * int(meta.get("HEIGHT", ["1"])[0]))
+    except (KeyError, ValueError):
+        raise ValueError(f"{path}: PCD header lacks a valid POINTS (or WIDTH/HEIGHT) line") from None
     body = raw[line_end + 1 :]
     if mode == "ascii":
-        arr = np.loadtxt(body.decode().splitlines(), ndmin=2)
-    elif mode == "binary":
-        sizes = [int(s) for s in meta["SIZE"]]
-        types = meta["TYPE"]
+        rows = [r.split() for r in body.decode("ascii", "replace").splitlines() if r.strip()]
+        idx = [fields.index(c) for c in "xyz"]
+        try:
+            arr = np.array([[float(r[i]) for i in idx] for r in rows], dtype=np.float64).reshape(-1, 3)
+        except (ValueError, IndexError):
+            raise ValueError(f"{path}: PCD ascii data has a row that is not {len(fields)} numbers") from None
+        return arr
+    if mode not in ("binary", "binary_compressed"):
+        raise ValueError(f"{path}: PCD DATA {mode or '(missing)'!r} is not supported (ascii, binary, binary_compressed)")
+    try:
+        sizes = [int(v) for v in meta["SIZE"]]
+        types = [t.upper() for t in meta["TYPE"]]
         counts = [int(c) for c in meta.get("COUNT", ["1"] * len(fields))]
-        kind = {("F", 4): "f4", ("F", 8): "f8", ("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4",
-                ("I", 1): "i1", ("I", 2): "i2", ("I", 4): "i4"}
-        dt = np.dtype([(f, "<" + kind[(t, s)], (c,)) if c > 1 else (f, "<" + kind[(t, s)])
-                       for f, t, s, c in zip(fields, types, sizes, counts)])
+        kinds = ["<" + _PCD_KIND[(t, sz)] for t, sz in zip(types, sizes)]
+    except KeyError as e:
+        raise ValueError(f"{path}: PCD header has a bad or missing SIZE/TYPE ({e})") from None
+    if not (len(sizes) == len(types) == len(counts) == len(fields)):
+        raise ValueError(f"{path}: PCD header's FIELDS, SIZE, TYPE and COUNT differ in length")
+    cols: dict[str, np.ndarray] = {}
+    if mode == "binary":  # row-major records
+        dt = np.dtype([(f"f{i}", k, (c,)) if c > 1 else (f"f{i}", k) for i, (k, c) in enumerate(zip(kinds, counts))])
+        if len(body) < n * dt.itemsize:
+            raise ValueError(f"{path}: PCD binary data is truncated ({len(body)} bytes for {n} points of {dt.itemsize})")
         rec = np.frombuffer(body[: n * dt.itemsize], dtype=dt, count=n)
-        return np.stack([rec["x"], rec["y"], rec["z"]], axis=1).astype(np.float64)
-    else:
-        raise ValueError(f"{path}: PCD DATA {mode!r} is not supported (use ascii or binary)")
-    idx = [fields.index(c) for c in "xyz"]
-    return arr[:, idx].astype(np.float64)
+        for c in "xyz":
+            cols[c] = rec[f"f{fields.index(c)}"]
+    else:  # binary_compressed: two uint32 sizes, then LZF of the field-major (column) layout
+        if len(body) < 8:
+            raise ValueError(f"{path}: PCD binary_compressed data is truncated")
+        csize, usize = struct.unpack("<II", body[:8])
+        try:
+            flat = lzf_decompress(body[8 : 8 + csize], usize)
+        except (ValueError, IndexError) as e:
+            raise ValueError(f"{path}: PCD binary_compressed data is corrupt ({e})") from None
+        off = 0
+        for f, k, sz, c in zip(fields, kinds, sizes, counts):
+            nbytes = n * sz * c
+            if f in "xyz" and len(f) == 1:
+                cols[f] = np.frombuffer(flat[off : off + nbytes], dtype=k, count=n * c)[::c]
+            off += nbytes
+        if off > len(flat):
+            raise ValueError(f"{path}: PCD binary_compressed data is shorter than its header says")
+    return np.stack([cols["x"], cols["y"], cols["z"]], axis=1).astype(np.float64)
 
 
+def _read_table(path: Path, delimiter: str | None) -> np.ndarray:
+    """Rows of numbers, skipping one header line (x y z columns picked by name when it has them)."""
+    lines = [ln for ln in path.read_text(errors="replace").splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    split = (lambda ln: [t.strip() for t in ln.split(delimiter)]) if delimiter else (lambda ln: ln.split())
+    cols = [0, 1, 2]
+    if lines:
+        head = split(lines[0])
+        try:
+            [float(t) for t in head[:3]]
+        except ValueError:  # a header line
+            names = [h.strip().strip('"').lower() for h in head]
+            if {"x", "y", "z"} <= set(names):
+                cols = [names.index(c) for c in "xyz"]
+            lines = lines[1:]
+    rows = []
+    for i, ln in enumerate(lines):
+        t = split(ln)
+        try:
+            rows.append([float(t[c]) for c in cols])
+        except (ValueError, IndexError):
+            raise ValueError(f"{path}: line {i + 1} is not three numbers: {ln[:60]!r}") from None
+    return np.array(rows, dtype=np.float64).reshape(-1, 3)
+
+
+def _one_line(e: Exception) -> str:
+    msg = re.sub(r"\s+", " ", str(e)).strip() or type(e).__name__
+    return msg if len(msg) <= 160 else msg[:157] + "..."
+
+
+def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float = 1.0, seed: int = 0) -> np.ndarray:
+    """Read an object cloud, or sample a mesh's surface, as (M, 3) float64 points.
+
+    Args:
+      path: a cloud or mesh file (see the module docstring for formats).
+      n_samples: points sampled on a mesh's surface.
+      scale: factor applied to the coordinates (1e-3 for a file in mm).
+      seed: seed of the surface sampling (meshes only).
+
+    Returns:
+      (M, 3) float64 points in the file's frame, multiplied by ``scale`` (metres when the file is
+      in metres); M = ``n_samples`` for a mesh.
+
+    Raises:
+      ValueError: unreadable, empty, corrupt or unsupported files and folders, in one line that
+        starts with the path.
+
+    Example:
+      >>> import os, tempfile, numpy as np
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> path = os.path.join(tmp.name, "cube.xyz")
+      >>> np.savetxt(path, [[0, 0, 0], [30, 0, 0], [0, 30, 10]])  # millimetres
+      >>> load_points(path, scale=1e-3).tolist()
+      [[0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, 0.03, 0.01]]
+      >>> load_points(path[:-4] + ".doc")
+      Traceback (most recent call last):
+      ...
+      ValueError: ...cube.doc: no such file
+      >>> with open(os.path.join(tmp.name, "pts.csv"), "w") as f:
+      ...     _ = f.write("id,x,y,z\n7,0.01,0.02,0.03\n")
+      >>> load_points(os.path.join(tmp.name, "pts.csv")).tolist()  # header: columns by name
+      [[0.01, 0.02, 0.03]]
+      >>> tmp.cleanup()
+    """
 def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float = 1.0, seed: int = 0) -> np.ndarray:
     """Read an object cloud, or sample a mesh's surface, as (M, 3) float64 points.
 
@@ -88,42 +271,89 @@ def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float 
     p = Path(path)
     if not p.exists():
         raise ValueError(f"{p}: no such file")
+    if p.is_dir():
+        raise ValueError(f"{p}: is a folder, not a cloud or mesh file (the command line plans every file in a folder)")
+    if not (np.isfinite(scale) and scale > 0):
+        raise ValueError(f"{p}: scale must be a positive number, got {scale}")
     suf = p.suffix.lower()
+    if suf not in SUFFIXES:
+        raise ValueError(f"{p}: unsupported file type {suf or '(no suffix)'!r}; use one of {list(SUFFIXES)}")
+    if p.stat().st_size == 0:
+        raise ValueError(f"{p}: the file is empty")
     try:
-        if suf == ".npy":
-            pts = np.load(p, allow_pickle=False)
-        elif suf == ".pcd":
-            pts = _read_pcd(p)
-        elif suf in (".xyz", ".txt", ".csv"):
-            pts = np.loadtxt(p, delimiter="," if suf == ".csv" else None, ndmin=2)[:, :3]
-        elif suf in MESH_SUFFIXES:
-            import trimesh
-
-            geom = trimesh.load(p, process=False)
-            if isinstance(geom, trimesh.Scene):
-                geom = geom.to_geometry() if hasattr(geom, "to_geometry") else geom.dump(concatenate=True)
-            if isinstance(geom, trimesh.Trimesh) and len(geom.faces) > 0:
-                pts, _ = trimesh.sample.sample_surface(geom, n_samples, seed=seed)
-            else:
-                pts = np.asarray(geom.vertices)
-        else:
-            raise ValueError(
-                f"{p}: unsupported file type {suf!r}; use one of {sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES))}"
-            )
-    except ValueError:
-        raise
-    except Exception as e:  # parse errors of the underlying readers
-        raise ValueError(f"{p}: could not read ({type(e).__name__}: {e})") from None
+        with warnings.catch_warnings():  # readers' warnings (numpy's empty-file one, trimesh's) stay inside
+            warnings.simplefilter("ignore")
+            pts = _read(p, suf, n_samples, seed)
+    except ValueError as e:
+        msg = _one_line(e)
+        raise ValueError(msg if msg.startswith(str(p)) else f"{p}: not a readable {suf[1:].upper()} file ({msg})") from None
+    except Exception as e:  # parse errors of the underlying readers (UnicodeDecodeError, struct.error, ...)
+        raise ValueError(f"{p}: not a readable {suf[1:].upper()} file ({type(e).__name__}: {_one_line(e)})") from None
     pts = np.asarray(pts, dtype=np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3 or len(pts) == 0:
-        raise ValueError(f"{p}: expected (M, 3) points, got shape {pts.shape}")
+    if pts.ndim != 2 or pts.shape[1] != 3:
+        raise ValueError(f"{p}: expected (M, 3) points, got an array of shape {pts.shape}")
+    if suf == ".pcd":
+        pts = pts[np.isfinite(pts).all(axis=1)]  # organised clouds mark invalid pixels with NaN
+    if len(pts) == 0:
+        raise ValueError(f"{p}: holds no points")
     return pts * scale
+
+
+def _read(p: Path, suf: str, n_samples: int, seed: int) -> np.ndarray:
+    if suf == ".npy":
+        return np.load(p, allow_pickle=False)
+    if suf == ".pcd":
+        return _read_pcd(p)
+    if suf in (".xyz", ".txt", ".csv"):
+        return _read_table(p, "," if suf == ".csv" else None)
+    import trimesh
+
+    geom = trimesh.load(p, process=False)
+    if isinstance(geom, trimesh.Scene):
+        if not geom.geometry:
+            raise ValueError(f"{p}: holds no geometry")
+        geom = geom.to_geometry() if hasattr(geom, "to_geometry") else geom.dump(concatenate=True)
+    if isinstance(geom, trimesh.Trimesh) and len(geom.faces) > 0:
+        pts, _ = trimesh.sample.sample_surface(geom, n_samples, seed=seed)
+        return pts
+    return np.asarray(geom.vertices)
+
+
+def check_extent(points: Any, path: str | os.PathLike, max_extent: float = MAX_EXTENT_M) -> None:
+    """Refuse a cloud larger than the hand can hold, naming ``--scale`` (host-side).
+
+    Args:
+      points: (M, 3) points after scaling (m).
+      path: the file they came from (for the message).
+      max_extent: the largest accepted bounding-box side (m).
+
+    Raises:
+      ValueError: the largest side exceeds ``max_extent``; the message gives the ``--scale``
+        that would make a file in mm or cm fit.
+
+    Example:
+      >>> check_extent(np.array([[0.0, 0, 0], [0.1, 0, 0]]), "mug.ply")  # 10 cm: fine
+      >>> check_extent(np.array([[0.0, 0, 0], [1.65, 0, 0]]), "duck.obj")
+      Traceback (most recent call last):
+      ...
+      ValueError: duck.obj: the object is 1.65 m across, more than the hand can hold (0.3 m); if the file is not in metres give --scale (1e-3 for millimetres, 1e-2 for centimetres; here --scale 0.1 would make it 0.165 m)
+    """
+    pts = np.asarray(points, np.float64)
+    ext = float((pts.max(0) - pts.min(0)).max()) if len(pts) else 0.0
+    if ext > max_extent:
+        k = 10.0 ** np.ceil(np.log10(ext / max_extent))
+        raise ValueError(
+            f"{path}: the object is {ext:.3g} m across, more than the hand can hold ({max_extent:g} m); if the file "
+            f"is not in metres give --scale (1e-3 for millimetres, 1e-2 for centimetres; here --scale {1 / k:g} would make "
+            f"it {ext / k:.3g} m)"
+        )
 
 
 def write_json(path: str | os.PathLike, data: Any) -> None:
     """Write ``data`` as JSON to ``path`` atomically (temporary file in the same folder, rename).
 
-    Readers never see a half-written file; missing parent folders are created.
+    Readers never see a half-written file; missing parent folders are created; the file gets
+    mode 0644 less the umask (not ``mkstemp``'s 0600).
 
     Args:
       path: the file to write (replaced if it exists).
@@ -145,7 +375,7 @@ def write_json(path: str | os.PathLike, data: Any) -> None:
         with os.fdopen(fd, "w") as f:
             json.dump(data, f, indent=2)
             f.write("\n")
-        os.replace(tmp, p)
+        publish(tmp, p)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)

@@ -424,8 +424,12 @@ class Plan:
         Returns:
           A dict of Python floats, ints, bools, strings and lists: ``x`` (SI) with
           ``x_units``, ``theta_r_deg`` … ``alpha_deg`` and ``d_mm``, the scores, the existing
-          contacts (``contact_points_m``, ``contact_kinds``), ``finger_q_deg``, the poses and the
-          finite part of the history (``best_fitness_per_generation``).
+          contacts (``contact_points_m``, ``contact_kinds``), ``finger_q_deg``, the poses
+          (``T_world_hand`` and ``pregrasp_pose``: ``position_m``, ``quaternion_wxyz`` — a unit
+          Hamilton quaternion (w, x, y, z) of H's rotation in the world — and the 4 × 4
+          ``matrix``), the verdict (``grasp_found``, ``no_grasp_reason``) and the finite part of
+          the history (``best_fitness_per_generation``, ``initial_best_fitness``,
+          ``improvement_over_initial``). A list of such dicts for a batched plan.
 
         Example:
           >>> import dataclasses, jax.numpy as jnp, numpy as np
@@ -433,12 +437,14 @@ class Plan:
           ...               q=(2, 4), T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
           >>> p = Plan(**{f.name: jnp.zeros(shapes.get(f.name, ())) for f in dataclasses.fields(Plan)})
           >>> p = dataclasses.replace(p, x=jnp.array([-np.pi / 4, np.pi / 4, 0.02, 0.0, 0.0]),
-          ...                         contact_mask=jnp.zeros(10, bool).at[8].set(True))
+          ...                         contact_mask=jnp.zeros(10, bool).at[8].set(True), T_world_hand=jnp.eye(4))
           >>> d = p.to_dict()
           >>> round(d["theta_r_deg"], 1), round(d["d_mm"], 1), d["contact_kinds"], d["x_units"]
           (-45.0, 20.0, ['support'], 'rad, rad, m, rad, rad')
           >>> d["grasp_found"], d["no_grasp_reason"]  # support alone, and feasible is False here
           (False, 'infeasible')
+          >>> d["pregrasp_pose"]["quaternion_wxyz"], d["pregrasp_pose"]["position_m"]  # H at the origin, unrotated
+          ([1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
           >>> [round(r["d_mm"], 1) for r in jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), p).to_dict()]  # a batch
           [20.0, 20.0]
         """
@@ -466,6 +472,7 @@ class Plan:
             "contact_kinds": [contact_names(a.q.shape[-1])[i] for i in np.flatnonzero(mask)],
             "finger_q_deg": np.degrees(a.q).astype(float).tolist(),
             "T_world_hand": a.T_world_hand.astype(float).tolist(),
+            "pregrasp_pose": _pose_fields(a.T_world_hand),
             "plane_normal": a.plane_normal.astype(float).tolist(),
             "object_center_m": a.object_center.astype(float).tolist(),
             "generations": int(a.generations),
@@ -474,6 +481,15 @@ class Plan:
             "initial_best_fitness": hist[0] if hist else None,
             "improvement_over_initial": (hist[-1] - hist[0]) if hist else 0.0,
         }
+
+
+def _pose_fields(T: np.ndarray) -> dict[str, Any]:
+    """The pre-grasp pose of H for a robot: position, quaternion (w, x, y, z) and 4 × 4, world frame."""
+    from scoopjax.trajectory import pose_dict  # host-side helper; no JAX
+
+    d = pose_dict(T)
+    return {"frame": "world", "position_m": d["position_m"], "quaternion_wxyz": d["quaternion_wxyz"],
+            "matrix": d["T_world_hand"]}
 
 
 def _index(plan: "Plan", i: int) -> "Plan":
@@ -498,7 +514,7 @@ def contact_names(n_phalanges: int) -> list[str]:
 
 
 def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=None, *, config, search, objective,
-               refine=None, split_population=True):
+               refine=None, split_population=True, top_k=0, top_k_tolerance=0.02):
     oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
     span = hi - lo
 
@@ -515,7 +531,8 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=Non
         # fitness is one call either way).
         return parallel.split_leading(f, u.shape[0])(u) if split_population else f(u)
 
-    res = search_lib.optimize(key, fitness_fn, 5, search)
+    archive = max(8 * top_k, search.population_size) if top_k else 0
+    res = search_lib.optimize(key, fitness_fn, 5, search, archive_size=archive)
     x = lo + res.best_u * span
     n_eval = res.evaluations
     if refine is not None:
@@ -528,24 +545,55 @@ def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=Non
         ).x
         n_eval = n_eval + refine.k * (refine.steps + 1)
     ev = fit_one(x)
-    return Plan(
+    center = geometry.transform(oc.T_world_plane, oc.center_plane[None])[0]
+    best = Plan(
         x=x,
         **world_fields(ev, oc.T_world_plane, x, hand),
         plane_normal=n,
-        object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
+        object_center=center,
         generations=res.generations,
         evaluations=n_eval,
         history=res.history,
     )
+    if not top_k:
+        return best
+    # Ranked distinct candidates: the plan itself first, then the archive's best points (fitness
+    # descending) that differ from every one already taken by more than the tolerance (a fraction
+    # of each variable's range) in at least one variable.
+    u_best = jnp.where(span > 0, (x - lo) / jnp.where(span > 0, span, 1.0), 0.0)
+    chosen = jnp.broadcast_to(u_best, (top_k, 5))
+
+    def take(i, c):
+        chosen, count = c
+        u, f = res.archive_u[i], res.archive_fitness[i]
+        far = jnp.max(jnp.abs(chosen - u), axis=1) > top_k_tolerance
+        distinct = jnp.all(far | (jnp.arange(top_k) >= count))
+        accept = jnp.isfinite(f) & distinct & (count < top_k)
+        slot = jnp.minimum(count, top_k - 1)
+        chosen = chosen.at[slot].set(jnp.where(accept, u, chosen[slot]))
+        return chosen, count + accept.astype(count.dtype)
+
+    chosen, count = jax.lax.fori_loop(0, archive, take, (chosen, jnp.asarray(1, jnp.int32)))
+    xs = lo + chosen * span
+    evs = jax.vmap(fit_one)(xs)
+    fields = jax.vmap(lambda e, xi: world_fields(e, oc.T_world_plane, xi, hand))(evs, xs)
+    bk = lambda v: jnp.broadcast_to(v, (top_k,) + jnp.shape(v))
+    cands = Plan(x=xs, **fields, plane_normal=bk(n), object_center=bk(center), generations=bk(res.generations),
+                 evaluations=bk(n_eval), history=bk(res.history))
+    cands = jax.tree_util.tree_map(lambda c, b: c.at[0].set(b), cands, best)  # slot 0 is the plan, bit for bit
+    return cands, count
 
 
 _STATIC = ("config", "search", "objective")
-_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC + ("refine", "split_population"))
+_plan_jit = jax.jit(_plan_core, static_argnames=_STATIC + ("refine", "split_population", "top_k", "top_k_tolerance"))
 
 
-def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective, batch_size):
+def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config, search, objective, batch_size,
+                     hand_batched=False):
     # The problems are split over the devices; on each, lax.map runs them one after the other, or
-    # vmaps chunks of ``batch_size`` problems, all inside this one compiled call.
+    # vmaps chunks of ``batch_size`` problems, all inside this one compiled call. With
+    # ``hand_batched`` the hand's leaves carry a leading axis B too (one design per problem) and
+    # are mapped with the problems.
     B = keys.shape[0]
     local = B // parallel.device_count() if B % parallel.device_count() == 0 else B
     chunk = min(batch_size, local)
@@ -553,18 +601,19 @@ def _plan_batch_core(keys, pts, mask, n, off, ref, obs, lo, hi, hand, *, config,
         config = dataclasses.replace(config, slab_tiers=(), area_tiers=())
 
     def one(args):
-        k, p, m, nn = args
-        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, hand, config=config, search=search, objective=objective,
+        k, p, m, nn = args[:4]
+        h = args[4] if hand_batched else hand
+        return _plan_core(k, p, m, nn, off, ref, obs, lo, hi, h, config=config, search=search, objective=objective,
                           split_population=False)
 
     if chunk > 1:
         run = lambda args: jax.lax.map(one, args, batch_size=chunk)
     else:  # no batch_size: lax.map would vmap chunks of one, and batch the switches all the same
         run = lambda args: jax.lax.map(one, args)
-    return parallel.split_leading(run, B)((keys, pts, mask, n))
+    return parallel.split_leading(run, B)((keys, pts, mask, n) + ((hand,) if hand_batched else ()))
 
 
-_plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC + ("batch_size",))
+_plan_batch_jit = jax.jit(_plan_batch_core, static_argnames=_STATIC + ("batch_size", "hand_batched"))
 
 
 def _resolve_settings(objective, hand, config, search, bounds):
@@ -596,6 +645,8 @@ def plan(
     reference_axis: Any = None,
     obstacles: Any = None,
     refine: Any = None,
+    top_k: int | None = None,
+    top_k_tolerance: float = 0.02,
 ) -> Plan:
     """Plan the SSG's pre-grasp configuration for an object cloud and a sliding plane.
 
@@ -621,21 +672,35 @@ def plan(
       refine: opt-in gradient refinement of the GA's best x on the smooth surrogate
         (``scoopjax.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
         is kept only where the exact fitness improved; it compiles once more per config.
+      top_k: K ≥ 1 to get up to K ranked, distinct candidates instead of one plan: a batched
+        :class:`Plan` (leading axis K' ≤ K, fewer when the search saw fewer distinct points)
+        whose first entry is the plan ``top_k=None`` returns, bit for bit, followed by the best
+        other points the search evaluated, fitness descending. Compiles once more per K.
+      top_k_tolerance: two candidates are distinct when at least one variable differs by more
+        than this fraction of its bound range (static; default 2 %).
 
     Returns:
-      The :class:`Plan`.
+      The :class:`Plan` (or the (K',) batch of candidates with ``top_k``). Check
+      :attr:`Plan.grasp_found` before executing it.
 
     Example:
       >>> import numpy as np
       >>> rng = np.random.default_rng(0)
       >>> v = rng.normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
       >>> p = plan(0.0375 * v + [0, 0, 0.0375], [0, 0, 1], config=ModelConfig(n_points=256))
-      >>> bool(p.fitness > 0.2), p.x.shape
-      (True, (5,))
+      >>> bool(p.fitness > 0.2), p.x.shape, bool(p.grasp_found)
+      (True, (5,), True)
     """
     hand, config, search, bounds = _resolve_settings(objective, hand, config, search, bounds)
     pts, n, off, ref, obs = _prepare_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles, config)
-    mask = np.ones(len(pts), bool)
+    # Resample on the host, with the same indices ``cloud.prepare`` would use inside: the compiled
+    # program then depends on ``config.n_points`` only, not on the file's point count.
+    idx, mask = cloud_lib.resample_indices(len(pts), config.n_points)
+    pts = pts[idx]
+    if top_k is not None and not (isinstance(top_k, (int, np.integer)) and not isinstance(top_k, bool) and top_k >= 1):
+        raise ValueError(f"top_k must be a positive integer or None, got {top_k!r}")
+    if not (0.0 <= float(top_k_tolerance) < 1.0):
+        raise ValueError(f"top_k_tolerance must be in [0, 1) (a fraction of each bound range), got {top_k_tolerance!r}")
     rconfig, rparams = None, None
     if refine is not None and refine is not False:
         from scoopjax import refine as refine_lib
@@ -644,10 +709,15 @@ def plan(
         if not isinstance(rconfig, refine_lib.RefineConfig):
             raise ValueError(f"refine must be None, True or a RefineConfig, got {refine!r}")
         rparams = refine_lib.RefineParams.default()
-    return _plan_jit(
+    extra = {} if top_k is None else dict(top_k=int(top_k), top_k_tolerance=float(top_k_tolerance))
+    out = _plan_jit(
         _default_key(key), pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand, rparams,
-        config=config, search=search, objective=objective, refine=rconfig,
+        config=config, search=search, objective=objective, refine=rconfig, **extra,
     )
+    if top_k is None:
+        return out
+    cands, count = out
+    return jax.tree_util.tree_map(lambda v: v[: int(count)], cands)
 
 
 def plan_batch(
@@ -673,7 +743,11 @@ def plan_batch(
       keys: (B,) PRNG keys (default ``jax.random.split(jax.random.key(0), B)``): pass the same
         cloud B times with different keys to get B seeds.
       objective, hand, bounds, config, search, reference_axis, obstacles: as in :func:`plan`
-        (shared by all problems; plane offsets are the lowest point of each cloud).
+        (shared by all problems; plane offsets are the lowest point of each cloud). ``hand`` may
+        also be a batch of B designs, one per problem: a :class:`HandParams` whose traced leaves
+        all have shape (B,) (e.g. ``jax.tree.map(lambda *v: jnp.stack(v), *designs)``; the
+        static phalanx count and flexion limit are shared). Other design values of the same
+        shapes reuse the compiled program.
       batch_size: problems vmapped together; chunks run one after the other inside the compiled
         call (``jax.lax.map``). Default: 1 on CPU, where a wide vmap is memory-bound (55 plans:
         8 s with 1, 11 s all at once on the 2-core CI machine), all of them on accelerators.
@@ -714,6 +788,11 @@ def plan_batch(
     obs = cloud_lib.validate_obstacles(obstacles)
     ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
     keys = jax.random.split(jax.random.key(0), B) if keys is None else keys
+    hand_shapes = {jnp.shape(v) for v in jax.tree_util.tree_leaves(hand)}
+    hand_batched = hand_shapes != {()}
+    if hand_batched and hand_shapes != {(B,)}:
+        raise ValueError(f"hand: every traced HandParams leaf must be a scalar (one design for all) or have shape "
+                         f"({B},) (one design per cloud), got shapes {sorted(hand_shapes)}")
     if batch_size is None:
         batch_size = 1 if jax.default_backend() == "cpu" else B
     if not (isinstance(batch_size, int) and batch_size >= 1):
@@ -722,8 +801,13 @@ def plan_batch(
     pad = (-B) % parallel.device_count()
     P, M, N = P + [P[-1]] * pad, M + [M[-1]] * pad, N + [N[-1]] * pad
     keys = jnp.concatenate([keys, jnp.repeat(keys[-1:], pad, axis=0)]) if pad else keys
+    if hand_batched:
+        hand = jax.tree.map(lambda v: jnp.asarray(v, jnp.float32), hand)
+        if pad:
+            hand = jax.tree.map(lambda v: jnp.concatenate([v, jnp.repeat(v[-1:], pad)]), hand)
     out = _plan_batch_jit(
         keys, np.stack(P), np.stack(M), np.stack(N), None, ref, obs, bounds.lower, bounds.upper, hand,
         config=config, search=search, objective=objective, batch_size=min(batch_size, B),
+        **({"hand_batched": True} if hand_batched else {}),
     )
     return jax.tree.map(lambda a: a[:B], out) if pad else out

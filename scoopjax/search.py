@@ -312,6 +312,11 @@ class SearchResult:
     history: Array
     """(max_generations + 1,) best fitness so far after each generation (index 0: the initial
     population); NaN after the last generation run."""
+    archive_u: Array | None = None
+    """(A, D) the A best points evaluated over the whole run, best first (unit cube), or None
+    when ``optimize`` was called without ``archive_size``."""
+    archive_fitness: Array | None = None
+    """(A,) their fitness, descending (−inf in slots never filled), or None."""
 
 
 def stall_change(history: Array, g: Array, window: int) -> Array:
@@ -342,6 +347,7 @@ def optimize(
     num_dims: int,
     config: SearchConfig,
     params: Any = None,
+    archive_size: int = 0,
 ) -> SearchResult:
     """Maximise ``fitness_fn`` over [0, 1]^D inside one compiled ``lax.while_loop``.
 
@@ -357,6 +363,9 @@ def optimize(
       num_dims: D.
       config: static search settings.
       params: the algorithm's traced hyper-parameters (default :func:`default_params`).
+      archive_size: A (static): also keep the A best points evaluated over the whole run
+        (``archive_u``, ``archive_fitness``; duplicates included), for ranked candidates. 0 (the
+        default) keeps none and traces exactly the loop without an archive.
 
     Returns:
       :class:`SearchResult`.
@@ -367,6 +376,9 @@ def optimize(
       >>> r = optimize(jax.random.key(0), f, 2, SearchConfig(population_size=16))
       >>> bool(r.best_fitness > -0.05)
       True
+      >>> a = optimize(jax.random.key(0), f, 2, SearchConfig(population_size=16), archive_size=4)
+      >>> a.archive_u.shape, bool(a.archive_fitness[0] == a.best_fitness), bool(a.best_u.tolist() == r.best_u.tolist())
+      ((4, 2), True, True)
     """
     algo = make_algorithm(config, num_dims)
     params = default_params(config, num_dims) if params is None else params
@@ -382,14 +394,14 @@ def optimize(
     hist = jnp.full((G + 1,), jnp.nan, jnp.float32).at[0].set(f0[best_i])
 
     def cond(c):
-        g, _, _, _, _, hist, _ = c
+        g, hist = c[0], c[5]
         stalled = (g >= config.min_generations) & (
             stall_change(jnp.nan_to_num(hist), g, config.stall_window) < config.tolerance
         )
         return (g < G) & ~stalled
 
     def body(c):
-        g, key, state, best_u, best_f, hist, n_eval = c
+        g, key, state, best_u, best_f, hist, n_eval = c[:7]
         key, k_ask, k_tell = jax.random.split(key, 3)
         pop, state = algo.ask(k_ask, state, params)
         pop = jnp.clip(pop, 0.0, 1.0)
@@ -400,8 +412,28 @@ def optimize(
         best_u = jnp.where(better, pop[i], best_u)
         best_f = jnp.where(better, f[i], best_f)
         hist = hist.at[g + 1].set(best_f)
-        return (g + 1, key, state, best_u, best_f, hist, n_eval + P)
+        out = (g + 1, key, state, best_u, best_f, hist, n_eval + P)
+        if archive_size:  # static: without an archive the loop is traced exactly as before
+            out = out + _merge_archive(c[7], c[8], pop, f, archive_size)
+        return out
 
     init = (jnp.asarray(0), k_loop, state, pop0[best_i], f0[best_i], hist, jnp.asarray(P))
-    g, _, _, best_u, best_f, hist, n_eval = jax.lax.while_loop(cond, body, init)
-    return SearchResult(best_u=best_u, best_fitness=best_f, generations=g, evaluations=n_eval, history=hist)
+    if archive_size:
+        empty_u = jnp.zeros((0, num_dims), jnp.float32)
+        init = init + _merge_archive(empty_u, jnp.zeros((0,), jnp.float32), pop0, f0, archive_size)
+    c = jax.lax.while_loop(cond, body, init)
+    g, _, _, best_u, best_f, hist, n_eval = c[:7]
+    arch = dict(archive_u=c[7], archive_fitness=c[8]) if archive_size else {}
+    return SearchResult(best_u=best_u, best_fitness=best_f, generations=g, evaluations=n_eval, history=hist, **arch)
+
+
+def _merge_archive(arch_u: Array, arch_f: Array, pop: Array, f: Array, size: int) -> tuple[Array, Array]:
+    """The ``size`` best of an archive and a new population, best first (−inf pads short inputs)."""
+    u = jnp.concatenate([arch_u, pop], axis=0)
+    fit = jnp.concatenate([arch_f, f], axis=0)
+    if u.shape[0] < size:
+        pad = size - u.shape[0]
+        u = jnp.concatenate([u, jnp.zeros((pad, u.shape[1]), u.dtype)], axis=0)
+        fit = jnp.concatenate([fit, jnp.full((pad,), -jnp.inf, fit.dtype)], axis=0)
+    top, idx = jax.lax.top_k(fit, size)
+    return u[idx], top

@@ -1,6 +1,7 @@
-"""Pictures (host-side, matplotlib): the plan in 3D and the GA's convergence.
+"""Pictures (host-side, matplotlib): the plan in 3D, its footprint on the scoop, the GA's convergence.
 
-Lengths are drawn in millimetres (labelled); nothing here is traced.
+Lengths are drawn in millimetres (labelled); nothing here is traced. A plan whose model found no
+grasp (``Plan.grasp_found`` False) is drawn under a red "NO GRASP FOUND" banner.
 """
 
 from __future__ import annotations
@@ -59,7 +60,29 @@ def hand_geometry_world(plan: Any, hand: HandParams | None = None) -> dict[str, 
     }
 
 
-def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None, title: str | None = None):
+def _no_grasp(plan: Any) -> str | None:
+    """The banner text for a plan the model found no grasp in, else None (plain objects: None)."""
+    found = getattr(plan, "grasp_found", None)
+    if found is None or bool(np.asarray(found)):
+        return None
+    return f"NO GRASP FOUND ({getattr(plan, 'no_grasp_reason', '') or 'no finger contact'}): do not execute"
+
+
+def _obstacle_quads(obstacles: Any, center: np.ndarray, span: float) -> list[np.ndarray]:
+    """Square patches (4, 3) of the obstacle planes [n, c] (n·p = c), around ``center``'s projection."""
+    quads = []
+    for row in np.atleast_2d(np.asarray(obstacles, np.float64)):
+        n = row[:3] / np.linalg.norm(row[:3])
+        o = center - (center @ n - row[3]) * n
+        a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(n, a)
+        quads.append(np.array([o + span * (sa * a + sb * b) for sa, sb in ((-1, -1), (1, -1), (1, 1), (-1, 1))]))
+    return quads
+
+
+def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None, title: str | None = None,
+              obstacles: Any = None, legend: bool = True):
     """3D figure of the object, the hand at the pre-grasp pose, the contacts and the sliding plane.
 
     Args:
@@ -68,9 +91,13 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
       hand: the hand used to plan (default ``HandParams()``).
       ax: optional matplotlib 3D axes to draw into.
       title: optional title (default: the plan's variables in degrees and mm).
+      obstacles: optional (K, 4) obstacle planes [n, c] in the world (free side n·p ≥ c), drawn
+        as grey patches.
+      legend: draw the legend (object, scoop, palm, fingers, contacts, planes).
 
     Returns:
-      The matplotlib ``Figure`` (lengths drawn in mm).
+      The matplotlib ``Figure`` (lengths drawn in mm); a plan with ``grasp_found`` False gets a
+      red "NO GRASP FOUND" banner.
 
     Example:
       >>> import matplotlib; matplotlib.use("Agg")  # no display needed
@@ -97,13 +124,15 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
     mm = 1e3
     pts = np.asarray(cloud, np.float64)
     geo = hand_geometry_world(plan, hand)
+    from matplotlib.patches import Patch
+
     ax.scatter(*(pts * mm).T, s=2, c="tab:gray", alpha=0.5, label="object")
     ax.add_collection3d(Poly3DCollection([geo["scoop"] * mm], facecolor="tab:blue", alpha=0.35, edgecolor="k"))
     palm = geo["palm"] * mm
     faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
     ax.add_collection3d(Poly3DCollection([palm[f] for f in faces], facecolor="tab:orange", alpha=0.25, edgecolor="k"))
-    for f, color in zip(geo["fingers"], ("tab:red", "tab:green")):
-        ax.plot(*(f * mm).T, "-o", color=color, lw=4, ms=3)
+    for f, color, lab in zip(geo["fingers"], ("tab:red", "tab:green"), ("right finger", "left finger")):
+        ax.plot(*(f * mm).T, "-o", color=color, lw=4, ms=3, label=lab)
     cm = np.asarray(plan.contact_mask, bool)
     c = np.asarray(plan.contact_points, np.float64)[cm] * mm
     if len(c):
@@ -116,6 +145,19 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
     span = 0.12
     quad = np.array([o + a * ex * span * 2 + b * ey * span for a, b in ((-0.3, -1), (1.2, -1), (1.2, 1), (-0.3, 1))])
     ax.add_collection3d(Poly3DCollection([quad * mm], facecolor="tab:brown", alpha=0.12))
+    handles = [Patch(facecolor="tab:blue", alpha=0.35, label="scoop"), Patch(facecolor="tab:orange", alpha=0.25, label="palm"),
+               Patch(facecolor="tab:brown", alpha=0.2, label="sliding plane")]
+    if obstacles is not None and len(np.atleast_2d(obstacles)):
+        for q in _obstacle_quads(obstacles, pts.mean(0), 0.08):
+            ax.add_collection3d(Poly3DCollection([q * mm], facecolor="tab:gray", alpha=0.15, edgecolor="tab:gray"))
+        handles.append(Patch(facecolor="tab:gray", alpha=0.3, label="obstacle plane"))
+    if legend:
+        h0, _ = ax.get_legend_handles_labels()
+        ax.legend(handles=h0 + handles, loc="upper left", fontsize=7, framealpha=0.7)
+    banner = _no_grasp(plan)
+    if banner:
+        fig.text(0.5, 0.98, banner, ha="center", va="top", color="white", fontsize=11, weight="bold",
+                 bbox=dict(facecolor="tab:red", edgecolor="none", pad=4))
     allp = np.concatenate([pts * mm, palm, geo["fingers"].reshape(-1, 3) * mm, geo["scoop"] * mm])
     mid, half = allp.mean(0), (allp.max(0) - allp.min(0)).max() / 2
     ax.set_xlim(mid[0] - half, mid[0] + half)
@@ -132,6 +174,107 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
             f"fitness={float(plan.fitness):.3f}  GII={float(plan.gii):.4f}  A/Atot={float(plan.area_ratio):.2f}"
         )
     ax.set_title(title, fontsize=9)
+    return fig
+
+
+def plot_footprint(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None):
+    """Top view of the object on the scoop, in the hand frame H, with d and γ marked.
+
+    The object's points (projected on the scoop plane), the scoop outline, its centre, the
+    object centre's projection at x = scoop centre + d, and the reference axis of γ = 0 (P's x,
+    seen from H) with the angle γ from it to H's x.
+
+    Args:
+      cloud: (M, 3) object points in the world (m).
+      plan: a single :class:`scoopjax.Plan` (``x``, ``T_world_hand``; ``object_center`` used when
+        present, else the cloud's centroid).
+      hand: the hand used to plan (default ``HandParams()``).
+      ax: optional matplotlib axes.
+
+    Returns:
+      The matplotlib ``Figure`` (mm, H's x to the right).
+
+    Example:
+      >>> import matplotlib; matplotlib.use("Agg")
+      >>> import matplotlib.pyplot as plt, numpy as np
+      >>> from types import SimpleNamespace
+      >>> T = np.eye(4); T[0, 3] = -0.1  # H 100 mm behind the object: d = 20 mm
+      >>> fig = plot_footprint(np.zeros((8, 3)), SimpleNamespace(x=np.array([0, 0, 0.02, 0.0, 0.0]), T_world_hand=T))
+      >>> fig.axes[0].get_xlabel(), any("d = 20.0 mm" in t.get_text() for t in fig.axes[0].texts)
+      ('x of H (mm)', True)
+      >>> plt.close(fig)
+    """
+    plt = _mpl()
+    hand = HandParams() if hand is None else hand
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(5, 4))
+    else:
+        fig = ax.figure
+    mm = 1e3
+    T = np.asarray(plan.T_world_hand, np.float64)
+    x = np.asarray(plan.x, np.float64)
+    pts = np.asarray(cloud, np.float64)
+    to_h = lambda p: (np.atleast_2d(p) - T[:3, 3]) @ T[:3, :3]
+    ph = to_h(pts) * mm
+    c_w = np.asarray(getattr(plan, "object_center", pts.mean(0)), np.float64)
+    ch = to_h(c_w)[0] * mm
+    L, w = hand.scoop_length * mm, hand.scoop_half_width * mm
+    ax.add_patch(plt.Rectangle((0, -w), L, 2 * w, facecolor="tab:blue", alpha=0.2, edgecolor="tab:blue", label="scoop"))
+    ax.scatter(ph[:, 0], ph[:, 1], s=2, c="tab:gray", alpha=0.5, label="object (top view)")
+    sc_x = float(hand.scoop_center_x) * mm
+    ax.plot([sc_x], [0], "+", color="tab:blue", ms=12, mew=2, label="scoop centre")
+    ax.plot([ch[0]], [ch[1]], "x", color="k", ms=8, mew=2, label="object centre")
+    ax.annotate("", xy=(sc_x + x[2] * mm, -w * 0.6), xytext=(sc_x, -w * 0.6),
+                arrowprops=dict(arrowstyle="<->", color="tab:purple"))
+    ax.text(sc_x + x[2] * mm / 2, -w * 0.6 - 6, f"d = {x[2] * mm:.1f} mm", ha="center", va="top", color="tab:purple", fontsize=8)
+    g = x[3]
+    r = 0.35 * L
+    ref = np.array([np.cos(-g), np.sin(-g)])  # P's x axis seen from H: H's x rotated by −γ
+    ax.annotate("", xy=(ch[0] + r * ref[0], ch[1] + r * ref[1]), xytext=(ch[0], ch[1]),
+                arrowprops=dict(arrowstyle="->", color="tab:green"))
+    ax.annotate("", xy=(ch[0] + r, ch[1]), xytext=(ch[0], ch[1]), arrowprops=dict(arrowstyle="->", color="k"))
+    ax.text(ch[0] + r * ref[0], ch[1] + r * ref[1], f"  γ = 0 axis (γ = {np.degrees(g):.0f}°)", color="tab:green", fontsize=8)
+    ax.text(ch[0] + r, ch[1], "  H's x", fontsize=8, va="center")
+    ax.set_aspect("equal")
+    ax.set_xlabel("x of H (mm)")
+    ax.set_ylabel("y of H (mm)")
+    ax.set_title("footprint on the scoop (top view)", fontsize=9)
+    ax.legend(fontsize=7, loc="upper right", framealpha=0.7)
+    ax.grid(alpha=0.3)
+    return fig
+
+
+def plot_report(cloud: Any, plan: Any, *, hand: HandParams | None = None, obstacles: Any = None):
+    """The picture the command line writes: the 3D plan (with legend) beside its footprint top view.
+
+    Args:
+      cloud: (M, 3) object points in the world (m).
+      plan: a single :class:`scoopjax.Plan`.
+      hand: the hand used to plan (default ``HandParams()``).
+      obstacles: optional (K, 4) obstacle planes [n, c] in the world.
+
+    Returns:
+      The matplotlib ``Figure`` (two panels; the "NO GRASP FOUND" banner when the model found none).
+
+    Example:
+      >>> import matplotlib; matplotlib.use("Agg")
+      >>> import matplotlib.pyplot as plt, numpy as np
+      >>> from types import SimpleNamespace
+      >>> T = np.eye(4); T[0, 3] = -0.1
+      >>> plan = SimpleNamespace(x=np.zeros(5), q=np.zeros((2, 4)), T_world_hand=T, plane_normal=np.array([0.0, 0, 1]),
+      ...                        contact_points=np.zeros((10, 3)), contact_mask=np.zeros(10, bool), fitness=0.0, gii=0.0,
+      ...                        area_ratio=0.0, grasp_found=False, no_grasp_reason="no finger contact")
+      >>> fig = plot_report(np.full((16, 3), [0.0, 0.0, 0.02]), plan, obstacles=[[1.0, 0, 0, 0.1]])
+      >>> len(fig.axes), [t.get_text() for t in fig.texts]
+      (2, ['NO GRASP FOUND (no finger contact): do not execute'])
+      >>> plt.close(fig)
+    """
+    plt = _mpl()
+    fig = plt.figure(figsize=(12, 5.5))
+    ax3 = fig.add_subplot(1, 2, 1, projection="3d")
+    plot_plan(cloud, plan, hand=hand, ax=ax3, obstacles=obstacles)
+    plot_footprint(cloud, plan, hand=hand, ax=fig.add_subplot(1, 2, 2))
+    fig.subplots_adjust(wspace=0.35)
     return fig
 
 
@@ -201,7 +344,9 @@ def save(fig, path: str) -> None:
     os.close(fd)
     try:
         fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        os.replace(tmp, path)
+        from scoopjax import io
+
+        io.publish(tmp, path)  # 0644 less the umask, not mkstemp's 0600
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)

@@ -40,6 +40,9 @@ MODULES = [
     "scoopjax.sim.rollout",
     "scoopjax.sim.render",
     "scoopjax.sim.mjx_collision",
+    "scoopjax.sim.mesh",
+    "scoopjax.cache",
+    "scoopjax.trajectory",
 ]
 OPTIONAL = ["scoopjax.refine", "scoopjax.robust", "scoopjax.surrogate"]
 """Modules tested when present (skipped, not failed, where this checkout lacks them)."""

@@ -147,3 +147,40 @@ def test_plan_refine_never_lowers_the_exact_fitness():
     assert int(ref.evaluations) == int(ga.evaluations) + rc.k * (rc.steps + 1)
     with pytest.raises(ValueError, match="refine"):
         scoopjax.plan(pts, [0, 0, 1], config=CFG, refine="yes")
+
+
+TINY_CFG = scoopjax.ModelConfig(n_points=64)
+TINY_SEARCH = SearchConfig(population_size=8, max_generations=2, min_generations=2, stall_window=2)
+"""The CLI tests' ``--points 64 --population 8 --generations 2`` (tests/test_cli_io.py): one compile."""
+TOP_K_TOL = 0.02  # plan()'s default distinctness: 2 % of a variable's bound range
+
+
+def test_top_k_candidates_are_ranked_distinct_and_start_with_the_plan():
+    pts = sphere_cloud(300)
+    kw = dict(key=jax.random.key(3), config=TINY_CFG, search=TINY_SEARCH)
+    p = scoopjax.plan(pts, [0, 0, 1], **kw)
+    c = scoopjax.plan(pts, [0, 0, 1], top_k=3, **kw)
+    K = c.x.shape[0]
+    assert 2 <= K <= 3  # 24 evaluated points hold at least two distinct ones
+    for name in ("x", "fitness", "gii", "area_ratio", "feasible", "contact_points", "T_world_hand", "q", "history"):
+        np.testing.assert_array_equal(np.asarray(getattr(c, name))[0], np.asarray(getattr(p, name)), err_msg=name)
+    b = scoopjax.Bounds.default()
+    u = (np.asarray(c.x) - np.asarray(b.lower)) / (np.asarray(b.upper) - np.asarray(b.lower))
+    for i in range(K):
+        for j in range(i):
+            assert np.abs(u[i] - u[j]).max() > TOP_K_TOL  # distinct in at least one variable
+    f = np.asarray(c.fitness)
+    assert (f[1:] <= f[0] + 1e-6).all() and (np.diff(f[1:]) <= 1e-6).all()  # ranked
+    assert isinstance(c.to_dict(), list) and len(c.no_grasp_reason) == K
+    with pytest.raises(ValueError, match="top_k must be a positive integer"):
+        scoopjax.plan(pts, [0, 0, 1], top_k=0, **kw)
+
+
+def test_plan_compiles_once_for_any_point_count():
+    """Clouds are resampled on the host: 300 and 500 points share one program (same result as the
+    in-jit resampling, which test_same_key_same_plan_bit_for_bit checks against pipeline-style calls)."""
+    kw = dict(key=jax.random.key(3), config=TINY_CFG, search=TINY_SEARCH)
+    scoopjax.plan(sphere_cloud(300), [0, 0, 1], **kw)
+    n0 = planner._plan_jit._cache_size()
+    scoopjax.plan(sphere_cloud(500), [0, 0, 1], **kw)
+    assert planner._plan_jit._cache_size() == n0
