@@ -1,0 +1,170 @@
+"""Robot-facing outputs: the trajectory export, a user's mesh in physics, the compilation cache."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+import trimesh
+
+from scoopjax import cache, cli, io, trajectory
+from scoopjax.hand import HandParams
+from scoopjax.sim import ControllerConfig, SimScene, box_plan
+from scoopjax.sim import mesh as mesh_lib
+
+ATOL_POSE = 1e-9  # float64 host arithmetic
+RTOL_VOLUME = 0.15  # CoACD's parts cover the mesh's volume to within 15 % (hulls overlap a little)
+
+
+def _quat_to_matrix(q):
+    w, x, y, z = q
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+
+
+def test_trajectory_follows_the_execution_script():
+    sc = SimScene.box()
+    plan = box_plan(sc, alpha=0.2)
+    verts = sc.world_vertices()
+    traj = trajectory.from_plan(plan, verts)
+    cfg, hand = ControllerConfig(), HandParams()
+    wps = traj["waypoints"]
+    t = [w["t_s"] for w in wps]
+    assert traj["schema_version"] == trajectory.SCHEMA_VERSION == 1 and np.all(np.diff(t) >= 0)
+    T = np.asarray(plan["T_world_hand"])
+    n = np.asarray(plan["plane_normal"], float) / np.linalg.norm(plan["plane_normal"])
+    p_pre = T[:3, 3] + hand.scoop_thickness * n
+    # The slide starts start_gap short of the object's nearest point along the hand's +x.
+    x_a = T[:3, 0]
+    s = max(hand.scoop_length - ((verts - p_pre) @ x_a).min() + cfg.start_gap, cfg.min_slide)
+    assert abs(traj["slide_length_m"] - s) < ATOL_POSE
+    first = np.asarray(wps[0]["position_m"])
+    np.testing.assert_allclose(first, p_pre - s * x_a + cfg.approach_height * n, atol=ATOL_POSE)
+    slide = [w for w in wps if w["phase"] == "slide"]
+    np.testing.assert_allclose(slide[-1]["position_m"], p_pre, atol=ATOL_POSE)
+    assert slide[0]["tilt_rad"] == 0.0 and abs(slide[-1]["tilt_rad"] - 0.2) < 1e-9
+    assert all(a["tilt_rad"] <= b["tilt_rad"] + 1e-12 for a, b in zip(slide, slide[1:]))
+    assert abs(slide[-1]["t_s"] - slide[0]["t_s"] - s / cfg.slide_speed) < 1e-6
+    move = next(w for w in wps if w["phase"] == "move")
+    np.testing.assert_allclose(move["position_m"], p_pre + [0, 0, cfg.lift_height], atol=ATOL_POSE)
+    for w in wps:
+        Tw = np.asarray(w["T_world_hand"])
+        np.testing.assert_allclose(_quat_to_matrix(w["quaternion_wxyz"]), Tw[:3, :3], atol=1e-12)
+    ev = [e["t_s"] for e in traj["events"]]
+    assert ev == sorted(ev) and [e["event"] for e in traj["events"]][0] == "plane_contact"
+    json.dumps(traj)  # JSON-ready
+
+
+def test_quaternion_of_every_branch():
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        q = rng.normal(size=4)
+        q /= np.linalg.norm(q)
+        q = q if q[0] >= 0 else -q
+        np.testing.assert_allclose(trajectory.quat_wxyz(_quat_to_matrix(q)), q, atol=1e-9)
+    for R in (np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])):  # half turns: w = 0
+        np.testing.assert_allclose(_quat_to_matrix(trajectory.quat_wxyz(R)), R, atol=1e-12)
+
+
+def test_mesh_scene_mass_frame_and_plan_transform():
+    box = trimesh.creation.box((0.04, 0.06, 0.02))
+    sc, T = mesh_lib.scene_from_mesh(box, density=800.0, plane_normal=[0, 0, 1], cache=False)
+    assert len(sc.parts) == 1 and abs(sc.mass - 800.0 * 0.04 * 0.06 * 0.02) < 1e-12
+    assert abs(sc.world_vertices()[:, 2].min()) < 1e-12 and abs(T[2, 3] - 0.01) < 1e-12
+    with pytest.raises(ValueError, match="not both"):
+        mesh_lib.scene_from_mesh(box, mass=0.1, density=800.0, cache=False)
+    R = mesh_lib.rotation_to_z([0.0, 0.6, 0.8])
+    np.testing.assert_allclose(R @ [0.0, 0.6, 0.8], [0, 0, 1], atol=1e-12)
+    np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
+
+
+def test_concave_mesh_is_decomposed_and_cached(tmp_path, monkeypatch):
+    coacd = pytest.importorskip("coacd")
+    monkeypatch.setenv(cache.ENV, str(tmp_path / "jax"))
+    # An L-shaped prism (80 x 60 mm arms 20 mm wide, 20 mm thick): concave, so more than one part.
+    L2 = np.array([[0, 0], [8, 0], [8, 2], [2, 2], [2, 6], [0, 6]], float) * 0.01
+    fan = np.array([[0, 1, 2], [0, 2, 3], [0, 3, 4], [0, 4, 5]])
+    ell = trimesh.creation.extrude_triangulation(L2, fan, 0.02)
+    assert ell.is_watertight and abs(ell.volume - 0.02 * (0.08 * 0.02 + 0.02 * 0.04)) < 1e-9
+    parts = mesh_lib.convex_parts(ell, max_parts=4)
+    assert 2 <= len(parts) <= 4 and all(len(p) <= mesh_lib.MAX_PART_VERTICES for p in parts)
+    vol = sum(trimesh.Trimesh(p).convex_hull.volume for p in parts)
+    assert abs(vol - ell.volume) <= RTOL_VOLUME * ell.volume
+    lo, hi = ell.bounds
+    assert all((p >= lo - 2e-3).all() and (p <= hi + 2e-3).all() for p in parts)
+    assert list((tmp_path / "coacd").glob("*.npz"))
+
+    def boom(*a, **k):
+        raise AssertionError("the cache was not used")
+
+    monkeypatch.setattr(coacd, "run_coacd", boom)
+    again = mesh_lib.convex_parts(ell, max_parts=4)
+    assert len(again) == len(parts) and all(np.array_equal(a, b) for a, b in zip(again, parts))
+
+
+def test_simulate_a_user_mesh_like_the_built_in_box(tmp_path, capsys):
+    """The built-in box's plan, run on the same box given as a mesh file (z up, and y up with the
+    plan moved into that frame), has the built-in object's outcome."""
+    sc = SimScene.box()
+    plan = box_plan(sc)
+    (tmp_path / "plan.json").write_text(json.dumps(plan))
+    rc_builtin = cli.main(["simulate", str(tmp_path / "plan.json"), "--object", "box"])
+    out_builtin = capsys.readouterr().out.strip().splitlines()[-1]
+    box = trimesh.creation.box((0.06, 0.06, 0.04)).apply_translation((0.0, 0.0, 0.02))
+    box.export(tmp_path / "box.stl")
+    mass = str(sc.mass)
+    assert cli.main(["simulate", str(tmp_path / "plan.json"), "--mesh", str(tmp_path / "box.stl"), "--mass", mass]) == rc_builtin
+    assert capsys.readouterr().out.strip().splitlines()[-1] == out_builtin
+    # The same in a y-up file frame (the usual OBJ/glTF convention), in millimetres.
+    R = np.array([[1.0, 0, 0], [0, 0, 1], [0, -1, 0]])  # world z -> file y (third column)
+    T = np.eye(4)
+    T[:3, :3] = R
+    box.copy().apply_transform(T).apply_scale(1e3).export(tmp_path / "box_yup.stl")
+    plan_y = mesh_lib.transform_plan(plan, T)
+    assert np.allclose(plan_y["plane_normal"], [0, 1, 0])
+    (tmp_path / "plan_y.json").write_text(json.dumps(plan_y))
+    rc = cli.main(["simulate", str(tmp_path / "plan_y.json"), "--mesh", str(tmp_path / "box_yup.stl"),
+                   "--scale", "1e-3", "--mass", mass])
+    assert rc == rc_builtin and capsys.readouterr().out.strip().splitlines()[-1] == out_builtin
+
+
+def test_cache_location_and_switch(tmp_path, monkeypatch):
+    import jax
+
+    assert cache.cache_dir({cache.ENV: "off"}) is None and cache.cache_dir({cache.ENV: "OFF "}) is None
+    assert cache.cache_dir({cache.ENV: str(tmp_path)}) == tmp_path
+    assert cache.cache_dir({"XDG_CACHE_HOME": str(tmp_path)}) in (tmp_path / "scoopjax" / "jax", cache.default_dir())
+    keys = ("jax_compilation_cache_dir", "jax_persistent_cache_min_compile_time_secs",
+            "jax_persistent_cache_min_entry_size_bytes", "jax_compilation_cache_max_size")
+    before = {k: getattr(jax.config, k) for k in keys}
+    try:
+        assert cache.enable({cache.ENV: str(tmp_path / "c")}) == tmp_path / "c"
+        assert jax.config.jax_compilation_cache_dir == str(tmp_path / "c")
+        assert jax.config.jax_persistent_cache_min_compile_time_secs == 0
+        assert jax.config.jax_compilation_cache_max_size == cache.MAX_BYTES  # bounded: JAX locks it
+    finally:
+        for k, v in before.items():
+            jax.config.update(k, v)
+
+
+@pytest.mark.slow
+def test_second_process_loads_the_cached_programs(tmp_path):
+    """Two `scoopjax plan` processes with one cache folder: the first fills it, both print the same plan."""
+    np.save(tmp_path / "ball.npy", np.random.default_rng(0).normal(size=(300, 3)) * 0.02
+            + [0, 0, 0.04])
+    env = dict(os.environ, SCOOPJAX_CACHE_DIR=str(tmp_path / "cache"))
+    argv = [sys.executable, "-c", "import sys; from scoopjax.cli import main; sys.exit(main())", "plan",
+            str(tmp_path / "ball.npy"), "--plane-normal", "0", "0", "1", "--points", "64", "--population", "8"]
+    outs = []
+    for _ in range(2):
+        r = subprocess.run(argv, env=env, capture_output=True, text=True, timeout=900)
+        assert r.returncode in (cli.EXIT_OK, cli.EXIT_NO_GRASP), r.stderr
+        outs.append(r.stdout)
+        assert any((tmp_path / "cache").iterdir())
+    assert outs[0] == outs[1] and math.isfinite(len(outs[0]))
