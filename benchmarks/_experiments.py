@@ -455,13 +455,27 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                 keys = [jax.random.fold_in(jax.random.key(s.seed), 2) for s in chunk]
                 plans = plan_many(keys, [st.problem for st in setups],
                                   objective=objective, config=config, search=search, batch=batch)
+                # One re-plan for a plan whose own model found no grasp (see replan_problem).
+                redo = [i for i, p in enumerate(plans) if not grasp_found(p)]
+                if redo:
+                    keys2 = [jax.random.fold_in(jax.random.key(chunk[i].seed), 3) for i in redo]
+                    again = plan_many(keys2, [replan_problem(setups[i].problem) for i in redo],
+                                      objective=objective, config=config, search=search, batch=batch)
+                    for i, p in zip(redo, again):
+                        p["replanned"] = True
+                        p["first_no_grasp_reason"] = plans[i].get("no_grasp_reason", "")
+                        plans[i] = p
                 plan_s = time.perf_counter() - t0
                 sims: list[Any] = [None] * len(chunk)
                 sim_s = 0.0
-                if simulate:
+                run = [i for i, p in enumerate(plans) if grasp_found(p)]  # no plan executed that cannot grasp
+                if simulate and run:
                     t0 = time.perf_counter()
-                    sims = simulate_batch(plans, [st.sim_scene for st in setups], backend="mujoco", nthread=sim_threads)
+                    res = simulate_batch([plans[i] for i in run], [setups[i].sim_scene for i in run], backend="mujoco",
+                                         nthread=sim_threads)
                     sim_s = time.perf_counter() - t0
+                    for i, r in zip(run, res):
+                        sims[i] = r
                 for s, st, p, r in zip(chunk, setups, plans, sims):
                     rec = {
                         "id": s.id, "group": s.group, "object": s.name, "pose": s.pose, "yaw_deg": math.degrees(s.yaw),
@@ -469,15 +483,63 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                         "height_mm": 1e3 * st.height_m, "weight_g": 1e3 * objects.load(s.name).mass_kg,
                         **{k: p[k] for k in ("theta_r_deg", "theta_l_deg", "d_mm", "gamma_deg", "alpha_deg",
                                              "fitness", "gii", "area_ratio", "feasible", "generations", "x")},
-                        "contact_kinds": p["contact_kinds"],
+                        "contact_kinds": p["contact_kinds"], "grasp_found": grasp_found(p),
+                        "no_grasp_reason": p.get("no_grasp_reason", ""), "replanned": bool(p.get("replanned", False)),
                         "plan_batch_s": plan_s, "plan_s_per_trial": plan_s / len(chunk),
                     }
-                    if r is not None:
-                        rec.update({"success": bool(r.success), "reason": r.reason, "lift_mm": 1e3 * r.lift,
-                                    "slip_mm": 1e3 * r.slip, "events": [[e.name, e.time] for e in r.contact_events],
-                                    "sim_s_per_trial": sim_s / len(chunk)})
+                    if simulate and r is None:  # the planner found no grasp, even after the re-plan
+                        rec.update({"success": False, "failure": "planner",
+                                    "reason": f"planner found no grasp: {p.get('no_grasp_reason', '') or 'no finger contact'}",
+                                    "sim_s_per_trial": 0.0})
+                    elif r is not None:
+                        rec.update(sim_record(r))
+                        rec["sim_s_per_trial"] = sim_s / max(len(run), 1)
                     store.append(rec)
                 prog.advance(task, len(chunk))
+
+
+def grasp_found(plan: dict) -> bool:
+    """The plan's model found a grasp (``Plan.grasp_found``: feasible, fitness > 0, a finger contact)."""
+    if "grasp_found" in plan:
+        return bool(plan["grasp_found"])
+    fingers = [k for k in plan.get("contact_kinds", []) if k.startswith("finger")]
+    return bool(plan["feasible"]) and float(plan["fitness"]) > 0 and bool(fingers)
+
+
+def replan_problem(pr: Problem) -> Problem:
+    """The problem of the one re-plan: d bounded by the fingers, not by where the scoop tip stops.
+
+    The first plan's lower d bound keeps the scoop tip from passing the constraint ahead of the
+    object (``_d_range``); on walls that forces d ≈ 65–80 mm, where the fingers no longer reach
+    the object. The paper bounds d by the fingers, so the re-plan lets d go down to 0: the
+    closed-loop slide then simply stops where the tip meets the constraint (the measured d stops
+    decreasing), and the obstacle planes still keep the fingers out of the constraint.
+    """
+    lo = np.asarray(pr.lower, float).copy()
+    lo[2] = 0.0
+    return dataclasses.replace(pr, lower=lo)
+
+
+def sim_record(r) -> dict:
+    """The fields of a trial record that come from its ``SimResult`` (mm, N)."""
+    return {"success": bool(r.success), "failure": r.failure, "reason": r.reason, "lift_mm": 1e3 * r.lift,
+            "slip_mm": 1e3 * r.slip, "finger_at_lift": bool(r.finger_at_lift), "push_mm": 1e3 * r.push,
+            "slide_reached": bool(r.slide_reached), "d_error_mm": 1e3 * r.d_error,
+            "peak_finger_force_n": r.peak_finger_force, "peak_scoop_force_n": r.peak_scoop_force,
+            "start_collisions": list(r.start_collisions), "events": [[e.name, e.time] for e in r.contact_events]}
+
+
+FAILURE_KINDS = ("planner", "pushed_off", "thrown", "slipped", "caught_without_fingers", "not_lifted", "diverged")
+"""The failure taxonomy of the result tables (``SimResult.failure`` plus ``planner``)."""
+
+
+def failure_kind(rec: dict) -> str:
+    """A record's failure kind ("" on success); records of older runs map from their reason."""
+    if rec.get("success"):
+        return ""
+    if "failure" in rec:
+        return rec["failure"]
+    return "not_lifted" if "lifted" in rec.get("reason", "") or "touched" in rec.get("reason", "") else "slipped"
 
 
 def add_common_args(ap) -> None:
@@ -504,5 +566,41 @@ def configs(args) -> tuple[Any, Any, int]:
 def config_dict(cfg, srch, batch) -> dict:
     return {"model_config": dataclasses.asdict(cfg), "search_config": dataclasses.asdict(srch), "batch": batch,
             "view_points": VIEW_POINTS, "depth_noise": dataclasses.asdict(scene.DepthNoise()),
-            "sim_backend": "mujoco (C, mujoco.rollout)",
+            "sim_backend": "mujoco (C, mujoco.rollout in control chunks, closed loop)",
+            "sim_model": dataclasses.asdict(__import__("scoopjax.sim", fromlist=["ModelConfig"]).ModelConfig()),
+            "hand": {f.name: float(getattr(scoopjax.HandParams(), f.name)) for f in dataclasses.fields(scoopjax.HandParams())},
             "sim_controller": dataclasses.asdict(__import__("scoopjax.sim", fromlist=["ControllerConfig"]).ControllerConfig())}
+
+
+def taxonomy(recs: Sequence[dict]) -> dict:
+    """Counts of successes and of each failure kind, plus the slide and force statistics (mm, × weight)."""
+    kinds = {k: 0 for k in FAILURE_KINDS}
+    for r in recs:
+        k = failure_kind(r)
+        if k:
+            kinds[k] = kinds.get(k, 0) + 1
+    sim = [r for r in recs if "push_mm" in r]
+    push = [r["push_mm"] for r in sim if r["push_mm"] == r["push_mm"]]
+    ff = [r["peak_finger_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if r.get("peak_finger_force_n", 0) > 0]
+    fs = [r["peak_scoop_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if r.get("peak_scoop_force_n", 0) > 0]
+    med = lambda v: float(np.median(v)) if v else float("nan")
+    return {"trials": len(recs), "success": sum(bool(r.get("success")) for r in recs), "failures": kinds,
+            "start_collisions": sum(bool(r.get("start_collisions")) for r in sim), "simulated": len(sim),
+            "replanned": sum(bool(r.get("replanned")) for r in recs),
+            "median_push_mm": med(push), "median_peak_finger_per_weight": med(ff), "median_peak_scoop_per_weight": med(fs)}
+
+
+def taxonomy_markdown(rows: Sequence[tuple[str, Sequence[dict]]]) -> list[str]:
+    """Markdown table: one row per (label, records) with successes and the failure taxonomy."""
+    L = ["| condition | success | planner (no grasp) | pushed off | thrown | slipped | caught without fingers | not lifted "
+         "| start collisions | re-planned | median push (mm) | median peak finger / weight | median peak scoop / weight |",
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+    for label, recs in rows:
+        t = taxonomy(recs)
+        f = t["failures"]
+        n = t["trials"]
+        L.append(f"| {label} | **{t['success']}/{n}** | {f['planner']} | {f['pushed_off']} | {f['thrown']} | {f['slipped']} | "
+                 f"{f['caught_without_fingers']} | {f['not_lifted'] + f['diverged']} | {t['start_collisions']}/{t['simulated']} | "
+                 f"{t['replanned']} | {t['median_push_mm']:.1f} | {t['median_peak_finger_per_weight']:.1f} | "
+                 f"{t['median_peak_scoop_per_weight']:.1f} |")
+    return L

@@ -17,6 +17,8 @@ import sys
 import time
 
 import jax
+from collections import Counter
+
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -57,10 +59,14 @@ def main(argv=None) -> None:
                     plans.append(p)
                     fits.append(float(p.fitness))
                 rollouts = [p for p in plans for _ in range(reps)]
-                res = sim.simulate_batch(rollouts, sc, key=jax.random.key(1000 + i), pose_noise=POSE_NOISE)
+                found = [bool(p.grasp_found) for p in rollouts]  # no plan executed that cannot grasp
+                run = [p for p, f in zip(rollouts, found) if f]
+                res = sim.simulate_batch(run, sc, key=jax.random.key(1000 + i), pose_noise=POSE_NOISE) if run else []
                 ok = [bool(r.success) for r in res]
-                row[kind] = {"successes": int(sum(ok)), "trials": len(ok), "nominal_fitness_mean": float(np.mean(fits)),
-                             "reasons": sorted({ex.reason_kind(r.reason) for r in res if not r.success})}
+                fails = Counter(r.failure for r in res if not r.success)
+                fails["planner"] = len(rollouts) - len(run)
+                row[kind] = {"successes": int(sum(ok)), "trials": len(rollouts), "nominal_fitness_mean": float(np.mean(fits)),
+                             "failures": dict(fails), "reasons": sorted({ex.reason_kind(r.reason) for r in res if not r.success})}
             rows[name] = row
             prog.advance(task)
     tot = {k: (sum(r[k]["successes"] for r in rows.values()), sum(r[k]["trials"] for r in rows.values()))
@@ -71,10 +77,14 @@ def main(argv=None) -> None:
                "per_object": rows, "total": {k: {"successes": v[0], "trials": v[1]} for k, v in tot.items()},
                "wall_s": time.perf_counter() - t0}
     io.write_json(a.out, summary)
-    md = ["| object | nominal fo2 plans | robust plans |", "|---|---|---|"]
+    md = ["| object | nominal fo2 plans | robust plans | nominal failures | robust failures |", "|---|---|---|---|---|"]
+    fk = lambda f: ", ".join(f"{k} {v}" for k, v in sorted(f.items()) if v) or "–"
     for n, r in rows.items():
-        md.append(f"| {n} | {r['nominal']['successes']}/{r['nominal']['trials']} | {r['robust']['successes']}/{r['robust']['trials']} |")
-    md.append(f"| **total** | **{tot['nominal'][0]}/{tot['nominal'][1]}** | **{tot['robust'][0]}/{tot['robust'][1]}** |")
+        md.append(f"| {n} | {r['nominal']['successes']}/{r['nominal']['trials']} | {r['robust']['successes']}/{r['robust']['trials']} "
+                  f"| {fk(r['nominal']['failures'])} | {fk(r['robust']['failures'])} |")
+    md.append(f"| **total** | **{tot['nominal'][0]}/{tot['nominal'][1]}** | **{tot['robust'][0]}/{tot['robust'][1]}** | | |")
+    md.append("")
+    md.append("Previous release (open-loop execution, success without the finger rule): nominal 64/144, robust 68/144.")
     pathlib.Path(a.out).with_suffix(".md").write_text(
         f"Simulated success (C MuJoCo) under object-pose noise σ = 5 mm, 5°; {seeds} seeds × {reps} "
         f"perturbed executions per object and planner. Commit {summary['git_commit']}.\n\n" + "\n".join(md) + "\n")

@@ -1,6 +1,7 @@
 """Rollouts per second of the simulated scoop grasp, per backend and batch size.
 
-Full rollouts (the whole scripted execution: approach, slide, flex, cage, lift, transport, hold)
+Full rollouts (the whole closed-loop execution: approach, slide, flex, cage, lift, transport, hold;
+a rollout whose object was not lifted stops at the end of the lift, its failure decided)
 of a 60 × 60 × 40 mm, 100 g box with random plans. Warm-up excluded, median of ``--repeats`` runs,
 MJX compile time reported apart. Writes ``benchmarks/results/bench_sim.json``.
 
@@ -70,8 +71,8 @@ def main() -> None:
                     runs.append(res[0].timings["run_s"])
                 wall = statistics.median(walls)
                 row = {
-                    "backend": backend, "dt": dt, "batch": B, "nstep": int(round(cfg.duration() / dt)),
-                    "sim_time_s": cfg.duration(), "compile_s": compile_s, "first_call_s": first,
+                    "backend": backend, "dt": dt, "batch": B, "nstep_mean": float(np.mean([r.steps for r in res])),
+                    "sim_time_s_mean": float(np.mean([r.steps for r in res])) * dt, "compile_s": compile_s, "first_call_s": first,
                     "run_s_median": statistics.median(runs), "wall_s_median": wall,
                     "rollouts_per_s": B / wall, "rollouts_per_s_run_only": B / statistics.median(runs),
                     "rollouts_per_s_best": B / min(walls), "repeats": reps,

@@ -51,6 +51,9 @@ def markdown(recs: list[dict], note: str) -> str:
             per.append(f"{sum(r['success'] for r in q)}/{len(q)}" if q else "–")
         L.append(f"| {obj} | {PAPER[obj][0]}/{PAPER[obj][1]} | **{sum(r['success'] for r in rs)}/{len(rs)}** | "
                  + " | ".join(per) + f" | {E.mean_std(r['d_mm'] for r in rs)[0]:.1f} |")
+    L += ["", "Previous release (open-loop execution, success without the finger rule): fo1 3/15, fo2 7/15.", "",
+          "Failure taxonomy (see `table3_success.md` for the kinds):", ""]
+    L += E.taxonomy_markdown([(obj, [r for r in recs if r["objective"] == obj]) for obj in ("fo1", "fo2")])
     L += ["", "| objective | failure reason | trials |", "|---|---|---|"]
     for obj in ("fo1", "fo2"):
         for why, k in Counter(E.reason_kind(r["reason"]) for r in recs if r["objective"] == obj and not r["success"]).most_common():
@@ -84,6 +87,8 @@ def main(argv=None) -> None:
               for obj in ("fo1", "fo2")}
     E.write_summary(out, NAME, {"config": {**E.config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick},
                                 "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs, "counts": counts,
+                                "taxonomy": {o: E.taxonomy([r for r in recs if r["objective"] == o]) for o in ("fo1", "fo2")},
+                                "previous": {"fo1": "3/15", "fo2": "7/15"},
                                 "paper": {k: "{}/{}".format(*v) for k, v in PAPER.items()}})
     print(md)
 

@@ -44,16 +44,14 @@ OBJECTS = {
 
 VARIANTS = {
     "baseline": ({}, {}, {}),
-    "slow slide (1.6 s)": ({}, {"t_slide": 1.6}, {}),
-    "finger pre-flexion 0.03": ({}, {"preflex": 0.03}, {}),
-    "finger pre-flexion 0.06": ({}, {"preflex": 0.06}, {}),
+    "slow slide (0.1 m/s instead of 0.2)": ({}, {"slide_speed": 0.1}, {}),
+    "first release's scoop (3 mm, 20 mm bevel)": ({}, {}, {"hand": {"scoop_thickness": 0.003, "scoop_wedge_length": 0.02}}),
     "soft object contact (solref 0.05)": ({"object_solref": (0.05, 1.0)}, {}, {}),
-    "scoop friction 0.1": ({"scoop_friction": 0.1}, {}, {}),
-    "larger press (25 mm, 10 N)": ({}, {"press_depth": 0.025}, {}),
+    "scoop friction 0.15 (instead of 0.3)": ({"scoop_friction": 0.15}, {}, {}),
+    "stronger tendon (0.2 N m instead of 0.12)": ({}, {"tendon_force": 0.2}, {}),
+    "larger normal force (10 N instead of 6)": ({}, {"normal_force": 10.0}, {}),
     "wall backstop": ({}, {}, {"wall": 0.0}),
-    "wall + slow + pre-flexion 0.03": ({}, {"t_slide": 1.6, "preflex": 0.03}, {"wall": 0.0}),
 }
-
 
 def plans(scene: SimScene) -> list[dict]:
     grid = itertools.product((0.0, 0.02, 0.04), (0.0, 0.6), ((-0.5, 0.5), (-1.2, 1.2)))
@@ -77,7 +75,8 @@ def backends(out: Path) -> None:
         res = simulate_batch(plans, scene, backend=backend, model_cfg=mc)
         timings[name] = {"wall_s": time.perf_counter() - t0, **res[0].timings}
         labels[name] = [r.success for r in res]
-        detail[name] = [{"success": r.success, "lift_m": r.lift, "slip_m": r.slip, "reason": r.reason} for r in res]
+        detail[name] = [{"success": r.success, "failure": r.failure, "lift_m": r.lift, "slip_m": r.slip, "reason": r.reason,
+                         "push_m": r.push, "peak_finger_force_n": r.peak_finger_force, "steps": r.steps} for r in res]
         print(name, sum(labels[name]), "/", len(res), "successes", flush=True)
     agree = {k: sum(a == b for a, b in zip(labels["mujoco"], labels[k])) for k in ("mjx_guarded", "mjx_unguarded")}
     for k, n in agree.items():
@@ -167,7 +166,8 @@ def fingerprint(out: Path) -> None:
     rows = {}
     for name, (scene, ps) in fingerprint_sets().items():
         res = simulate_batch(ps, scene)
-        rows[name] = [{"success": r.success, "lift": r.lift, "slip": r.slip, "reason": r.reason,
+        rows[name] = [{"success": r.success, "lift": r.lift, "slip": r.slip, "reason": r.reason, "failure": r.failure,
+                       "push": r.push, "peak_finger_force": r.peak_finger_force, "peak_scoop_force": r.peak_scoop_force,
                        "events": [[e.name, e.time] for e in r.contact_events],
                        "traj_sha1": hashlib.sha1(np.ascontiguousarray(
                            np.c_[r.object_trajectory, r.hand_trajectory, r.wrist_force]).tobytes()).hexdigest()}
@@ -215,23 +215,44 @@ def main() -> None:
         return
     rows = {}
     t0 = time.time()
+    from scoopjax.hand import HandParams
+
     for vname, (mkw, ckw, skw) in VARIANTS.items():
         for oname, make in OBJECTS.items():
+            skw = dict(skw)
+            hand = HandParams(**skw.pop("hand", {}))
             scene = make(**skw)
             cfg = ControllerConfig(**ckw)
-            res = simulate_batch(plans(scene), scene, model_cfg=ModelConfig(**mkw), cfg=cfg)
-            rows[(vname, oname)] = sum(r.success for r in res)
-            print(vname, "|", oname, rows[(vname, oname)], "/", len(res), flush=True)
+            res = simulate_batch(plans(scene), scene, model_cfg=ModelConfig(**mkw), cfg=cfg, hand=hand)
+            rows[(vname, oname)] = rollout_stats(res, scene.mass)
+            print(vname, "|", oname, json.dumps(rows[(vname, oname)]), flush=True)
     objs = list(OBJECTS)
     lines = ["| variant | " + " | ".join(objs) + " |", "|---|" + "---|" * len(objs)]
+    cell = lambda r: (f"{r['successes']}/{r['n']} (push {r['median_push_mm']:.0f} mm, F {r['median_peak_finger_per_weight']:.1f}×w, "
+                      f"no finger {r['caught_without_fingers']})")
     for v in VARIANTS:
-        lines.append(f"| {v} | " + " | ".join(f"{rows[(v, o)]}/12" for o in objs) + " |")
+        lines.append(f"| {v} | " + " | ".join(cell(rows[(v, o)]) for o in objs) + " |")
     out = Path(__file__).parent / "results" / "sim_fidelity_table.md"
     out.write_text("Successes out of 12 plans (d ∈ {0, 20, 40} mm × γ ∈ {0, 0.6} rad × θ ∈ {±0.5, ±1.2} rad,"
-                   " α = 8°), C backend, dt 2 ms.\n\n" + "\n".join(lines) + "\n")
+                   " α = 8°), C backend, dt 2 ms; in brackets the median push during the slide, the median peak finger"
+                   " contact force over the object's weight, and the lifted-without-fingers count.\n\n" + "\n".join(lines) + "\n")
     print("\n".join(lines))
     print(f"{time.time() - t0:.0f} s; wrote {out}")
     (out.with_suffix(".json")).write_text(json.dumps({f"{v} | {o}": n for (v, o), n in rows.items()}, indent=1))
+
+
+def rollout_stats(res, mass: float) -> dict:
+    """Successes, failure kinds and the median push (mm) and peak forces (× weight) of a list of ``SimResult``."""
+    w = 9.81 * mass
+    med = lambda v: float(np.median(v)) if len(v) else float("nan")
+    push = [1e3 * r.push for r in res if np.isfinite(r.push)]
+    ff = [r.peak_finger_force / w for r in res if r.peak_finger_force > 0]
+    fs = [r.peak_scoop_force / w for r in res if r.peak_scoop_force > 0]
+    kinds = {k: sum(r.failure == k for r in res) for k in sorted({r.failure for r in res} - {""})}
+    return {"successes": int(sum(r.success for r in res)), "n": len(res), "median_push_mm": med(push),
+            "median_peak_finger_per_weight": med(ff), "median_peak_scoop_per_weight": med(fs),
+            "caught_without_fingers": kinds.get("caught_without_fingers", 0), "failures": kinds,
+            "start_collisions": int(sum(bool(r.start_collisions) for r in res))}
 
 
 if __name__ == "__main__":

@@ -40,6 +40,8 @@ PAPER = {  # Table III: (exp1, exp2 wall, exp2 table) as (successes, trials)
     "plastic_funnel": ((8, 10), (7, 9), (9, 9)),
 }
 PAPER_TOTAL = {"exp1": (94, 110), "exp2_wall": (56, 99), "exp2_table": (85, 99), "exp3_object": (8, 9), "exp3_box": (7, 9)}
+PREVIOUS_TOTAL = {"exp1": (47, 110), "exp2_wall": (24, 99), "exp2_table": (62, 99), "exp3_object": (3, 9), "exp3_box": (0, 9)}
+"""The first release's simulated counts (open-loop execution, 3 mm scoop; success without the finger rule)."""
 BOX6 = ["default", "on_side", "on_end", "upside_down", "on_other_side", "on_other_end"]
 R90 = math.pi / 2
 ORIENTATIONS = {  # Experiment 2: (rest pose, yaw) per distinct orientation against the wall
@@ -131,7 +133,22 @@ def markdown(recs: list[dict], note: str) -> str:
             per = ", ".join(f"{o} {v[0]}/{v[1]}" for o, v in t[g].items())
             L.append(f"| {CONDITIONS[g]} | {PAPER_TOTAL[g][0]}/{PAPER_TOTAL[g][1]} | {k}/{n} | {per} |")
         L.append("")
-    L += ["## Why trials failed (simulator's reason, first clause)", "", "| condition | reason | trials |", "|---|---|---|"]
+    L += ["## Paper, previous release, now", "", "| condition | paper (real) | previous (sim, first release) | now (sim) |",
+          "|---|---|---|---|"]
+    for g in t:
+        k = sum(v[0] for v in t[g].values())
+        n = sum(v[1] for v in t[g].values())
+        L.append(f"| {CONDITIONS[g]} | {PAPER_TOTAL[g][0]}/{PAPER_TOTAL[g][1]} | {PREVIOUS_TOTAL[g][0]}/{PREVIOUS_TOTAL[g][1]} | "
+                 f"**{k}/{n}** |")
+    L += ["", "## Failure taxonomy", "",
+          "Success = lifted ≥ 5 cm, held through the transport (≤ 3 cm slip in the hand) and a finger on the object at "
+          "the end of the lift. *planner*: the plan's own model found no grasp even after the one re-plan (not executed); "
+          "*pushed off*: the slide ended without reaching d* after pushing the object and it was not lifted; *thrown*: the "
+          "object flew free before the lift; *slipped*: lifted, then lost or slipped > 3 cm during the transport; *caught "
+          "without fingers*: lifted and held by the scoop (and palm) alone; *not lifted*: anything else. Push = in-plane "
+          "motion of the object centre during the slide; peak forces = largest normal force of one contact pair.", ""]
+    L += E.taxonomy_markdown([(CONDITIONS[g], [r for r in recs if r["group"] == g]) for g in t])
+    L += ["", "## Why trials failed (simulator's reason, first clause)", "", "| condition | reason | trials |", "|---|---|---|"]
     for g in t:
         c = Counter(E.reason_kind(r["reason"]) for r in recs if r["group"] == g and not r["success"])
         for why, k in c.most_common():
@@ -143,7 +160,8 @@ def summary_counts(recs):
     t = tally(recs)
     return {g: {"per_object": {o: f"{v[0]}/{v[1]}" for o, v in by.items()},
                 "total": f"{sum(v[0] for v in by.values())}/{sum(v[1] for v in by.values())}",
-                "paper_total": "{}/{}".format(*PAPER_TOTAL[g])} for g, by in t.items()}
+                "paper_total": "{}/{}".format(*PAPER_TOTAL[g]), "previous_total": "{}/{}".format(*PREVIOUS_TOTAL[g]),
+                "taxonomy": E.taxonomy([r for r in recs if r["group"] == g])} for g, by in t.items()}
 
 
 def plot(recs: list[dict], out: pathlib.Path) -> None:
@@ -200,8 +218,9 @@ def main(argv=None) -> None:
     note = (f"Produced by `benchmarks/table3_success.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). Planner: fo2, GA population {srch.population_size}, "
             f"{cfg.n_points} model points, a fresh partial view cloud per trial; execution: C MuJoCo "
-            f"(`mujoco.rollout`), default `ControllerConfig`; success = lifted ≥ 5 cm and ≤ 3 cm slip during "
-            f"the transport. Exp. 1: {trials1} trials per object; Exp. 2: {per_or} per orientation."
+            f"(`mujoco.rollout` in 20 ms closed-loop chunks), default `ModelConfig` and `ControllerConfig`; success = "
+            f"lifted ≥ 5 cm, ≤ 3 cm slip during the transport and a finger on the object at the end of the lift; a plan "
+            f"whose model found no grasp is re-planned once (d bounded by the fingers) and never executed. Exp. 1: {trials1} trials per object; Exp. 2: {per_or} per orientation."
             + (" **Reduced trial counts** (not the paper's)." if reduced else " Trial counts as in the paper."))
     md = markdown(recs, note)
     (out / f"{NAME}.md").write_text(md)

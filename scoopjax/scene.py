@@ -559,8 +559,12 @@ TABLE_SIZE = (1.2, 0.9, 0.04)
 """Table extent (x, y, thickness), metres; its top is z = 0 and it is centred on the origin."""
 WALL_Y = 0.25
 """The wall's front face is the plane y = WALL_Y (normal −y); it is 1.2 m wide and 0.6 m tall."""
-OPEN_BOX_INNER = (0.36, 0.28, 0.14)
-"""Inner length (x), width (y) and height (z) of Experiment 3b's open box, metres."""
+OPEN_BOX_INNER = (0.36, 0.40, 0.14)
+"""Inner length (x), width (y) and height (z) of Experiment 3b's open box, metres. The slide runs
+along y toward the far wall, so y must hold the object (up to 153 mm along the slide), the scoop
+(160 mm), the start gap (15 mm), the palm (20 mm) and the palm's corners turned by |γ| ≤ 30°
+(60 mm · sin 30° = 30 mm): 378 mm; 0.40 m leaves a margin. The first release's 0.28 m put the hand
+outside the near wall in 5 of 9 trials."""
 OPEN_BOX_WALL = 0.01
 """Wall and bottom thickness of the open box, metres; the inner floor is z = OPEN_BOX_WALL."""
 

@@ -69,9 +69,17 @@ def test_table3_fig9_quick_and_resume(out, env):
     groups = {r["group"] for r in recs}
     assert groups == {"exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"}
     assert len(recs) == 2 + 2 + 2 + 2 + 2
+    kinds = ("planner", "pushed_off", "thrown", "slipped", "caught_without_fingers", "not_lifted", "diverged")
     for r in recs:
         assert isinstance(r["success"], bool) and (r["success"] or r["reason"])  # failures keep the reason
         assert r["height_mm"] > 0 and r["weight_g"] > 0
+        assert r["success"] or r["failure"] in kinds
+        if r["success"]:
+            assert r["finger_at_lift"] and r["grasp_found"]  # honest success: a finger on the object
+        if r.get("failure") == "planner":  # no plan executed that cannot grasp
+            assert not r["grasp_found"] and "lift_mm" not in r
+        else:
+            assert r["grasp_found"] and "push_mm" in r and r["start_collisions"] == []
     s = _check_summary(out / "table3_success_summary.json")
     assert s["config"]["reduced_counts"] is True
     assert s["counts"]["exp1"]["paper_total"] == "94/110"
@@ -80,6 +88,7 @@ def test_table3_fig9_quick_and_resume(out, env):
     md = (out / "table3_success.md").read_text()
     for paper in ("94/110", "56/99", "85/99", "8/9", "7/9"):
         assert paper in md
+    assert "caught without fingers" in md and "Failure taxonomy" in md
     # resume: drop the last record as if the run had been interrupted; only that one is redone
     lines = p.read_text().splitlines()
     p.write_text("\n".join(lines[:-1]) + "\n")
