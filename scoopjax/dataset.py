@@ -166,7 +166,7 @@ class Unit:
 
 
 def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float = DEFAULT_DENSITY,
-                     max_poses: int = 4):
+                     max_poses: int = 4, data: bytes | None = None):
     """A folder mesh as an ``objects.Object``: its convex hull as the one part, stable rest poses.
 
     Args:
@@ -174,6 +174,8 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
       scale: factor to metres (1e-3 for millimetres).
       density: kg/m³; mass = density × volume (of the mesh if closed, else of its hull).
       max_poses: the most probable stable poses kept (trimesh ``compute_stable_poses``).
+      data: the file's bytes, if already read (a Ray node without the folder); ``path`` then
+        only names the object and the format.
 
     Returns:
       ``(Object, sha256 of the file)``.
@@ -193,10 +195,12 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
 
     from scoopjax import objects
 
+    import io
+
     p = pathlib.Path(path)
-    data = p.read_bytes()
+    data = p.read_bytes() if data is None else data
     try:
-        m = trimesh.load(p, force="mesh")
+        m = trimesh.load(io.BytesIO(data), file_type=p.suffix.lower().lstrip("."), force="mesh")
     except Exception as e:  # noqa: BLE001 - any parser error is a corrupt file
         raise ValueError(f"{p.name}: not a readable mesh ({type(e).__name__}: {e})") from None
     if not isinstance(m, trimesh.Trimesh) or len(m.vertices) < 4 or len(m.faces) < 4:
@@ -491,7 +495,7 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
                 from scoopjax import segment
 
                 t0 = time.perf_counter()
-                seg = segment.segment_scene(cloud, key=_unit_seed(u))
+                seg = segment.segment_scene(cloud, key=_unit_seed(u) + 1)  # apart from the yaw's stream
                 pts, planes = seg.object_cloud, seg.candidates
                 row["segment_s"] = time.perf_counter() - t0
             else:
@@ -599,7 +603,8 @@ def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, 
               setup: bool = True) -> dict:
     """Label a shard's units in this process; returns ``{"index", "rows", "rss_mib", "seconds", "pid"}``.
 
-    ``sources`` maps object ids to a built-in name or a mesh ``(path, scale, density)``. With
+    ``sources`` maps object ids to a built-in name or a mesh ``(file name, bytes, scale, density,
+    max_poses)``: the mesh travels with the work, so Ray nodes need no shared file system. With
     ``setup`` the process is first made a worker (:func:`setup_worker`); the in-process engine
     leaves its caller's JAX settings alone.
 
@@ -629,8 +634,8 @@ def _resolve_source(src):
 
     if isinstance(src, str):
         return objects.load(src), builtin_sha256(src)
-    path, scale, density = src
-    return load_mesh_object(path, scale, density)
+    path, data, scale, density, max_poses = src
+    return load_mesh_object(path, scale, density, max_poses, data=data)
 
 
 def _atomic_write(path: pathlib.Path, write) -> None:
@@ -670,8 +675,8 @@ def _shard_done(path: pathlib.Path, n_rows: int) -> bool:
         return False
 
 
-def read_dataset(out: str | os.PathLike):
-    """All shards of a dataset folder as one ``pyarrow.Table`` (rows in unit order).
+def read_dataset(out: str | os.PathLike, columns: Sequence[str] | None = None):
+    """All shards of a dataset folder as one ``pyarrow.Table`` (rows in unit order; all or some columns).
 
     Example:
       >>> import tempfile
@@ -684,7 +689,10 @@ def read_dataset(out: str | os.PathLike):
     import pyarrow.parquet as pq
 
     files = sorted(pathlib.Path(out).glob(SHARD_GLOB))
-    return pa.concat_tables([pq.read_table(f) for f in files]) if files else arrow_schema().empty_table()
+    if not files:
+        t = arrow_schema().empty_table()
+        return t.select(list(columns)) if columns else t
+    return pa.concat_tables([pq.read_table(f, columns=columns) for f in files])
 
 
 def code_version() -> str:
@@ -721,12 +729,13 @@ def _load_source(source: str, scale: float, density: float, max_poses: int | Non
             raise ValueError(f"{source}: no {'/'.join(MESH_SUFFIXES)} file in the folder")
         for f in files:
             try:
-                obj, _ = load_mesh_object(f, scale, density, max_poses or 4)
+                data = f.read_bytes()
+                obj, _ = load_mesh_object(f, scale, density, max_poses or 4, data=data)
             except (ValueError, OSError) as e:
                 skipped.append({"file": f.name, "reason": str(e)})
                 continue
             objs.append(obj)
-            srcs[obj.name] = (str(f.resolve()), scale, density)
+            srcs[obj.name] = (f.name, data, scale, density, max_poses or 4)
         return objs, srcs, skipped
     names = objects.names() if source == "builtin" else tuple(s for s in source.split(",") if s)
     for n in names:
@@ -812,6 +821,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     save()
     t0 = time.perf_counter()
     n_todo = sum(len(shards[i]) for i in todo)
+    restarts = 0
     with _Progress(progress, n_todo, len(units) - n_todo) as bar:
         jobs = [(i, shards[i], {u.object_id: sources[u.object_id] for u in shards[i]}) for i in todo]
         if ray:
@@ -822,9 +832,10 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
                 done(res)
                 bar.advance(len(us))
         else:
-            _run_local(n_workers, jobs, cfg, cache, done, bar)
+            restarts = _run_local(n_workers, jobs, cfg, cache, done, bar) if jobs else 0
     wall = time.perf_counter() - t0
     manifest.setdefault("runs", []).append({"engine": engine, "units_run": n_todo, "wall_s": round(wall, 3),
+                                            "worker_pool_restarts": restarts,
                                             "units_per_s": round(n_todo / wall, 4) if wall > 0 and n_todo else None,
                                             "loadavg": list(os.getloadavg())})
     save()
@@ -833,14 +844,16 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     return manifest
 
 
-def _run_local(n: int, jobs, cfg, cache, done, bar, retries: int = 3) -> None:
+def _run_local(n: int, jobs, cfg, cache, done, bar, retries: int = 3) -> int:
+    """Run the jobs on a pool of n spawned processes; restart the pool when a worker dies.
+
+    Returns the number of restarts; raises RuntimeError when shards are left after ``retries`` pools.
+    """
     import concurrent.futures as cf
     import multiprocessing as mp
 
     pending = list(jobs)
-    for _ in range(retries):
-        if not pending:
-            return
+    for attempt in range(retries):
         left = {j[0]: j for j in pending}
         ctx = mp.get_context("spawn")
         try:
@@ -854,8 +867,9 @@ def _run_local(n: int, jobs, cfg, cache, done, bar, retries: int = 3) -> None:
         except cf.process.BrokenProcessPool:  # a worker died: restart the pool on what is left
             pass
         pending = list(left.values())
-    if pending:
-        raise RuntimeError(f"{len(pending)} shard(s) failed {retries} times (workers died); rerun to resume")
+        if not pending:
+            return attempt
+    raise RuntimeError(f"{len(pending)} shard(s) failed {retries} times (workers died); rerun to resume")
 
 
 def _run_ray(address: str, jobs, cfg, cache, done, bar) -> None:
@@ -907,7 +921,7 @@ def _summary(out: pathlib.Path, manifest: dict) -> None:
     from rich.console import Console
     from rich.table import Table
 
-    t = read_dataset(out).to_pydict()
+    t = read_dataset(out, ["unit_id", "status", "sim_success", "sim_executed", "grasp_found"]).to_pydict()
     n = len(t["unit_id"])
     tab = Table(title=f"dataset {out} ({manifest['engine']})")
     tab.add_column("what")

@@ -88,14 +88,14 @@ def plan_fixed(key, cloud: Any, plane_normal: Any, obstacles: Any = None, *, pla
     Returns:
       The ``scoopjax.Plan``.
 
+    Raises:
+      ValueError: a bad cloud, normal, obstacle or setting (checked before anything compiles).
+
     Example:
-      >>> import jax, numpy as np, scoopjax
-      >>> v = np.random.default_rng(0).normal(size=(300, 3))
-      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0, 0, 0.03]
-      >>> cfg, b = scoopjax.ModelConfig(n_points=256), scoopjax.Bounds.default()
-      >>> p = jax.eval_shape(lambda: plan_fixed(jax.random.key(0), ball, [0, 0, 1], config=cfg, bounds=b))
-      >>> p.x.shape  # shapes only; a real call compiles for ~15 s
-      (5,)
+      >>> plan_fixed(None, np.zeros((10, 3)), [0, 0, 1])
+      Traceback (most recent call last):
+      ...
+      ValueError: cloud has 10 points; at least 32 are needed
     """
     from scoopjax import cloud as cloud_lib, planner
 

@@ -14,7 +14,6 @@ import dataclasses
 import hashlib
 import json
 import os
-import pathlib
 import signal
 import subprocess
 import sys
@@ -82,6 +81,7 @@ def test_two_local_workers_give_the_serial_rows(serial, tmp_path):
     assert max(s["worker_rss_mib"] for s in m["shards"].values()) < 2048
 
 
+@pytest.mark.slow  # a local Ray cluster starts in ~10-20 s on 2 cores, its workers import and load the cache
 def test_ray_local_cluster_gives_the_serial_rows(serial, tmp_path):
     ray = pytest.importorskip("ray")
     _, cache, ref = serial
@@ -93,6 +93,7 @@ def test_ray_local_cluster_gives_the_serial_rows(serial, tmp_path):
     finally:
         ray.shutdown()
     assert m["complete"] and m["engine"] == "ray auto"
+    assert max(x["worker_rss_mib"] for x in m["shards"].values()) < 2048
     assert _rows(tmp_path) == ref
 
 
@@ -145,9 +146,59 @@ def test_corrupt_mesh_is_reported_and_skipped(serial, tmp_path):
     assert rows[0]["status"] != "error", rows[0]["failure_reason"]
 
 
-def test_rerun_with_other_settings_is_refused(serial, tmp_path):
+def test_rerun_with_other_settings_is_refused(serial, capsys):
     root, _, _ = serial
-    r = subprocess.run([sys.executable, "-m", "scoopjax.dataset", SOURCE, "--out", str(root / "serial"),
-                        "--kinds", "table", "wall", "--quiet"], capture_output=True, text=True, timeout=120)
-    assert r.returncode == 1 and "other settings" in r.stderr
-    assert pathlib.Path(root / "serial" / "manifest.json").exists()
+    before = (root / "serial" / "manifest.json").read_bytes()
+    assert dataset.main([SOURCE, "--out", str(root / "serial"), "--kinds", "table", "wall", "--quiet"]) == 1
+    assert "holds a dataset made with other settings" in capsys.readouterr().err
+    assert (root / "serial" / "manifest.json").read_bytes() == before
+
+
+@pytest.mark.slow  # one more 2-worker run (~1 min on a loaded 2-core machine)
+def test_a_killed_worker_is_replaced_and_the_run_completes(serial, tmp_path):
+    psutil = pytest.importorskip("psutil")
+    _, cache, ref = serial
+    out = tmp_path / "ds"
+    proc = _cli(out, "--workers", "2", cache=cache, wait=False)
+    victim = None
+    try:
+        deadline = time.monotonic() + RUN_TIMEOUT_S
+        while victim is None and time.monotonic() < deadline and proc.poll() is None:
+            kids = []
+            for c in psutil.Process(proc.pid).children(recursive=True):
+                try:
+                    if "spawn_main" in " ".join(c.cmdline()):
+                        kids.append(c)
+                except psutil.Error:  # gone meanwhile
+                    pass
+            victim = kids[0] if len(kids) == 2 else None
+            time.sleep(0.5)
+        assert victim is not None, "the run started no 2 workers"
+        victim.kill()  # a worker of the run this test started, by its pid
+        assert proc.wait(timeout=RUN_TIMEOUT_S) == 0
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert _rows(out) == ref
+    m = json.loads((out / "manifest.json").read_text())
+    assert m["complete"] and m["runs"][-1]["worker_pool_restarts"] >= 1
+
+
+@pytest.mark.slow  # two planner compiles (~30 s each on 2 cores)
+def test_plan_fixed_equals_plan():
+    """pipeline.plan_fixed (host resampling, fixed shapes) gives scoopjax.plan's plan."""
+    import jax
+    import numpy as np
+
+    import scoopjax
+    from scoopjax import pipeline
+
+    v = np.random.default_rng(0).normal(size=(300, 3))
+    ball = 0.0375 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.0375]
+    cfg = scoopjax.ModelConfig(n_points=256)
+    a = scoopjax.plan(ball, [0, 0, 1], key=jax.random.key(3), config=cfg)
+    b = pipeline.plan_fixed(jax.random.key(3), ball, [0, 0, 1], config=cfg)
+    ATOL_X = 1e-6  # float32 programs of different shapes (300-point gather vs 256 points)
+    np.testing.assert_allclose(np.asarray(b.x), np.asarray(a.x), atol=ATOL_X)
+    assert float(b.fitness) == pytest.approx(float(a.fitness), abs=1e-6)
