@@ -17,8 +17,8 @@
       <site name="hand_u" pos="0 0 0" size="0.002"/>
       <body name="scoop" pos="0 0 0" gravcomp="1">
         <joint name="scoop_hinge" type="hinge" axis="0 -1 0" range="-0.6 2.2" limited="true" armature="0.002"/>
-        <geom name="scoop_plate" type="box" pos="0.06 0 -0.00075" size="0.06 0.055 0.00075" mass="0.06" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>
-        <geom name="scoop_wedge" type="mesh" mesh="scoop_wedge" mass="0.02" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>
+        <geom name="scoop_plate" type="box" pos="0.06 0 -0.00075" size="0.06 0.055 0.00075" mass="0.06" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" solref="0.02 1" rgba="0.85 0.55 0.2 1"/>
+        <geom name="scoop_wedge" type="mesh" mesh="scoop_wedge" mass="0.02" contype="12" conaffinity="3" priority="1" friction="0.3 0.005 0.0001" solref="0.02 1" rgba="0.85 0.55 0.2 1"/>
         <site name="hand_h" pos="0 0 0" size="0.002"/>
       </body>
       <body name="finger_r" pos="0 -0.05 0.085" gravcomp="1">

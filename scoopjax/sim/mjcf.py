@@ -111,6 +111,9 @@ class ModelConfig:
     scoop_friction: float = 0.3
     """Scoop friction: a smooth sheet on plastic, cardboard or fruit skin (0.2–0.4); applied with
     ``priority`` so it wins over the object's own friction on the scoop (SIMULATION.md)."""
+    scoop_solref: tuple[float, float] = (0.02, 1.0)
+    """Contact ``solref`` of the scoop's geoms (time constant s, damping ratio); with ``priority``
+    it governs the scoop's contacts with the table and with objects."""
     object_friction: float = 0.8
     """Friction of the object and the table."""
     finger_friction: float = 0.8
@@ -175,10 +178,10 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
         f'{i2}<joint name="scoop_hinge" type="hinge" axis="0 -1 0" range="-0.6 2.2" limited="true" armature="0.002"/>',
         f'{i2}<geom name="scoop_plate" type="box" pos="{_v([plate / 2, 0, -t / 2])}" size="{_v([plate / 2, w, t / 2])}"'
         f' mass="{_f(cfg.scoop_mass * plate / L)}" contype="{_HAND | _SCOOP}" conaffinity="{_ENV | _OBJ}" priority="1"'
-        f' friction="{_f(cfg.scoop_friction)} 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>',
+        f' friction="{_f(cfg.scoop_friction)} 0.005 0.0001" solref="{_v(cfg.scoop_solref)}" rgba="0.85 0.55 0.2 1"/>',
         f'{i2}<geom name="scoop_wedge" type="mesh" mesh="scoop_wedge" mass="{_f(cfg.scoop_mass * wl / L)}"'
         f' contype="{_HAND | _SCOOP}" conaffinity="{_ENV | _OBJ}" priority="1"'
-        f' friction="{_f(cfg.scoop_friction)} 0.005 0.0001" rgba="0.85 0.55 0.2 1"/>',
+        f' friction="{_f(cfg.scoop_friction)} 0.005 0.0001" solref="{_v(cfg.scoop_solref)}" rgba="0.85 0.55 0.2 1"/>',
         f'{i2}<site name="hand_h" pos="0 0 0" size="0.002"/>',
         f'{i1}</body>',
     ]
