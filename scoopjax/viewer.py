@@ -1,37 +1,326 @@
-"""Interactive 3D viewer of a plan in the browser (``scoopjax view PLAN.json``; needs ``scoopjax[viewer]``).
+"""Interactive 3D viewer of a plan in the browser (``scoopjax view PLAN.json``; extra ``viewer``: viser).
+
+The page shows the object cloud, the sliding plane, the obstacle planes, the hand at the
+pre-grasp pose with its closed fingers, and the contacts. Five sliders over x = [θR, θL, d, γ, α]
+(deg, deg, mm, deg, deg) re-evaluate the grasp model at every change (``scoopjax.evaluate``: the
+first change compiles it, later ones take milliseconds) and show the fitness, GII,
+A_scoop/A_tot, feasibility, the contacts and whether the model finds a grasp. With a built-in
+object (``--object``) or a mesh (``--mesh``), a button executes the current x in C MuJoCo and a
+time slider plays the execution back (the hand frame and scoop, and the object, over time).
+
+Host-side only; SI units inside, degrees and millimetres on the sliders (labelled).
 
 Example:
-  >>> try:
-  ...     main(None)
-  ... except ValueError as e:
-  ...     "viser" in str(e) or "plan" in str(e)
-  True
+  >>> v = Viewer(np.zeros((40, 3)) + [0.0, 0.0, 0.02], _example_plan(), start_server=False)
+  >>> round(v.x_display()["d (mm)"], 1), v.metrics["grasp_found"]
+  (20.0, False)
 """
 
 from __future__ import annotations
 
+import threading
+import time
+from types import SimpleNamespace
 from typing import Any
+
+import numpy as np
+
+SLIDERS = (("θR (deg)", -180.0, 0.0, 0.5), ("θL (deg)", 0.0, 180.0, 0.5), ("d (mm)", 0.0, 80.0, 0.5),
+           ("γ (deg)", -180.0, 180.0, 1.0), ("α (deg)", -20.0, 20.0, 0.5))
+"""Label, lower and upper bound (the default bounds of x, in degrees and mm) and step of each slider."""
+_TO_SI = np.array([np.pi / 180, np.pi / 180, 1e-3, np.pi / 180, np.pi / 180])
+
+
+def _example_plan() -> dict:
+    """A plan dict for the doctests: H 100 mm behind an object at the origin, d = 20 mm."""
+    T = np.eye(4)
+    T[0, 3] = -0.1
+    return {"x": [-0.5, 0.5, 0.02, 0.0, 0.0], "T_world_hand": T.tolist(), "plane_normal": [0.0, 0.0, 1.0],
+            "finger_q_deg": np.zeros((2, 4)).tolist(), "fitness": 0.0, "gii": 0.0, "area_ratio": 0.0,
+            "feasible": False, "grasp_found": False, "no_grasp_reason": "infeasible", "contact_points_m": [],
+            "contact_kinds": []}
+
+
+class Viewer:
+    """A viser server showing one plan, with sliders over x that re-evaluate the model.
+
+    Args:
+      cloud: (M, 3) object points in the world (m).
+      plan: the plan's JSON dict (``Plan.to_dict()``).
+      obstacles: optional (K, 4) obstacle planes [n, c] in the world.
+      plane_offset: the plan's plane offset (m), or None (the lowest point along the normal).
+      reference_axis: (3,) the plan's γ = 0 axis, or None.
+      scene: optional ``SimScene`` for the simulate button and playback.
+      config: ``ModelConfig`` of the evaluations (default ``ModelConfig()``).
+      port: the HTTP port (viser moves on if it is taken).
+      start_server: False builds the state without a server (tests, doctests).
+
+    Example:
+      >>> v = Viewer(np.zeros((40, 3)), _example_plan(), start_server=False)
+      >>> sorted(v.x_display())[:2], v.server is None
+      (['d (mm)', 'α (deg)'], True)
+    """
+
+    def __init__(self, cloud: Any, plan: dict, *, obstacles: Any = None, plane_offset: float | None = None,
+                 reference_axis: Any = None, scene: Any = None, config: Any = None, port: int = 8080,
+                 start_server: bool = True):
+        self.cloud = np.asarray(cloud, np.float64)
+        self.plan = dict(plan)
+        self.normal = np.asarray(plan["plane_normal"], np.float64)
+        self.obstacles = None if obstacles is None else np.atleast_2d(np.asarray(obstacles, np.float64))
+        self.plane_offset = plane_offset
+        self.reference_axis = reference_axis
+        self.scene = scene
+        self.config = config
+        self.x = np.asarray(plan["x"], np.float64)
+        self.metrics = self._metrics_from_plan(plan)
+        self._geometry = SimpleNamespace(x=self.x, q=np.radians(np.asarray(plan.get("finger_q_deg", np.zeros((2, 4))))),
+                                         T_world_hand=np.asarray(plan["T_world_hand"], np.float64),
+                                         contact_points=np.asarray(plan.get("contact_points_m", []), np.float64).reshape(-1, 3))
+        self._lock = threading.Lock()
+        self.server = None
+        self.result = None
+        if start_server:
+            self._start(port)
+
+    @staticmethod
+    def _metrics_from_plan(d: dict) -> dict:
+        return {k: d.get(k) for k in ("fitness", "gii", "area_ratio", "feasible", "grasp_found", "no_grasp_reason",
+                                      "contact_kinds")}
+
+    def x_display(self) -> dict[str, float]:
+        """The current x in the sliders' units (deg, deg, mm, deg, deg), by slider label.
+
+        Returns:
+          dict label → value.
+
+        Example:
+          >>> Viewer(np.zeros((40, 3)), _example_plan(), start_server=False).x_display()["θR (deg)"] < 0
+          True
+        """
+        return {s[0]: float(v / k) for s, v, k in zip(SLIDERS, self.x, _TO_SI)}
+
+    def evaluate(self, x: Any) -> dict:
+        """Re-evaluate the model at ``x`` (SI) and update the state the page shows.
+
+        Args:
+          x: (5,) [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
+
+        Returns:
+          The metrics: ``fitness``, ``gii``, ``area_ratio``, ``feasible``, ``grasp_found``,
+          ``no_grasp_reason``, ``contact_kinds``.
+
+        Example:
+          >>> v = Viewer(np.zeros((40, 3)), _example_plan(), start_server=False)
+          >>> callable(v.evaluate)  # a call compiles the model (~15 s): see tests/test_viewer.py
+          True
+        """
+        import scoopjax
+        from scoopjax.planner import contact_names
+
+        x = np.asarray(x, np.float64)
+        r = scoopjax.evaluate(x, self.cloud, self.normal, config=self.config, plane_offset=self.plane_offset,
+                              reference_axis=self.reference_axis,
+                              obstacles=None if self.obstacles is None else self.obstacles)
+        mask = np.asarray(r.contact_mask, bool)
+        names = contact_names(np.asarray(r.q).shape[-1])
+        n_f = 2 * np.asarray(r.q).shape[-1]
+        feasible, fit = bool(r.feasible), float(r.fitness)
+        finger = bool(mask[:n_f].any())
+        found = feasible and fit > 0 and finger
+        reason = "" if found else ("infeasible" if not feasible else "no finger contact" if not finger else "zero fitness")
+        self.x = x
+        self.metrics = {"fitness": fit, "gii": float(r.gii), "area_ratio": float(r.area_ratio), "feasible": feasible,
+                        "grasp_found": found, "no_grasp_reason": reason,
+                        "contact_kinds": [names[i] for i in np.flatnonzero(mask)]}
+        self._geometry = SimpleNamespace(x=x, q=np.asarray(r.q, np.float64), T_world_hand=np.asarray(r.T_world_hand, np.float64),
+                                         contact_points=np.asarray(r.contact_points, np.float64)[mask])
+        self._draw_hand()
+        return self.metrics
+
+    # ---------------------------------------------------------------------------- drawing
+
+    def _start(self, port: int) -> None:
+        try:
+            import viser
+        except ImportError:
+            raise ValueError('scoopjax view needs viser: pip install "scoopjax[viewer]"') from None
+        self.server = viser.ViserServer(port=port, verbose=False)
+        s = self.server
+        s.scene.set_up_direction("+z")
+        s.scene.add_point_cloud("/object", self.cloud.astype(np.float32), (150, 150, 150), point_size=0.002)
+        self._draw_planes()
+        self._draw_hand()
+        self._md = s.gui.add_markdown(self._markdown())
+        with s.gui.add_folder("x (the plan's decision vector)"):
+            self._sliders = []
+            for (label, lo, hi, step), v in zip(SLIDERS, self.x_display().values()):
+                sl = s.gui.add_slider(label, lo, hi, step, float(np.clip(v, lo, hi)))
+                sl.on_update(lambda _e: self._on_slider())
+                self._sliders.append(sl)
+            reset = s.gui.add_button("back to the plan")
+            reset.on_click(lambda _e: self._reset())
+        if self.scene is not None:
+            with s.gui.add_folder("simulation (C MuJoCo)"):
+                run = s.gui.add_button("simulate the current x")
+                run.on_click(lambda _e: self._simulate())
+                self._time = s.gui.add_slider("time (s)", 0.0, 1.0, 0.01, 0.0, disabled=True)
+                self._time.on_update(lambda _e: self._show_time())
+                self._sim_md = s.gui.add_markdown("not run yet")
+
+    def _markdown(self) -> str:
+        m = self.metrics
+        verdict = "**GRASP FOUND**" if m["grasp_found"] else f"**NO GRASP FOUND** ({m['no_grasp_reason']})"
+        kinds = ", ".join(m.get("contact_kinds") or []) or "none"
+        return (f"{verdict}\n\nfitness {m['fitness']:.4f} · GII {m['gii']:.5f} · A_scoop/A_tot {m['area_ratio']:.3f}"
+                f" · feasible {m['feasible']}\n\ncontacts: {kinds}")
+
+    def _draw_planes(self) -> None:
+        from scoopjax import viz
+
+        c = self.cloud.mean(0)
+        n = self.normal / np.linalg.norm(self.normal)
+        off = float((self.cloud @ n).min()) if self.plane_offset is None else float(self.plane_offset)
+        planes = [(np.r_[n, off], (160, 120, 80), "/plane")]
+        if self.obstacles is not None:
+            planes += [(row, (120, 120, 120), f"/obstacle_{i}") for i, row in enumerate(self.obstacles)]
+        for row, color, name in planes:
+            q = viz._obstacle_quads(row[None], c, 0.15)[0]
+            self.server.scene.add_mesh_simple(name, q.astype(np.float32), np.array([[0, 1, 2], [0, 2, 3]]), color=color,
+                                              opacity=0.3, side="double")
+
+    def _draw_hand(self) -> None:
+        if self.server is None:
+            return
+        from scoopjax import viz
+
+        g = viz.hand_geometry_world(self._geometry)
+        s = self.server.scene
+        s.add_mesh_simple("/hand/scoop", g["scoop"].astype(np.float32), np.array([[0, 1, 2], [0, 2, 3]]),
+                          color=(40, 110, 200), opacity=0.6, side="double")
+        box = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],
+                        [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
+        s.add_mesh_simple("/hand/palm", g["palm"].astype(np.float32), box, color=(240, 150, 50), opacity=0.4, side="double")
+        for f, color, name in zip(g["fingers"], ((220, 40, 40), (40, 170, 60)), ("right", "left")):
+            seg = np.stack([f[:-1], f[1:]], axis=1).astype(np.float32)
+            s.add_line_segments(f"/hand/finger_{name}", seg, color, thickness=0.004)
+        cp = self._geometry.contact_points.reshape(-1, 3)
+        s.add_point_cloud("/contacts", cp.astype(np.float32) if len(cp) else np.zeros((0, 3), np.float32), (0, 0, 0),
+                          point_size=0.008, point_shape="circle")
+
+    def _on_slider(self) -> None:
+        x = np.array([sl.value for sl in self._sliders], np.float64) * _TO_SI
+        with self._lock:
+            self._md.content = "evaluating (the first time compiles the model, ~15 s)…"
+            self.evaluate(x)
+            self._md.content = self._markdown()
+
+    def _reset(self) -> None:
+        x = np.asarray(self.plan["x"], np.float64)
+        for sl, v in zip(self._sliders, x / _TO_SI):
+            sl.value = float(v)
+        self._on_slider()
+
+    def _simulate(self) -> None:
+        from scoopjax import sim
+        from scoopjax.sim.controller import DEFAULT_BOUNDS
+
+        plan = dict(self.plan, x=self.x.tolist(), T_world_hand=self._geometry.T_world_hand.tolist())
+        self._sim_md.content = "simulating…"
+        lo = np.array([b[0] for b in DEFAULT_BOUNDS])
+        hi = np.array([b[1] for b in DEFAULT_BOUNDS])
+        if not ((self.x >= lo - 1e-6) & (self.x <= hi + 1e-6)).all():
+            self._sim_md.content = "x is outside the simulator's bounds"
+            return
+        self.result = sim.simulate(plan, self.scene)
+        r = self.result
+        self._sim_md.content = f"**{'SUCCESS' if r.success else 'FAILURE'}** {r.reason} (lift {r.lift * 1e3:.0f} mm)"
+        self._time.max = float(r.times[-1])
+        self._time.disabled = False
+        self._time.value = 0.0
+        self._show_time()
+
+    def _show_time(self) -> None:
+        r = self.result
+        if r is None:
+            return
+        i = int(np.searchsorted(r.times, self._time.value).clip(0, len(r.times) - 1))
+        from scoopjax.trajectory import quat_wxyz  # noqa: F401  (poses already wxyz)
+
+        hp = r.hand_trajectory[i]
+        self.server.scene.add_frame("/playback/hand", axes_length=0.05, axes_radius=0.002, position=hp[:3], wxyz=hp[3:])
+        op, oq = r.object_trajectory[i], r.object_trajectory[0]
+        R_t, R_0 = _quat_R(op[3:]), _quat_R(oq[3:])
+        pts = (self.cloud - oq[:3]) @ R_0 @ R_t.T + op[:3]  # the cloud carried by the object's motion
+        self.server.scene.add_point_cloud("/playback/object", pts.astype(np.float32), (90, 90, 200), point_size=0.002)
+
+    def serve_forever(self) -> None:
+        """Block until Ctrl-C (the server runs in its own threads)."""
+        try:
+            while True:
+                time.sleep(1.0)
+        except KeyboardInterrupt:
+            pass
+
+
+def _quat_R(q: Any) -> np.ndarray:
+    w, x, y, z = np.asarray(q, np.float64) / np.linalg.norm(q)
+    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 def main(args: Any) -> int:
     """Serve the viewer for the parsed ``scoopjax view`` arguments until Ctrl-C.
 
     Args:
-      args: ``plan``, ``cloud``, ``scale``, ``port`` (see ``scoopjax.cli``).
+      args: ``plan`` (JSON path), ``cloud`` (file, default the plan's ``source_file``), ``scale``
+        (default the plan's), ``port`` (see ``scoopjax.cli``).
 
     Returns:
       0.
 
     Raises:
-      ValueError: viser is not installed (with the install line) or the plan cannot be read.
+      ValueError: viser missing (with the install line), an unreadable plan or cloud.
 
     Example:
-      >>> main(None)  # doctest: +SKIP
+      >>> import argparse
+      >>> main(argparse.Namespace(plan="missing.json", cloud=None, scale=None, port=8080))
+      Traceback (most recent call last):
+      ...
+      ValueError: missing.json: cannot read the plan
     """
+    import json
+    from pathlib import Path
+
+    from scoopjax import io
+
+    p = Path(args.plan)
     try:
-        import viser  # noqa: F401
-    except ImportError:
-        raise ValueError('scoopjax view needs viser: pip install "scoopjax[viewer]"') from None
-    if args is None:
-        raise ValueError("no plan given")
-    raise ValueError("the viewer is not available in this build")
+        d = json.loads(p.read_text())
+    except OSError:
+        raise ValueError(f"{p}: cannot read the plan") from None
+    except (json.JSONDecodeError, UnicodeDecodeError):
+        raise ValueError(f"{p}: not a plan JSON (write one with 'scoopjax plan FILE --json {p.name}')") from None
+    if isinstance(d, list) or "x" not in d:
+        raise ValueError(f"{p}: not a single plan (write one with 'scoopjax plan FILE --json {p.name}')")
+    src = args.cloud or d.get("source_file")
+    if not src:
+        raise ValueError(f"{p}: the plan does not name its cloud; give --cloud FILE")
+    scale = args.scale if args.scale is not None else float(d.get("scale", 1.0))
+    cloud = io.load_points(src, scale=scale)
+    scene = None
+    if Path(src).suffix.lower() in io.MESH_SUFFIXES:
+        try:
+            from scoopjax.sim import mesh as mesh_lib
+
+            m = mesh_lib.load_mesh(src, scale=scale)
+            scene_, T = mesh_lib.scene_from_mesh(m, plane_normal=d["plane_normal"])
+            if np.allclose(T[:3, :3], np.eye(3)) and abs(T[2, 3]) < 1e-9:
+                scene = scene_  # playback in the plan's own frame only
+        except ValueError:
+            scene = None
+    v = Viewer(cloud, d, scene=scene, port=args.port)
+    print(f"scoopjax view: open http://localhost:{v.server.get_port()} (Ctrl-C to stop)", flush=True)
+    v.serve_forever()
+    return 0
