@@ -408,3 +408,34 @@ class SimScene:
         parts = [np.asarray(getattr(p, "vertices", p), dtype=float) @ T[:3, :3].T + T[:3, 3] for p in obj.parts]
         mass = float(getattr(obj, "mass_kg", getattr(obj, "mass", 0.0)))
         return SimScene.on_table(parts, mass, name=kw.pop("name", getattr(obj, "name", "object")), **kw)
+
+    @staticmethod
+    def from_mesh(mesh: Any, *, scale: float = 1.0, mass: float | None = None, density: float | None = None,
+                  plane_normal: Sequence[float] = (0.0, 0.0, 1.0), **kw: Any) -> tuple["SimScene", np.ndarray]:
+        """A scene of the user's own mesh on the table, its convex parts by CoACD (cached per mesh).
+
+        Delegates to ``scoopjax.sim.mesh`` (``pip install "scoopjax[mesh]"`` for concave meshes).
+
+        Args:
+          mesh: a mesh file path (``.obj .stl .ply .off .glb``) or a ``trimesh.Trimesh`` (m).
+          scale: coordinate factor of a file (1e-3 for mm).
+          mass: object mass (kg); or density (kg/m³) times the volume; neither: 500 kg/m³.
+          plane_normal: (3,) the plan's sliding-plane normal in the mesh's frame.
+          **kw: ``name``, or ``convex_parts`` settings (``threshold``, ``max_parts``, ``cache``).
+
+        Returns:
+          ``(scene, T_sim_file)``: the scene and the (4, 4) motion from the mesh's frame to the
+          simulator's world; move a plan made in the mesh's frame with
+          ``scoopjax.sim.mesh.transform_plan(plan_dict, T_sim_file)``.
+
+        Example:
+          >>> import trimesh
+          >>> sc, T = SimScene.from_mesh(trimesh.creation.box((0.04, 0.06, 0.02)), mass=0.1, cache=False)
+          >>> len(sc.parts), sc.mass, round(float(T[2, 3]), 3)
+          (1, 0.1, 0.01)
+        """
+        from scoopjax.sim import mesh as mesh_lib
+
+        if not hasattr(mesh, "faces"):
+            mesh = mesh_lib.load_mesh(mesh, scale=scale)
+        return mesh_lib.scene_from_mesh(mesh, mass=mass, density=density, plane_normal=plane_normal, **kw)
