@@ -393,3 +393,25 @@ def test_many_files_in_one_call_with_top_k_and_robot_output(tmp_path, capsys):
         traj = json.loads((out / f"{stem}_trajectory.json").read_text())
         assert traj["schema"] == "scoopjax.trajectory" and traj["schema_version"] == 1
         assert (out / f"{stem}.png").stat().st_size > 10_000
+
+
+def test_grasp_on_a_file_names_the_viewpoint_it_assumed(tmp_path, capsys):
+    np.save(tmp_path / "noise.npy", np.random.default_rng(0).uniform(-0.5, 0.5, size=(2000, 3)) + [0, 0, 1.0])
+    assert cli.main(["grasp", str(tmp_path / "noise.npy")]) == cli.EXIT_BAD_INPUT
+    assert "--viewpoint 0 0 0" in _one_error_line(capsys.readouterr().err, "noise.npy")
+
+
+def test_plan_a_mesh_and_simulate_it(tmp_path, capsys):
+    """`plan MESH --simulate`: the mesh is planned (tiny settings), decomposed and executed; the
+    exit code and the JSON agree with what was printed."""
+    box = trimesh.creation.box((0.06, 0.06, 0.04)).apply_translation((0.0, 0.0, 0.02))
+    box.export(tmp_path / "box.stl")
+    rc = cli.main(["plan", str(tmp_path / "box.stl"), "--plane-normal", "0", "0", "1", *TINY, "--simulate",
+                   "--mass", "0.1", "--json", str(tmp_path / "p.json")])
+    out = capsys.readouterr().out
+    d = json.loads((tmp_path / "p.json").read_text())
+    assert "simulated execution (C MuJoCo)" in out and "1 convex parts, mass 100 g" in out
+    sim_ok = d["simulation"]["success"]
+    assert ("SUCCESS" in out) == sim_ok
+    want = cli.EXIT_SIM_FAILED if not sim_ok else (cli.EXIT_OK if d["grasp_found"] else cli.EXIT_NO_GRASP)
+    assert rc == want
