@@ -144,7 +144,7 @@ def markdown(recs: list[dict], note: str) -> str:
           "Success = lifted ≥ 5 cm, held through the transport (≤ 3 cm slip in the hand) and a finger on the object at "
           "the end of the lift. *planner*: the plan's own model found no grasp even after the one re-plan (not executed); "
           "*pushed off*: the slide ended without reaching d* after pushing the object and it was not lifted; *thrown*: the "
-          "object flew free before the lift; *slipped*: lifted, then lost or slipped > 3 cm during the transport; *caught "
+          "object flew free before the lift (thrown, or rolled off the closing scoop); *slipped*: lifted, then lost or slipped > 3 cm during the transport; *caught "
           "without fingers*: lifted and held by the scoop (and palm) alone; *not lifted*: anything else. Push = in-plane "
           "motion of the object centre during the slide; peak forces = largest normal force of one contact pair.", ""]
     L += E.taxonomy_markdown([(CONDITIONS[g], [r for r in recs if r["group"] == g]) for g in t])

@@ -128,6 +128,10 @@ class ControllerConfig:
     scoop_stop_torque: float = 1.0
     """Scoop motor torque at which the closing stops (N m): above the 0.7 N m the heaviest object
     (510 g) needs at the scoop tip, below the servo's torque limit."""
+    scoop_contact_rise: float = 0.0
+    """Rise of the scoop motor's torque within one control period that stops the closing (N m):
+    a contact stalls the servo and its torque climbs at kp·ω ≈ 45 N m/s, while the load of an
+    object riding on the closing scoop changes slowly. 0 disables the test."""
     t_scoop_hold: float = 0.1
     """Hold after the scoop stopped (s)."""
     t_lift: float = 0.4
@@ -498,6 +502,7 @@ class ClosedLoop:
         self.D_ref = np.zeros(B)
         self.travel_ref = np.zeros(B)
         self.slide_stalled = np.zeros(B, bool)
+        self.f_scoop_prev = np.zeros(B)
 
     def center(self, m: Measurement) -> np.ndarray:
         """(B, 3) the object centre in the world (m), from the measured body pose.
@@ -647,8 +652,11 @@ class ClosedLoop:
         self.target[f, 2] = q[f, 2]  # the scoop closes with the hand held in place, not pressed
         # scoop: stop on torque or palm contact or the closing limit; then hold
         sc = active & (ph == 4)
-        stop = sc & ~self.scoop_stopped & ((m.f_scoop >= cfg.scoop_stop_torque) | m.palm_contact
+        rise = (m.f_scoop - self.f_scoop_prev >= cfg.scoop_contact_rise) if cfg.scoop_contact_rise > 0 else np.zeros(B, bool)
+        moving = self.closing > 0.05  # past the servo's start-up transient
+        stop = sc & ~self.scoop_stopped & ((m.f_scoop >= cfg.scoop_stop_torque) | m.palm_contact | (rise & moving)
                                            | (self.closing >= cfg.scoop_close - 1e-9))
+        self.f_scoop_prev = m.f_scoop.copy()
         self.scoop_stopped |= stop
         self.t_stop = getattr(self, "t_stop", np.zeros(B))
         self.t_stop[stop] = t

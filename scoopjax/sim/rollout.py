@@ -356,12 +356,15 @@ class _MjxChunks:
     def step(self, idx: np.ndarray, ctrl: np.ndarray, want_qpos: bool):
         import jax.numpy as jnp
 
+        n = ctrl.shape[1]
+        if n < self.fixed_chunk:  # the horizon's last, shorter chunk: pad with holds (the rows past n are dropped)
+            ctrl = np.concatenate([ctrl, np.repeat(ctrl[:, -1:], self.fixed_chunk - n, axis=1)], axis=1)
         full = self.last.copy()
         full[idx] = ctrl
         self.last = full
         self.d, (sens, qpos) = self.f_chunk(self.d, jnp.asarray(full, jnp.float32))
-        sens = np.asarray(sens, dtype=float)[idx]
-        return sens, (np.asarray(qpos, dtype=float)[idx] if want_qpos else None)
+        sens = np.asarray(sens, dtype=float)[idx, :n]
+        return sens, (np.asarray(qpos, dtype=float)[idx, :n] if want_qpos else None)
 
 
 def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: ModelConfig, cfg: ControllerConfig, want_qpos: bool):
@@ -491,7 +494,8 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
                   if np.isfinite(slip) and slip > cfg.success_slip else
                   f"the object fell during the transport: object rose {100 * lift:.1f} cm < {100 * cfg.success_lift:.1f} cm")
     elif thrown:
-        failure, reason = "thrown", f"the object was thrown before the lift: rose {100 * rose:.1f} cm with no contact for 20 ms"
+        failure, reason = "thrown", (f"the object left the hand before the lift (thrown, or rolled off the scoop): free for "
+                                     f"≥ 20 ms after rising {100 * rose:.1f} cm")
     elif not ctl.slide_reached[b] and np.isfinite(push) and (push > 0.02 or d_err > 0.02):
         failure = "pushed_off"
         reason = f"the scoop pushed the object: moved {100 * push:.1f} cm during the slide, d* not reached"
