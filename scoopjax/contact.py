@@ -137,8 +137,8 @@ def _hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
     px, py, pz = pts
     d, g, a = x[2], x[3], x[4]
     cg, sg = jnp.cos(g), jnp.sin(g)
-    ox = px + (hand.scoop_center_x + d) * cg
-    oy = py + (hand.scoop_center_x + d) * sg
+    ox = px + (hand.d_origin_x + d) * cg
+    oy = py + (hand.d_origin_x + d) * sg
     xh = cg * ox + sg * oy
     yh = -sg * ox + cg * oy
     zh = pz

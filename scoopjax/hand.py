@@ -36,8 +36,8 @@ class HandParams:
     Example:
       >>> import jax
       >>> h = HandParams(finger_radius=0.01)
-      >>> h.finger_radius, h.n_phalanges, len(jax.tree_util.tree_leaves(h))  # 11 traced lengths
-      (0.01, 4, 11)
+      >>> h.finger_radius, h.n_phalanges, len(jax.tree_util.tree_leaves(h))  # 12 traced lengths
+      (0.01, 4, 12)
     """
 
     scoop_length: float = 0.160
@@ -66,6 +66,11 @@ class HandParams:
     """Length of each phalanx (capsule segment) (m)."""
     finger_radius: float = 0.008
     """Capsule radius of the phalanges (m)."""
+    d_offset: float = 0.0
+    """Where the decision variable d is measured from (m): the object centre sits at
+    x = scoop_center_x + d_offset + d in H. 0 is Fig. 2's reading (d from the scoop centre);
+    −0.04 with d ∈ [0, 0.12] m is the same reading with d ∈ [−40, 80] mm (``Bounds`` keep d ≥ 0).
+    The planning model only; the hand's geometry does not depend on it."""
     flex_max: float = static_field(math.radians(60.0))
     """Upper limit of every flexion joint (rad); the lower limit is 0. Static: it sets the number
     of closing sweeps."""
@@ -91,6 +96,64 @@ class HandParams:
           0.08
         """
         return 0.5 * self.scoop_length
+
+    @property
+    def d_origin_x(self) -> Array:
+        """x in H from which d is measured (m): ``scoop_center_x + d_offset``.
+
+        Example:
+          >>> round(HandParams(d_offset=-0.04).d_origin_x, 6)  # 40 mm behind the scoop centre
+          0.04
+        """
+        return self.scoop_center_x + self.d_offset
+
+    @classmethod
+    def identified(cls) -> "HandParams":
+        """The SSG design identified from the paper's published results (not the default).
+
+        Fitted to the paper's Table I only (per-object fo1 / fo2 means and spreads of d over 5
+        GA runs and the fo2 < fo1 orderings, 11 objects) by ``benchmarks/identify_hand.py``;
+        Fig. 9's statistics were held out and are the validation. :data:`IDENTIFIED_FIT` holds
+        the fit's settings, its d bounds, the numbers it reached and the validation's. A short
+        scoop (≈ 83 mm) and fingers only a little longer than it; d measured from 16 mm behind
+        the scoop centre. Plan with ``bounds=Bounds.default().narrowed(d=IDENTIFIED_FIT
+        ["d_bounds_m"])``. The default ``HandParams()`` stays the project's assumption
+        (``SSG.md``) until the physics experiments are re-run with this one.
+
+        Example:
+          >>> h = HandParams.identified()
+          >>> round(h.scoop_length, 4), round(h.n_phalanges * h.phalanx_length, 4), h == HandParams()
+          (0.0825, 0.0884, False)
+        """
+        return cls(**IDENTIFIED_FIT["hand_m"])
+
+
+IDENTIFIED_FIT = {
+    "hand_m": {"scoop_length": 0.0825, "scoop_half_width": 0.0436, "phalanx_length": 0.0221,
+               "finger_base_y": 0.0456, "finger_base_z": 0.0800, "d_offset": -0.0159},
+    "d_bounds_m": (0.0, 0.0797),
+    "fit": "Table I of Turco et al.: per object (11) the mean and sample std of d over 5 GA runs with fo1 and "
+           "with fo2, and the fo2 < fo1 orderings; GII in SynGrasp mm; d read as the palm-to-object gap",
+    "validation": "Fig. 9 of Turco et al. (held out): θ within ±21°, d in [0, 5] mm, ρ(θR, h), ρ(θL, h) over the "
+                  "110 Experiment 1 plans",
+    "fit_result": {"table1_rms_mm": 12.85, "fo2_lower_mean": "10/11", "fo2_lower_std": "10/11",
+                   "fo2_mean_d_mm": 1.7, "default_table1_rms_mm": 18.25},
+    "validation_result": {"theta_within_21deg": "7/110", "d_in_0_5mm": 0.309, "rho_theta_r_h": -0.64,
+                          "rho_theta_l_h": 0.51, "default": {"theta_within_21deg": "8/110", "d_in_0_5mm": 0.118,
+                                                             "rho_theta_r_h": -0.52, "rho_theta_l_h": 0.59}},
+    "source": "benchmarks/results/identify_hand.md",
+}
+"""What :meth:`HandParams.identified` was fitted to and validated on (SI values, rounded to 0.1 mm).
+
+``fit_result`` and ``validation_result`` are the numbers ``benchmarks/identify_hand.py`` measured
+(512 model points; the palm-to-object gap is measured along the scoop axis from the hinge line).
+The held-out Fig. 9 statistics barely move from the default's (paper: 76/110, 56.4 %, −0.82,
+0.79), so the evidence does not support switching the default (see the source).
+
+Example:
+  >>> sorted(IDENTIFIED_FIT)
+  ['d_bounds_m', 'fit', 'fit_result', 'hand_m', 'source', 'validation', 'validation_result']
+"""
 
 
 def finger_base_u(hand: HandParams) -> Array:
@@ -289,7 +352,7 @@ def T_plane_hand(x: Array, hand: HandParams) -> Array:
     Returns:
       (4, 4) transform ``T_plane_hand`` (m). P's origin is the projection of the object centre
       onto the plane; H's x axis is P's x rotated by γ about P's z; the object centre projects to
-      x = scoop_center_x + d on H's x axis.
+      x = d_origin_x + d (= scoop_center_x + d by default) on H's x axis.
 
     Example:
       >>> import jax.numpy as jnp
@@ -299,5 +362,5 @@ def T_plane_hand(x: Array, hand: HandParams) -> Array:
     """
     d, gamma = x[2], x[3]
     R = geometry.rot_z(gamma)
-    t = -(hand.scoop_center_x + d) * R[:, 0]
+    t = -(hand.d_origin_x + d) * R[:, 0]
     return geometry.make_transform(R, t)

@@ -221,7 +221,7 @@ def _in_scoop_axes(x: Array, px: Array, py: Array, cell: Array, hand: HandParams
     """Points (px, py) of P in the scoop's axes (u along it from the hinge, v across), and the
     extent of one cell along either rectangle edge's normal (m)."""
     cg, sg = jnp.cos(x[3]), jnp.sin(x[3])
-    u = px * cg + py * sg + hand.scoop_center_x + x[2]
+    u = px * cg + py * sg + hand.d_origin_x + x[2]
     v = -px * sg + py * cg
     return u, v, cell * (jnp.abs(cg) + jnp.abs(sg))
 

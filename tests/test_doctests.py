@@ -44,6 +44,7 @@ MODULES = [
     "scoopjax.cache",
     "scoopjax.trajectory",
     "scoopjax.viewer",
+    "scoopjax.design",
 ]
 OPTIONAL = ["scoopjax.refine", "scoopjax.robust", "scoopjax.surrogate"]
 """Modules tested when present (skipped, not failed, where this checkout lacks them)."""

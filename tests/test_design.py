@@ -1,0 +1,191 @@
+"""Designs as data (issue 17): HandParams traced through evaluate and plan_batch, the d origin,
+the identified preset, and the identification's Table I loss."""
+
+from __future__ import annotations
+
+import dataclasses
+import pathlib
+import sys
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from conftest import box_cloud, sphere_cloud
+import scoopjax
+from scoopjax import planner
+from scoopjax.hand import HandParams, T_plane_hand
+
+CFG = scoopjax.ModelConfig(n_points=64, area_grid=32)  # tiny: these tests check plumbing, not quality
+SEARCH = scoopjax.SearchConfig(population_size=8, max_generations=2, min_generations=1, stall_window=1)
+SHIFT_ATOL = 1e-5
+"""Fitness tolerance when the same pose is reached through another d origin (float rounding of x)."""
+
+
+def _designs():
+    """Two hands that differ in every field the identification varies."""
+    a = HandParams()
+    b = dataclasses.replace(a, scoop_length=0.12, scoop_half_width=0.045, phalanx_length=0.04,
+                            finger_base_y=0.042, finger_base_z=0.07, d_offset=-0.02)
+    return a, b
+
+
+def _stack(*hands):
+    return jax.tree.map(lambda *v: jnp.stack([jnp.float32(x) for x in v]), *hands)
+
+
+def test_default_d_origin_is_the_scoop_centre():
+    # Independent reference: SSG.md puts the object centre at x = L/2 + d on H's x axis.
+    h = HandParams()
+    assert h.d_offset == 0.0
+    x = jnp.array([0.0, 0.0, 0.013, 0.7, 0.0])
+    T = np.asarray(T_plane_hand(x, h))
+    np.testing.assert_array_equal(-T[:3, 3] @ T[:3, 0], np.float32(np.float32(0.5 * 0.160) + np.float32(0.013)))
+    T2 = np.asarray(T_plane_hand(x, HandParams(d_offset=-0.02)))
+    assert -T2[:3, 3] @ T2[:3, 0] == pytest.approx(0.080 - 0.020 + 0.013, abs=1e-7)
+
+
+def test_d_offset_moves_the_origin_only():
+    # The same pose reached as (d_offset = -10 mm, d = 30 mm) and (0, 20 mm): the same fitness.
+    pts = box_cloud(256, (0.06, 0.08, 0.05))
+    X = np.radians([[-30, 30, 0, 0, 0], [-80, 70, 0, 40, 8], [-10, 15, 0, -120, -10]]).astype(np.float32)
+    X[:, 2] = 0.02
+    a = scoopjax.evaluate(X, pts, [0, 0, 1], config=CFG)
+    Xs = X.copy()
+    Xs[:, 2] += 0.01
+    b = scoopjax.evaluate(Xs, pts, [0, 0, 1], config=CFG, hand=HandParams(d_offset=-0.01))
+    np.testing.assert_array_equal(np.asarray(a.feasible), np.asarray(b.feasible))
+    np.testing.assert_allclose(np.asarray(b.fitness), np.asarray(a.fitness), atol=SHIFT_ATOL)
+    np.testing.assert_allclose(np.asarray(b.T_world_hand), np.asarray(a.T_world_hand), atol=1e-6)
+    assert float(np.max(np.asarray(a.fitness))) > 0  # the poses grasp something
+
+
+def test_evaluate_vmaps_over_designs():
+    from scoopjax import cloud as cloud_lib, objective as obj_lib
+
+    pts = jnp.asarray(sphere_cloud(64), jnp.float32)
+    m = jnp.ones(64, bool)
+    center = jnp.mean(pts, 0)
+    fp = obj_lib.footprint(pts, m, CFG)
+    x = jnp.radians(jnp.array([-30.0, 30.0, 0.0, 0.0, 0.0]))
+    hands = _designs()
+    f = lambda h: obj_lib.evaluate_one(x, pts - center * jnp.array([1, 1, 0]), m, center - center * jnp.array([1, 1, 0]),
+                                       jnp.asarray(0.0375), fp, h, CFG).fitness
+    batched = jax.jit(jax.vmap(f))(_stack(*hands))
+    single = [jax.jit(f)(h) for h in hands]
+    np.testing.assert_allclose(np.asarray(batched), np.asarray(single), rtol=1e-6, atol=1e-7)
+    assert float(single[0]) != float(single[1])  # the two designs do differ
+    del cloud_lib
+
+
+@pytest.mark.slow  # two plan compiles (~25 s on a quiet 2-core machine); the default suite has test_evaluate_vmaps_over_designs
+def test_plan_batch_designs_as_data_no_recompile_and_equal_to_per_design_plans():
+    pts = sphere_cloud(128)
+    keys = jax.random.split(jax.random.key(5), 2)
+    a, b = _designs()
+    pb = scoopjax.plan_batch([pts, pts], [0, 0, 1], keys=keys, hand=_stack(a, b), config=CFG, search=SEARCH)
+    size = planner._plan_batch_jit._cache_size()
+    for i, h in enumerate((a, b)):
+        p1 = scoopjax.plan_batch([pts], [0, 0, 1], keys=keys[i:i + 1], hand=h, config=CFG, search=SEARCH)
+        np.testing.assert_array_equal(np.asarray(pb.x[i]), np.asarray(p1.x[0]))
+        np.testing.assert_array_equal(np.asarray(pb.fitness[i]), np.asarray(p1.fitness[0]))
+    assert not np.array_equal(np.asarray(pb.T_world_hand[0]), np.asarray(pb.T_world_hand[1]))
+    size = planner._plan_batch_jit._cache_size()
+    # Other design values of the same shapes (design b now first, with its key): no new compilation.
+    c = dataclasses.replace(b, scoop_length=0.18, phalanx_length=0.05, d_offset=-0.03)
+    pc = scoopjax.plan_batch([pts, pts], [0, 0, 1], keys=keys[::-1], hand=_stack(b, c), config=CFG, search=SEARCH)
+    assert planner._plan_batch_jit._cache_size() == size
+    np.testing.assert_array_equal(np.asarray(pc.x[0]), np.asarray(pb.x[1]))
+    assert not np.array_equal(np.asarray(pc.x[1]), np.asarray(pb.x[0]))  # design c plans differently
+
+
+def test_plan_batch_rejects_a_hand_batch_of_the_wrong_size():
+    a, b = _designs()
+    with pytest.raises(ValueError, match=r"hand: .*shape \(3,\)"):
+        scoopjax.plan_batch([sphere_cloud(64)] * 3, [0, 0, 1], hand=_stack(a, b), config=CFG, search=SEARCH)
+
+
+def test_identified_preset_keeps_the_default_and_is_documented():
+    from scoopjax import hand as hand_lib
+
+    ident = HandParams.identified()
+    assert HandParams().scoop_length == 0.160 and HandParams().d_offset == 0.0  # the default is not switched
+    assert ident != HandParams()
+    assert "identified from the paper's published results" in HandParams.identified.__doc__
+    # The paper's qualitative fact: the fingers reach at least as far as the scoop.
+    assert ident.n_phalanges * ident.phalanx_length >= ident.scoop_length
+    assert hand_lib.IDENTIFIED_FIT["fit"].startswith("Table I") and "Fig. 9" in hand_lib.IDENTIFIED_FIT["validation"]
+
+
+def _identify():
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+    import identify_hand
+
+    return identify_hand
+
+
+def test_table1_loss_is_zero_on_the_paper_and_counts_orderings():
+    ih = _identify()
+    from table1_fo1_vs_fo2 import PAPER_D_MM
+
+    paper = {nm: {"fo1": v[0], "fo2": v[1]} for nm, v in PAPER_D_MM.items()}
+    r = ih.table1_loss(paper)
+    assert r["rms_mm"] == 0.0 and r["loss"] == 0.0
+    assert (r["fo2_lower_mean"], r["fo2_lower_std"], r["objects"]) == (11, 11, 11)
+    assert r["fo2_mean_d_mm"] == pytest.approx(np.mean([v[1][0] for v in PAPER_D_MM.values()]))
+    swapped = dict(paper, apple={"fo1": paper["apple"]["fo2"], "fo2": paper["apple"]["fo1"]})
+    r2 = ih.table1_loss(swapped)
+    assert (r2["fo2_lower_mean"], r2["fo2_lower_std"]) == (10, 10)
+    assert r2["loss"] == pytest.approx(r2["rms_mm"] + 2 * ih.ORDER_PENALTY_MM)
+
+
+def test_genes_round_trip_and_map_to_the_hand():
+    ih = _identify()
+    g = ih.default_genes()
+    h = ih.hand_of(g)
+    for f in dataclasses.fields(HandParams):  # today's design, written as genes, is today's hand
+        assert getattr(h, f.name) == pytest.approx(getattr(HandParams(), f.name), rel=1e-12, abs=1e-15), f.name
+    u = np.linspace(0.1, 0.9, len(ih.GENES))
+    np.testing.assert_allclose(ih.unit_of_genes(ih.genes_of_unit(u)), u, atol=1e-12)
+    hu = ih.hand_of(ih.genes_of_unit(u))
+    assert hu.n_phalanges * hu.phalanx_length >= hu.scoop_length  # ratio gene ≥ 1
+    b = ih.bounds_of({**g, "d_min_mm": -30.0})
+    assert float(b.lower[2]) == 0.0 and float(b.upper[2]) == pytest.approx(0.110)  # [-30, 80] mm from the shifted origin
+
+
+def test_design_space_maps_the_unit_cube_and_rejects_bad_genes():
+    from scoopjax.design import DesignSpace, Gene
+
+    space = DesignSpace.default()
+    h = space.hands(np.array([[0.5] * 5, [2.0, -1.0, 0.25, 0.5, 0.5]]))
+    assert jnp.shape(h.scoop_length) == (2,) and jnp.shape(h.palm_height) == (2,)
+    np.testing.assert_allclose(np.asarray(h.scoop_length), [0.14, 0.20], rtol=1e-6)  # clipped to the range
+    np.testing.assert_allclose(np.asarray(h.phalanx_length), [0.035, 0.0275], rtol=1e-6)
+    np.testing.assert_allclose(np.asarray(h.palm_height), [HandParams().palm_height] * 2, rtol=1e-6)
+    with pytest.raises(ValueError, match="n_phalanges: not a traced float field"):
+        DesignSpace((Gene("n_phalanges", 3.0, 5.0),))
+    with pytest.raises(ValueError, match="flex_max: not a traced float field"):
+        DesignSpace((Gene("flex_max", 0.9, 1.2),))
+
+
+def test_co_design_climbs_a_known_optimum_with_fixed_seeds():
+    from scoopjax.design import DesignSpace, co_design
+
+    space = DesignSpace.default()
+    target = np.array([0.15, 0.06, 0.04, 0.04, 0.07])  # the toy score's maximum, inside the ranges
+    spans = np.array([g.span for g in space.genes])
+
+    def score(h):
+        v = np.stack([np.asarray(getattr(h, g.name)) for g in space.genes], axis=1)
+        return -np.sum(((v - target) / spans) ** 2, axis=1)
+
+    seen = []
+    r = co_design(jax.random.key(3), score, space, population=8, generations=20,
+                  on_generation=lambda g, U, s: seen.append(g))
+    assert seen == list(range(20)) and r.scores.shape == (20, 8)
+    assert r.best_score > -0.01  # within 10 % of each range of the optimum (squared sum)
+    r2 = co_design(jax.random.key(3), score, space, population=8, generations=20)
+    np.testing.assert_array_equal(r.population_unit, r2.population_unit)  # fixed seed: the same run
+    with pytest.raises(ValueError, match="population must be at least 4"):
+        co_design(jax.random.key(0), score, space, population=2)
