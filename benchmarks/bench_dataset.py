@@ -12,7 +12,10 @@ time is reported as ``compile_s``); the timed runs load the compiled program fro
 their wall time holds process start, imports and the cache load but no compilation. A "labelled
 grasp" is one dataset row (a unit planned, and executed in C MuJoCo when a grasp was found).
 Each run records its wall time, rate, the per-stage medians from the rows, the largest worker RSS
-and the load average before and after (the machine is shared).
+and the load average before and after (the machine is shared). ``grasps_per_s`` is rows over the
+whole wall time (process start, imports and the planner's trace included: ~10 s a worker on a
+quiet 2-core machine, far more under load); ``steady_grasps_per_s`` counts only the rows finished
+after every worker finished its first shard; the ratios in ``summary`` compare steady rates.
 
 Usage: ``python benchmarks/bench_dataset.py [--units 32] [--quick]`` → ``benchmarks/results/bench_dataset.json``.
 """
@@ -48,8 +51,19 @@ def _one(name: str, out: pathlib.Path, cache: pathlib.Path, cfg, units: int, **k
     status = {}
     for r in rows:
         status[r["status"]] = status.get(r["status"], 0) + 1
+    # Steady state: once every worker has finished its first shard (process start, imports, the
+    # planner's trace and the cache load are behind it), the rows finished per second until the end.
+    sh = list(m["shards"].values())
+    first = {}
+    for x in sorted(sh, key=lambda x: x["finished_unix"]):
+        first.setdefault(x["pid"], x["finished_unix"])
+    t_ready, t_end = max(first.values()), max(x["finished_unix"] for x in sh)
+    after = sum(x["rows"] for x in sh if x["finished_unix"] > t_ready)
+    steady = after / (t_end - t_ready) if t_end > t_ready and after else None
     res = {
         "name": name, "units": len(rows), "wall_s": round(wall, 2), "grasps_per_s": round(len(rows) / wall, 3),
+        "steady_grasps_per_s": None if steady is None else round(steady, 3), "steady_rows": after,
+        "processes": len(first),
         "engine": m["engine"], "perception": cfg.perception, "status": status,
         "sim_success": sum(1 for r in rows if r["sim_success"]), "executed": sum(1 for r in rows if r["sim_executed"]),
         "stage_median_s": {k: round(statistics.median(r[k] for r in rows), 4) for k in STAGES},
@@ -102,8 +116,10 @@ def main(argv=None) -> None:
                 ray.shutdown()
     by = {r["name"]: r for r in runs}
 
-    def ratio(a_, b_):
-        return round(by[a_]["grasps_per_s"] / by[b_]["grasps_per_s"], 3) if a_ in by and b_ in by else None
+    def ratio(a_, b_, key="steady_grasps_per_s"):
+        if a_ not in by or b_ not in by or not by[a_][key] or not by[b_][key]:
+            return None
+        return round(by[a_][key] / by[b_][key], 3)
 
     summary = {
         "speedup_2_vs_1_segment": ratio("segment, 2 worker(s)", "segment, 1 worker(s)"),

@@ -7,15 +7,15 @@
 1. the scene (``scoopjax.scene``) with the object at its rest pose, turned by a yaw drawn from the
    seed; the camera view is rendered (``camera`` pixels, Kinect-like depth noise);
 2. ``perception="segment"``: the view is segmented and planned on every candidate plane, the
-   others as obstacles (:func:`scoopjax.pipeline.grasp_scene`); ``perception="none"``: the planner
-   gets the object's visible points from the camera (``scene.sample_cloud`` with the same noise)
-   and the true planes the object touches;
+   others as obstacles (as :func:`scoopjax.pipeline.grasp_scene` does); ``perception="none"``:
+   the planner gets the rendered view's object points directly (its ground-truth labels) and the
+   true planes the object touches — the same view without segmentation errors;
 3. the best plan, when the model found a grasp, is executed in C MuJoCo (``scoopjax.sim``) in the
    true scene: the surface matching the chosen plane is the sliding plane, every other static
    part a box.
 
 Units are grouped into shards of ``shard_size``; each shard is one Parquet file
-(``shard-00000.parquet``, schema :data:`SCHEMA`, version :data:`SCHEMA_VERSION`) written
+(``shard-00000.parquet``, schema :data:`FIELDS` (:func:`arrow_schema`), version :data:`SCHEMA_VERSION`) written
 atomically (temporary file, then ``os.replace``; mode 0644), with a JSON ``manifest.json`` beside
 (rewritten atomically after each shard). A rerun with the same settings skips the shards already
 on disk, so an interrupted run loses at most the shards in flight and never duplicates a row.
@@ -26,8 +26,9 @@ the same shards to a Ray cluster as tasks (``pip install scoopjax[ray]``). Resul
 on the engine: every unit's randomness comes from its own key.
 
 A folder SOURCE holds meshes (``.obj .stl .ply``, ``scale`` to metres); each is one object whose
-collision and rendering shape is its convex hull (a documented limit: concave meshes are filled),
-its rest poses trimesh's most probable stable poses, its mass ``density`` × volume. A file that
+collision and rendering shape is its convex hull (concave meshes are filled) or, with ``coacd``,
+its CoACD convex parts; its rest poses are trimesh's most probable stable poses, its mass
+``density`` × volume. A file that
 does not load as a closed, finite, sized mesh is listed in the manifest's ``skipped`` and left out.
 
 Example:
@@ -104,7 +105,7 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("sim_lift_mm", "float64", "object rise, mm (null when not executed)"),
     ("sim_slip_mm", "float64", "object motion in the hand after the lift, mm (null when not executed)"),
     ("sim_events", "list<string>", "first contact and phase events, in time order"),
-    ("render_s", "float64", "seconds: scene and view"), ("segment_s", "float64", "seconds: segmentation"),
+    ("render_s", "float64", "seconds: scene and rendered view"), ("segment_s", "float64", "seconds: segmentation"),
     ("plan_s", "float64", "seconds: planning, all candidate planes"), ("sim_s", "float64", "seconds: execution"),
     ("total_s", "float64", "seconds: the whole unit"),
 )
@@ -166,8 +167,8 @@ class Unit:
 
 
 def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float = DEFAULT_DENSITY,
-                     max_poses: int = 4, data: bytes | None = None):
-    """A folder mesh as an ``objects.Object``: its convex hull as the one part, stable rest poses.
+                     max_poses: int = 4, data: bytes | None = None, coacd: bool = False):
+    """A folder mesh as an ``objects.Object``: its convex hull (or CoACD parts), stable rest poses.
 
     Args:
       path: ``.obj``, ``.stl`` or ``.ply`` file.
@@ -176,6 +177,8 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
       max_poses: the most probable stable poses kept (trimesh ``compute_stable_poses``).
       data: the file's bytes, if already read (a Ray node without the folder); ``path`` then
         only names the object and the format.
+      coacd: split the mesh into convex parts with CoACD (``scoopjax.sim.mesh.convex_parts``,
+        cached; needs ``scoopjax[mesh]``) instead of using its convex hull, for concave meshes.
 
     Returns:
       ``(Object, sha256 of the file)``.
@@ -221,6 +224,11 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
     T0[:3, 3] = [-(lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, -lo[2]]
     hull.apply_transform(T0)
     m.apply_transform(T0)
+    parts = (hull,)
+    if coacd:
+        from scoopjax.sim.mesh import convex_parts
+
+        parts = tuple(trimesh.convex.convex_hull(v) for v in convex_parts(m))
     poses = {"default": np.eye(4)}
     try:
         Ts, prob = hull.compute_stable_poses(n_samples=1, threshold=0.0)
@@ -229,7 +237,8 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
     except Exception:  # noqa: BLE001 - keep the default pose if trimesh cannot rank poses
         pass
     obj = objects.Object(name=p.stem, paper_id=None, mass_kg=density * vol, size_m=tuple(hull.extents),
-                         mesh=m, parts=(hull,), rest_poses=poses, description=f"mesh {p.name} (hull)")
+                         mesh=m, parts=parts, rest_poses=poses,
+                         description=f"mesh {p.name} ({'CoACD parts' if coacd else 'convex hull'})")
     return obj, hashlib.sha256(data).hexdigest()
 
 
@@ -314,11 +323,10 @@ class JobConfig:
     min_generations: int = 3
     """Generations before the stall test."""
     perception: str = "segment"
-    """``segment`` (render + segment) or ``none`` (visible object points, true planes)."""
+    """``segment`` (render + segment) or ``none`` (the view's object pixels, true planes)."""
     camera: tuple[int, int] = (320, 240)
-    """Rendered width × height, pixels (Kinect v2 field of view)."""
-    view_points: int = 1024
-    """Visible points drawn for ``perception="none"``."""
+    """Rendered width × height, pixels (Kinect v2 field of view; 320 × 240 keeps the
+    segmentation near 0.35 s a scene)."""
     noise_sigma_1m: float = 0.0018
     """Depth noise σ at 1 m, m (``scene.DepthNoise``: Kinect v2, Khoshelham & Elberink 2012)."""
     simulate: bool = True
@@ -489,9 +497,9 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
                        split_population=False)
         k_view, k_plan = jax.random.fold_in(key, 1), jax.random.fold_in(key, 2)
         try:
+            cloud = scene.render(k_view, spec, spec.camera(*cfg.camera), noise=noise)
+            row["render_s"] = time.perf_counter() - t0
             if cfg.perception == "segment":
-                cloud = scene.render(k_view, spec, spec.camera(*cfg.camera), noise=noise)
-                row["render_s"] = time.perf_counter() - t0
                 from scoopjax import segment
 
                 t0 = time.perf_counter()
@@ -499,11 +507,9 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
                 pts, planes = seg.object_cloud, seg.candidates
                 row["segment_s"] = time.perf_counter() - t0
             else:
-                src = obj.name if _is_builtin(obj) else obj
-                pts = scene.sample_cloud(k_view, src, cfg.view_points, pose=spec.T_world_object, view=spec.eye,
-                                         noise=noise)
+                P, lab = cloud.points.reshape(-1, 3), cloud.labels.reshape(-1)
+                pts = P[(lab == scene.Label.TARGET) & np.isfinite(P).all(axis=1)]
                 planes = tuple(p for p in spec.planes if p.touches)
-                row["render_s"] = time.perf_counter() - t0
             row["object_points"] = int(len(pts))
             t0 = time.perf_counter()
             choice = pipeline.plan_on_planes(k_plan, pts, planes, **plan_kw)
@@ -604,7 +610,7 @@ def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, 
     """Label a shard's units in this process; returns ``{"index", "rows", "rss_mib", "seconds", "pid"}``.
 
     ``sources`` maps object ids to a built-in name or a mesh ``(file name, bytes, scale, density,
-    max_poses)``: the mesh travels with the work, so Ray nodes need no shared file system. With
+    max_poses, coacd)``: the mesh travels with the work, so Ray nodes need no shared file system. With
     ``setup`` the process is first made a worker (:func:`setup_worker`); the in-process engine
     leaves its caller's JAX settings alone.
 
@@ -634,8 +640,8 @@ def _resolve_source(src):
 
     if isinstance(src, str):
         return objects.load(src), builtin_sha256(src)
-    path, data, scale, density, max_poses = src
-    return load_mesh_object(path, scale, density, max_poses, data=data)
+    path, data, scale, density, max_poses, coacd = src
+    return load_mesh_object(path, scale, density, max_poses, data=data, coacd=coacd)
 
 
 def _atomic_write(path: pathlib.Path, write) -> None:
@@ -717,7 +723,7 @@ def code_version() -> str:
         return f"scoopjax {scoopjax.__version__}"
 
 
-def _load_source(source: str, scale: float, density: float, max_poses: int | None):
+def _load_source(source: str, scale: float, density: float, max_poses: int | None, coacd: bool = False):
     """(objects, sources map, skipped list) of a SOURCE: "builtin", names joined by ",", or a folder."""
     from scoopjax import objects
 
@@ -728,14 +734,17 @@ def _load_source(source: str, scale: float, density: float, max_poses: int | Non
         if not files:
             raise ValueError(f"{source}: no {'/'.join(MESH_SUFFIXES)} file in the folder")
         for f in files:
+            if f.stem in srcs:
+                skipped.append({"file": f.name, "reason": f"another file already gives the object id {f.stem!r}"})
+                continue
             try:
                 data = f.read_bytes()
-                obj, _ = load_mesh_object(f, scale, density, max_poses or 4, data=data)
+                obj, _ = load_mesh_object(f, scale, density, max_poses or 4, data=data, coacd=coacd)
             except (ValueError, OSError) as e:
                 skipped.append({"file": f.name, "reason": str(e)})
                 continue
             objs.append(obj)
-            srcs[obj.name] = (f.name, data, scale, density, max_poses or 4)
+            srcs[obj.name] = (f.name, data, scale, density, max_poses or 4, coacd)
         return objs, srcs, skipped
     names = objects.names() if source == "builtin" else tuple(s for s in source.split(",") if s)
     for n in names:
@@ -746,7 +755,7 @@ def _load_source(source: str, scale: float, density: float, max_poses: int | Non
 def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), kinds: Sequence[str] = SCENE_KINDS,
         seeds: int = 1, max_poses: int | None = None, shard_size: int = 8, workers: int | None = None,
         ray: str | None = None, scale: float = 1.0, density: float = DEFAULT_DENSITY, progress: bool = True,
-        max_units: int | None = None, cache_dir: str | os.PathLike | None = None) -> dict:
+        max_units: int | None = None, cache_dir: str | os.PathLike | None = None, coacd: bool = False) -> dict:
     """Make (or resume) a dataset in ``out``; returns the manifest.
 
     Args:
@@ -759,6 +768,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
       workers: local processes (default: the CPUs this process may use); 0 runs in this process.
       ray: a Ray address or ``"auto"``: run the shards as Ray tasks instead.
       scale, density: folder meshes' unit factor to metres and density (kg/m³).
+      coacd: folder meshes as CoACD convex parts instead of their convex hulls.
       progress: show a progress bar and the summary table (rich).
       cache_dir: JAX's persistent compilation cache of the worker processes (default
         ``out/.jax_cache``); the in-process engine leaves this process's JAX settings alone.
@@ -777,7 +787,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     """
     if shard_size < 1:
         raise ValueError(f"shard_size must be at least 1, got {shard_size}")
-    objs, sources, skipped = _load_source(source, scale, density, max_poses)
+    objs, sources, skipped = _load_source(source, scale, density, max_poses, coacd)
     units = list_units(objs, kinds, seeds, max_poses)[:max_units]
     if not units:
         raise ValueError("no work unit: no usable object")
@@ -786,7 +796,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     outp.mkdir(parents=True, exist_ok=True)
     shards = [units[i:i + shard_size] for i in range(0, len(units), shard_size)]
     settings = {"source": str(source), "kinds": list(kinds), "seeds": seeds, "max_poses": max_poses,
-                "shard_size": shard_size, "scale": scale, "density": density, "max_units": max_units,
+                "shard_size": shard_size, "scale": scale, "density": density, "coacd": coacd, "max_units": max_units,
                 "job": {k: v for k, v in dataclasses.asdict(cfg).items() if k != "code_version"}}
     settings = json.loads(json.dumps(settings))
     mpath = outp / "manifest.json"
@@ -815,7 +825,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
         write_shard(outp, res["index"], res["rows"])
         manifest["shards"][f"shard-{res['index']:05d}.parquet"] = {
             "rows": len(res["rows"]), "seconds": round(res["seconds"], 3), "worker_rss_mib": round(res["rss_mib"], 1),
-            "pid": res["pid"]}
+            "pid": res["pid"], "finished_unix": round(time.time(), 3)}
         save()
 
     save()
@@ -967,6 +977,7 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--no-sim", action="store_true", help="plan only; do not execute in MuJoCo")
     ap.add_argument("--scale", type=float, default=1.0, help="folder meshes: factor to metres (1e-3 for mm)")
     ap.add_argument("--density", type=float, default=DEFAULT_DENSITY, help="folder meshes: kg/m³")
+    ap.add_argument("--coacd", action="store_true", help="folder meshes: CoACD convex parts, not the hull")
     ap.add_argument("--shard-size", type=int, default=8, help="units per Parquet shard")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default one per core; 0: in-process)")
     ap.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster (address or 'auto')")
@@ -995,7 +1006,7 @@ def main(argv: list[str] | None = None) -> int:
         cfg.planner_configs()
         m = run(a.source, a.out, cfg=cfg, kinds=a.kinds, seeds=a.seeds, max_poses=a.poses, shard_size=a.shard_size,
                 workers=a.workers, ray=a.ray, scale=a.scale, density=a.density, progress=not a.quiet,
-                max_units=a.max_units, cache_dir=a.cache_dir)
+                max_units=a.max_units, cache_dir=a.cache_dir, coacd=a.coacd)
     except ValueError as e:
         print(f"scoopjax dataset: error: {e}", file=sys.stderr)
         return 1

@@ -31,8 +31,9 @@ CFG = dataset.JobConfig(n_points=64, population=16, max_generations=3, min_gener
 SOURCE = "gelatin_box"
 KINDS = ("table",)
 MAX_UNITS = 3
-TIMING = {name for name, _, _ in dataset.FIELDS if name.endswith("_s")}
-"""Wall-clock fields: the only ones allowed to differ between runs."""
+TIMING = {name for name, _, _ in dataset.FIELDS if name.endswith("_s")} | {"code_version"}
+"""Wall-clock fields and the commit (colleagues commit while the tests run): the only fields
+allowed to differ between runs."""
 RUN_TIMEOUT_S = 600
 
 
