@@ -399,9 +399,11 @@ def main(argv=None) -> None:
     ap.add_argument("--strong-evals", type=int, default=None, help="evaluations of the strong optimum (default 20000)")
     ap.add_argument("--skip", default="", help="comma list of phases to skip: validate,sensitivity,strong")
     args = ap.parse_args(argv)
-    # Compiled programs persist across runs (a resumed run does not pay the compiles again).
-    jax.config.update("jax_compilation_cache_dir", os.environ.get("SCOOPJAX_JAX_CACHE", str(pathlib.Path.home() / ".cache" / "scoopjax_jax")))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 1.0)
+    # Compiled programs persist across runs (a resumed run does not pay the compiles again;
+    # SCOOPJAX_CACHE_DIR=off turns it off).
+    from scoopjax import cache
+
+    cache.enable()
     q = args.quick
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
