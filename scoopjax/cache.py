@@ -11,13 +11,24 @@ disables it. Every program is cached (minimum compile time 0 s, minimum size 0 b
 cache is bounded (``MAX_BYTES``, least recently used entries evicted), which also makes JAX take
 a file lock around every read and write: processes running at the same time share it safely.
 Delete the folder to clear it.
+
+JAX's cache is looked up only after a program has been traced and lowered, and tracing the
+planner costs more CPU than loading it (~20 s on a loaded 2-core VM). So the planner also goes
+through :func:`aot_call` while the cache is on: the first call exports the traced program
+(``jax.export``, StableHLO) to ``<cache>/aot/``, keyed on scoopjax's source, the JAX version, the
+devices, the static configs and the argument shapes; a later process deserialises it instead of
+tracing, and its compile is a hit in JAX's cache. Results are bit for bit those of the traced
+call. Any problem on this path falls back to the ordinary call.
 """
 
 from __future__ import annotations
 
+import hashlib
 import os
 import sys
+import tempfile
 from pathlib import Path
+from typing import Any, Callable
 
 ENV = "SCOOPJAX_CACHE_DIR"
 """Environment variable that moves (a folder) or disables (``off``) the cache."""
@@ -101,4 +112,97 @@ def enable(environ: dict | None = None) -> Path | None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     jax.config.update("jax_compilation_cache_max_size", max_size)
+    global _AOT_DIR
+    _AOT_DIR = path / "aot"
     return path
+
+
+_AOT_DIR: Path | None = None
+"""Folder of exported programs while :func:`enable` is in effect (None: :func:`aot_call` is off)."""
+_LOADED: dict[str, Any] = {}
+_SOURCE_HASH: list[str] = []
+
+
+def _source_hash() -> str:
+    """sha256 of every Python file of the installed scoopjax package (any code change misses)."""
+    if not _SOURCE_HASH:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode() + b"\0" + f.read_bytes())
+        _SOURCE_HASH.append(h.hexdigest())
+    return _SOURCE_HASH[0]
+
+
+def aot_call(name: str, fn: Callable, args: tuple, statics: str, out_treedef: Any) -> Any:
+    """Call ``fn(*args)`` through an exported program stored in the cache, or return None.
+
+    Args:
+      name: a label for the file name (e.g. ``"plan"``).
+      fn: a traceable function of ``args`` (arrays in a pytree; no PRNG key objects) whose
+        output flattens to the leaves of ``out_treedef``; its static settings are closed over.
+      args: the arguments (pytree of arrays).
+      statics: a string that identifies everything ``fn`` closes over (configs, objective).
+      out_treedef: the pytree structure of the output.
+
+    Returns:
+      The output pytree, or None when the cache is off or anything on this path fails (the
+      caller then runs its ordinary jitted call).
+
+    Example:
+      >>> import jax, jax.numpy as jnp
+      >>> aot_call("f", lambda a: a + 1, (jnp.ones(2),), "", jax.tree_util.tree_structure(0)) is None  # cache off
+      True
+    """
+    if _AOT_DIR is None:
+        return None
+    try:
+        return _aot_call(name, fn, args, statics, out_treedef)
+    except Exception:  # noqa: BLE001 - an optimisation only: never fail a plan because of it
+        return None
+
+
+def _aot_call(name, fn, args, statics, out_treedef):
+    import jax
+    import jax.numpy as jnp
+    import numpy as np
+    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+
+    leaves, in_tree = jax.tree_util.tree_flatten(args)
+    leaves = [jnp.asarray(v) for v in leaves]
+    h = hashlib.sha256()
+    devs = jax.devices()
+    for part in (name, statics, str(in_tree), repr([(v.shape, str(v.dtype)) for v in leaves]), _source_hash(),
+                 jax.__version__, getattr(jax.lib, "__version__", ""), jax.default_backend(), str(len(devs)),
+                 devs[0].device_kind):
+        h.update(part.encode() + b"\0")
+    key = h.hexdigest()
+    entry = _LOADED.get(key)
+    if entry is None:
+        path = _AOT_DIR / f"{name}-{key[:40]}.jaxexport"
+        exp = None
+        if path.exists():
+            try:
+                exp = jax.export.deserialize(bytearray(path.read_bytes()))
+            except Exception:  # noqa: BLE001 - a damaged file: export again
+                exp = None
+        if exp is None:
+            def flat(*lv):
+                return jax.tree_util.tree_leaves(fn(*jax.tree_util.tree_unflatten(in_tree, lv)))
+
+            exp = jax.export.export(jax.jit(flat))(*leaves)
+            blob = exp.serialize()
+            try:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+                with os.fdopen(fd, "wb") as f:
+                    f.write(blob)
+                os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
+            except OSError:
+                pass
+        mesh = Mesh(np.array(devs[: exp.nr_devices]), ("d",))
+        entry = (jax.jit(exp.call), NamedSharding(mesh, PartitionSpec()))
+        _LOADED[key] = entry
+    call, replicated = entry
+    out = call(*[jax.device_put(v, replicated) for v in leaves])
+    return jax.tree_util.tree_unflatten(out_treedef, list(out))

@@ -888,6 +888,10 @@ def main(argv: list[str] | None = None, *, compile_cache: bool | None = None) ->
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # --help, --version (0) and usage errors (2)
         return int(e.code or 0) if not isinstance(e.code, str) else EXIT_USAGE
+    if "jax" not in sys.modules:  # XLA's C++ log lines ("Very slow compile?") are not for the user
+        import os
+
+        os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
     from scoopjax import cache, parallel
 
     if compile_cache if compile_cache is not None else argv is None:

@@ -709,6 +709,10 @@ def plan(
         if not isinstance(rconfig, refine_lib.RefineConfig):
             raise ValueError(f"refine must be None, True or a RefineConfig, got {refine!r}")
         rparams = refine_lib.RefineParams.default()
+    if rconfig is None and top_k is None:  # the command line's trace-free path (scoopjax.cache)
+        out = _plan_aot(_default_key(key), pts, mask, n, off, ref, obs, bounds, hand, config, search, objective)
+        if out is not None:
+            return out
     extra = {} if top_k is None else dict(top_k=int(top_k), top_k_tolerance=float(top_k_tolerance))
     out = _plan_jit(
         _default_key(key), pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand, rparams,
@@ -718,6 +722,23 @@ def plan(
         return out
     cands, count = out
     return jax.tree_util.tree_map(lambda v: v[: int(count)], cands)
+
+
+def _plan_aot(key, pts, mask, n, off, ref, obs, bounds, hand, config, search, objective):
+    """:func:`plan`'s core through ``scoopjax.cache.aot_call`` (None when the cache is off)."""
+    from scoopjax import cache
+
+    if cache._AOT_DIR is None:
+        return None
+    impl = jax.random.key_impl(key)
+
+    def core(kd, pts, mask, n, off, ref, obs, lo, hi, hand):
+        return _plan_core(jax.random.wrap_key_data(kd, impl=impl), pts, mask, n, off, ref, obs, lo, hi, hand,
+                          config=config, search=search, objective=objective)
+
+    treedef = jax.tree_util.tree_structure(Plan(**{f.name: 0 for f in dataclasses.fields(Plan)}))
+    args = (jax.random.key_data(key), pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand)
+    return cache.aot_call("plan", core, args, repr((str(impl), config, search, objective)), treedef)
 
 
 def plan_batch(

@@ -168,3 +168,41 @@ def test_second_process_loads_the_cached_programs(tmp_path):
         outs.append(r.stdout)
         assert any((tmp_path / "cache").iterdir())
     assert outs[0] == outs[1] and math.isfinite(len(outs[0]))
+
+
+@pytest.mark.slow
+def test_exported_plan_is_bit_identical_and_loaded_without_tracing(tmp_path, monkeypatch):
+    """With the cache on, plan() goes through an exported program: the same plan bit for bit, and a
+    later process (here: the in-process table cleared) loads it from disk without exporting again."""
+    import jax
+
+    import scoopjax
+    from scoopjax.search import SearchConfig
+
+    cfg = scoopjax.ModelConfig(n_points=64)
+    srch = SearchConfig(population_size=8, max_generations=2, min_generations=2, stall_window=2)
+    pts = np.random.default_rng(0).normal(size=(300, 3)) * 0.02 + [0, 0, 0.04]
+    ref = scoopjax.plan(pts, [0, 0, 1], key=jax.random.key(5), config=cfg, search=srch)
+    keys = ("jax_compilation_cache_dir", "jax_persistent_cache_min_compile_time_secs",
+            "jax_persistent_cache_min_entry_size_bytes", "jax_compilation_cache_max_size")
+    before = {k: getattr(jax.config, k) for k in keys}
+    try:
+        cache.enable({cache.ENV: str(tmp_path)})
+        a = scoopjax.plan(pts, [0, 0, 1], key=jax.random.key(5), config=cfg, search=srch)
+        assert list((tmp_path / "aot").glob("plan-*.jaxexport"))
+        cache._LOADED.clear()
+
+        def no_export(*a, **k):
+            raise AssertionError("exported again")
+
+        monkeypatch.setattr(jax.export, "export", no_export)
+        b = scoopjax.plan(pts, [0, 0, 1], key=jax.random.key(5), config=cfg, search=srch)
+        assert len(cache._LOADED) == 1  # the aot path ran (a fallback would not fill the table)
+    finally:
+        cache._AOT_DIR = None
+        cache._LOADED.clear()
+        for k, v in before.items():
+            jax.config.update(k, v)
+    for p in (a, b):
+        for x, y in zip(jax.tree_util.tree_leaves(p), jax.tree_util.tree_leaves(ref)):
+            np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
