@@ -484,7 +484,7 @@ def main(argv=None) -> None:
         for tag, (gg, nn) in {"identified": (g, norm), "default": (default_genes(), "mm")}.items():
             val[tag] = validate(store, f"fig9/{tag}/{best['id']}" if tag == "identified" else "fig9/default/mm",
                                 gg, nn, pr9, cfg=cfg, srch=srch, chunk=chunk)
-    strong = None
+    strong = strong_default = None
     if "strong" not in skip:
         one = [i for i, lbl in enumerate(pr1["fo2"].labels) if lbl[2] == 0]
         sub = Problems([pr1["fo2"].clouds[i] for i in one], pr1["fo2"].keys[jnp.asarray(one)],
@@ -492,6 +492,11 @@ def main(argv=None) -> None:
         ga_rows = [{"fitness": best["rows"]["fo2"][i][ROW.index("fitness")]} for i in one]
         strong = strong_optimum(store, f"strong/{best['id']}/{strong_evals}", g, norm, sub, ga_rows, cfg=cfg,
                                 evals=strong_evals)
+        base = store.get("default/mm")  # today's default design: the one the library keeps
+        if base is not None and "rows" in base:
+            ga0 = [{"fitness": base["rows"]["fo2"][i][ROW.index("fitness")]} for i in one]
+            strong_default = strong_optimum(store, f"strong/default/mm/{strong_evals}", default_genes(), "mm", sub,
+                                            ga0, cfg=cfg, evals=strong_evals)
 
     summary = {"best": {k: best[k] for k in ("id", "genes", "norm", "reading", "loss", "rms_mm", "fo2_lower_mean",
                                              "fo2_lower_std", "fo2_mean_d_mm", "by_reading", "improved_after_gen1",
@@ -504,6 +509,8 @@ def main(argv=None) -> None:
                "sensitivity": sens, "validation_fig9": {k: {kk: v[kk] for kk in ("fig9", "distinct_plans", "wall_s",
                                                                                  "loadavg")} for k, v in val.items()},
                "strong_optimum": None if strong is None else {k: strong[k] for k in strong if k not in ("id",)},
+               "strong_optimum_default": None if strong_default is None else {
+                   k: strong_default[k] for k in strong_default if k not in ("id",)},
                "config": {"model_config": dataclasses.asdict(cfg), "search_config": dataclasses.asdict(srch),
                           "genes": GENES, "lhs_per_norm": n_lhs, "cma_generations": cma_gens,
                           "cma_population": cma_pop, "order_penalty_mm": ORDER_PENALTY_MM, "runs": runs,
@@ -578,6 +585,10 @@ def markdown(s: dict, best: dict) -> str:
         L += ["", f"## Search quality: GA against a {so['evaluations_per_problem']}-evaluation CMA-ES per problem", "",
               f"GA / strong fitness: mean {so['ga_over_strong_mean']:.3f}, min {so['ga_over_strong_min']:.3f} "
               f"(target ≥ 0.97) over {len(so['ga_fitness'])} fo2 problems (run 0 of each object)."]
+        sd = s.get("strong_optimum_default")
+        if sd:
+            L += ["", f"Today's default design (GII in mm, d ≥ 0): mean {sd['ga_over_strong_mean']:.3f}, "
+                  f"min {sd['ga_over_strong_min']:.3f} over the same problems."]
     v9 = s["validation_fig9"].get("identified", {}).get("fig9", {}).get(b["reading"])
     so = s["strong_optimum"]
     if v9 and so:
