@@ -835,7 +835,8 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     with _Progress(progress, n_todo, len(units) - n_todo) as bar:
         jobs = [(i, shards[i], {u.object_id: sources[u.object_id] for u in shards[i]}) for i in todo]
         if ray:
-            _run_ray(ray, jobs, cfg, cache, done, bar)
+            if jobs:  # a finished dataset needs no cluster
+                _run_ray(ray, jobs, cfg, cache, done, bar)
         elif n_workers == 0:
             for i, us, src in jobs:
                 res = run_shard(i, us, src, cfg, setup=False)
