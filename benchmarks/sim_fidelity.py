@@ -219,9 +219,9 @@ def main() -> None:
 
     for vname, (mkw, ckw, skw) in VARIANTS.items():
         for oname, make in OBJECTS.items():
-            skw = dict(skw)
-            hand = HandParams(**skw.pop("hand", {}))
-            scene = make(**skw)
+            scene_kw = dict(skw)
+            hand = HandParams(**scene_kw.pop("hand", {}))
+            scene = make(**scene_kw)
             cfg = ControllerConfig(**ckw)
             res = simulate_batch(plans(scene), scene, model_cfg=ModelConfig(**mkw), cfg=cfg, hand=hand)
             rows[(vname, oname)] = rollout_stats(res, scene.mass)
