@@ -255,7 +255,13 @@ class Viewer:
         self.server.scene.add_point_cloud("/playback/object", pts.astype(np.float32), (90, 90, 200), point_size=0.002)
 
     def serve_forever(self) -> None:
-        """Block until Ctrl-C (the server runs in its own threads)."""
+        """Block until Ctrl-C (the server runs in its own threads).
+
+        Example:
+          >>> v = Viewer(np.zeros((40, 3)), _example_plan(), start_server=False)
+          >>> callable(v.serve_forever)  # blocks: run from the command line (``scoopjax view``)
+          True
+        """
         try:
             while True:
                 time.sleep(1.0)
