@@ -824,8 +824,41 @@ def _build_view(sub) -> None:
     v.set_defaults(func=cmd_view)
 
 
+def _build_dataset(sub) -> None:
+    # Listed here for ``scoopjax --help``; ``main`` hands everything after ``dataset`` to
+    # ``scoopjax.dataset.main``, which owns its options (``scoopjax dataset --help``).
+    d = sub.add_parser("dataset", add_help=False,
+                       help="make or resume a scoop-grasp dataset (Parquet shards; local workers or Ray)")
+    d.add_argument("args", nargs=argparse.REMAINDER)
+    d.set_defaults(func=cmd_dataset)
+
+
+def cmd_dataset(args) -> int:
+    """``scoopjax dataset SOURCE --out DIR ...``: :func:`scoopjax.dataset.main` with the arguments.
+
+    Args:
+      args: the parsed ``dataset`` arguments (``args``: everything after ``dataset``).
+
+    Returns:
+      0 done, 1 bad input, 2 usage error, 3 shards left undone.
+
+    Example:
+      >>> import contextlib, sys
+      >>> with contextlib.redirect_stderr(sys.stdout):
+      ...     main(["dataset", "teapot", "--out", "/tmp/never_made", "--quiet"])
+      scoopjax dataset: error: unknown object 'teapot'; known objects: ...
+      1
+    """
+    from scoopjax import dataset
+
+    try:
+        return int(dataset.main(list(args.args)) or 0)
+    except SystemExit as e:  # its argparse: --help (0) or a usage error (2)
+        return int(e.code or 0) if not isinstance(e.code, str) else EXIT_USAGE
+
+
 SUBCOMMANDS += [("demo", _build_demo), ("plan", _build_plan), ("simulate", _build_simulate), ("grasp", _build_grasp),
-                ("objects", _build_objects), ("view", _build_view)]
+                ("objects", _build_objects), ("view", _build_view), ("dataset", _build_dataset)]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -884,6 +917,10 @@ def main(argv: list[str] | None = None, *, compile_cache: bool | None = None) ->
       usage: scoopjax plan ...
       2
     """
+    raw = sys.argv[1:] if argv is None else list(argv)
+    if raw[:1] == ["dataset"]:  # the dataset command parses its own options, '--help' included
+        args = argparse.Namespace(command="dataset", args=raw[1:], func=cmd_dataset)
+        return cmd_dataset(args)
     try:
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # --help, --version (0) and usage errors (2)
