@@ -36,13 +36,30 @@ def test_plane_frame_is_right_handed_with_z_along_normal(n, ref):
 
 
 def _brute_seg_seg(p1, q1, p2, q2, k=2001):
-    t = np.linspace(0, 1, k)[:, None]
-    a = p1 + t * (q1 - p1)
-    b = p2 + t * (q2 - p2)
-    # exact for one side: distance of points of segment a to segment b
+    """Squared distance of two segments, by search along the first one.
+
+    f(t) = dist²(p1 + t (q1 − p1), segment 2) is convex in t (a squared distance to a convex
+    set, composed with an affine map), so a grid locates its minimum's bracket and a ternary
+    search on that bracket converges to the exact minimum (a grid alone is off by up to half a
+    grid step when the segments cross).
+    """
     ab = q2 - p2
-    s = np.clip(((a - p2) @ ab) / max(ab @ ab, 1e-12), 0, 1)
-    return np.min(np.sum((a - (p2 + s[:, None] * ab)) ** 2, axis=1))
+
+    def f(t):
+        a = p1 + np.atleast_1d(t)[:, None] * (q1 - p1)
+        s = np.clip(((a - p2) @ ab) / max(ab @ ab, 1e-12), 0, 1)
+        return np.sum((a - (p2 + s[:, None] * ab)) ** 2, axis=1)
+
+    t = np.linspace(0, 1, k)
+    i = int(np.argmin(f(t)))
+    lo, hi = t[max(i - 1, 0)], t[min(i + 1, k - 1)]
+    for _ in range(100):
+        m1, m2 = lo + (hi - lo) / 3, hi - (hi - lo) / 3
+        if f(m1)[0] <= f(m2)[0]:
+            hi = m2
+        else:
+            lo = m1
+    return float(min(f(t).min(), f(0.5 * (lo + hi))[0]))
 
 
 @given(vec, vec, vec, vec)
