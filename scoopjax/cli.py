@@ -32,7 +32,9 @@ from typing import Any
 
 import numpy as np
 
-DEMO_OBJECT = "chips_can"
+DEMO_OBJECT = "metal_bowl"
+"""The demo's object: the one the simulated Exp. 1 grasps in 10 of 10 trials (``benchmarks/results/table3_success.md``);
+the chips can, the demo's object before the closed-loop physics, is grasped in 5 of 10 and its demo plan fails."""
 
 EXIT_OK = 0
 """A grasp was found (and, when simulated, the execution succeeded)."""
@@ -334,7 +336,7 @@ def cmd_demo(args) -> int:
     Example:
       >>> args = build_parser().parse_args(["demo", "--points", "512"])
       >>> args.func is cmd_demo, args.object, args.points, args.out
-      (True, 'chips_can', 512, 'scoopjax_demo')
+      (True, 'metal_bowl', 512, 'scoopjax_demo')
       >>> cmd_demo(build_parser().parse_args(["demo", "--object", "teapot"]))
       Traceback (most recent call last):
       ...

@@ -16,6 +16,7 @@ def test_readme_api_example_runs(tmp_path, monkeypatch, capsys):
     monkeypatch.chdir(tmp_path)
     exec(compile(blocks[0], "README.md", "exec"), {"__name__": "readme_example"})
     out = capsys.readouterr().out.split()
-    assert len(out) == 4 and out[-1] in ("True", "False")  # d_mm, θR, fitness, simulated success
+    assert len(out) == 4  # d_mm, θR, fitness, simulated success
+    assert out[-1] == "True"  # the example's plan succeeds in C MuJoCo (a finger on the bowl at the lift)
     assert float(out[2]) > 0.0  # the plan grasps something
     assert (tmp_path / "plan.png").stat().st_size > 10_000
