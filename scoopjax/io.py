@@ -234,38 +234,9 @@ def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float 
       ...
       ValueError: ...cube.doc: no such file
       >>> with open(os.path.join(tmp.name, "pts.csv"), "w") as f:
-      ...     _ = f.write("id,x,y,z\n7,0.01,0.02,0.03\n")
+      ...     _ = f.write("id,x,y,z\\n7,0.01,0.02,0.03\\n")
       >>> load_points(os.path.join(tmp.name, "pts.csv")).tolist()  # header: columns by name
       [[0.01, 0.02, 0.03]]
-      >>> tmp.cleanup()
-    """
-def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float = 1.0, seed: int = 0) -> np.ndarray:
-    """Read an object cloud, or sample a mesh's surface, as (M, 3) float64 points.
-
-    Args:
-      path: a cloud or mesh file (see the module docstring for formats).
-      n_samples: points sampled on a mesh's surface.
-      scale: factor applied to the coordinates (1e-3 for a file in mm).
-      seed: seed of the surface sampling (meshes only).
-
-    Returns:
-      (M, 3) float64 points in the file's frame, multiplied by ``scale`` (metres when the file is
-      in metres); M = ``n_samples`` for a mesh.
-
-    Raises:
-      ValueError: unreadable, empty or unsupported files, with the path in the message.
-
-    Example:
-      >>> import os, tempfile, numpy as np
-      >>> tmp = tempfile.TemporaryDirectory()
-      >>> path = os.path.join(tmp.name, "cube.xyz")
-      >>> np.savetxt(path, [[0, 0, 0], [30, 0, 0], [0, 30, 10]])  # millimetres
-      >>> load_points(path, scale=1e-3).tolist()
-      [[0.0, 0.0, 0.0], [0.03, 0.0, 0.0], [0.0, 0.03, 0.01]]
-      >>> load_points(path[:-4] + ".doc")
-      Traceback (most recent call last):
-      ...
-      ValueError: ...cube.doc: no such file
       >>> tmp.cleanup()
     """
     p = Path(path)
