@@ -143,33 +143,6 @@ def _sens(m: mujoco.MjModel, name: str) -> slice:
 
 def _initial_qpos(m: mujoco.MjModel, sch: Schedule, obj_offset: np.ndarray | None) -> np.ndarray:
     q = m.qpos0.copy()
-    for name, v in zip(("wrist_x", "wrist_y", "wrist_z", "wrist_yaw", "wrist_pitch", "wrist_roll"), sch.wrist0):
-        q[_qadr(m, name)] = v
-    q[_qadr(m, "dove_r")], q[_qadr(m, "dove_l")] = sch.theta
-    q[_qadr(m, "scoop_hinge")] = 0.0
-    if obj_offset is not None:
-        a = _qadr(m, "object")
-        q[a:a + 3] += obj_offset[:3]
-        yaw = obj_offset[3]
-        dq = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
-        qq = np.zeros(4)
-        mujoco.mju_mulQuat(qq, dq, q[a + 3:a + 7])
-        q[a + 3:a + 7] = qq
-    return q
-
-
-
-def _qadr(m: mujoco.MjModel, joint: str) -> int:
-    return int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, joint)])
-
-
-def _sens(m: mujoco.MjModel, name: str) -> slice:
-    s = m.sensor(name)
-    return slice(int(s.adr[0]), int(s.adr[0] + s.dim[0]))
-
-
-def _initial_qpos(m: mujoco.MjModel, sch: Schedule, obj_offset: np.ndarray | None) -> np.ndarray:
-    q = m.qpos0.copy()
     for name, v in zip(WRIST_JOINTS, sch.wrist0):
         q[_qadr(m, name)] = v
     q[_qadr(m, "dove_r")], q[_qadr(m, "dove_l")] = sch.theta
