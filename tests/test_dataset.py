@@ -21,6 +21,8 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.slow  # every test starts planner processes (a compile each, ~1-2 min on 2 cores); CI runs them in its slow pass
+
 pa = pytest.importorskip("pyarrow")
 
 from scoopjax import dataset  # noqa: E402
@@ -77,7 +79,10 @@ def test_two_local_workers_give_the_serial_rows(serial, tmp_path):
     root, cache, ref = serial
     m = dataset.run(SOURCE, tmp_path, cfg=CFG, kinds=KINDS, max_units=MAX_UNITS, shard_size=1, workers=2,
                     progress=False, cache_dir=cache)
-    assert m["complete"] and len({s["pid"] for s in m["shards"].values()}) == 2  # both workers took shards
+    pids = {s["pid"] for s in m["shards"].values()}
+    # The shards ran in worker processes (not here); which worker takes which shard is up to the
+    # pool's timing (a worker that starts first may take them all), so only the count is bounded.
+    assert m["complete"] and os.getpid() not in pids and 1 <= len(pids) <= 2
     assert _rows(tmp_path) == ref
     assert max(s["worker_rss_mib"] for s in m["shards"].values()) < 2048
 

@@ -10,6 +10,8 @@ import sys
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the four paper-reproduction scripts in --quick mode, each a subprocess that compiles the planner and simulates (minutes on 2 cores); CI runs them in its slow pass
+
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 SCRIPTS = ROOT / "benchmarks"
 

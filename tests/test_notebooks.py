@@ -13,6 +13,8 @@ import time
 
 import pytest
 
+pytestmark = pytest.mark.slow  # the four notebooks execute end to end (~5 min on 2 cores with the closed-loop physics); CI runs them in its slow pass
+
 nbformat = pytest.importorskip("nbformat")
 nbclient = pytest.importorskip("nbclient")
 

@@ -16,6 +16,8 @@ import jax
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # subprocesses with two JAX CPU devices compile the planner again (minutes on 2 cores); CI runs them in its slow pass
+
 import scoopjax
 from scoopjax import parallel
 from scoopjax.config import ModelConfig

@@ -5,6 +5,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # the refinement compiles the surrogate and the planner with it (minutes on 2 cores); CI runs it in its slow pass
+
 import scoopjax
 from scoopjax import refine
 

@@ -4,6 +4,8 @@ import jax
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.slow  # the robust objective compiles one planner per scenario set (minutes on 2 cores); CI runs it in its slow pass
+
 import scoopjax
 from scoopjax import robust
 
