@@ -415,3 +415,13 @@ def test_plan_a_mesh_and_simulate_it(tmp_path, capsys):
     assert ("SUCCESS" in out) == sim_ok
     want = cli.EXIT_SIM_FAILED if not sim_ok else (cli.EXIT_OK if d["grasp_found"] else cli.EXIT_NO_GRASP)
     assert rc == want
+
+
+def test_command_line_and_planner_import_without_evosax():
+    """A warm `scoopjax plan` never traces the search, so it must not pay evosax's import (≈ 1 s)."""
+    import subprocess
+    import sys
+
+    code = "import sys, scoopjax.cli, scoopjax.planner, scoopjax.search; print('evosax' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out[-1] == "False"

@@ -18,6 +18,7 @@ MODULES = [
     "scoopjax.quality",
     "scoopjax.objective",
     "scoopjax.search",
+    "scoopjax.paper_ga",
     "scoopjax.planner",
     "scoopjax.config",
     "scoopjax.objects",
