@@ -3,8 +3,10 @@
 
 from __future__ import annotations
 
+import functools
 import math
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -31,12 +33,33 @@ TWO_HF = np.array([[1.0, 0.0, 0.0], [-1.0, 0.0, 0.0]])
 THREE_120 = np.array([[1.0, 0.0, 0.0], [-0.5, SQ3, 0.0], [-0.5, -SQ3, 0.0]])
 
 
-def jax_sv(points, center, *, contact_type="hard", mask=None, unit=1.0):
-    """Singular values (6,) and GII of scoopjax.quality's G (normals into the object)."""
-    p = jnp.asarray(points, jnp.float32)
-    c = jnp.asarray(center, jnp.float32)
+_PAD = 12
+"""Contacts every JAX call is padded to (masked), so all calls share one compiled program."""
+
+
+@functools.partial(jax.jit, static_argnames=("contact_type", "unit"))
+def _sv_gii(p, c, mask, contact_type, unit):
     G = quality.grasp_matrix(p, c - p, c, mask=mask, contact_type=contact_type, length_unit=unit)
-    return np.asarray(quality.singular_values(G)), float(quality.gii(G))
+    return quality.singular_values(G), quality.gii(G)
+
+
+def jax_sv(points, center, *, contact_type="hard", mask=None, unit=1.0):
+    """Singular values (6,) and GII of scoopjax.quality's G (normals into the object).
+
+    The k contacts are padded to ``_PAD`` masked rows (masked rows contribute nothing:
+    ``test_masked_contacts_contribute_nothing``) and evaluated by one jitted program per contact
+    type and unit, instead of op by op (the property tests call this hundreds of times).
+    """
+    p = np.asarray(points, np.float32).reshape(-1, 3)
+    k = len(p)
+    m = np.ones(k, bool) if mask is None else np.asarray(mask, bool)
+    n = max(_PAD, k)
+    pp = np.zeros((n, 3), np.float32)
+    pp[:k] = p
+    mm = np.zeros(n, bool)
+    mm[:k] = m
+    s, g = _sv_gii(pp, np.asarray(center, np.float32), mm, contact_type, float(unit))
+    return np.asarray(s), float(g)
 
 
 def ref_sv(points, center, *, contact_type="hard", unit=1.0):
