@@ -61,7 +61,16 @@ def _import(name):
         raise
 
 
-@pytest.mark.parametrize("name", MODULES + OPTIONAL)
+SLOW_SUFFIXES = (".robust", ".surrogate", ".refine")
+"""Modules whose examples plan end to end several times (2–2.5 min each on the 2-core CI machine):
+run in CI's slow pass; their behaviour has its own tests (test_robust, test_refine, test_surrogate)."""
+
+
+def _params(names):
+    return [pytest.param(n, marks=pytest.mark.slow) if n.endswith(SLOW_SUFFIXES) else n for n in names]
+
+
+@pytest.mark.parametrize("name", _params(MODULES + OPTIONAL))
 def test_doctests(name):
     module = _import(name)
     result = doctest.testmod(module, optionflags=FLAGS, verbose=False, report=True)

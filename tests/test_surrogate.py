@@ -101,19 +101,24 @@ def test_soft_area_tends_to_exact_area():
     np.testing.assert_allclose(np.asarray(so), np.asarray(ex), atol=1e-4)  # a few boundary cells
 
 
+@jax.jit
+def _surrogate_grads(X, pts, mask, c, r, fp):
+    """(B, 5) gradients of the surrogate fitness; one compile shared by every shape and mask."""
+    t = surrogate.temperature()
+    return jax.vmap(jax.grad(lambda x: surrogate.surrogate_one(x, pts, mask, c, r, fp, HAND, CFG, t).fitness))(X)
+
+
 @pytest.mark.parametrize("name", ["sphere", "box"])
 def test_gradients_finite_everywhere(name):
     a = _args(name)
-    g = jax.jit(jax.vmap(jax.grad(lambda x: surrogate.surrogate_one(x, *a, surrogate.temperature()).fitness)))
-    G = g(_xs(32))
-    assert bool(jnp.all(jnp.isfinite(G)))
-    # Degenerate inputs: all points masked but one, a pose at the bounds' corners.
-    oc, fp = _problem(name)
+    assert bool(jnp.all(jnp.isfinite(_surrogate_grads(_xs(32), *a[:5]))))
+    # Degenerate inputs: all points masked but one, poses at the bounds' corners (and random ones,
+    # so the batch keeps the compiled shape).
+    pts, _, c, r, fp = a[:5]
     m1 = jnp.zeros(N, bool).at[0].set(True)
-    f1 = lambda x: surrogate.surrogate_one(x, oc.points_plane, m1, oc.center_plane, oc.radius, fp, HAND, CFG, surrogate.temperature()).fitness
     b = Bounds.default()
-    for x in (b.lower, b.upper, jnp.zeros(5)):
-        assert bool(jnp.all(jnp.isfinite(jax.grad(f1)(x))))
+    X = jnp.concatenate([jnp.stack([b.lower, b.upper, jnp.zeros(5)]), _xs(29)])
+    assert bool(jnp.all(jnp.isfinite(_surrogate_grads(X, pts, m1, c, r, fp))))
 
 
 def test_area_gradient_matches_finite_differences():
