@@ -124,7 +124,8 @@ def test_plan_rejects_bad_clouds():
         scoopjax.plan_batch([SHAPES["sphere"], SHAPES["sphere"] * 1000], [0, 0, 1])
 
 
-@pytest.mark.parametrize("algorithm", [a for a in ALGORITHMS if a != "ga"])
+@pytest.mark.parametrize("algorithm", [a if a == "cma_es" else pytest.param(a, marks=pytest.mark.slow)
+                                       for a in ALGORITHMS if a != "ga"])  # one compile each (~30 s): one in the default pass
 def test_evosax_algorithms_run_through_the_same_driver(algorithm):
     p = scoopjax.plan(SHAPES["box"], [0, 0, 1], config=CFG, search=SearchConfig(algorithm=algorithm))
     b = scoopjax.Bounds.default()
@@ -133,6 +134,7 @@ def test_evosax_algorithms_run_through_the_same_driver(algorithm):
     assert float(p.fitness) >= 0.0 and np.isfinite(float(p.fitness))
 
 
+@pytest.mark.slow  # two plan compiles (~75 s); refinement's own tests (test_refine) are in the slow pass too
 def test_plan_refine_never_lowers_the_exact_fitness():
     """plan(refine=...) keeps the GA's x unless the exact fitness improved; GA part unchanged."""
     from scoopjax.refine import RefineConfig
