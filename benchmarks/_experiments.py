@@ -73,8 +73,9 @@ class Trials:
         return trial_id in self.records
 
     def append(self, record: dict) -> None:
+        line = json.dumps(record, allow_nan=False)  # NaN is not JSON: undefined values are null
         with self.path.open("a") as f:
-            f.write(json.dumps(record) + "\n")
+            f.write(line + "\n")
             f.flush()
             os.fsync(f.fileno())
         self.records[record["id"]] = record
@@ -520,12 +521,21 @@ def replan_problem(pr: Problem) -> Problem:
     return dataclasses.replace(pr, lower=lo)
 
 
+def _finite_or_none(v: float) -> float | None:
+    """``v`` as a float, or None (JSON null) where it is NaN or infinite (e.g. the slip of a rollout
+    stopped early: it never reached the transport)."""
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
 def sim_record(r) -> dict:
-    """The fields of a trial record that come from its ``SimResult`` (mm, N)."""
-    return {"success": bool(r.success), "failure": r.failure, "reason": r.reason, "lift_mm": 1e3 * r.lift,
-            "slip_mm": 1e3 * r.slip, "finger_at_lift": bool(r.finger_at_lift), "push_mm": 1e3 * r.push,
-            "slide_reached": bool(r.slide_reached), "d_error_mm": 1e3 * r.d_error,
-            "peak_finger_force_n": r.peak_finger_force, "peak_scoop_force_n": r.peak_scoop_force,
+    """The fields of a trial record that come from its ``SimResult`` (mm, N; null where undefined)."""
+    mm = lambda v: _finite_or_none(1e3 * v)
+    return {"success": bool(r.success), "failure": r.failure, "reason": r.reason, "lift_mm": mm(r.lift),
+            "slip_mm": mm(r.slip), "finger_at_lift": bool(r.finger_at_lift), "push_mm": mm(r.push),
+            "slide_reached": bool(r.slide_reached), "d_error_mm": mm(r.d_error),
+            "peak_finger_force_n": _finite_or_none(r.peak_finger_force),
+            "peak_scoop_force_n": _finite_or_none(r.peak_scoop_force),
             "start_collisions": list(r.start_collisions), "events": [[e.name, e.time] for e in r.contact_events]}
 
 
@@ -580,9 +590,9 @@ def taxonomy(recs: Sequence[dict]) -> dict:
         if k:
             kinds[k] = kinds.get(k, 0) + 1
     sim = [r for r in recs if "push_mm" in r]
-    push = [r["push_mm"] for r in sim if r["push_mm"] == r["push_mm"]]
-    ff = [r["peak_finger_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if r.get("peak_finger_force_n", 0) > 0]
-    fs = [r["peak_scoop_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if r.get("peak_scoop_force_n", 0) > 0]
+    push = [r["push_mm"] for r in sim if r["push_mm"] is not None and r["push_mm"] == r["push_mm"]]
+    ff = [r["peak_finger_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if (r.get("peak_finger_force_n") or 0) > 0]
+    fs = [r["peak_scoop_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if (r.get("peak_scoop_force_n") or 0) > 0]
     med = lambda v: float(np.median(v)) if v else float("nan")
     return {"trials": len(recs), "success": sum(bool(r.get("success")) for r in recs), "failures": kinds,
             "start_collisions": sum(bool(r.get("start_collisions")) for r in sim), "simulated": len(sim),

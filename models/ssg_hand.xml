@@ -12,7 +12,7 @@
       <joint name="wrist_yaw" type="hinge" axis="0 0 1" armature="0.01"/>
       <joint name="wrist_pitch" type="hinge" axis="0 1 0" armature="0.01"/>
       <joint name="wrist_roll" type="hinge" axis="1 0 0" armature="0.01"/>
-      <geom name="palm" type="box" pos="-0.01 0 0.05" size="0.01 0.06 0.05" mass="0.3" contype="4" conaffinity="3" friction="0.8 0.005 0.0001" rgba="0.3 0.3 0.35 1"/>
+      <geom name="palm" type="box" pos="-0.01 0 0.05" size="0.01 0.06 0.05" mass="0.3" contype="68" conaffinity="3" friction="0.8 0.005 0.0001" rgba="0.3 0.3 0.35 1"/>
       <site name="wrist_ft" pos="-0.02 0 0.05" size="0.005"/>
       <site name="hand_u" pos="0 0 0" size="0.002"/>
       <body name="scoop" pos="0 0 0" gravcomp="1">
@@ -27,18 +27,18 @@
         <site name="r_j0" pos="0 0 0" size="0.002"/>
         <body name="r1" pos="0 0 0" gravcomp="1">
           <joint name="flex_r1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-          <geom name="r1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+          <geom name="r1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
           <body name="r2" pos="0.035 0 0" gravcomp="1">
             <joint name="flex_r2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-            <geom name="r2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+            <geom name="r2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
             <site name="r_j1" pos="0 0 0" size="0.002"/>
             <body name="r3" pos="0.035 0 0" gravcomp="1">
               <joint name="flex_r3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-              <geom name="r3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+              <geom name="r3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
               <site name="r_j2" pos="0 0 0" size="0.002"/>
               <body name="r4" pos="0.035 0 0" gravcomp="1">
                 <joint name="flex_r4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-                <geom name="r4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="43" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+                <geom name="r4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
                 <site name="r_j3" pos="0 0 0" size="0.002"/>
                 <site name="r_j4" pos="0.035 0 0" size="0.002"/>
               </body>
@@ -52,18 +52,18 @@
         <site name="l_j0" pos="0 0 0" size="0.002"/>
         <body name="l1" pos="0 0 0" gravcomp="1">
           <joint name="flex_l1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-          <geom name="l1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+          <geom name="l1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
           <body name="l2" pos="0.035 0 0" gravcomp="1">
             <joint name="flex_l2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-            <geom name="l2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+            <geom name="l2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
             <site name="l_j1" pos="0 0 0" size="0.002"/>
             <body name="l3" pos="0.035 0 0" gravcomp="1">
               <joint name="flex_l3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-              <geom name="l3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+              <geom name="l3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
               <site name="l_j2" pos="0 0 0" size="0.002"/>
               <body name="l4" pos="0.035 0 0" gravcomp="1">
                 <joint name="flex_l4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-                <geom name="l4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="27" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+                <geom name="l4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
                 <site name="l_j3" pos="0 0 0" size="0.002"/>
                 <site name="l_j4" pos="0.035 0 0" size="0.002"/>
               </body>
@@ -73,6 +73,10 @@
       </body>
     </body>
   </worldbody>
+  <contact>
+    <exclude body1="palm" body2="r1"/>
+    <exclude body1="palm" body2="l1"/>
+  </contact>
   <tendon>
     <fixed name="flex">
       <joint joint="flex_r1" coef="1"/>

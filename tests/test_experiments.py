@@ -67,6 +67,7 @@ def test_table1_quick_and_resume(out, env):
 def test_table3_fig9_quick_and_resume(out, env):
     _run("table3_success.py", out, env)
     p = out / "table3_success.jsonl"
+    assert "NaN" not in p.read_text()  # undefined values (the slip of an early-stopped rollout) are null
     recs = _lines(p)
     groups = {r["group"] for r in recs}
     assert groups == {"exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"}

@@ -79,8 +79,9 @@ def test_scoop_that_misses_fails(scene):
     assert "scoop_object" not in _events(res)
 
 
-def _ideal_drive(sch, mc, cfg, scene, t_end=6.0):
-    """Run ``ClosedLoop`` on ideal measurements: every servo reaches its target, the object stays put.
+def _ideal_drive(sch, mc, cfg, scene, t_end=6.0, rides=False):
+    """Run ``ClosedLoop`` on ideal measurements: every servo reaches its target, the object stays put
+    (or, with ``rides``, moves with the hand from the start of the slide: it rides on the scoop).
 
     The wrist force exceeds the threshold once the hand is on the plane, the scoop motor's torque
     exceeds the stop torque once it closes. Returns the times, the (T, nu) targets and the loop.
@@ -104,8 +105,12 @@ def _ideal_drive(sch, mc, cfg, scene, t_end=6.0):
         mujoco.mju_mat2Quat(qw, R_wh.ravel())
         del pitch
         on_plane = q[0, 2] <= sch.z_touch + 1e-9
+        obj = np.asarray(scene.object_pos, dtype=float).copy()
+        if rides and cl.phase[0] >= PHASES.index("slide"):
+            x0 = cl.slide_x0[0]
+            obj += R_wp @ np.r_[q[0, :2] - x0, 0.0]
         m = Measurement(q=q, wrist_force=np.array([[0.0, 0.0, 10.0 if on_plane else 0.0]]),
-                        obj_pos=scene.object_pos[None].astype(float), obj_quat=scene.object_quat[None].astype(float),
+                        obj_pos=obj[None], obj_quat=scene.object_quat[None].astype(float),
                         hand_pos=hand_pos[None], hand_quat=qw[None],
                         f_scoop=np.array([2.0 if cl.closing[0] > 0.05 else 0.0]), palm_contact=np.zeros(1, bool))
         ctrl = cl.controls(t, step, m, np.ones(1, bool))
@@ -135,6 +140,45 @@ def test_slide_tilt_law_and_stop_at_measured_dstar(scene):
     np.testing.assert_allclose(u[i0:i1, 4], ref, atol=ATOL_TILT_REL * alpha)
     assert np.all(np.diff(u[i0:i1, 4]) >= -1e-12)  # ω ≥ 0 for α > 0, growing as D shrinks
     assert abs(travel[-1] - sch.slide_length) <= cfg.slide_speed * cfg.control_period + 1e-9
+
+
+def test_slide_end_with_d_measured_once_or_by_camera(scene):
+    """An object riding on the scoop: with d measured once (d(t) = d0 − travel) the slide ends
+    after the planned travel, at α; with the camera the slide stops once the object stops
+    approaching, after about one stall window, and is not counted as having reached d*."""
+    alpha = math.radians(12.0)
+    mc, hand = ModelConfig(), HandParams()
+    for mode in ("once", "camera"):
+        cfg = ControllerConfig(d_estimate=mode)
+        sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, model_cfg=mc, cfg=cfg)
+        t, u, cl = _ideal_drive(sch, mc, cfg, scene, rides=True)
+        i0, i1 = cl.start_step[0, PHASES.index("slide")], cl.start_step[0, PHASES.index("flex")]
+        travel = float((u[i1 - 1, :2] - u[i0, :2]) @ sch.x_a[:2])
+        if mode == "once":
+            assert abs(travel - sch.slide_length) <= cfg.slide_speed * cfg.control_period + 1e-9
+            assert abs(cl.tilt_end[0] - alpha) <= ATOL_TILT_REL * alpha
+            assert not cl.slide_stalled[0]
+        else:
+            assert cl.slide_stalled[0] and travel <= 2 * cfg.stall_travel + cfg.slide_speed * cfg.control_period
+        assert not cl.slide_reached[0]  # the object really is D0 − D* farther out than planned
+    with pytest.raises(ValueError, match="d_estimate"):
+        ControllerConfig(d_estimate="lidar")
+
+
+def test_blocked_slide_stops_on_the_wrist_force(scene):
+    """A wall just beyond the box stops the scoop tip: the force guard ends the slide, the wrist
+    force along the slide stays near its limit (without the guard the servo drove on into it)."""
+    p = box_plan(scene, d=0.02)
+    far = scene.object_pos + np.array([0.03 + 0.02 + 0.01, 0.0, 0.0])  # 20 mm behind the box's far face
+    walled = SimScene(scene.parts, scene.mass, scene.object_pos, boxes=((far + [0.0, 0.0, 0.05], np.array([0.01, 0.2, 0.05])),))
+    peak = {}
+    for limit in (ControllerConfig().slide_force_limit, 0.0):
+        r = simulate(p, walled, cfg=ControllerConfig(slide_force_limit=limit))
+        ev = _events(r)
+        i0, i1 = np.searchsorted(r.times, ev["phase_slide"]), np.searchsorted(r.times, ev["phase_flex"])
+        peak[limit] = float(np.abs(r.wrist_force[i0:i1, 0]).max())
+    guard = ControllerConfig().slide_force_limit
+    assert peak[guard] <= 2.0 * guard < peak[0.0], peak
 
 
 @pytest.mark.parametrize("normal", [(0.0, 0.0, 1.0), (-1.0, 0.0, 0.0), (0.0, -0.6, 0.8)])
@@ -197,6 +241,26 @@ def test_tendon_finger_is_underactuated():
     for j in (2, 3, 4):
         assert q(f"flex_r{j}") == pytest.approx(tau / mc.flex_stiffness, rel=REL_EQUILIBRIUM)
         assert q(f"flex_l{j}") == pytest.approx(tau / mc.flex_stiffness, rel=REL_EQUILIBRIUM)
+
+
+def test_free_finger_curls_onto_the_scoop_not_through_the_palm():
+    """A finger that closes on nothing ends with its tip on the scoop in front of the palm face
+    (the palm stops its distal links); without the palm contact it curled through the palm."""
+    import mujoco
+
+    from scoopjax.sim import hand_mjcf
+
+    for contact in (True, False):
+        m = mujoco.MjModel.from_xml_string(hand_mjcf(HandParams(), ModelConfig(finger_palm_contact=contact)))
+        d = mujoco.MjData(m)
+        d.ctrl[m.actuator("tendon").id] = ControllerConfig().tendon_force
+        for _ in range(3000):
+            mujoco.mj_step(m, d)
+        x = [float(d.site_xpos[m.site(f"{s}_j{j}").id][0] - d.xpos[m.body("palm").id][0]) for s in "rl" for j in (2, 3, 4)]
+        if contact:
+            assert min(x) >= 0.0, x  # every joint and the tip in front of the palm's face x = 0
+        else:
+            assert min(x) < -HandParams().palm_depth, x  # behind the palm: through it
 
 
 def test_start_collisions_are_reported(scene):

@@ -18,12 +18,15 @@ Phases (``PHASES``), each ended by an event or a duration:
    normal servo's target is put ``normal_force / normal_kp`` below the measured wrist position,
    so the servo presses with ``normal_force`` whatever the plane's height; in the plane the target
    moves at the constant speed ``slide_speed`` along the hand's +x. The tilt follows the paper's
-   ω(t) = k · (v / D(t)) · α with D(t) the *measured* distance from the scoop hinge line to the
-   object centre; k = 1 / ln(D0 / D*) (D0 the planned start distance) so an object that does not
-   move receives exactly α at D* (ω = (v/D)·α alone integrates to α·ln(D0/D*)). The slide ends when
-   the measured D reaches the planned D* (= x of the object centre in H at d*), or after the hand
-   travelled ``slide_overshoot`` beyond the planned slide length (the object is being pushed and
-   d* cannot be reached).
+   ω(t) = k · (v / D(t)) · α with D(t) the distance from the scoop hinge line to the object
+   centre; k = 1 / ln(D0 / D*) (D0 the planned start distance) so an object that does not move
+   receives exactly α at D* (ω = (v/D)·α alone integrates to α·ln(D0/D*)). D(t) is, by default,
+   the paper's one measurement before the slide minus the measured hand travel
+   (``ControllerConfig.d_estimate = "once"``), or the object tracked every period (``"camera"``,
+   which also stops when the object stops approaching). The slide ends when D(t) reaches the
+   planned D* (= x of the object centre in H at d*), when the wrist force along the slide exceeds
+   ``slide_force_limit`` (the scoop is blocked by a wall or the table), or after the hand
+   travelled ``slide_overshoot`` beyond the planned slide length.
 4. **flex** — the tendon motor's force ramps to ``tendon_force`` over ``t_flex`` (one tendon over
    the 8 soft joints: a blocked link stops while the distal ones go on); the tilt, if the slide
    ended short of α, completes to α over the same ramp.
@@ -71,6 +74,10 @@ PHASES = ("settle", "approach", "slide", "flex", "scoop", "lift", "move", "hold"
 """Phase names in order; ``Schedule``/``ClosedLoop`` number them 0 … 7 (8 = done)."""
 
 
+D_ESTIMATES = ("camera", "once")
+"""How the slide knows d(t): ``ControllerConfig.d_estimate``."""
+
+
 @dataclasses.dataclass(frozen=True)
 class ControllerConfig:
     """Set-points, speeds and limits of the closed-loop execution (SI units).
@@ -110,6 +117,29 @@ class ControllerConfig:
     slide_overshoot: float = 0.04
     """How far the hand may travel beyond the planned slide length while the measured d has not
     reached d* (m); then the slide ends with the object pushed."""
+    d_estimate: str = "once"
+    """How the controller knows d(t) during the slide. ``"once"`` (default): the paper's protocol,
+    the object is seen by the camera once, before the slide, and d(t) = d0 − (the measured hand
+    travel), so the slide ends after the planned travel whatever the object does (nothing is
+    measured to stop it earlier). ``"camera"``: the object is measured every control period (a
+    camera tracking it) and the slide also stops when the object stops approaching
+    (``stall_travel``, ``stall_ratio``), the first issue-14 controller. On 89 fixed plans
+    (``benchmarks/sim_study.py``) "once" grasped 48 against 40: an object partly on the table
+    creeps onto the scoop while it is pushed (the scoop advances under it more slowly than the
+    hand), and the stall test stopped those slides with the object still on the bevel; the
+    price is a longer push (median 37 mm against 15 mm in Exp. 1)."""
+    slide_force_limit: float = 10.0
+    """In-plane wrist force that ends the slide (N): the scoop is blocked (its tip against a wall,
+    the table, a box side). The hybrid controller's velocity axis is guarded by the wrist F/T
+    sensor as any contact move is; without the guard the position servo kept driving a blocked
+    hand and the wrist force along the slide reached 40–200 N in wall slides. Pushing the heaviest
+    object (510 g) across the table takes ≤ 0.8 × 5 N = 4 N, the scoop's own drag at 6 N normal
+    force ≈ 0.3 × 6 = 1.8 N, and at α = 20° the press leaks 6 sin 20° ≈ 2 N into the palm's x: 10 N
+    is above all of them together. 0 disables the guard."""
+    d_tolerance: float = 0.005
+    """With ``d_estimate="once"``: how close to D* the object must really be at the end of the
+    slide for the slide to count as having reached d* (reporting only; ≈ the depth resolution of
+    a Kinect-class camera at 1 m)."""
     stall_travel: float = 0.01
     """Window of hand travel over which the slide checks that the object still approaches (m)."""
     stall_ratio: float = 0.5
@@ -151,6 +181,10 @@ class ControllerConfig:
     early_stop: bool = True
     """Stop a rollout at the end of the lift when its object was not lifted (its failure is
     decided; the outcome does not change)."""
+
+    def __post_init__(self):
+        if self.d_estimate not in D_ESTIMATES:
+            raise ValueError(f"d_estimate must be one of {D_ESTIMATES}, got {self.d_estimate!r}")
 
     def max_duration(self, slide_length: float) -> float:
         """Longest simulated time of a rollout with this slide length (s).
@@ -502,6 +536,7 @@ class ClosedLoop:
         self.D_ref = np.zeros(B)
         self.travel_ref = np.zeros(B)
         self.slide_stalled = np.zeros(B, bool)
+        self.slide_blocked = np.zeros(B, bool)
         self.f_scoop_prev = np.zeros(B)
 
     def center(self, m: Measurement) -> np.ndarray:
@@ -625,25 +660,35 @@ class ClosedLoop:
         self.t_touch[late] = t
         go = a & self.touched & (t - self.t_touch >= cfg.t_press - 1e-9)
         self.slide_start_c[go] = cen[go]
+        self.D_once = getattr(self, "D_once", np.zeros(B))
+        self.D_once[go] = D[go]  # the one measurement of d before the slide (d_estimate "once")
         self.slide_x0 = getattr(self, "slide_x0", np.zeros((B, 2)))
         self.slide_x0[go] = self.target[go, :2]
         self._enter(go, 2, t, step)
         # slide: ends at the measured D*, or after the travel limit
         sl = active & (ph == 2)
         travel = np.einsum("bi,bi->b", q[:, :2] - self.slide_x0, self.x_a[:, :2])  # measured hand travel
+        once = cfg.d_estimate == "once"
+        if once:  # d(t) = d0 − travel: the object is assumed to stay where it was seen
+            D = np.where(sl, self.D_once - travel, D)
         reached = sl & (D <= self.D_star)
         start = sl & (self.t0 >= t - 1e-9)
         self.D_ref[start], self.travel_ref[start] = D[start], travel[start]
         win = sl & ~reached & (travel - self.travel_ref >= cfg.stall_travel - 1e-9)
-        stall = win & (self.D_ref - D < cfg.stall_ratio * (travel - self.travel_ref))
+        stall = win & (self.D_ref - D < cfg.stall_ratio * (travel - self.travel_ref)) & (not once)
         self.D_ref[win], self.travel_ref[win] = D[win], travel[win]
         limit = (t - self.t0) * cfg.slide_speed >= self.s + cfg.slide_overshoot - 1e-9  # the target's travel
-        over = sl & ~reached & (stall | limit)
+        blocked = np.zeros(B, bool)
+        if cfg.slide_force_limit > 0:
+            blocked = sl & (t > self.t0 + 1e-9) & (np.abs(m.wrist_force[:, 0] - self.f_ref[:, 0]) >= cfg.slide_force_limit)
+        self.slide_blocked[blocked & ~reached] = True
+        over = sl & ~reached & (stall | limit | blocked)
         self.slide_stalled[stall & sl & ~reached] = True
         done = reached | over
-        self.slide_reached[reached] = True
+        D_real = self.distance(m, cen)  # where the object really is
+        self.slide_reached[(reached & (D_real <= self.D_star + cfg.d_tolerance)) if once else reached] = True
         self.slide_end_c[done] = cen[done]
-        self.D_end[done] = D[done]
+        self.D_end[done] = D_real[done]
         self.tilt_end[done] = self.tilt[done]
         self._enter(done, 3, t, step)
         # flex -> scoop

@@ -44,8 +44,9 @@ import numpy as np
 from scoopjax.hand import HandParams
 
 # Collision bits (contype / conaffinity): env = table and walls, obj = objects, hand = palm and
-# scoop, scoop, finger_r, finger_l. Fingers never collide with the palm they are mounted on.
-_ENV, _OBJ, _HAND, _SCOOP, _FR, _FL = 1, 2, 4, 8, 16, 32
+# scoop, scoop, finger_r, finger_l, palm. The fingers' distal links collide with the palm
+# (``ModelConfig.finger_palm_contact``); the first phalanx, mounted on it, never does.
+_ENV, _OBJ, _HAND, _SCOOP, _FR, _FL, _PALM = 1, 2, 4, 8, 16, 32, 64
 
 ACTUATORS = (
     "wrist_x", "wrist_y", "wrist_z", "wrist_yaw", "wrist_pitch", "wrist_roll",
@@ -133,6 +134,12 @@ class ModelConfig:
     """Scoop mass (kg), gravity-compensated."""
     phalanx_mass: float = 0.015
     """Mass of each phalanx (kg), gravity-compensated."""
+    finger_palm_contact: bool = True
+    """The distal phalanges collide with the palm (the first, mounted on it, is excluded). A real
+    finger cannot curl through the palm it is mounted on; the planning model stops a link at the
+    palm too (``SSG.md``). Without it (the first releases) a finger that closed on nothing curled
+    all its joints to their 60° limits, its last two links inside the palm box, so an object
+    caged against the palm face could not touch it."""
     mjx_capsule_guard: bool = True
     """MJX backend only: guard MJX's capsule–convex collision against the false negative described
     in ``scoopjax.sim.mjx_collision`` (False = MJX as shipped; the MJCF is the same either way)."""
@@ -161,6 +168,8 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
     lp, r, n = p["phalanx_length"], p["finger_radius"], p["n_phalanges"]
     plate = L - wl
     i1, i2 = indent + "  ", indent + "    "
+    palm_bits = _HAND | (_PALM if cfg.finger_palm_contact else 0)
+    finger_aff = _ENV | _OBJ | _SCOOP | (_PALM if cfg.finger_palm_contact else 0)
     s = [
         f'{indent}<body name="palm" pos="0 0 0" gravcomp="1">',
         f'{i1}<joint name="wrist_x" type="slide" axis="1 0 0" armature="0.05"/>',
@@ -169,7 +178,7 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
         f'{i1}<joint name="wrist_yaw" type="hinge" axis="0 0 1" armature="0.01"/>',
         f'{i1}<joint name="wrist_pitch" type="hinge" axis="0 1 0" armature="0.01"/>',
         f'{i1}<joint name="wrist_roll" type="hinge" axis="1 0 0" armature="0.01"/>',
-        *[f'{i1}<geom name="{nm}" type="box" pos="{_v(c)}" size="{_v(hs)}" mass="{_f(mass)}" contype="{_HAND}"'
+        *[f'{i1}<geom name="{nm}" type="box" pos="{_v(c)}" size="{_v(hs)}" mass="{_f(mass)}" contype="{palm_bits}"'
           f' conaffinity="{_ENV | _OBJ}" friction="{_f(cfg.finger_friction)} 0.005 0.0001" rgba="0.3 0.3 0.35 1"/>'
           for nm, c, hs, mass in _palm_geoms(hand, cfg)],
         f'{i1}<site name="wrist_ft" pos="{_v([-pd, 0, ph / 2])}" size="0.005"/>',
@@ -201,7 +210,7 @@ def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
             )
             s.append(
                 f'{ind2}<geom name="{side}{j}" type="capsule" fromto="0 0 0 {_f(lp)} 0 0" size="{_f(r)}"'
-                f' mass="{_f(cfg.phalanx_mass)}" contype="{_HAND | bits}" conaffinity="{_ENV | _OBJ | _SCOOP | other}"'
+                f' mass="{_f(cfg.phalanx_mass)}" contype="{_HAND | bits}" conaffinity="{finger_aff | other}"'
                 f' friction="{_f(cfg.finger_friction)} 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>'
             )
             if j > 1:
@@ -286,6 +295,15 @@ def _tendon_actuators_sensors(hand: HandParams, cfg: ModelConfig) -> tuple[str, 
     return tendon, act
 
 
+def _contact_excludes(hand: HandParams, cfg: ModelConfig) -> str:
+    """The ``<contact>`` block: the first phalanges are mounted on the palm (their base capsule
+    overlaps its front face by construction), so they never collide with it."""
+    if not cfg.finger_palm_contact:
+        return ""
+    ex = "".join(f'    <exclude body1="palm" body2="{s}1"/>\n' for s in "rl")
+    return "  <contact>\n" + ex + "  </contact>\n"
+
+
 def _header(name: str, cfg: ModelConfig) -> str:
     return (
         f'<mujoco model="{name}">\n'
@@ -322,6 +340,7 @@ def hand_mjcf(hand: HandParams | None = None, cfg: ModelConfig | None = None) ->
         + "  <worldbody>\n"
         + _hand_body(hand, cfg, "    ")
         + "\n  </worldbody>\n"
+        + _contact_excludes(hand, cfg)
         + tendon + "\n" + act + "\n"
         + _ft_sensors()
         + "</mujoco>\n"
@@ -426,6 +445,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
         + "\n".join(obj_geoms) + "\n"
         + "    </body>\n"
         + "  </worldbody>\n"
+        + _contact_excludes(hand, cfg)
         + tendon + "\n" + act + "\n"
         + _ft_sensors(extra)
         + "</mujoco>\n"
