@@ -42,6 +42,8 @@ MODULES = [
     "scoopjax.sim.render",
     "scoopjax.sim.mjx_collision",
     "scoopjax.sim.mesh",
+    "scoopjax.sim.cloud_model",
+    "scoopjax.verify",
     "scoopjax.cache",
     "scoopjax.trajectory",
     "scoopjax.viewer",

@@ -1,0 +1,353 @@
+"""Sim-verified planning: the search's best distinct candidates executed in physics before one is chosen.
+
+The paper executes the GA's best x and counts failures afterwards. :func:`plan_verified` instead
+takes the K best *distinct* candidates of the search (``plan(top_k=K)``), executes each under M
+sampled perturbations of the object's start pose in one batch on the C backend (MJX on a GPU),
+and returns the candidate with the highest simulated success rate, ties broken by the model's
+fitness. The simulated object is the **cloud model** of :mod:`scoopjax.sim.cloud_model` (the
+robot has no mesh): the partial cloud extruded to the sliding plane, as convex parts.
+
+Selection bias: the chosen candidate won on the M perturbations it was chosen on, so its
+success there over-states its success in general. ``VerifyConfig(fresh=F)`` re-simulates the
+chosen plan on F *fresh* perturbations (other random draws) and reports that rate apart.
+
+Host-side orchestration (NumPy + the simulator); the search itself is the jitted planner.
+``scoopjax.plan(..., verify=VerifyConfig(...))`` calls :func:`plan_verified`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import time
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+BACKENDS = ("mujoco", "mjx")
+"""Simulators the verifier can run (C MuJoCo with threads; MJX for accelerators)."""
+
+
+@dataclasses.dataclass(frozen=True)
+class VerifyConfig:
+    """Settings of sim-verified planning (hashable, host-side).
+
+    Example:
+      >>> VerifyConfig().candidates, VerifyConfig().perturbations
+      (8, 4)
+      >>> VerifyConfig(candidates=0)
+      Traceback (most recent call last):
+      ...
+      ValueError: VerifyConfig.candidates must be a positive integer (K distinct candidates), got 0
+    """
+
+    candidates: int = 8
+    """K: the search's best distinct candidates simulated (fewer when the search has fewer)."""
+    perturbations: int = 4
+    """M: object start-pose perturbations each candidate is executed under."""
+    position_noise: float = 0.005
+    """Std of the object's start position along the plane (m): a depth camera's centroid error on a
+    partial view (a few mm at 0.6–0.8 m) plus the arm's positioning error."""
+    yaw_noise: float = math.radians(5.0)
+    """Std of the object's start rotation about the plane normal (rad)."""
+    fresh: int = 0
+    """F: fresh perturbations the chosen plan is re-simulated under, to report its success free of
+    selection bias (0: none)."""
+    model: str = "hull"
+    """Object model from the cloud: ``"hull"`` or ``"coacd"`` (:mod:`scoopjax.sim.cloud_model`)."""
+    mass: float | None = None
+    """The object's mass (kg) when known; else ``density`` × the model's volume."""
+    density: float | None = None
+    """kg/m³ (default :data:`scoopjax.sim.mesh.DEFAULT_DENSITY`)."""
+    backend: str = "mujoco"
+    """``"mujoco"`` (C, threads; the CPU default) or ``"mjx"`` (the same batch on a GPU)."""
+
+    def __post_init__(self):
+        for name in ("candidates", "perturbations"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, np.integer)) and not isinstance(v, bool) and v >= 1):
+                what = "K distinct candidates" if name == "candidates" else "M perturbations per candidate"
+                raise ValueError(f"VerifyConfig.{name} must be a positive integer ({what}), got {v!r}")
+        if not (isinstance(self.fresh, (int, np.integer)) and self.fresh >= 0):
+            raise ValueError(f"VerifyConfig.fresh must be a non-negative integer, got {self.fresh!r}")
+        for name in ("position_noise", "yaw_noise"):
+            v = getattr(self, name)
+            if not (math.isfinite(v) and v >= 0):
+                raise ValueError(f"VerifyConfig.{name} must be finite and >= 0, got {v!r}")
+        if self.backend not in BACKENDS:
+            raise ValueError(f"VerifyConfig.backend must be one of {BACKENDS}, got {self.backend!r}")
+        from scoopjax.sim.cloud_model import MODELS
+
+        if self.model not in MODELS:
+            raise ValueError(f"VerifyConfig.model must be one of {MODELS}, got {self.model!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class Candidate:
+    """One candidate of the search and what physics said about it.
+
+    Example:
+      >>> c = Candidate(rank=0, x=np.zeros(5), fitness=0.3, grasp_found=True, successes=3, trials=4,
+      ...               reasons=("success",) * 3 + ("slipped",))
+      >>> c.success_rate
+      0.75
+    """
+
+    rank: int
+    """Rank by model fitness among the candidates (0: the search's best)."""
+    x: np.ndarray
+    """(5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad)."""
+    fitness: float
+    """Model fitness."""
+    grasp_found: bool
+    """The model's verdict (a finger in contact, fitness > 0); candidates without are not simulated."""
+    successes: int
+    """Simulated successes (finger on the object at the end of the lift) out of ``trials``."""
+    trials: int
+    """Simulated executions (M; 0 when not simulated)."""
+    reasons: tuple[str, ...]
+    """Outcome of each execution (``SimResult.failure`` kind, or ``"success"``)."""
+
+    @property
+    def success_rate(self) -> float:
+        """successes / trials (0 when not simulated)."""
+        return self.successes / self.trials if self.trials else 0.0
+
+
+@dataclasses.dataclass(frozen=True)
+class VerifiedPlan:
+    """The plan chosen by simulation, every candidate's record, and the time it took.
+
+    Example:
+      >>> import scoopjax
+      >>> VerifiedPlan.__dataclass_fields__["chosen"].type
+      'int'
+    """
+
+    plan: Any
+    """The chosen :class:`scoopjax.Plan` (the model's values of that candidate)."""
+    chosen: int
+    """Index into ``candidates`` of the chosen one."""
+    candidates: tuple[Candidate, ...]
+    """Every candidate, in the search's rank order."""
+    verified: bool
+    """At least one simulated execution of the chosen candidate succeeded."""
+    fresh_successes: int
+    """Successes of the chosen plan on ``VerifyConfig.fresh`` fresh perturbations."""
+    fresh_trials: int
+    """F (0 when not requested)."""
+    timings: dict
+    """Seconds: ``plan_s`` (search with top-k), ``model_s`` (object model), ``simulate_s``
+    (the K × M batch), ``fresh_s``, ``total_s``."""
+    model: Any
+    """The :class:`scoopjax.sim.cloud_model.CloudModel` simulated."""
+
+    def to_dict(self) -> dict:
+        """JSON-ready summary (degrees and mm where labelled).
+
+        Returns:
+          dict with the chosen index, whether it is verified, per-candidate records and timings.
+
+        Example:
+          >>> c = Candidate(0, np.zeros(5), 0.3, True, 4, 4, ("success",) * 4)
+          >>> VerifiedPlan(None, 0, (c,), True, 0, 0, {"total_s": 1.0}, None).to_dict()["candidates"][0]["successes"]
+          4
+        """
+        return {
+            "chosen": self.chosen,
+            "verified": self.verified,
+            "fresh_successes": self.fresh_successes,
+            "fresh_trials": self.fresh_trials,
+            "timings_s": {k: round(float(v), 4) for k, v in self.timings.items()},
+            "object_model": None if self.model is None else {
+                "model": self.model.model, "parts": len(self.model.parts), "mass_kg": self.model.mass,
+                "volume_cm3": self.model.volume * 1e6},
+            "candidates": [{
+                "rank": c.rank, "x_deg_mm": [math.degrees(c.x[0]), math.degrees(c.x[1]), c.x[2] * 1e3,
+                                             math.degrees(c.x[3]), math.degrees(c.x[4])],
+                "x": [float(v) for v in c.x], "fitness": c.fitness, "grasp_found": c.grasp_found,
+                "successes": c.successes, "trials": c.trials, "reasons": list(c.reasons)} for c in self.candidates],
+        }
+
+
+def perturbed_scenes(scene: Any, key: Any, count: int, position_noise: float, yaw_noise: float) -> list:
+    """``count`` copies of ``scene`` with the object's start pose perturbed along the sliding plane.
+
+    Each copy moves the object by normal noise of std ``position_noise`` along the plane's two
+    in-plane axes and turns it by normal noise of std ``yaw_noise`` about the plane normal through
+    ``scene.object_pos``. Every candidate is executed in the same copies (common random numbers),
+    so candidates are compared on equal draws.
+
+    Args:
+      scene: the :class:`scoopjax.sim.SimScene`.
+      key: JAX PRNG key.
+      count: number of copies.
+      position_noise: std along the plane (m).
+      yaw_noise: std about the normal (rad).
+
+    Returns:
+      List of ``count`` scenes.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax.sim import SimScene
+      >>> sc = perturbed_scenes(SimScene.box(), jax.random.key(0), 3, 0.005, 0.1)
+      >>> len(sc), [round(float(s.object_pos[2]), 3) for s in sc]  # in the table's plane: height unchanged
+      (3, [0.02, 0.02, 0.02])
+    """
+    import jax
+
+    k1, k2 = jax.random.split(key)
+    dxy = np.asarray(jax.random.normal(k1, (count, 2)), np.float64) * position_noise
+    yaw = np.asarray(jax.random.normal(k2, (count,)), np.float64) * yaw_noise
+    R = scene.R_world_plane
+    n = R[:, 2]
+    q0 = np.asarray(scene.object_quat, np.float64)
+    out = []
+    for (dx, dy), a in zip(dxy, yaw):
+        c, s_ = math.cos(a / 2), math.sin(a / 2)
+        qy = np.array([c, *(s_ * n)])  # rotation by a about n, (w, x, y, z)
+        w1, v1, w2, v2 = qy[0], qy[1:], q0[0], q0[1:]
+        q = np.array([w1 * w2 - v1 @ v2, *(w1 * v2 + w2 * v1 + np.cross(v1, v2))])
+        pos = np.asarray(scene.object_pos, np.float64) + R[:, 0] * dx + R[:, 1] * dy
+        out.append(dataclasses.replace(scene, object_pos=pos, object_quat=q / np.linalg.norm(q)))
+    return out
+
+
+def _outcome(r) -> str:
+    return "success" if r.success else (r.failure or r.reason or "failure")
+
+
+def choose(candidates: Sequence[Candidate]) -> int:
+    """Index of the candidate with the most simulated successes, ties broken by model fitness.
+
+    Candidates without a model grasp are never chosen unless no candidate has one.
+
+    Args:
+      candidates: the simulated candidates.
+
+    Returns:
+      The chosen index.
+
+    Example:
+      >>> mk = lambda f, s, g=True: Candidate(0, np.zeros(5), f, g, s, 4, ())
+      >>> choose([mk(0.5, 1), mk(0.4, 3), mk(0.45, 3), mk(0.9, 4, g=False)])
+      2
+    """
+    keyed = [((c.grasp_found, c.successes, c.fitness), i) for i, c in enumerate(candidates)]
+    return max(keyed)[1]
+
+
+def plan_verified(
+    cloud: Any,
+    plane_normal: Any,
+    *,
+    key: Any = None,
+    verify: VerifyConfig | None = None,
+    plane_offset: float | None = None,
+    obstacles: Any = None,
+    environment: Sequence[tuple[Any, Any]] | None = None,
+    hand: Any = None,
+    sim_kwargs: dict | None = None,
+    **plan_kwargs: Any,
+) -> VerifiedPlan:
+    """Plan, then choose among the search's K best distinct candidates by simulated success.
+
+    Args:
+      cloud: (N, 3) object points (m, world frame).
+      plane_normal: (3,) sliding-plane normal, out of the surface toward the object.
+      key: PRNG key (default ``jax.random.key(0)``): split for the search and the perturbations.
+      verify: the :class:`VerifyConfig` (default ``VerifyConfig()``).
+      plane_offset: the sliding plane's offset along the unit normal (m; default: the cloud's lowest
+        point along the normal, as :func:`scoopjax.plan` does).
+      obstacles: (K, 4) obstacle planes for the planner; the verifier simulates them as slabs.
+      environment: static boxes ``((3,) centre, (3,) half sizes)`` of the scene when known (they
+        replace the obstacle slabs in the simulation, not in the planner).
+      hand: hand dimensions (default ``HandParams()``), for the planner and the simulator alike.
+      sim_kwargs: extra arguments of :func:`scoopjax.sim.simulate_batch` (``model_cfg``, ``cfg``,
+        ``nthread``).
+      **plan_kwargs: the other arguments of :func:`scoopjax.plan` (objective, bounds, config,
+        search, reference_axis, ...; not ``top_k``, ``refine`` or ``robust``).
+
+    Returns:
+      The :class:`VerifiedPlan`.
+
+    Raises:
+      ValueError: bad inputs (as :func:`scoopjax.plan`; a cloud without 4 points above the plane).
+
+    Example:
+      >>> import scoopjax, numpy as np
+      >>> VerifyConfig(candidates=2, perturbations=2).candidates  # a full run plans and simulates: see the tests
+      2
+    """
+    import jax
+
+    import scoopjax
+    from scoopjax import sim
+    from scoopjax.sim.cloud_model import object_from_cloud
+
+    verify = VerifyConfig() if verify is None else verify
+    for bad in ("top_k", "refine", "robust", "verify"):
+        if plan_kwargs.get(bad) is not None:
+            raise ValueError(f"plan_verified: {bad}= cannot be combined with verification")
+        plan_kwargs.pop(bad, None)
+    t_all = time.perf_counter()
+    key = jax.random.key(0) if key is None else key
+    k_plan, k_sim, k_fresh = jax.random.split(key, 3)
+    pts = np.asarray(cloud, np.float64)
+    n = np.asarray(plane_normal, np.float64)
+    if n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
+        raise ValueError(f"plane_normal must be a non-zero (3,) vector, got {plane_normal!r}")
+    nu = n / np.linalg.norm(n)
+    if plane_offset is None and pts.ndim == 2 and pts.shape[-1] == 3 and len(pts):
+        plane_offset = float(np.min(pts @ nu))
+    if hand is not None:
+        plan_kwargs["hand"] = hand
+    t0 = time.perf_counter()
+    cands = scoopjax.plan(cloud, plane_normal, key=k_plan, top_k=verify.candidates, plane_offset=plane_offset,
+                          obstacles=obstacles, **plan_kwargs)
+    K = int(np.asarray(cands.x).shape[0])
+    found = np.atleast_1d(np.asarray(cands.grasp_found, bool))
+    plan_s = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    model = object_from_cloud(pts, n, plane_offset, obstacles=obstacles, environment=environment, model=verify.model,
+                              mass=verify.mass, density=verify.density)
+    model_s = time.perf_counter() - t0
+
+    def one(i):
+        return jax.tree_util.tree_map(lambda v: v[i], cands)
+
+    sim_kw = dict(sim_kwargs or {})
+    if hand is not None:
+        sim_kw["hand"] = hand
+    M = verify.perturbations
+    todo = [i for i in range(K) if found[i]]
+    t0 = time.perf_counter()
+    results: dict[int, list] = {}
+    if todo:
+        worlds = perturbed_scenes(model.scene, k_sim, M, verify.position_noise, verify.yaw_noise)
+        plans = [one(i) for i in todo for _ in range(M)]
+        res = sim.simulate_batch(plans, [w for _ in todo for w in worlds], backend=verify.backend, **sim_kw)
+        for j, i in enumerate(todo):
+            results[i] = res[j * M:(j + 1) * M]
+    simulate_s = time.perf_counter() - t0
+    records = []
+    xs, fs = np.asarray(cands.x, np.float64), np.atleast_1d(np.asarray(cands.fitness, np.float64))
+    for i in range(K):
+        rs = results.get(i, [])
+        records.append(Candidate(i, xs[i], float(fs[i]), bool(found[i]), int(sum(r.success for r in rs)), len(rs),
+                                 tuple(_outcome(r) for r in rs)))
+    c = choose(records)
+    fresh_s, fresh_ok = 0.0, 0
+    if verify.fresh and records[c].grasp_found:
+        t0 = time.perf_counter()
+        worlds = perturbed_scenes(model.scene, k_fresh, verify.fresh, verify.position_noise, verify.yaw_noise)
+        res = sim.simulate_batch([one(c)] * verify.fresh, worlds, backend=verify.backend, **sim_kw)
+        fresh_ok = int(sum(r.success for r in res))
+        fresh_s = time.perf_counter() - t0
+    timings = {"plan_s": plan_s, "model_s": model_s, "simulate_s": simulate_s, "fresh_s": fresh_s,
+               "total_s": time.perf_counter() - t_all}
+    return VerifiedPlan(one(c), c, tuple(records), records[c].successes > 0, fresh_ok,
+                        verify.fresh if records[c].grasp_found else 0, timings, model)

@@ -1,0 +1,124 @@
+"""Sim-verified planning (issue 15): the cloud model, common perturbations, selection, and the
+verifier's records against a direct re-simulation in C MuJoCo."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import scoopjax
+from conftest import box_cloud, sphere_cloud
+from scoopjax import sim
+from scoopjax.search import SearchConfig
+from scoopjax.sim.cloud_model import extrude_to_plane, object_from_cloud
+from scoopjax.verify import Candidate, VerifyConfig, choose, perturbed_scenes, plan_verified
+
+RTOL_VOLUME = 0.02
+"""Hull of 4000 surface samples of a box vs its volume: the corners are sampled to < 1 % of an edge."""
+ATOL_HULL_SUBSAMPLE = 2e-3
+"""A part keeps ≤ 64 hull vertices (farthest-point order, MJX's limit): a round top may lose ~1 mm."""
+TINY_CFG = scoopjax.ModelConfig(n_points=64)
+TINY_SEARCH = SearchConfig(population_size=8, max_generations=2, min_generations=2, stall_window=2)
+"""The settings of test_planner's top-k test: one compile for both modules."""
+
+
+def test_hull_model_of_a_full_box_cloud_is_the_box():
+    size = (0.06, 0.05, 0.04)
+    m = object_from_cloud(box_cloud(4000, size), [0, 0, 1], 0.0, density=1000.0)
+    vol = math.prod(size)
+    assert m.volume == pytest.approx(vol, rel=RTOL_VOLUME)
+    assert m.mass == pytest.approx(1000.0 * m.volume)
+    v = m.scene.world_vertices()
+    assert v[:, 2].min() == pytest.approx(0.0, abs=1e-9)  # rests on the plane
+    np.testing.assert_allclose(v.max(0) - v.min(0), size, atol=2e-3)
+
+
+def test_a_top_view_is_extruded_to_the_support():
+    """Only the upper hemisphere seen: the model still reaches the table, under what was seen."""
+    pts = sphere_cloud(2000)
+    top = pts[pts[:, 2] > 0.0375]
+    m = object_from_cloud(top, [0, 0, 1], 0.0, mass=0.2)
+    v = m.scene.world_vertices()
+    assert v[:, 2].min() == pytest.approx(0.0, abs=1e-9) and m.mass == 0.2
+    assert v[:, 2].max() == pytest.approx(top[:, 2].max(), abs=ATOL_HULL_SUBSAMPLE)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(nx=st.floats(-1, 1), ny=st.floats(-1, 1), nz=st.floats(-1, 1), off=st.floats(-0.5, 0.5))
+def test_extrusion_projects_onto_the_plane(nx, ny, nz, off):
+    """Property: the second half of the extruded set lies on n·p = offset, above the first half's feet."""
+    n = np.array([nx, ny, nz])
+    if np.linalg.norm(n) < 0.1:
+        return
+    u = n / np.linalg.norm(n)
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(50, 3)) * 0.03
+    pts += (off + 0.05 - pts @ u)[:, None] * u  # every point 5 cm above the plane along u
+    ext = extrude_to_plane(pts, n, off)
+    np.testing.assert_allclose(ext[50:] @ u, off, atol=1e-9)
+    np.testing.assert_allclose(ext[:50] - ext[50:], 0.05 * np.tile(u, (50, 1)), atol=1e-9)
+
+
+def test_bad_model_inputs_name_the_input():
+    with pytest.raises(ValueError, match="at least 4"):
+        object_from_cloud(box_cloud(100), [0, 0, -1], 0.0)  # flipped normal: nothing above the plane
+    with pytest.raises(ValueError, match="axis-aligned"):
+        object_from_cloud(box_cloud(100), [0, 0, 1], 0.0, obstacles=[[0.6, 0.8, 0, -0.1]])
+    with pytest.raises(ValueError, match="not both"):
+        object_from_cloud(box_cloud(100), [0, 0, 1], 0.0, mass=0.1, density=500.0)
+    with pytest.raises(ValueError, match="candidates"):
+        VerifyConfig(candidates=0)
+    with pytest.raises(ValueError, match="backend"):
+        VerifyConfig(backend="bullet")
+
+
+def test_obstacle_planes_become_slabs_on_their_far_side():
+    m = object_from_cloud(box_cloud(500), [0, 0, 1], 0.0, obstacles=[[0, -1, 0, -0.05], [1, 0, 0, -0.2]])
+    (c1, h1), (c2, h2) = m.scene.boxes
+    assert c1[1] - h1[1] == pytest.approx(0.05) and h1[1] == pytest.approx(0.02)  # y ≤ 0.05 free
+    assert c2[0] + h2[0] == pytest.approx(-0.2)  # x ≥ −0.2 free
+
+
+def test_perturbations_stay_in_the_sliding_plane():
+    wall = object_from_cloud(box_cloud(500) @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0.0]]).T, [0, 1, 0], 0.0).scene
+    worlds = perturbed_scenes(wall, jax.random.key(3), 64, 0.005, math.radians(5))
+    off = np.array([w.object_pos - wall.object_pos for w in worlds])
+    np.testing.assert_allclose(off[:, 1], 0.0, atol=1e-12)  # no motion along the normal
+    assert 0.003 < off[:, [0, 2]].std() < 0.007  # std 5 mm (64 draws)
+    zero = perturbed_scenes(wall, jax.random.key(3), 2, 0.0, 0.0)
+    np.testing.assert_allclose(zero[0].world_vertices(), wall.world_vertices(), atol=1e-12)
+
+
+def test_choose_prefers_model_grasps_then_successes_then_fitness():
+    mk = lambda f, s, g=True: Candidate(0, np.zeros(5), f, g, s, 4, ())  # noqa: E731
+    assert choose([mk(0.5, 1), mk(0.4, 3), mk(0.45, 3)]) == 2
+    assert choose([mk(0.9, 4, g=False), mk(0.1, 0)]) == 1
+    assert choose([mk(0.9, 0, g=False), mk(0.8, 0, g=False)]) == 0
+
+
+def test_verifier_records_match_a_direct_simulation():
+    """The K × M batch gives, per candidate, exactly what simulating it alone in the same worlds gives."""
+    cloud = box_cloud(600)
+    cfg = VerifyConfig(candidates=3, perturbations=2, fresh=2)
+    key = jax.random.key(11)
+    vp = plan_verified(cloud, [0, 0, 1], key=key, verify=cfg, config=TINY_CFG, search=TINY_SEARCH)
+    K = len(vp.candidates)
+    assert 1 <= K <= 3 and vp.chosen == choose(vp.candidates)
+    assert all(c.trials == (2 if c.grasp_found else 0) for c in vp.candidates)
+    assert set(vp.timings) >= {"plan_s", "model_s", "simulate_s", "total_s"}
+    np.testing.assert_array_equal(np.asarray(vp.plan.x), vp.candidates[vp.chosen].x.astype(np.float32))
+    # the same worlds, re-made from the same key split, one candidate at a time
+    _, k_sim, _ = jax.random.split(key, 3)
+    worlds = perturbed_scenes(vp.model.scene, k_sim, 2, cfg.position_noise, cfg.yaw_noise)
+    c = vp.candidates[vp.chosen]
+    if c.grasp_found:
+        res = sim.simulate_batch([vp.plan] * 2, worlds)
+        assert tuple("success" if r.success else (r.failure or r.reason) for r in res) == c.reasons
+    assert 0 <= vp.fresh_successes <= vp.fresh_trials
+    d = vp.to_dict()
+    assert d["candidates"][vp.chosen]["successes"] == c.successes and d["object_model"]["parts"] == 1
