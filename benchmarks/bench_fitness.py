@@ -2,11 +2,14 @@
 
 Batches of 50 decision vectors (the GA's population) at N = 1024 points, on the same inputs for
 both: random populations over the default bounds, and "converged" ones around a plan's x (what
-late generations look like). The JAX rows run ``objective.evaluate_batch``, as the planner does;
+late generations look like). ``jax_public`` is what a user runs: ``scoopjax.evaluate(X, problem)``
+on a ``scoopjax.Problem`` prepared once (host checks of X, the world-frame contacts and poses
+included), timed interleaved with ``jax_exact`` (the GA-internal fitness call) as an in-process
+A/B. The other JAX rows run ``objective.evaluate_batch``, as the planner does;
 ``jax_plain_vmap`` is the plain vmap of ``evaluate_one`` over every point and raster cell. Writes
 ``benchmarks/results/bench_fitness.json`` with machine info, versions, config and git commit; compile time is reported apart from run time (median of ≥ 5 warm runs).
 
-    python benchmarks/bench_fitness.py [--reps 20] [--ref-evals 20] [--devices N]
+    python benchmarks/bench_fitness.py [--reps 20] [--ref-evals 20] [--devices N] [--public-only]
 
 The batch is split over ``--devices`` JAX CPU devices (default: one per core, see
 ``scoopjax.parallel``); each row also reports the same batch on one device.
@@ -91,6 +94,38 @@ def bench_jax(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int, split: b
             "raster_cells": int(fp.occupancy.size)}
 
 
+def bench_public(pts: np.ndarray, config: scoopjax.ModelConfig, reps: int) -> dict:
+    """``scoopjax.evaluate(X, problem)`` on a prepared Problem, interleaved with the GA-internal
+    fitness call on the same X (an in-process A/B under the same machine load)."""
+    problem = scoopjax.Problem.build(pts, [0.0, 0.0, 1.0], config=config)
+    hand = scoopjax.HandParams()
+    oc = problem.cloud
+    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, problem.footprint, hand, config)
+    internal = jax.jit(parallel.split_leading(lambda X: ob.evaluate_batch(X, *args).fitness, 50))
+    X = _population(0)
+    t0 = time.perf_counter()
+    jax.block_until_ready(scoopjax.evaluate(X, problem))
+    compile_s = time.perf_counter() - t0
+    jax.block_until_ready(internal(jnp.asarray(X)))
+    for _ in range(5):  # warm-up
+        jax.block_until_ready(scoopjax.evaluate(X, problem))
+        jax.block_until_ready(internal(jnp.asarray(X)))
+    t_pub, t_int = [], []
+    for i in range(reps):
+        Xi = _population(i + 1)
+        t = time.perf_counter()
+        jax.block_until_ready(scoopjax.evaluate(Xi, problem))
+        t_pub.append(time.perf_counter() - t)
+        t = time.perf_counter()
+        jax.block_until_ready(internal(jnp.asarray(Xi)))
+        t_int.append(time.perf_counter() - t)
+    pub, intl = float(np.median(t_pub)), float(np.median(t_int))
+    return {"compile_s": compile_s, "batch_median_s": pub, "batch_min_s": float(np.min(t_pub)),
+            "evals_per_s": 50 / pub, "internal_batch_median_s": intl, "internal_evals_per_s": 50 / intl,
+            "public_over_internal": pub / intl, "reps": reps, "devices": parallel.device_count(),
+            "path": "scoopjax.evaluate(X, Problem.build(...))", "population": "random"}
+
+
 def bench_reference(pts: np.ndarray, n_evals: int) -> dict:
     dims = ref.Dims()
     pc = ref.to_plane_frame(pts, [0.0, 0.0, 1.0])
@@ -109,14 +144,25 @@ def main(argv=None) -> None:
     ap.add_argument("--ref-evals", type=int, default=20)
     ap.add_argument("--out", default=str(ROOT / "benchmarks" / "results" / "bench_fitness.json"))
     ap.add_argument("--devices", type=int, default=os.cpu_count(), help="JAX CPU devices (set before JAX starts)")
+    ap.add_argument("--public-only", action="store_true",
+                    help="only the public-path A/B (jax_public), no reference or other rows")
     a = ap.parse_args(argv)
     N = 1024
     shapes = {"sphere": sphere_cloud(N), "box": box_cloud(N), "cylinder": cylinder_cloud(N)}
     results = {}
     cfg = scoopjax.ModelConfig(n_points=N)
     for name, pts in shapes.items():
+        if a.public_only:
+            row = {"jax_public": bench_public(pts, cfg, a.reps)}
+            results[name] = row
+            r = row["jax_public"]
+            print(f"{name:9s} public evaluate(X, problem) {r['evals_per_s']:6.0f}/s, GA-internal "
+                  f"{r['internal_evals_per_s']:6.0f}/s (ratio {r['public_over_internal']:.2f}) on "
+                  f"{parallel.device_count()} devices, load {os.getloadavg()[0]:.1f}", flush=True)
+            continue
         x_plan = np.asarray(scoopjax.plan(pts, [0.0, 0.0, 1.0], config=cfg, key=jax.random.key(0)).x)
         row = {
+            "jax_public": bench_public(pts, cfg, a.reps),
             "jax_exact": bench_jax(pts, cfg, a.reps),
             "jax_exact_converged": bench_jax(pts, cfg, a.reps, center=x_plan),
             "jax_exact_one_device": bench_jax(pts, cfg, a.reps, split=False),
@@ -125,7 +171,7 @@ def main(argv=None) -> None:
         }
         row["speedup_exact_vs_reference"] = row["jax_exact"]["evals_per_s"] / row["numpy_reference"]["evals_per_s"]
         results[name] = row
-        print(f"{name:9s} JAX {row['jax_exact']['evals_per_s']:6.0f}/s on {parallel.device_count()} devices "
+        print(f"{name:9s} public {row['jax_public']['evals_per_s']:6.0f}/s, JAX {row['jax_exact']['evals_per_s']:6.0f}/s on {parallel.device_count()} devices "
               f"(converged population {row['jax_exact_converged']['evals_per_s']:.0f}/s, one device "
               f"{row['jax_exact_one_device']['evals_per_s']:.0f}/s, plain vmap "
               f"{row['jax_plain_vmap']['evals_per_s']:.0f}/s)  NumPy ref {row['numpy_reference']['evals_per_s']:5.1f}/s"
@@ -135,6 +181,7 @@ def main(argv=None) -> None:
         "benchmark": "bench_fitness", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
         "config": {"n_points": N, "batch": 50, "closing_step_rad": 0.05, "reps": a.reps, "ref_evals": a.ref_evals,
                    "devices": parallel.device_count(), "load_avg_1min": os.getloadavg()[0]},
+        "load_avg_end": list(os.getloadavg()),
         "targets": {"evals_per_s": 10_000, "speedup_vs_reference": 100},
         "results": results,
     })

@@ -20,6 +20,11 @@ Fixed sets (all seeds fixed, all inputs made by ``scoopjax.scene``):
 * ``evaluate``: 64 random x in the default bounds on each of the 11 clouds, fo2.
 * ``segment``: the four built-in scene kinds (``table:apple``, ``wall:banana``,
   ``object:candy_tube``, ``box:box``) rendered at 160 × 120 and segmented.
+* ``options``: the other public paths at small sizes (N = 256, ≤ 3 generations): ``top_k``
+  candidates, ``plan_batch`` (three clouds), a plan with a given plane offset, ``refine=`` in
+  ``plan`` and ``scoopjax.refine.refine``, ``robust.robust_plan`` (fo2_robust and fo2),
+  ``robust.robust_evaluate``, and ``evaluate`` with obstacles, offset and reference axis and at a
+  single x. Every result's arrays are hashed, ``T_world_hand`` included.
 
 Only the public API is used (``scoopjax.plan``, ``scoopjax.evaluate``, ``scoopjax.segment``), so the
 same script runs before and after a change of internal names.
@@ -132,13 +137,69 @@ def segment_set() -> dict[str, dict]:
     return out
 
 
+def options_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
+    """The option paths (top-k, plan_batch, refine, robust, evaluate variants) at small sizes."""
+    import jax
+
+    import scoopjax
+    from scoopjax import refine as refine_lib, robust
+
+    cfg = scoopjax.ModelConfig(n_points=256)
+    search = scoopjax.SearchConfig(max_generations=3)
+    z, y = [0.0, 0.0, 1.0], [0.0, -1.0, 0.0]
+    table = [([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])]
+    wall_kw = dict(reference_axis=[0.0, 0.0, 1.0], obstacles=table)
+    names = ("apple", "gelatin_box", "banana")
+    out = {}
+    rec = lambda tree: {"sha256": _digest(tree)}
+    c = clouds["apple"]
+    cands = scoopjax.plan(c, z, key=jax.random.key(500), config=cfg, search=search, top_k=3)
+    out["top_k/apple"] = {**rec(_arrays(cands)), "k": int(np.asarray(cands.x).shape[0])}
+    pb = scoopjax.plan_batch([clouds[n] for n in names], z, keys=jax.random.split(jax.random.key(501), 3),
+                             config=cfg, search=search)
+    out["plan_batch/table"] = rec(_arrays(pb))
+    pbw = scoopjax.plan_batch([clouds[n] for n in names], y, keys=jax.random.split(jax.random.key(502), 3),
+                              config=cfg, search=search, **wall_kw)
+    out["plan_batch/wall"] = rec(_arrays(pbw))
+    po = scoopjax.plan(c, z, key=jax.random.key(503), config=cfg, search=search,
+                       plane_offset=float(np.min(c[:, 2])) - 0.002)
+    out["plan/offset"] = rec(_arrays(po))
+    rc = refine_lib.RefineConfig(steps=3, k=2)
+    pr = scoopjax.plan(c, z, key=jax.random.key(504), config=cfg, search=search, refine=rc)
+    out["plan/refine"] = rec(_arrays(pr))
+    base = scoopjax.plan(clouds["banana"], z, key=jax.random.key(505), config=cfg, search=search)
+    rp, rr = refine_lib.refine(jax.random.key(506), base, clouds["banana"], z, steps=3, k=2, config=cfg)
+    out["refine/banana"] = rec({"plan": _arrays(rp), "result": _arrays(rr)})
+    rcfg = robust.RobustConfig(n_samples=4)
+    for objective in ("fo2_robust", "fo2"):
+        r = robust.robust_plan(c, z, key=jax.random.key(507), objective=objective, robust=rcfg, config=cfg,
+                               search=search)
+        out[f"robust_plan/{objective}"] = rec({"plan": _arrays(r.plan), "stats": _arrays(r.stats),
+                                               "held": _arrays(r.stats_heldout)})
+    rw = robust.robust_plan(clouds["gelatin_box"], y, key=jax.random.key(508), robust=rcfg, config=cfg,
+                            search=search, **wall_kw)
+    out["robust_plan/wall"] = rec({"plan": _arrays(rw.plan), "stats": _arrays(rw.stats)})
+    b = scoopjax.Bounds.default()
+    lo, hi = np.asarray(b.lower, np.float32), np.asarray(b.upper, np.float32)
+    X = lo + np.random.default_rng(509).random((8, 5), dtype=np.float32) * (hi - lo)
+    re = robust.robust_evaluate(jax.random.key(510), X, c, z, n_samples=4, config=cfg)
+    out["robust_evaluate/apple"] = rec(_arrays(re))
+    for i, name in enumerate(names):
+        r = scoopjax.evaluate(X, clouds[name], y, config=cfg, **wall_kw)
+        out[f"evaluate/wall/{name}"] = rec(_arrays(r))
+        r = scoopjax.evaluate(X, clouds[name], z, objective="fo1", plane_offset=float(np.min(clouds[name][:, 2])))
+        out[f"evaluate/fo1_offset/{name}"] = rec(_arrays(r))
+    out["evaluate/single"] = rec(_arrays(scoopjax.evaluate(X[0], c, z)))
+    return out
+
+
 def fingerprint() -> dict:
     """All three sets, with the time each took."""
     t0 = time.perf_counter()
     clouds = _clouds()
     sets, seconds = {}, {}
     for name, fn in (("plan", lambda: plan_set(clouds)), ("evaluate", lambda: evaluate_set(clouds)),
-                     ("segment", segment_set)):
+                     ("segment", segment_set), ("options", lambda: options_set(clouds))):
         t = time.perf_counter()
         sets[name] = fn()
         seconds[name] = round(time.perf_counter() - t, 2)

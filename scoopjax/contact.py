@@ -129,10 +129,23 @@ def points_in_hand(x: Array, points_plane: Array, hand: HandParams) -> Array:
     return (points_plane - T[:3, 3]) @ T[:3, :3]
 
 
-def _hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
+def hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
     """Structure-of-arrays transform of P points to H and U: six (N,) coordinate arrays.
 
-    Written out per coordinate because batched 3 × 3 matmuls are slow on XLA:CPU.
+    Written out per coordinate because batched 3 × 3 matmuls are slow on XLA:CPU. Shared by the
+    exact model and the smooth surrogate (``scoopjax.surrogate``).
+
+    Args:
+      x: (5,) decision vector (rad, m); pts: (x, y, z) of the points in P, (N,) each (m);
+      hand: the hand.
+
+    Returns:
+      ``((xh, yh, zh), (xu, yu, zu))``: the points in H and in U, (N,) each (m).
+
+    Example:
+      >>> (xh, yh, zh), _ = hand_coords(jnp.zeros(5), (jnp.zeros(1), jnp.zeros(1), jnp.ones(1)), HandParams())
+      >>> float(zh[0])
+      1.0
     """
     px, py, pz = pts
     d, g, a = x[2], x[3], x[4]
@@ -148,8 +161,20 @@ def _hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
     return (xh, yh, zh), (xu, yh, zu)
 
 
-def _half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
-    """Squared 2D (x, z) distance from points to the half-strip swept by segment [a, b] along −x."""
+def half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
+    """Squared 2D (x, z) distance from points to the half-strip swept by segment [a, b] along −x.
+
+    Args:
+      px, pz: (...) point coordinates (m); a, b: (2,) the segment's ends (x, z) (m).
+
+    Returns:
+      (...) squared distances (m²), 0 inside the half-strip.
+
+    Example:
+      >>> a, b = jnp.array([0.0, 0.0]), jnp.array([0.0, 1.0])
+      >>> half_strip_sqdist(jnp.array([-5.0, 2.0]), jnp.array([0.5, 0.5]), a, b).tolist()  # behind, in front
+      [0.0, 4.0]
+    """
     abx, abz = b[0] - a[0], b[1] - a[1]
     inv = 1.0 / jnp.where(jnp.abs(abz) > 1e-9, abz, 1.0)
     t = (pz - a[1]) * inv
@@ -177,7 +202,7 @@ def _feasible(x, p_h, p_u, mask, hand: HandParams, obs_n_h=None, obs_c_h=None) -
     r2 = hand.finger_radius**2
     bad = in_palm
     for f in range(2):
-        d2 = _half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
+        d2 = half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
         bad = bad | (d2 < r2)
     ok = ~jnp.any(mask & bad)
     if obs_n_h is not None:
@@ -228,10 +253,15 @@ def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
     return _feasible(x, tuple(p_h.T), tuple(p_u.T), mask, hand)
 
 
-def _seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
+def seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
     """Squared 2D distances (..., M) from points (pa, pc) to segments a→b of shape (..., 2).
 
     Measured in the segment's own axes (along, across), so no per-point division is needed.
+
+    Example:
+      >>> seg_sqdist_2d(jnp.array([0.0, 0.0]), jnp.array([1.0, 0.0]), jnp.array([0.5, 2.0]),
+      ...               jnp.array([1.0, 0.0])).tolist()  # points (0.5, 1) and (2, 0)
+      [1.0, 1.0]
     """
     ab = b - a
     length = jnp.sqrt(ab[..., 0] ** 2 + ab[..., 1] ** 2)
@@ -322,7 +352,7 @@ def slab_count(x: Array, points_plane: Array, mask: Array, hand: HandParams) -> 
       >>> int(slab_count(jnp.zeros(5), far, jnp.ones(2, bool), HandParams()))
       0
     """
-    _, p_u = _hand_coords(x, (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2]), hand)
+    _, p_u = hand_coords(x, (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2]), hand)
     slab = mask[None, :] & _in_slab(*_flexion_plane_coords(x, p_u, hand), hand)
     return jnp.max(jnp.sum(slab, axis=1)).astype(jnp.int32)
 
@@ -350,7 +380,7 @@ def _any_in_capsules(a: Array, b: Array, pa: Array, pc: Array, slack: Array) -> 
       pa, pc: (2, 1, M) point coordinates in the same planes (m).
       slack: (2, 1, M) r² minus the point's squared offset from the plane (m²; −∞: ignore).
     """
-    t = _seg_sqdist_2d(a, b, pa, pc) < slack
+    t = seg_sqdist_2d(a, b, pa, pc) < slack
     # Halve with elementwise ORs down to 20 candidates: XLA:CPU would otherwise store the whole
     # (2, n, M) pred array and reduce it with a slow reduce-window.
     while t.shape[-1] > 20:
@@ -403,7 +433,7 @@ def close_hand(
     qmax = hand.flex_max
     theta, alpha = x[0:2], x[4]
     pts = (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2])
-    p_h, p_u = _hand_coords(x, pts, hand)
+    p_h, p_u = hand_coords(x, pts, hand)
     R_hu = hand_lib.R_hand_upper(alpha)
     base = hand_lib.finger_base_u(hand)
     e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
@@ -417,7 +447,7 @@ def close_hand(
         # from per-row arrays costs ~15× more on XLA:CPU), and redo their coordinates: the same
         # float operations on the same values as for all N.
         picked = points_plane[sel]  # (2, m, 3)
-        _, p_u_sel = _hand_coords(x, (picked[..., 0], picked[..., 1], picked[..., 2]), hand)
+        _, p_u_sel = hand_coords(x, (picked[..., 0], picked[..., 1], picked[..., 2]), hand)
         pa, pc, ph2 = _flexion_plane_coords(x, p_u_sel, hand)
     else:
         sel = None
@@ -497,7 +527,7 @@ def close_hand(
     # Each link's contact: the point closest to its axis at the sweep where it first touched.
     # The touching point lies in the slab (ph2 < r²) and every point off it is farther, so the slab
     # suffices; compaction keeps the points' order, so ties resolve as they would over all N.
-    d2_at = _seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa, pc) + ph2[:, None]
+    d2_at = seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa, pc) + ph2[:, None]
     d2_at = jnp.where(slab[:, None, :], d2_at, jnp.inf)  # (2, n, M)
     cidx = _first_argmin(d2_at)
     if sel is not None:
@@ -507,7 +537,7 @@ def close_hand(
         """(K, 3) the cloud's points ``idx`` in H: gathered from the shared cloud (cheap on XLA:CPU,
         unlike a gather from per-row arrays), with the same float operations as ``p_h``."""
         q = points_plane[idx]
-        return jnp.stack(_hand_coords(x, (q[:, 0], q[:, 1], q[:, 2]), hand)[0], axis=-1)
+        return jnp.stack(hand_coords(x, (q[:, 0], q[:, 1], q[:, 2]), hand)[0], axis=-1)
 
     cp = cloud_in_h(cidx.reshape(-1))  # (2n, 3)
     j_h = _rotate(R_hu, joints_u(chains(q)))

@@ -22,6 +22,36 @@ from scoopjax.types import Array, pytree_dataclass
 
 Objective = Literal["fo1", "fo2"]
 OBJECTIVES = ("fo1", "fo2")
+"""The model's objectives: fo1 = GII, fo2 = GII + A_scoop/A_tot."""
+ROBUST_OBJECTIVES = ("fo1_robust", "fo2_robust")
+"""The same objectives averaged over sampled perturbations (``scoopjax.robust``)."""
+
+
+def parse_objective(objective: str, *, allow_robust: bool = False) -> tuple[str, bool]:
+    """The one check of an objective name: its base objective and whether it is the robust one.
+
+    Args:
+      objective: ``"fo1"``, ``"fo2"`` or, with ``allow_robust``, ``"fo1_robust"``/``"fo2_robust"``.
+      allow_robust: accept the robust names.
+
+    Returns:
+      ``(base, robust)``: ``"fo1"`` or ``"fo2"``, and True for a robust name.
+
+    Raises:
+      ValueError: any other name (the message lists the accepted ones).
+
+    Example:
+      >>> parse_objective("fo2_robust", allow_robust=True), parse_objective("fo1")
+      (('fo2', True), ('fo1', False))
+      >>> parse_objective("fo3")
+      Traceback (most recent call last):
+      ...
+      ValueError: objective must be one of ('fo1', 'fo2'), got 'fo3'
+    """
+    names = OBJECTIVES + (ROBUST_OBJECTIVES if allow_robust else ())
+    if not isinstance(objective, str) or objective not in names:
+        raise ValueError(f"objective must be one of {names}, got {objective!r}")
+    return (objective[:3], True) if objective in ROBUST_OBJECTIVES else (objective, False)
 
 
 @pytree_dataclass
@@ -354,8 +384,7 @@ def evaluate_one(
 
 
 def _check_objective(objective: str) -> None:
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    parse_objective(objective)
 
 
 def _closure_gii(x, points_plane, mask, center_plane, radius, hand, config, obstacles, slab_size):

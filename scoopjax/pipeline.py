@@ -97,18 +97,11 @@ def plan_fixed(key, cloud: Any, plane_normal: Any, obstacles: Any = None, *, pla
       ...
       ValueError: cloud has 10 points; at least 32 are needed
     """
-    from scoopjax import cloud as cloud_lib, planner
+    from scoopjax import planner
 
-    hand, config, search, bounds = planner._resolve_settings(objective, hand, config, search, bounds)
-    pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset)
-    idx, mask = cloud_lib.resample_indices(len(pts), config.n_points)
-    obs = cloud_lib.validate_obstacles(obstacles)
-    off = None if plane_offset is None else np.float32(plane_offset)
-    return planner._plan_jit(
-        jax.random.key(0) if key is None else key, pts[idx], mask, n, off, None, obs, bounds.lower, bounds.upper,
-        hand, None, config=config, search=search, objective=objective, refine=None,
-        split_population=split_population,
-    )
+    return planner.plan(cloud, plane_normal, key=key, objective=objective, hand=hand, bounds=bounds, config=config,
+                        search=search, plane_offset=plane_offset, obstacles=obstacles,
+                        split_population=split_population)
 
 
 def grasp_found(plan) -> bool:
@@ -118,10 +111,8 @@ def grasp_found(plan) -> bool:
 
     Example:
       >>> import dataclasses, jax.numpy as jnp
-      >>> from scoopjax.planner import Plan
-      >>> shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,),
-      ...               q=(2, 4), T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
-      >>> p = Plan(**{f.name: jnp.zeros(shapes.get(f.name, ())) for f in dataclasses.fields(Plan)})
+      >>> from scoopjax.results import Plan
+      >>> p = Plan.zeros()
       >>> p = dataclasses.replace(p, feasible=jnp.array(True), fitness=jnp.array(0.4),
       ...                         contact_mask=jnp.zeros(10, bool).at[0].set(True))
       >>> grasp_found(p), grasp_found(dataclasses.replace(p, fitness=jnp.array(0.0)))
@@ -191,7 +182,7 @@ def plan_on_planes(key, cloud: Any, planes: Sequence[Any], *, pad_obstacles: int
     Args:
       key: PRNG key of the searches.
       cloud: (M, 3) object points, world frame, m.
-      planes: candidate planes (``normal``, ``offset``), e.g. ``Scene.candidates``.
+      planes: candidate planes (``normal``, ``offset``), e.g. ``Segmentation.candidates``.
       pad_obstacles: pad each plane's obstacle rows to a multiple of this (fixed shapes); None:
         exactly the other planes.
       use_plane_offset: pass each plane's ``offset`` to the planner (else the lowest cloud point).
@@ -233,7 +224,7 @@ def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan
       **plan_kw: see :func:`plan_on_planes`.
 
     Returns:
-      The segmentation (``segment.Scene``) and the :class:`GraspChoice` on its candidates.
+      The ``segment.Segmentation`` and the :class:`GraspChoice` on its candidates.
 
     Raises:
       ValueError: the segmentation found no plane, no object or no candidate plane.

@@ -26,7 +26,9 @@ import optax
 from scoopjax import cloud as cloud_lib, objective as obj_lib, surrogate
 from scoopjax.config import ModelConfig
 from scoopjax.hand import HandParams
-from scoopjax.planner import Bounds, Plan, check_bounds, prepare_problem, world_fields
+from scoopjax.planning_core import settings
+from scoopjax.problem import Problem, as_problem
+from scoopjax.results import Bounds, Plan, world_fields
 from scoopjax.types import Array, pytree_dataclass, replace
 
 
@@ -231,26 +233,23 @@ def jitter_starts(key: Array, x0: Array, lo: Array, hi: Array, k: int, sigma: Ar
 def refine_in_core(
     key: Array,
     x0: Array,
-    oc: cloud_lib.ObjectCloud,
-    fp: obj_lib.Footprint,
-    obs_p: Array,
+    problem: Problem,
     lo: Array,
     hi: Array,
     hand: HandParams,
     params: RefineParams,
     *,
-    config: ModelConfig,
     objective: str,
     rconfig: RefineConfig,
 ) -> RefineResult:
-    """Refinement from inside a jitted planner core (the hook for ``planner._plan_core``).
+    """Refinement from inside a jitted planner core (``scoopjax.plan(..., refine=...)``).
 
     Args:
       key: PRNG key for the jittered starts.
       x0: (5,) the GA's best x (rad, m).
-      oc: the prepared object cloud (plane frame P); fp: its footprint; obs_p: (K, 4) obstacles in P.
+      problem: the prepared :class:`~scoopjax.problem.Problem` (cloud, footprint, obstacles in P).
       lo, hi: (5,) bounds; hand: the hand; params: :class:`RefineParams`.
-      config, objective, rconfig: static model config, ``"fo1"``/``"fo2"``, :class:`RefineConfig`.
+      objective, rconfig: ``"fo1"``/``"fo2"``, :class:`RefineConfig` (static).
 
     Returns:
       :class:`RefineResult` (``x`` is ``x0`` unless the exact fitness improved).
@@ -264,15 +263,17 @@ def refine_in_core(
       ...                            jnp.zeros(3), jnp.asarray(0.03))
       >>> fp = Footprint(occupancy=jnp.ones((32, 32)), origin=jnp.array([-0.02, -0.02]),
       ...                cell=jnp.asarray(1e-3), closing_radius=jnp.asarray(2e-3))
+      >>> problem = Problem(cloud=oc, footprint=fp, obstacles_plane=jnp.zeros((0, 4)),
+      ...                   plane_normal=jnp.array([0.0, 0.0, 1.0]), config=ModelConfig(n_points=64, area_grid=32))
       >>> run = lambda key, x0: refine_in_core(
-      ...     key, x0, oc, fp, jnp.zeros((0, 4)), jnp.zeros(5), jnp.ones(5), HandParams(),
-      ...     RefineParams.default(), config=ModelConfig(n_points=64, area_grid=32), objective="fo2",
-      ...     rconfig=RefineConfig(steps=3, k=2))
+      ...     key, x0, problem, jnp.zeros(5), jnp.ones(5), HandParams(), RefineParams.default(),
+      ...     objective="fo2", rconfig=RefineConfig(steps=3, k=2))
       >>> r = jax.eval_shape(run, jax.random.key(0), jnp.zeros(5))
       >>> r.x.shape, r.history.shape  # history: the starts, then one entry per step
       ((5,), (4,))
     """
-    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config)
+    oc, obs_p = problem.cloud, problem.obstacles_plane
+    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, problem.footprint, hand, problem.config)
 
     def soft(x, tau):
         return surrogate.surrogate_one(
@@ -286,29 +287,26 @@ def refine_in_core(
     return refine_x(key, starts, lo, hi, soft, exact, params, steps=rconfig.steps)
 
 
-def _refine_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, x0, plan, params, *, config, objective, rconfig):
-    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
-    res = refine_in_core(
-        key, x0, oc, fp, obs_p, lo, hi, hand, params, config=config, objective=objective, rconfig=rconfig
-    )
-    ev = obj_lib.evaluate_one(
-        res.x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, objective, obs_p
-    )
+def _refine_core(key, problem, lo, hi, hand, x0, plan, params, *, objective, rconfig):
+    res = refine_in_core(key, x0, problem, lo, hi, hand, params, objective=objective, rconfig=rconfig)
+    oc = problem.cloud
+    ev = obj_lib.evaluate_one(res.x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, problem.footprint, hand,
+                              problem.config, objective, problem.obstacles_plane)
     extra = rconfig.k * (rconfig.steps + 1)
     new = replace(
-        plan, x=res.x, evaluations=plan.evaluations + extra, **world_fields(ev, oc.T_world_plane, res.x, hand)
+        plan, x=res.x, evaluations=plan.evaluations + extra, **world_fields(ev, problem.T_world_plane, res.x, hand)
     )
     return new, res
 
 
-_refine_jit = jax.jit(_refine_core, static_argnames=("config", "objective", "rconfig"))
+_refine_jit = jax.jit(_refine_core, static_argnames=("objective", "rconfig"))
 
 
 def refine(
     key: Array,
     plan: Plan,
     cloud: Any,
-    plane_normal: Any,
+    plane_normal: Any = None,
     *,
     steps: int = 40,
     k: int = 5,
@@ -330,8 +328,9 @@ def refine(
     Args:
       key: PRNG key (jittered starts).
       plan: a :class:`~scoopjax.planner.Plan` from ``scoopjax.plan`` (single, not batched).
-      cloud: (M, 3) object points in the world frame (m).
-      plane_normal: (3,) sliding-plane normal in the world, toward the object.
+      cloud: the ``scoopjax.Problem`` the plan was made for, or (M, 3) object points in the world
+        frame (m).
+      plane_normal: (3,) sliding-plane normal in the world, toward the object (with a cloud only).
       steps, k: Adam steps and start points (static).
       objective: ``"fo1"`` or ``"fo2"``.
       hand, bounds, config: as in ``plan`` (defaults ``HandParams()``, ``Bounds.default()``,
@@ -354,23 +353,12 @@ def refine(
       >>> bool(p2.fitness >= p.fitness)
       True
     """
-    from scoopjax.planner import DEFAULT_CONFIG, DEFAULT_HAND
-
-    hand = DEFAULT_HAND if hand is None else hand
-    config = DEFAULT_CONFIG if config is None else config
-    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    st = settings(objective, hand, config, None, bounds)
     params = RefineParams.default() if params is None else params
-    if objective not in obj_lib.OBJECTIVES:
-        raise ValueError(f"objective must be one of {obj_lib.OBJECTIVES}, got {objective!r}")
     if np.asarray(plan.x).shape != (5,):
         raise ValueError(f"refine takes a single plan (x of shape (5,)), got {np.asarray(plan.x).shape}")
-    pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis)
-    obs = cloud_lib.validate_obstacles(obstacles)
-    off = None if plane_offset is None else np.float32(plane_offset)
-    ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
+    problem = as_problem(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis,
+                         obstacles=obstacles, config=config)
     rconfig = RefineConfig(steps=steps, k=k, n_near=n_near)
-    return _refine_jit(
-        key, pts, np.ones(len(pts), bool), n, off, ref, obs, bounds.lower, bounds.upper, hand,
-        jnp.asarray(plan.x, jnp.float32), plan, params,
-        config=config, objective=objective, rconfig=rconfig,
-    )
+    return _refine_jit(key, problem, st.bounds.lower, st.bounds.upper, st.hand, jnp.asarray(plan.x, jnp.float32), plan,
+                       params, objective=st.objective, rconfig=rconfig)

@@ -30,10 +30,12 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, parallel, search as search_lib
+from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, planning_core as core
 from scoopjax.config import ModelConfig
 from scoopjax.hand import HandParams
-from scoopjax.planner import Bounds, Plan, check_bounds, prepare_problem, world_fields
+from scoopjax.planning_core import settings
+from scoopjax.problem import DEFAULT_HAND, Problem, as_problem
+from scoopjax.results import Bounds, Plan, check_x
 from scoopjax.search import SearchConfig
 from scoopjax.types import Array, pytree_dataclass
 
@@ -321,6 +323,41 @@ def _population_scenario_fitness(X, scen: Scenarios, hand, config, objective, ob
     return jax.lax.map(one, (scen.points_plane, scen.mask, scen.center_plane, scen.radius, scen.footprint)).T
 
 
+def population_fitness(scen: Scenarios, problem: Problem, hand: HandParams, objective: str,
+                       rconfig: RobustConfig):
+    """X (P, 5) → (P,) robust fitness: the mean (or lower quantile) over the scenarios.
+
+    Args:
+      scen: the :class:`Scenarios` (drawn once per plan: common random numbers).
+      problem: the nominal problem (its obstacles and config).
+      hand: the hand; objective: ``"fo1"`` or ``"fo2"`` (static).
+      rconfig: :class:`RobustConfig` (the statistic and its quantile).
+
+    Returns:
+      A function of the population X (P, 5) (rad, m) for ``planning_core.search``.
+
+    Example:
+      Traced with ``jax.eval_shape``, not compiled (``robust_evaluate`` shows a real run):
+
+      >>> import scoopjax
+      >>> v = np.random.default_rng(0).normal(size=(100, 3))
+      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.03]
+      >>> cfg = ModelConfig(n_points=64, area_grid=32)
+      >>> def run(X):
+      ...     pr = scoopjax.Problem.build(ball, [0, 0, 1], config=cfg)
+      ...     scen = sample_scenarios(jax.random.key(0), pr.cloud, Perturbation.default(), 3, cfg)
+      ...     return population_fitness(scen, pr, DEFAULT_HAND, "fo2", RobustConfig(n_samples=3))(X)
+      >>> jax.eval_shape(run, jnp.zeros((4, 5))).shape
+      (4,)
+    """
+
+    def fitness(X):
+        F = _population_scenario_fitness(X, scen, hand, problem.config, objective, problem.obstacles_plane)  # (P, K)
+        return jnp.mean(F, axis=1) if rconfig.statistic == "mean" else jnp.quantile(F, rconfig.quantile, axis=1)
+
+    return fitness
+
+
 def _stats(f: Array, nominal: Array, q: float) -> RobustStats:
     return RobustStats(
         nominal=nominal,
@@ -329,12 +366,6 @@ def _stats(f: Array, nominal: Array, q: float) -> RobustStats:
         std=jnp.std(f),
         success=jnp.mean((f > 0).astype(jnp.float32)),
     )
-
-
-def _base_objective(objective: str) -> str:
-    if objective not in ("fo1", "fo2", "fo1_robust", "fo2_robust"):
-        raise ValueError(f"objective must be fo1, fo2, fo1_robust or fo2_robust, got {objective!r}")
-    return objective.removesuffix("_robust")
 
 
 @pytree_dataclass
@@ -360,69 +391,47 @@ class RobustPlan:
     """Fitness over fresh scenarios drawn with another key (an unbiased estimate)."""
 
 
-def _robust_plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, pert, *, config, search, objective, rconfig):
-    base = _base_objective(objective)
-    robust = objective.endswith("_robust")
-    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
+def _robust_plan_core(key, problem, lo, hi, hand, pert, *, search, objective, robust, rconfig):
     k_s, k_ga, k_h = jax.random.split(key, 3)
-    scen = sample_scenarios(k_s, oc, pert, rconfig.n_samples, config)
-    held = sample_scenarios(k_h, oc, pert, rconfig.n_samples, config)
-    span = hi - lo
-    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, base, obs_p)
-
-    def batch(u):
-        X = lo + u * span
-        if not robust:
-            return obj_lib.evaluate_batch(X, *args).fitness
-        F = _population_scenario_fitness(X, scen, hand, config, base, obs_p)  # (P, K)
-        return jnp.mean(F, axis=1) if rconfig.statistic == "mean" else jnp.quantile(F, rconfig.quantile, axis=1)
-
-    res = search_lib.optimize(k_ga, lambda u: parallel.split_leading(batch, u.shape[0])(u), 5, search)
-    x = lo + res.best_u * span
-    ev = obj_lib.evaluate_one(x, *args)
-    p = Plan(
-        x=x, **world_fields(ev, oc.T_world_plane, x, hand), plane_normal=n,
-        object_center=geometry.transform(oc.T_world_plane, oc.center_plane[None])[0],
-        generations=res.generations, evaluations=res.evaluations, history=res.history,
-    )
-    st = _stats(scenario_fitness(x, scen, hand, config, base, obs_p), ev.fitness, rconfig.quantile)
-    sh = _stats(scenario_fitness(x, held, hand, config, base, obs_p), ev.fitness, rconfig.quantile)
+    config = problem.config
+    scen = sample_scenarios(k_s, problem.cloud, pert, rconfig.n_samples, config)
+    held = sample_scenarios(k_h, problem.cloud, pert, rconfig.n_samples, config)
+    if robust:
+        population = population_fitness(scen, problem, hand, objective, rconfig)
+    else:
+        population = lambda X: core.fitness_batch(problem, hand, objective)(X).fitness
+    res, x = core.search(k_ga, population, lo, hi, search=search)
+    ev = core.fitness_one(problem, hand, objective)(x)
+    p = core.make_plan(problem, x, ev, hand, res, res.evaluations)
+    obs_p = problem.obstacles_plane
+    st = _stats(scenario_fitness(x, scen, hand, config, objective, obs_p), ev.fitness, rconfig.quantile)
+    sh = _stats(scenario_fitness(x, held, hand, config, objective, obs_p), ev.fitness, rconfig.quantile)
     return RobustPlan(plan=p, stats=st, stats_heldout=sh)
 
 
-_robust_plan_jit = jax.jit(_robust_plan_core, static_argnames=("config", "search", "objective", "rconfig"))
+_robust_plan_jit = jax.jit(_robust_plan_core, static_argnames=("search", "objective", "robust", "rconfig"))
 
 
-def _robust_eval_core(key, x, pts, mask, n, off, ref, obs, hand, pert, *, config, objective, rconfig):
-    base = _base_objective(objective)
-    oc, fp, obs_p = prepare_problem(pts, n, off, ref, obs, config, mask)
-    scen = sample_scenarios(key, oc, pert, rconfig.n_samples, config)
+def _robust_eval_core(key, x, problem, hand, pert, *, objective, rconfig):
+    config, obs_p = problem.config, problem.obstacles_plane
+    scen = sample_scenarios(key, problem.cloud, pert, rconfig.n_samples, config)
+    fit_one = core.fitness_one(problem, hand, objective)
 
     def one(xi):
-        nom = obj_lib.evaluate_one(
-            xi, oc.points_plane, oc.mask, oc.center_plane, oc.radius, fp, hand, config, base, obs_p
-        ).fitness
-        return _stats(scenario_fitness(xi, scen, hand, config, base, obs_p), nom, rconfig.quantile)
+        return _stats(scenario_fitness(xi, scen, hand, config, objective, obs_p), fit_one(xi).fitness,
+                      rconfig.quantile)
 
     return jax.vmap(one)(x)
 
 
-_robust_eval_jit = jax.jit(_robust_eval_core, static_argnames=("config", "objective", "rconfig"))
-
-
-def _inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles):
-    pts, n = cloud_lib.validate(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis)
-    obs = cloud_lib.validate_obstacles(obstacles)
-    off = None if plane_offset is None else np.float32(plane_offset)
-    ref = None if reference_axis is None else np.asarray(reference_axis, np.float32)
-    return pts, np.ones(len(pts), bool), n, off, ref, obs
+_robust_eval_jit = jax.jit(_robust_eval_core, static_argnames=("objective", "rconfig"))
 
 
 def robust_evaluate(
     key: Array,
     x: Any,
     cloud: Any,
-    plane_normal: Any,
+    plane_normal: Any = None,
     *,
     perturbation: Perturbation | None = None,
     n_samples: int = 16,
@@ -439,7 +448,8 @@ def robust_evaluate(
     Args:
       key: PRNG key of the scenarios (the same key gives the same scenarios).
       x: (5,) or (P, 5) decision vectors (rad, rad, m, rad, rad).
-      cloud: (M, 3) object points in the world (m); plane_normal: (3,) toward the object.
+      cloud: a prepared ``scoopjax.Problem``, or (M, 3) object points in the world (m);
+        plane_normal: (3,) toward the object (with a cloud only).
       perturbation: :class:`Perturbation` (default :meth:`Perturbation.default`).
       n_samples: K (static); quantile: lower-quantile level (static).
       objective: ``"fo1"`` or ``"fo2"`` (a ``_robust`` suffix is accepted and ignored).
@@ -456,24 +466,21 @@ def robust_evaluate(
       >>> bool(s.mean <= 1.0), bool(s.std >= 0)
       (True, True)
     """
-    from scoopjax.planner import DEFAULT_CONFIG, DEFAULT_HAND
-
+    base, _ = obj_lib.parse_objective(objective, allow_robust=True)
     hand = DEFAULT_HAND if hand is None else hand
-    config = DEFAULT_CONFIG if config is None else config
     pert = Perturbation.default() if perturbation is None else perturbation
-    xs = np.asarray(x, np.float32)
+    xs = check_x(x)
     single = xs.ndim == 1
     rconfig = RobustConfig(n_samples=n_samples, quantile=quantile)
-    out = _robust_eval_jit(
-        key, jnp.atleast_2d(xs), *_inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles),
-        hand, pert, config=config, objective=objective, rconfig=rconfig,
-    )
+    problem = as_problem(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis,
+                         obstacles=obstacles, config=config)
+    out = _robust_eval_jit(key, jnp.atleast_2d(xs), problem, hand, pert, objective=base, rconfig=rconfig)
     return jax.tree_util.tree_map(lambda a: a[0], out) if single else out
 
 
 def robust_plan(
     cloud: Any,
-    plane_normal: Any,
+    plane_normal: Any = None,
     *,
     key: Array | None = None,
     objective: str = "fo2_robust",
@@ -494,7 +501,8 @@ def robust_plan(
     only the report is robust, which makes nominal-vs-robust comparisons like for like.
 
     Args:
-      cloud: (M, 3) object points in the world (m); plane_normal: (3,) toward the object.
+      cloud: a prepared ``scoopjax.Problem``, or (M, 3) object points in the world (m);
+        plane_normal: (3,) toward the object (with a cloud only).
       key: PRNG key (default ``jax.random.key(0)``) for scenarios, GA and held-out scenarios.
       objective: ``"fo2_robust"``, ``"fo1_robust"``, ``"fo2"`` or ``"fo1"`` (static).
       perturbation: :class:`Perturbation` (default :meth:`Perturbation.default`).
@@ -513,18 +521,11 @@ def robust_plan(
       >>> rp.plan.x.shape
       (5,)
     """
-    from scoopjax.planner import DEFAULT_CONFIG, DEFAULT_HAND
-
-    _base_objective(objective)
-    hand = DEFAULT_HAND if hand is None else hand
-    config = DEFAULT_CONFIG if config is None else config
-    search = SearchConfig() if search is None else search
-    bounds = check_bounds(Bounds.default() if bounds is None else bounds)
+    s = settings(objective, hand, config, search, bounds, allow_robust=True)
     pert = Perturbation.default() if perturbation is None else perturbation
     rconfig = RobustConfig() if robust is None else robust
     key = jax.random.key(0) if key is None else key
-    pts, mask, n, off, ref, obs = _inputs(cloud, plane_normal, plane_offset, reference_axis, obstacles)
-    return _robust_plan_jit(
-        key, pts, mask, n, off, ref, obs, bounds.lower, bounds.upper, hand, pert,
-        config=config, search=search, objective=objective, rconfig=rconfig,
-    )
+    problem = as_problem(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis,
+                         obstacles=obstacles, config=config)
+    return _robust_plan_jit(key, problem, s.bounds.lower, s.bounds.upper, s.hand, pert, search=s.search,
+                            objective=s.objective, robust=s.robust, rconfig=rconfig)

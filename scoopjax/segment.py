@@ -41,7 +41,7 @@ Example:
   [0.0, 0.0, 1.0]
 
 Layout: this module holds the entry points (``segment``, ``segment_scene``, ``candidate_planes``,
-``object_metrics``); the data types (``SegmentConfig``, ``Plane``, ``Scene``) live in
+``object_metrics``); the data types (``SegmentConfig``, ``Plane``, ``Segmentation``) live in
 ``scoopjax.segment_types`` and are re-exported here; the stages live in ``scoopjax.planes``
 (RANSAC, plane fitting), ``scoopjax.cluster`` (components, the target, its foot and layers) and
 ``scoopjax.plane_evidence`` (contact evidence, plane kinds); none of them imports this module.
@@ -54,13 +54,14 @@ import numpy as np
 from scoopjax.cluster import _components, _foot, _layers, _pick_target
 from scoopjax.plane_evidence import _evidence
 from scoopjax.planes import _fit_plane, _ransac, _reassign, _rng_from
-from scoopjax.segment_types import Plane, Scene, SegmentConfig
+from scoopjax.segment_types import Plane, SegmentConfig, Segmentation
 
-__all__ = ["Plane", "Scene", "SegmentConfig", "candidate_planes", "object_metrics", "segment", "segment_scene"]
+__all__ = ["Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
+           "segment_scene"]
 
 
 def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, key=None,
-            config: SegmentConfig = SegmentConfig()) -> Scene:
+            config: SegmentConfig = SegmentConfig()) -> Segmentation:
     """Find the planes, the target object's cluster and the planes it touches.
 
     Args:
@@ -79,7 +80,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
       config: tolerances.
 
     Returns:
-      A ``Scene``. ``Scene.candidates`` are the candidate sliding planes, normals out of the
+      A ``Segmentation``. ``Segmentation.candidates`` are the candidate sliding planes, normals out of the
       surface toward the object.
 
     Raises:
@@ -199,10 +200,10 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     for i, (k, _) in enumerate(planes):
         plane_index[group == k] = i
     cluster = np.where(obj, -1, cluster)
-    return Scene(tuple(p for _, p in planes), plane_index, obj, cluster, O, vp, up)
+    return Segmentation(tuple(p for _, p in planes), plane_index, obj, cluster, O, vp, up)
 
 
-def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Scene:
+def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Segmentation:
     """``segment`` of a ``scoopjax.scene.SceneCloud`` (organised points, its camera's axis).
 
     Args:
@@ -212,7 +213,7 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
       config: tolerances.
 
     Returns:
-      A ``Scene`` whose masks are over ``cloud.points.reshape(-1, 3)``; ``up`` is the scene's +z.
+      A ``Segmentation`` whose masks are over ``cloud.points.reshape(-1, 3)``; ``up`` is the scene's +z.
 
     Example:
       >>> import jax
@@ -249,7 +250,7 @@ def candidate_planes(cloud, **kwargs) -> tuple[Plane, ...]:
     return segment_scene(cloud, **kwargs).candidates
 
 
-def object_metrics(seg: Scene, labels: np.ndarray, outlier: np.ndarray | None = None,
+def object_metrics(seg: Segmentation, labels: np.ndarray, outlier: np.ndarray | None = None,
                    target_label: int = 4) -> tuple[float, float]:
     """(recall, precision) of ``seg.object_mask`` against ground-truth labels.
 

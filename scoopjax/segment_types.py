@@ -1,7 +1,7 @@
 """Data types of the scene segmentation: its tolerances, a detected plane, the result.
 
 ``SegmentConfig`` is the static configuration every stage of ``scoopjax.segment`` reads;
-``Plane`` and ``Scene`` are its results (host-side numpy, frozen). This module holds no logic and
+``Plane`` and ``Segmentation`` are its results (host-side numpy, frozen). This module holds no logic and
 imports nothing from the project, so the segmentation stages (``scoopjax.planes``,
 ``scoopjax.cluster``, ``scoopjax.plane_evidence``) and ``scoopjax.segment`` can all build on it.
 
@@ -154,8 +154,9 @@ class Plane:
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
-class Scene:
-    """Segmentation result. Masks follow the input's point order flattened to (N,).
+class Segmentation:
+    """What segmentation finds in a scene cloud: its planes, the target object's points and the
+    candidate sliding planes. Masks follow the input's point order flattened to (N,).
 
     Example:
       >>> import jax

@@ -221,7 +221,7 @@ def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array) -> Array:
     tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
     r = hand.finger_radius
     for f in range(2):
-        d2 = contact._half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
+        d2 = contact.half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
         log_ok = log_ok + jax.nn.log_sigmoid(-(r - _sqrt(d2)) / tau)
     return jnp.exp(jnp.sum(jnp.where(mask, log_ok, 0.0)))
 
@@ -302,7 +302,7 @@ def soft_close(
     qmax = hand.flex_max
     theta, alpha = x[0:2], x[4]
     pts = (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2])
-    p_h, p_u = contact._hand_coords(x, pts, hand)
+    p_h, p_u = contact.hand_coords(x, pts, hand)
     P_h = jnp.stack(p_h, axis=-1)  # (N, 3)
     R_hu = hand_lib.R_hand_upper(alpha)
     base = hand_lib.finger_base_u(hand)
@@ -369,7 +369,7 @@ def soft_close(
         q_new = q + (1.0 - stop) * (q_try - q)
         chain = chains(q_new)
         a, b = chain[:, :-1], chain[:, 1:]
-        d2 = contact._seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, N)
+        d2 = contact.seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, N)
         d2 = jnp.where(fmask[:, None, :], d2, _BIG_SQ)
         touch = _sig((r - _sqrt(jnp.min(d2, axis=-1))) / tau)
         w = _softargmin_weights(d2, scale)

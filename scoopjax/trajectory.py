@@ -230,7 +230,7 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
         kinds = list(plan.get("contact_kinds", []))
         cpts = list(plan.get("contact_points_m", []))
     else:
-        from scoopjax.planner import contact_names
+        from scoopjax.results import contact_names
 
         names = contact_names(np.asarray(plan.q).shape[-1])
         kinds = [names[i] for i in np.flatnonzero(mask)]
