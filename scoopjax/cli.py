@@ -11,6 +11,7 @@ Exit codes (the one place they are defined; the README's table copies it):
 3     no grasp found: the model found no grasp (infeasible, no finger contact, zero fitness);
       the plan is still printed and written, marked ``"grasp_found": false``
 4     simulation failed: the plan was executed in physics and the object was not lifted and held
+      (with ``--verify``: no candidate lifted the cloud model in the verifier's simulation)
 ====  ==========================================================================================
 
 With several input files the exit code is the most serious one over the files, in the order
@@ -217,7 +218,7 @@ def planning_kwargs(args: argparse.Namespace) -> dict[str, Any]:
       ValueError: --d-range [0.0, 3000.0] mm exceeds 1000 mm (it takes millimetres; the default range is 0 80)
     """
     import scoopjax
-    from scoopjax.search import SearchConfig
+    from scoopjax.planning.search import SearchConfig
 
     bounds = None
     if args.gamma_range or args.d_range:
@@ -263,8 +264,8 @@ def planning_kwargs(args: argparse.Namespace) -> dict[str, Any]:
     )
 
 
-def _plan_one(cloud, normal, kw: dict, args) -> tuple[Any, Any, str]:
-    """(plan, candidates or None, extra report line) for one cloud."""
+def _plan_one(cloud, normal, kw: dict, args) -> tuple[Any, Any, str, Any]:
+    """(plan, candidates or None, extra report lines, VerifiedPlan or None) for one cloud."""
     import jax
 
     import scoopjax
@@ -276,20 +277,48 @@ def _plan_one(cloud, normal, kw: dict, args) -> tuple[Any, Any, str]:
         if np.linalg.norm(n) > 0:
             kw["plane_offset"] = float(np.dot(n / np.linalg.norm(n), point))
     key = jax.random.key(args.seed)
+    if getattr(args, "verify", None):
+        from scoopjax.verify import VerifyConfig, plan_verified
+
+        vc = VerifyConfig(candidates=args.verify, perturbations=args.verify_perturbations, fresh=args.verify_fresh,
+                          mass=args.mass, density=args.density)
+        vp = plan_verified(cloud, normal, key=key, verify=vc, **kw)
+        return vp.plan, None, _verify_table(vp), vp
     if args.robust:
-        from scoopjax import robust
+        from scoopjax.planning import robust
 
         kw["objective"] = kw["objective"] + "_robust"
         rp = robust.robust_plan(cloud, normal, key=key, **kw)
         st = rp.stats_heldout
         note = "  robust (held-out perturbations): " + ", ".join(
             f"{k} {float(v):.4f}" for k, v in vars(st).items() if np.ndim(v) == 0) if hasattr(st, "__dict__") else ""
-        return rp.plan, None, note
+        return rp.plan, None, note, None
     if args.top_k:
         cands = scoopjax.plan(cloud, normal, key=key, refine=args.refine or None, top_k=args.top_k, **kw)
         best = jax.tree_util.tree_map(lambda v: v[0], cands)
-        return best, cands, ""
-    return scoopjax.plan(cloud, normal, key=key, refine=args.refine or None, **kw), None, ""
+        return best, cands, "", None
+    return scoopjax.plan(cloud, normal, key=key, refine=args.refine or None, **kw), None, "", None
+
+
+def _verify_table(vp) -> str:
+    """The verification's candidates as printed lines (degrees and mm)."""
+    t = vp.timings
+    lines = [f"  verification: {len(vp.candidates)} candidates × {vp.candidates[vp.chosen].trials or '-'} perturbations "
+             f"in C MuJoCo on the cloud model ({vp.model.model}, {vp.model.mass * 1e3:.0f} g): "
+             f"{t['simulate_s']:.2f} s (+ model {t['model_s']:.2f} s)"]
+    for i, c in enumerate(vp.candidates):
+        x = c.x
+        mark = "→" if i == vp.chosen else " "
+        sim_ = f"{c.successes}/{c.trials}" if c.trials else "not simulated (no model grasp)"
+        fails = ", ".join(sorted({r for r in c.reasons if r != "success"}))
+        lines.append(f"  {mark} #{c.rank}  θR {np.degrees(x[0]):7.1f}  θL {np.degrees(x[1]):7.1f} deg  d {x[2] * 1e3:5.1f} mm"
+                     f"  γ {np.degrees(x[3]):7.1f}  α {np.degrees(x[4]):6.1f} deg  fitness {c.fitness:.4f}  sim {sim_}"
+                     + (f"  ({fails})" if fails else ""))
+    if vp.fresh_trials:
+        lines.append(f"  chosen plan on {vp.fresh_trials} fresh perturbations: {vp.fresh_successes}/{vp.fresh_trials}")
+    if not vp.verified:
+        lines.append("  NOT VERIFIED: no candidate lifted the cloud model in simulation")
+    return "\n".join(lines)
 
 
 def _plane_below_warning(cloud, normal, kw) -> None:
@@ -345,7 +374,7 @@ def cmd_demo(args) -> int:
     import jax
 
     import scoopjax
-    from scoopjax import objects, scene
+    from scoopjax.data import objects, synthetic as scene
 
     obj = args.object
     cloud = scene.sample_cloud(jax.random.key(args.seed), obj, args.points)
@@ -436,6 +465,12 @@ def cmd_plan(args) -> int:
             f"--plane-normal {' '.join(f'{v:g}' for v in n)} points down (against --up {' '.join(f'{v:g}' for v in up)}):"
             " the scoop would slide under a ceiling; the normal points out of the surface toward the object, so flip"
             " it (or set --up if your file's frame is not z-up)")
+    if args.verify is not None:
+        if args.verify < 1 or args.verify_perturbations < 1 or args.verify_fresh < 0:
+            raise ValueError(f"--verify {args.verify} --verify-perturbations {args.verify_perturbations} --verify-fresh "
+                             f"{args.verify_fresh}: give K >= 1 candidates, M >= 1 perturbations, F >= 0 (e.g. --verify 8)")
+        if args.robust or args.top_k or args.refine:
+            raise ValueError("--verify cannot be combined with --robust, --top-k or --refine")
     files = _expand_inputs(args.files)
     many = len(files) > 1
     if args.simulate and (args.mass is not None and args.density is not None):
@@ -450,7 +485,7 @@ def cmd_plan(args) -> int:
             io.check_extent(cloud, f)
             _plane_below_warning(cloud, args.plane_normal, kw)
             try:
-                p, cands, note = _plan_one(cloud, args.plane_normal, kw, args)
+                p, cands, note, verified = _plan_one(cloud, args.plane_normal, kw, args)
             except ValueError as e:
                 msg = str(e)
                 if "millimetres" in msg and "--scale" not in msg:
@@ -471,6 +506,10 @@ def cmd_plan(args) -> int:
         d = p.to_dict()
         code = EXIT_OK if d["grasp_found"] else EXIT_NO_GRASP
         extra = {"source_file": str(f), "scale": args.scale}
+        if verified is not None:
+            extra["verification"] = verified.to_dict()
+            if code == EXIT_OK and not verified.verified:
+                code = EXIT_SIM_FAILED
         if args.simulate:
             try:
                 r = _simulate_mesh(d, f, args)
@@ -542,7 +581,8 @@ def cmd_simulate(args) -> int:
       SUCCESS
       0
     """
-    from scoopjax import objects, sim
+    from scoopjax import sim
+    from scoopjax.data import objects
 
     p = Path(args.plan)
     if p.is_dir():
@@ -631,7 +671,8 @@ def cmd_grasp(args) -> int:
     import jax
 
     import scoopjax
-    from scoopjax import scene as scene_lib, segment
+    from scoopjax.data import synthetic as scene_lib
+    from scoopjax.perception import segment
 
     src = args.scene
     hint = ""
@@ -705,7 +746,7 @@ def cmd_objects(args) -> int:
       >>> code, out.getvalue().splitlines()[0].split()[:3], "chips_can" in out.getvalue()
       (0, ['name', 'mass(g)', 'size(mm)'], True)
     """
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     meta = objects.metadata()
     print(f"{'name':16s} {'mass(g)':>8s}  {'size(mm)':18s}  rest poses (simulate --pose)")
@@ -780,6 +821,12 @@ def _build_plan(sub) -> None:
     p.add_argument("--up", nargs=3, type=float, default=(0.0, 0.0, 1.0), metavar=("UX", "UY", "UZ"),
                    help="the world direction against gravity, for the trajectory's lift (default 0 0 1)")
     p.add_argument("--simulate", action="store_true", help="execute each plan in MuJoCo with the file's mesh")
+    p.add_argument("--verify", type=int, metavar="K",
+                   help="simulate the K best distinct candidates on a model of the cloud and keep the most successful")
+    p.add_argument("--verify-perturbations", type=int, default=4, metavar="M",
+                   help="object-pose perturbations per candidate with --verify (default 4)")
+    p.add_argument("--verify-fresh", type=int, default=0, metavar="F",
+                   help="re-simulate the chosen plan on F fresh perturbations (an unbiased success rate)")
     _add_mesh_options(p)
     p.set_defaults(func=cmd_plan)
 
@@ -931,11 +978,12 @@ def main(argv: list[str] | None = None, *, compile_cache: bool | None = None) ->
         import os
 
         os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
-    from scoopjax import cache, parallel
+    from scoopjax import cache
+    from scoopjax.planning import parallel
 
     if compile_cache if compile_cache is not None else argv is None:
         cache.enable()
-    # One JAX CPU device per core, so batched work is split over all of them (scoopjax.parallel);
+    # One JAX CPU device per core, so batched work is split over all of them (scoopjax.planning.parallel);
     # a no-op when JAX is already running (tests, notebooks) or has an accelerator.
     parallel.use_all_cpu_cores()
     with warnings.catch_warnings():

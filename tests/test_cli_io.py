@@ -101,7 +101,7 @@ def test_models_ship_inside_the_installed_package():
 def test_cli_simulate_runs_a_plan_json_in_mujoco(tmp_path, capsys):
     import jax
 
-    from scoopjax import scene
+    from scoopjax.data import synthetic as scene
 
     cloud = scene.sample_cloud(jax.random.key(0), "gelatin_box", 512)
     np.save(tmp_path / "g.npy", cloud)
@@ -328,7 +328,7 @@ def _zero_plan(feasible=False):
 
     import jax.numpy as jnp
 
-    from scoopjax.planner import Plan
+    from scoopjax.planning.planner import Plan
 
     shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,), q=(2, 4),
                   T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))
@@ -422,6 +422,27 @@ def test_command_line_and_planner_import_without_evosax():
     import subprocess
     import sys
 
-    code = "import sys, scoopjax.cli, scoopjax.planner, scoopjax.search; print('evosax' in sys.modules)"
+    code = "import sys, scoopjax.cli, scoopjax.planning.planner, scoopjax.planning.search; print('evosax' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out[-1] == "False"
+
+
+def test_cli_verify_simulates_the_candidates_and_records_them(tmp_path, capsys):
+    """--verify K: the JSON holds K candidates with simulated counts; the exit code follows the verdict."""
+    from conftest import sphere_cloud
+
+    p = tmp_path / "ball.npy"
+    np.save(p, sphere_cloud(300))  # test_planner's top-k cloud: the tiny search finds grasps on it
+    tiny = ["--points", "64", "--population", "8", "--generations", "2"]  # test_planner's top-k settings: one compile
+    rc = cli.main(["plan", str(p), "--plane-normal", "0", "0", "1", *tiny, "--verify", "3", "--verify-perturbations", "2",
+                   "--json", str(tmp_path / "plan.json")])
+    d = json.loads((tmp_path / "plan.json").read_text())
+    v = d["verification"]
+    assert 1 <= len(v["candidates"]) <= 3
+    assert all(c["trials"] == (2 if c["grasp_found"] else 0) and 0 <= c["successes"] <= c["trials"]
+               for c in v["candidates"])
+    assert d["grasp_found"] and sum(c["trials"] for c in v["candidates"]) >= 2  # something was simulated
+    assert rc == (cli.EXIT_OK if v["verified"] else cli.EXIT_SIM_FAILED)
+    assert "verification: " in capsys.readouterr().out
+    assert cli.main(["plan", str(p), "--plane-normal", "0", "0", "1", "--verify", "0"]) == cli.EXIT_BAD_INPUT
+    assert "--verify 0" in capsys.readouterr().err
