@@ -33,8 +33,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import scoopjax
-from scoopjax import objects, scene
-from scoopjax import planner as _planner
+from scoopjax.data import objects, synthetic as scene
+from scoopjax.planning import planner as _planner
 from scoopjax.sim import SimScene, simulate_batch
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]

@@ -51,7 +51,7 @@ def main() -> None:
     ap.add_argument("--files", type=int, default=20)
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args()
-    from scoopjax import scene
+    from scoopjax.data import synthetic as scene
     import jax
 
     with tempfile.TemporaryDirectory() as tmp:

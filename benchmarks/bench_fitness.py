@@ -12,7 +12,7 @@ A/B. The other JAX rows run ``objective.evaluate_batch``, as the planner does;
     python benchmarks/bench_fitness.py [--reps 20] [--ref-evals 20] [--devices N] [--public-only]
 
 The batch is split over ``--devices`` JAX CPU devices (default: one per core, see
-``scoopjax.parallel``); each row also reports the same batch on one device.
+``scoopjax.planning.parallel``); each row also reports the same batch on one device.
 """
 
 from __future__ import annotations
@@ -40,7 +40,9 @@ import reference as ref  # noqa: E402
 from conftest import box_cloud, cylinder_cloud, sphere_cloud  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import cloud as cl, contact, io, objective as ob, parallel  # noqa: E402
+from scoopjax import io  # noqa: E402
+from scoopjax.model import cloud as cl, contact, objective as ob  # noqa: E402
+from scoopjax.planning import parallel  # noqa: E402
 
 
 def _population(seed: int, P: int = 50) -> np.ndarray:

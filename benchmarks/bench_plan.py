@@ -11,7 +11,7 @@ Writes ``benchmarks/results/bench_plan.json`` (machine, versions, config, git co
     python benchmarks/bench_plan.py [--quick] [--devices N]
 
 Batched work is split over ``--devices`` JAX CPU devices (default: one per core; see
-``scoopjax.parallel``).
+``scoopjax.planning.parallel``).
 """
 
 from __future__ import annotations
@@ -36,8 +36,9 @@ sys.path[:0] = [str(ROOT / "benchmarks")]
 import _experiments as ex  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import io, objects, scene  # noqa: E402
-from scoopjax.search import SearchConfig  # noqa: E402
+from scoopjax import io  # noqa: E402
+from scoopjax.data import objects, synthetic as scene  # noqa: E402
+from scoopjax.planning.search import SearchConfig  # noqa: E402
 
 
 def _clouds(n: int, names) -> dict[str, np.ndarray]:

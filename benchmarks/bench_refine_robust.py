@@ -1,6 +1,6 @@
 """GA vs GA + surrogate refinement at equal wall time, and nominal vs robust plans (model-based).
 
-Objects: ``scoopjax.objects`` clouds from ``scene.sample_cloud`` (full surface, rest pose). For each
+Objects: ``scoopjax.data.objects`` clouds from ``scene.sample_cloud`` (full surface, rest pose). For each
 object and seed: the paper GA (population 50), the GA followed by ``refine`` (k starts, Adam
 steps), and a GA with a larger population whose run time matches GA + refine (population chosen
 from a calibration on the first object). Then nominal (fo2) vs robust (fo2_robust, K scenarios)
@@ -24,7 +24,8 @@ import jax
 import numpy as np
 
 import scoopjax
-from scoopjax import refine, robust, scene
+from scoopjax.planning import refine, robust
+from scoopjax.data import synthetic as scene
 
 N_POINTS = int(os.environ.get("BENCH_N_POINTS", 256))
 SEEDS = int(os.environ.get("BENCH_SEEDS", 3))

@@ -27,7 +27,9 @@ sys.path[:0] = [str(ROOT / "benchmarks")]
 import _experiments as ex  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import io, robust, scene, sim  # noqa: E402
+from scoopjax import io, sim  # noqa: E402
+from scoopjax.planning import robust  # noqa: E402
+from scoopjax.data import synthetic as scene  # noqa: E402
 
 OBJECTS = ("gelatin_box", "chips_can", "banana", "metal_mug", "spring_clamp", "apple")
 POSE_NOISE = (0.005, math.radians(5.0))

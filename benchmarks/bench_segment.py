@@ -20,7 +20,8 @@ import numpy as np
 import scipy
 import trimesh
 
-from scoopjax import scene, segment
+from scoopjax.data import synthetic as scene
+from scoopjax.perception import segment
 
 REPEATS = 7
 CASES = [("table", "metal_mug"), ("wall", "apple"), ("object", "candy_tube"), ("box", "gelatin_box")]

@@ -12,7 +12,7 @@ fixed set of problems and writes, per item, a SHA-256 of the exact bytes of ever
 The physics has its own fingerprint (``benchmarks/sim_fidelity.py --fingerprint``: 382 fixed
 rollouts); run both.
 
-Fixed sets (all seeds fixed, all inputs made by ``scoopjax.scene``):
+Fixed sets (all seeds fixed, all inputs made by ``scoopjax.data.synthetic``):
 
 * ``plan``: the 11 Table II objects, each a full-surface cloud of 2048 points on a table, planned
   with fo1 and with fo2 (default ``ModelConfig``, ``SearchConfig``, ``Bounds``), plus three wall
@@ -22,11 +22,11 @@ Fixed sets (all seeds fixed, all inputs made by ``scoopjax.scene``):
   ``object:candy_tube``, ``box:box``) rendered at 160 × 120 and segmented.
 * ``options``: the other public paths at small sizes (N = 256, ≤ 3 generations): ``top_k``
   candidates, ``plan_batch`` (three clouds), a plan with a given plane offset, ``refine=`` in
-  ``plan`` and ``scoopjax.refine.refine``, ``robust.robust_plan`` (fo2_robust and fo2),
+  ``plan`` and ``scoopjax.planning.refine.refine``, ``robust.robust_plan`` (fo2_robust and fo2),
   ``robust.robust_evaluate``, and ``evaluate`` with obstacles, offset and reference axis and at a
   single x. Every result's arrays are hashed, ``T_world_hand`` included.
 
-Only the public API is used (``scoopjax.plan``, ``scoopjax.evaluate``, ``scoopjax.segment``), so the
+Only the public API is used (``scoopjax.plan``, ``scoopjax.evaluate``, ``scoopjax.perception.segment``), so the
 same script runs before and after a change of internal names.
 """
 
@@ -68,7 +68,7 @@ def _arrays(obj: Any) -> dict[str, Any]:
 def _clouds() -> dict[str, np.ndarray]:
     import jax
 
-    from scoopjax import objects, scene
+    from scoopjax.data import objects, synthetic as scene
 
     return {name: scene.sample_cloud(jax.random.key(i), name, 2048) for i, name in enumerate(objects.table_ii_names())}
 
@@ -117,7 +117,8 @@ def segment_set() -> dict[str, dict]:
     """Segmentations of the four built-in scene kinds."""
     import jax
 
-    from scoopjax import scene, segment
+    from scoopjax.data import synthetic as scene
+    from scoopjax.perception import segment
 
     makers = {"table:apple": (scene.table_scene, "apple"), "wall:banana": (scene.wall_scene, "banana"),
               "object:candy_tube": (scene.object_scene, "candy_tube"), "box:box": (scene.box_scene, "box")}
@@ -142,7 +143,7 @@ def options_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
     import jax
 
     import scoopjax
-    from scoopjax import refine as refine_lib, robust
+    from scoopjax.planning import refine as refine_lib, robust
 
     cfg = scoopjax.ModelConfig(n_points=256)
     search = scoopjax.SearchConfig(max_generations=3)
@@ -261,7 +262,7 @@ def main(argv: list[str] | None = None) -> int:
         return 0 if not differ else 1
     if not args.out:
         ap.error("give --out OUT.json or --compare A B")
-    from scoopjax import parallel
+    from scoopjax.planning import parallel
 
     parallel.use_all_cpu_cores()
     _write_json(args.out, fingerprint())

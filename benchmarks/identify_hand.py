@@ -62,7 +62,7 @@ import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import objects  # noqa: E402
+from scoopjax.data import objects  # noqa: E402
 
 NAME = "identify_hand"
 MM = 1e-3

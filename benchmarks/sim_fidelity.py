@@ -215,7 +215,7 @@ def main() -> None:
         return
     rows = {}
     t0 = time.time()
-    from scoopjax.hand import HandParams
+    from scoopjax.model.hand import HandParams
 
     for vname, (mkw, ckw, skw) in VARIANTS.items():
         for oname, make in OBJECTS.items():

@@ -90,7 +90,7 @@ def build_trials(recs: list[dict]) -> list[dict]:
 
 
 def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict) -> list[dict]:
-    from scoopjax.hand import HandParams
+    from scoopjax.model.hand import HandParams
     from scoopjax.sim import ControllerConfig, ModelConfig, simulate_batch
 
     res = simulate_batch([t["plan"] for t in trials], [t["sim_scene"] for t in trials], model_cfg=ModelConfig(**mkw),

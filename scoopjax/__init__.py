@@ -6,12 +6,12 @@ Public API (everything else is internal):
   :func:`plan`, :func:`plan_batch` → :class:`Plan`; :class:`Bounds`, :class:`SearchConfig`
 * :func:`evaluate` → :class:`EvalResult`
 * :class:`HandParams` (the SSG's dimensions), :class:`ModelConfig` (static model settings)
-* modules: ``scoopjax.quality`` (grasp matrix, GII), ``scoopjax.objects`` (the paper's objects),
-  ``scoopjax.scene`` (clouds, RGB-D scenes), ``scoopjax.segment`` (planes, object cluster),
+* modules: ``scoopjax.model.quality`` (grasp matrix, GII), ``scoopjax.data.objects`` (the paper's objects),
+  ``scoopjax.data.synthetic`` (clouds, RGB-D scenes), ``scoopjax.perception.segment`` (planes, object cluster),
   ``scoopjax.sim`` (MuJoCo/MJX execution), ``scoopjax.viz`` (pictures)
 
 Importing scoopjax starts no JAX backend, so ``jax_num_cpu_devices`` (or
-``scoopjax.parallel.use_all_cpu_cores``) can still be set after ``import scoopjax``
+``scoopjax.planning.parallel.use_all_cpu_cores``) can still be set after ``import scoopjax``
 (``tests/test_problem.py`` checks it).
 
 Example (the names above are re-exported here; see :func:`plan` for a planning run):
@@ -22,12 +22,12 @@ Example (the names above are re-exported here; see :func:`plan` for a planning r
   (True, True)
 """
 
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.planner import evaluate, plan, plan_batch
-from scoopjax.problem import Problem
-from scoopjax.results import Bounds, EvalResult, Plan
-from scoopjax.search import SearchConfig
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.planning.planner import evaluate, plan, plan_batch
+from scoopjax.model.problem import Problem
+from scoopjax.model.results import Bounds, EvalResult, Plan
+from scoopjax.planning.search import SearchConfig
 
 __version__ = "0.1.0"
 

@@ -4,7 +4,7 @@
 (:class:`Unit`: an object, one of its rest poses, a scene kind — ``table``, ``wall``, ``object``
 (against the standing cracker box), ``box`` (inside the open box) — and a seed) with one row:
 
-1. the scene (``scoopjax.scene``) with the object at its rest pose, turned by a yaw drawn from the
+1. the scene (``scoopjax.data.synthetic``) with the object at its rest pose, turned by a yaw drawn from the
    seed; the camera view is rendered (``camera`` pixels, Kinect-like depth noise);
 2. ``perception="segment"``: the view is segmented and planned on every candidate plane, the
    others as obstacles (as :func:`scoopjax.pipeline.grasp_scene` does); ``perception="none"``:
@@ -196,7 +196,7 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
     """
     import trimesh
 
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     import io
 
@@ -258,7 +258,7 @@ def builtin_sha256(name: str) -> str:
       >>> builtin_sha256("apple") == builtin_sha256("apple") != builtin_sha256("banana")
       True
     """
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     m = objects.load(name).mesh
     h = hashlib.sha256(np.ascontiguousarray(m.vertices, np.float64).tobytes())
@@ -283,7 +283,7 @@ def list_units(objects_: Sequence[Any], kinds: Sequence[str] = SCENE_KINDS, seed
       >>> len(list_units(["chips_can"], kinds=("table",), seeds=3))  # three rest poses × 3 seeds
       9
     """
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     bad = sorted(set(kinds) - set(SCENE_KINDS))
     if bad:
@@ -359,7 +359,7 @@ class JobConfig:
 
 
 def _is_builtin(obj) -> bool:
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     return obj.name in objects.names() and objects.load(obj.name) is obj
 
@@ -375,12 +375,12 @@ def scene_spec(u: Unit, obj, yaw: float):
     same constraint face, camera at the same offset from the object's centre).
 
     Example:
-      >>> from scoopjax import objects
+      >>> from scoopjax.data import objects
       >>> s = scene_spec(Unit("apple", "default", "wall", 0), objects.load("apple"), 0.0)
       >>> s.kind, [p.name for p in s.planes if p.touches]
       ('wall', ['table', 'wall'])
     """
-    from scoopjax import objects, scene
+    from scoopjax.data import objects, synthetic as scene
 
     makers = {"table": scene.table_scene, "wall": scene.wall_scene, "object": scene.object_scene,
               "box": scene.box_scene}
@@ -420,13 +420,13 @@ def sim_scene(spec, obj, normal, offset: float, tol: float = 0.01):
     part of the scene makers is an axis-aligned box).
 
     Example:
-      >>> from scoopjax import objects, scene
+      >>> from scoopjax.data import objects, synthetic as scene
       >>> spec = scene.wall_scene("apple")
       >>> sc = sim_scene(spec, objects.load("apple"), (0.0, 0.0, 1.0), 0.0)
       >>> len(sc.boxes), round(sc.mass, 3)  # the wall is a box; the table is the plane
       (1, 0.068)
     """
-    from scoopjax import scene
+    from scoopjax.data import synthetic as scene
     from scoopjax.sim import SimScene
 
     n = np.asarray(normal, float)
@@ -472,7 +472,7 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
     ``status`` and ``failure_reason``; an unexpected exception is an ``error`` row naming it.
 
     Example:
-      >>> from scoopjax import objects
+      >>> from scoopjax.data import objects
       >>> u = Unit("apple", "default", "table", 0)
       >>> row = run_unit(u, objects.load("apple"), "-", dataclasses.replace(JobConfig(), camera=(8, 6)))
       >>> row["status"], row["failure_reason"][:40]  # an 8 × 6 image holds no plane
@@ -480,7 +480,8 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
     """
     import jax
 
-    from scoopjax import pipeline, scene
+    from scoopjax import pipeline
+    from scoopjax.data import synthetic as scene
     from scoopjax.sim import simulate_batch
 
     t_all = time.perf_counter()
@@ -500,7 +501,7 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
             cloud = scene.render(k_view, spec, spec.camera(*cfg.camera), noise=noise)
             row["render_s"] = time.perf_counter() - t0
             if cfg.perception == "segment":
-                from scoopjax import segment
+                from scoopjax.perception import segment
 
                 t0 = time.perf_counter()
                 seg = segment.segment_scene(cloud, key=_unit_seed(u) + 1)  # apart from the yaw's stream
@@ -636,7 +637,7 @@ def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, 
 
 
 def _resolve_source(src):
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     if isinstance(src, str):
         return objects.load(src), builtin_sha256(src)
@@ -725,7 +726,7 @@ def code_version() -> str:
 
 def _load_source(source: str, scale: float, density: float, max_poses: int | None, coacd: bool = False):
     """(objects, sources map, skipped list) of a SOURCE: "builtin", names joined by ",", or a folder."""
-    from scoopjax import objects
+    from scoopjax.data import objects
 
     p = pathlib.Path(source)
     if p.is_dir():

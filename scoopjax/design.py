@@ -28,7 +28,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax.hand import HandParams
+from scoopjax.model.hand import HandParams
 from scoopjax.types import Array
 
 
@@ -157,7 +157,7 @@ def planner_score(hands: HandParams, clouds: Sequence, plane_normal, *, key: Arr
       ...                                      config=cfg)).shape
       (2,)
     """
-    from scoopjax import planner
+    from scoopjax.planning import planner
 
     P = jnp.shape(jax.tree_util.tree_leaves(hands)[0])[0]
     C = len(clouds)

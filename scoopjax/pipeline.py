@@ -3,7 +3,7 @@
 The steps behind ``scoopjax grasp`` as host-side library functions (the planning itself is the
 jitted :func:`scoopjax.plan` core):
 
-1. :func:`grasp_scene` segments a rendered ``SceneCloud`` (``scoopjax.segment.segment_scene``);
+1. :func:`grasp_scene` segments a rendered ``SceneCloud`` (``scoopjax.perception.segment.segment_scene``);
    its candidate planes are the surfaces the object touches.
 2. :func:`plan_on_planes` plans on each candidate plane with the *other* candidates as obstacle
    planes (the fingers, scoop and palm stay on their free side while sliding on this one), and
@@ -22,7 +22,8 @@ normal lies in front of the wall.
 Frames and units: world frame, metres, radians.
 
 Example:
-  >>> from scoopjax import scene, pipeline
+  >>> from scoopjax import pipeline
+  >>> from scoopjax.data import synthetic as scene
   >>> planes = [p for p in scene.wall_scene("apple").planes if p.touches]
   >>> [p.name for p in planes], pipeline.obstacle_rows(planes, 0).tolist()  # on the table, the wall bounds the hand
   (['table', 'wall'], [[0.0, -1.0, 0.0, -0.25]])
@@ -53,7 +54,7 @@ def obstacle_rows(planes: Sequence[Any], index: int, pad_to: int | None = None) 
       (K, 4) float32 rows [n_x, n_y, n_z, c] (world, free side n·p ≥ c, m).
 
     Example:
-      >>> from scoopjax.scene import wall_scene
+      >>> from scoopjax.data.synthetic import wall_scene
       >>> obstacle_rows(wall_scene("apple").planes, 0, pad_to=2).tolist()  # the wall, one dummy
       [[0.0, -1.0, 0.0, -0.25], [0.0, 0.0, 1.0, -10.0]]
     """
@@ -97,7 +98,7 @@ def plan_fixed(key, cloud: Any, plane_normal: Any, obstacles: Any = None, *, pla
       ...
       ValueError: cloud has 10 points; at least 32 are needed
     """
-    from scoopjax import planner
+    from scoopjax.planning import planner
 
     return planner.plan(cloud, plane_normal, key=key, objective=objective, hand=hand, bounds=bounds, config=config,
                         search=search, plane_offset=plane_offset, obstacles=obstacles,
@@ -111,7 +112,7 @@ def grasp_found(plan) -> bool:
 
     Example:
       >>> import dataclasses, jax.numpy as jnp
-      >>> from scoopjax.results import Plan
+      >>> from scoopjax.model.results import Plan
       >>> p = Plan.zeros()
       >>> p = dataclasses.replace(p, feasible=jnp.array(True), fitness=jnp.array(0.4),
       ...                         contact_mask=jnp.zeros(10, bool).at[0].set(True))
@@ -218,7 +219,7 @@ def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan
 
     Args:
       key: PRNG key of the searches.
-      cloud: a ``scoopjax.scene.SceneCloud`` (``scene.render``).
+      cloud: a ``scoopjax.data.synthetic.SceneCloud`` (``scene.render``).
       segment_key: RANSAC seed of the segmentation.
       segment_config: a ``segment.SegmentConfig`` (default tolerances).
       **plan_kw: see :func:`plan_on_planes`.
@@ -231,7 +232,7 @@ def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene
+      >>> from scoopjax.data import synthetic as scene
       >>> spec = scene.table_scene("apple")
       >>> empty = scene.render(jax.random.key(0), spec, scene.Camera.kinect((0, 0, 3.0), (0, 0, 5.0), 32, 24))
       >>> grasp_scene(None, empty)  # the camera looks away: nothing to segment
@@ -239,7 +240,7 @@ def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan
       ...
       ValueError: no valid point: the cloud (depth image) is all NaN or infinite
     """
-    from scoopjax import segment
+    from scoopjax.perception import segment
 
     cfg = segment.SegmentConfig() if segment_config is None else segment_config
     seg = segment.segment_scene(cloud, key=segment_key, config=cfg)

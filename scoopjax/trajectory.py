@@ -137,7 +137,7 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
       >>> round(s[0]["tilt_rad"], 6), round(s[-1]["tilt_rad"], 6) == round(traj["plan"]["x"][4], 6)
       (0.0, True)
     """
-    from scoopjax.hand import HandParams
+    from scoopjax.model.hand import HandParams
     from scoopjax.sim.controller import ControllerConfig
 
     cfg = ControllerConfig() if controller is None else controller
@@ -230,7 +230,7 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
         kinds = list(plan.get("contact_kinds", []))
         cpts = list(plan.get("contact_points_m", []))
     else:
-        from scoopjax.results import contact_names
+        from scoopjax.model.results import contact_names
 
         names = contact_names(np.asarray(plan.q).shape[-1])
         kinds = [names[i] for i in np.flatnonzero(mask)]

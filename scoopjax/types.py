@@ -74,7 +74,7 @@ def replace(obj: T, **changes: Any) -> T:
       A new instance of ``type(obj)``; ``obj`` itself is unchanged.
 
     Example:
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> h = HandParams()
       >>> replace(h, finger_radius=0.01).finger_radius, h.finger_radius
       (0.01, 0.008)

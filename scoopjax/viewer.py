@@ -116,7 +116,7 @@ class Viewer:
           True
         """
         import scoopjax
-        from scoopjax.results import contact_names
+        from scoopjax.model.results import contact_names
 
         x = np.asarray(x, np.float64)
         r = scoopjax.evaluate(x, self.cloud, self.normal, config=self.config, plane_offset=self.plane_offset,

@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from scoopjax import hand as hand_lib
-from scoopjax.hand import HandParams
+from scoopjax.model import hand as hand_lib
+from scoopjax.model.hand import HandParams
 
 
 def _mpl():

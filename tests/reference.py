@@ -1,7 +1,7 @@
 """A slow, readable, independent NumPy (float64) reference of the scoopjax grasp model.
 
 Written from the words of ``SSG.md``, ``SYNGRASP.md`` and the module docstring of
-``scoopjax/contact.py`` only; it imports nothing from scoopjax except (optionally) the
+``scoopjax/model/contact.py`` only; it imports nothing from scoopjax except (optionally) the
 ``HandParams`` instance the caller passes, from which it reads the dimensions as plain floats.
 Everything here is float64, metres and radians; the grasp matrix is built in ``length_unit``
 (1 mm by default, SynGrasp's unit).
@@ -58,7 +58,7 @@ class Dims:
 
     @classmethod
     def from_hand(cls, hand: Any) -> "Dims":
-        """Read the dimensions of a ``scoopjax.hand.HandParams`` (or anything with those fields)."""
+        """Read the dimensions of a ``scoopjax.model.hand.HandParams`` (or anything with those fields)."""
         names = [f.name for f in dataclasses.fields(cls)]
         vals = {k: float(np.asarray(getattr(hand, k))) for k in names if k != "n_phalanges"}
         return cls(**vals, n_phalanges=int(hand.n_phalanges))
@@ -352,7 +352,7 @@ def close_hand(
     step: float = 0.05,
     planes_h: list[tuple[np.ndarray, float]] | None = None,
 ) -> Closed:
-    """Close both fingers with the rule of ``scoopjax/contact.py``'s docstring, literally.
+    """Close both fingers with the rule of ``scoopjax/model/contact.py``'s docstring, literally.
 
     Args:
       x: (5,) decision vector (rad, m).

@@ -13,8 +13,8 @@ from hypothesis import given, settings, strategies as st
 
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
 import scoopjax
-from scoopjax import cloud as cl, contact, objective as ob
-from scoopjax.config import ModelConfig
+from scoopjax.model import cloud as cl, contact, objective as ob
+from scoopjax.model.config import ModelConfig
 
 AREA_ATOL = 1e-6  # the area term is the same sum in another order (float32, values ≤ 1)
 N = 256

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from conftest import sphere_cloud
-from scoopjax import cloud as cl
+from scoopjax.model import cloud as cl
 
 ATOL_F32 = 1e-5  # float32 metres
 NORMAL_TOL_DEG = 10.0  # PCA normals from 16 neighbours on a 1024-point sphere

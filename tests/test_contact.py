@@ -10,9 +10,9 @@ import numpy as np
 import pytest
 
 from conftest import box_cloud, sphere_cloud
-from scoopjax import cloud as cl, contact, hand as hand_lib
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
+from scoopjax.model import cloud as cl, contact, hand as hand_lib
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
 
 CFG = ModelConfig(n_points=256)
 STEP = CFG.closing_step
@@ -107,7 +107,7 @@ def test_fingers_flexing_toward_each_other_stop_before_they_overlap():
     q = np.asarray(res.q)
     assert (q < h.flex_max).any() and np.asarray(res.blocked).any()
     f = np.asarray(hand_lib.finger_points_h(jnp.asarray(x[:2]), res.q, 0.0, h))
-    from scoopjax.geometry import segment_segment_sqdist
+    from scoopjax.model.geometry import segment_segment_sqdist
 
     dmin = min(
         math.sqrt(float(segment_segment_sqdist(jnp.asarray(f[0, i]), jnp.asarray(f[0, i + 1]),

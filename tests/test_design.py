@@ -14,8 +14,8 @@ import pytest
 
 from conftest import box_cloud, sphere_cloud
 import scoopjax
-from scoopjax import planner
-from scoopjax.hand import HandParams, T_plane_hand
+from scoopjax.planning import planner
+from scoopjax.model.hand import HandParams, T_plane_hand
 
 CFG = scoopjax.ModelConfig(n_points=64, area_grid=32)  # tiny: these tests check plumbing, not quality
 SEARCH = scoopjax.SearchConfig(population_size=8, max_generations=2, min_generations=1, stall_window=1)
@@ -62,7 +62,7 @@ def test_d_offset_moves_the_origin_only():
 
 
 def test_evaluate_vmaps_over_designs():
-    from scoopjax import cloud as cloud_lib, objective as obj_lib
+    from scoopjax.model import cloud as cloud_lib, objective as obj_lib
 
     pts = jnp.asarray(sphere_cloud(64), jnp.float32)
     m = jnp.ones(64, bool)
@@ -107,7 +107,7 @@ def test_plan_batch_rejects_a_hand_batch_of_the_wrong_size():
 
 
 def test_identified_preset_keeps_the_default_and_is_documented():
-    from scoopjax import hand as hand_lib
+    from scoopjax.model import hand as hand_lib
 
     ident = HandParams.identified()
     assert HandParams().scoop_length == 0.160 and HandParams().d_offset == 0.0  # the default is not switched

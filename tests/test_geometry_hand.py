@@ -8,8 +8,8 @@ import jax.numpy as jnp
 import numpy as np
 from hypothesis import given, strategies as st
 
-from scoopjax import geometry, hand as hand_lib
-from scoopjax.hand import HandParams
+from scoopjax.model import geometry, hand as hand_lib
+from scoopjax.model.hand import HandParams
 
 ATOL_F32 = 1e-5  # float32 arithmetic on lengths of order 0.1 m
 ATOL_BRUTE = 2e-4  # brute-force sampling of segments at 2001 points (of unit-scale length)

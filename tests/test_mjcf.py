@@ -7,7 +7,7 @@ import mujoco
 import numpy as np
 import pytest
 
-from scoopjax.hand import HandParams, finger_points_h
+from scoopjax.model.hand import HandParams, finger_points_h
 from scoopjax.sim import mjcf
 
 ATOL_FK = 1e-5  # m; issue 2's requirement (float32 JAX vs float64 MuJoCo is ~1e-8 here)

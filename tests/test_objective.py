@@ -10,8 +10,8 @@ from hypothesis import given, strategies as st
 
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
 import scoopjax
-from scoopjax import cloud as cl, objective as ob
-from scoopjax.config import ModelConfig
+from scoopjax.model import cloud as cl, objective as ob
+from scoopjax.model.config import ModelConfig
 
 AREA_RTOL = 0.05  # SSG.md: within 5 % of the analytic footprint on sphere, box, cylinder, capsule
 FIT_ATOL = 1e-4  # float32 model under rigid motions (transforms round-off moves points by ~1e-8 m)

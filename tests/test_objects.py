@@ -1,4 +1,4 @@
-"""Tests of scoopjax.objects: the paper's object set and its MuJoCo/MJX-sized convex parts."""
+"""Tests of scoopjax.data.objects: the paper's object set and its MuJoCo/MJX-sized convex parts."""
 
 from __future__ import annotations
 
@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoopjax import objects
+from scoopjax.data import objects
 
 ATOL_FRAME = 1e-9  # m; resting on z = 0 and centring are exact up to float64 rounding
 RTOL_SIZE = 0.01  # the builders scale to the paper's figures exactly; 1 % covers rounding of the paper's mm

@@ -19,8 +19,8 @@ import pytest
 pytestmark = pytest.mark.slow  # subprocesses with two JAX CPU devices compile the planner again (minutes on 2 cores); CI runs them in its slow pass
 
 import scoopjax
-from scoopjax import parallel
-from scoopjax.config import ModelConfig
+from scoopjax.planning import parallel
+from scoopjax.model.config import ModelConfig
 
 ATOL_FIT = 1e-6  # the same per-row float32 arithmetic on either layout
 N_POINTS = 256
@@ -47,7 +47,7 @@ SCRIPT = textwrap.dedent(
     import numpy as np
     sys.path.insert(0, {tests!r})
     import scoopjax
-    from scoopjax.config import ModelConfig
+    from scoopjax.model.config import ModelConfig
     from test_parallel import _ball, _box
     cfg = ModelConfig(n_points={n})
     clouds = [_ball(0), _box(1), _ball(2)]

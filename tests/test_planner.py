@@ -8,8 +8,8 @@ import pytest
 
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
 import scoopjax
-from scoopjax import planner
-from scoopjax.search import ALGORITHMS, SearchConfig
+from scoopjax.planning import planner
+from scoopjax.planning.search import ALGORITHMS, SearchConfig
 
 CFG = scoopjax.ModelConfig(n_points=256)  # small clouds keep the 20 000-sample search cheap
 N_RANDOM = 20_000  # the issue's dense random search
@@ -137,7 +137,7 @@ def test_evosax_algorithms_run_through_the_same_driver(algorithm):
 @pytest.mark.slow  # two plan compiles (~75 s); refinement's own tests (test_refine) are in the slow pass too
 def test_plan_refine_never_lowers_the_exact_fitness():
     """plan(refine=...) keeps the GA's x unless the exact fitness improved; GA part unchanged."""
-    from scoopjax.refine import RefineConfig
+    from scoopjax.planning.refine import RefineConfig
 
     pts = SHAPES["box"]
     k = jax.random.key(5)

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 import scoopjax
-from scoopjax import planner, problem as problem_lib
+from scoopjax.planning import planner
+from scoopjax.model import problem as problem_lib
 
 CFG = scoopjax.ModelConfig(n_points=64, area_grid=32, slab_tiers=(), area_tiers=())
 
@@ -71,7 +72,7 @@ def test_stack_needs_equal_shapes():
 
 
 def test_import_starts_no_jax_backend():
-    # ``import scoopjax`` must leave the device count settable (scoopjax.parallel.use_all_cpu_cores).
+    # ``import scoopjax`` must leave the device count settable (scoopjax.planning.parallel.use_all_cpu_cores).
     code = ("import scoopjax, jax; jax.config.update('jax_num_cpu_devices', 2); "
             "print(len(jax.devices()), sorted(scoopjax.__all__) == sorted(set(scoopjax.__all__)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)

@@ -1,5 +1,5 @@
 """Grasp matrix and GII: SynGrasp's reference values, analytic cases and properties, for both
-``scoopjax.quality`` (float32 JAX) and the NumPy reference ``tests/reference.py`` (float64)."""
+``scoopjax.model.quality`` (float32 JAX) and the NumPy reference ``tests/reference.py`` (float64)."""
 
 from __future__ import annotations
 
@@ -18,7 +18,7 @@ try:  # tests/ is on sys.path under pytest's default import mode
 except ImportError:  # pragma: no cover
     from tests import reference as ref
 
-from scoopjax import quality
+from scoopjax.model import quality
 
 ATOL_REF = 1e-12
 """float64 reference vs closed forms (SVD of 6 × ≤ 12 matrices of O(1) entries)."""
@@ -44,7 +44,7 @@ def _sv_gii(p, c, mask, contact_type, unit):
 
 
 def jax_sv(points, center, *, contact_type="hard", mask=None, unit=1.0):
-    """Singular values (6,) and GII of scoopjax.quality's G (normals into the object).
+    """Singular values (6,) and GII of scoopjax.model.quality's G (normals into the object).
 
     The k contacts are padded to ``_PAD`` masked rows (masked rows contribute nothing:
     ``test_masked_contacts_contribute_nothing``) and evaluated by one jitted program per contact
@@ -125,7 +125,7 @@ def test_reference_full_matrix_layout():
 
 
 def test_jax_matrix_equals_reference():
-    """scoopjax.quality's HF and SF matrices equal G̃ Hᵀ of the reference (mm units)."""
+    """scoopjax.model.quality's HF and SF matrices equal G̃ Hᵀ of the reference (mm units)."""
     rng = np.random.default_rng(SEED)
     p = rng.normal(size=(5, 3)) * 0.04
     c = rng.normal(size=3) * 0.01

@@ -1,7 +1,7 @@
-"""The JAX model (``scoopjax.planner.evaluate``) against the independent NumPy reference.
+"""The JAX model (``scoopjax.planning.planner.evaluate``) against the independent NumPy reference.
 
 ``tests/reference.py`` re-implements, in float64 and from the words of ``SSG.md`` and the
-docstring of ``scoopjax/contact.py``, the plane frame, the forward kinematics, feasibility, the
+docstring of ``scoopjax/model/contact.py``, the plane frame, the forward kinematics, feasibility, the
 closing loop, the contacts, SynGrasp's grasp matrix and GII, the footprint and the fitness. Here
 both run on the same (float32-rounded) synthetic clouds at the same decision vectors.
 
@@ -29,9 +29,9 @@ try:  # tests/ is on sys.path under pytest's default import mode
 except ImportError:  # pragma: no cover
     from tests import reference as ref
 
-from scoopjax import planner
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
+from scoopjax.planning import planner
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
 
 # --- Tolerances (each with its reason) ----------------------------------------------------------
 STEP = 0.05
@@ -269,7 +269,7 @@ def test_plane_frame_matches_jax():
     """Both sides see the same object in P: the reference's own plane frame vs cloud.prepare."""
     import jax.numpy as jnp
 
-    from scoopjax import cloud
+    from scoopjax.model import cloud
 
     for name in OBJECTS:
         d = object_data(name)
@@ -280,8 +280,8 @@ def test_plane_frame_matches_jax():
 
 
 def test_reference_fk_matches_jax_fk():
-    """The reference's transform-product FK equals scoopjax.hand.finger_points_h (float32)."""
-    from scoopjax import hand as hand_lib
+    """The reference's transform-product FK equals scoopjax.model.hand.finger_points_h (float32)."""
+    from scoopjax.model import hand as hand_lib
 
     rng = np.random.default_rng(SEED)
     for _ in range(20):
@@ -366,7 +366,7 @@ def test_footprint_area_matches_reference(name):
     """The whole footprint (objective.footprint on cloud.prepare's P points) within RTOL_AREA."""
     import jax.numpy as jnp
 
-    from scoopjax import cloud, objective
+    from scoopjax.model import cloud, objective
 
     d = object_data(name)
     oc = cloud.prepare(jnp.asarray(d["world"], jnp.float32), jnp.asarray(d["normal"], jnp.float32), n_points=N_POINTS)

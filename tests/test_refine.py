@@ -8,7 +8,7 @@ import pytest
 pytestmark = pytest.mark.slow  # the refinement compiles the surrogate and the planner with it (minutes on 2 cores); CI runs it in its slow pass
 
 import scoopjax
-from scoopjax import refine
+from scoopjax.planning import refine
 
 N = 256
 CFG = scoopjax.ModelConfig(n_points=N)

@@ -13,7 +13,7 @@ import pytest
 import trimesh
 
 from scoopjax import cache, cli, io, trajectory
-from scoopjax.hand import HandParams
+from scoopjax.model.hand import HandParams
 from scoopjax.sim import ControllerConfig, SimScene, box_plan
 from scoopjax.sim import mesh as mesh_lib
 
@@ -177,7 +177,7 @@ def test_exported_plan_is_bit_identical_and_loaded_without_tracing(tmp_path, mon
     import jax
 
     import scoopjax
-    from scoopjax.search import SearchConfig
+    from scoopjax.planning.search import SearchConfig
 
     cfg = scoopjax.ModelConfig(n_points=64)
     srch = SearchConfig(population_size=8, max_generations=2, min_generations=2, stall_window=2)

@@ -7,7 +7,7 @@ import pytest
 pytestmark = pytest.mark.slow  # the robust objective compiles one planner per scenario set (minutes on 2 cores); CI runs it in its slow pass
 
 import scoopjax
-from scoopjax import robust
+from scoopjax.planning import robust
 
 N = 256
 CFG = scoopjax.ModelConfig(n_points=N)
@@ -56,7 +56,7 @@ def test_perturbed_stats_are_consistent():
 
 
 def test_scenarios_keep_enough_points_and_shapes():
-    from scoopjax import cloud
+    from scoopjax.model import cloud
 
     oc = cloud.prepare(np.asarray(_box(), np.float32), np.array([0, 0, 1], np.float32), n_points=N)
     from scoopjax.types import replace

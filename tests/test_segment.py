@@ -1,4 +1,4 @@
-"""Tests of scoopjax.segment on synthetic Kinect-like scenes (σ = 2 mm at 1 m, 5 % outliers)."""
+"""Tests of scoopjax.perception.segment on synthetic Kinect-like scenes (σ = 2 mm at 1 m, 5 % outliers)."""
 
 from __future__ import annotations
 
@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoopjax import objects, scene, segment
+from scoopjax.data import objects, synthetic as scene
+from scoopjax.perception import segment
 
 NOISE = scene.DepthNoise(sigma_1m=0.002, outlier_fraction=0.05)  # the issue's test noise
 RES = (320, 240)  # test resolution (the 640 × 480 path is exercised once below and in the benchmark)

@@ -9,7 +9,7 @@ import jax
 import numpy as np
 import pytest
 
-from scoopjax.hand import HandParams
+from scoopjax.model.hand import HandParams
 from scoopjax.sim import (
     agreement_plans,
     ControllerConfig,

@@ -7,10 +7,10 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from scoopjax import cloud, objective, surrogate
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.planner import Bounds
+from scoopjax.model import cloud, objective, surrogate
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.planning.planner import Bounds
 
 N = 256
 CFG = ModelConfig(n_points=N)
@@ -150,7 +150,7 @@ def test_fitness_gradient_matches_finite_differences():
 
 
 def test_gii_safe_matches_quality_and_has_finite_grad_at_repeated_singular_values():
-    from scoopjax import quality
+    from scoopjax.model import quality
 
     G_rep = jnp.concatenate([jnp.eye(6), jnp.eye(6)], axis=1)  # six equal σ
     G_zero = jnp.zeros((6, 30))

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 import scoopjax
 from conftest import box_cloud, sphere_cloud
 from scoopjax import sim
-from scoopjax.search import SearchConfig
+from scoopjax.planning.search import SearchConfig
 from scoopjax.sim.cloud_model import extrude_to_plane, object_from_cloud
 from scoopjax.verify import Candidate, VerifyConfig, choose, perturbed_scenes, plan_verified
 

@@ -9,7 +9,7 @@ prisms, lofted rings, sectors of a revolved profile), so that one definition yie
 * ``parts``: a convex decomposition that MuJoCo and MJX accept (``SIMULATION.md``): at most
   ``MAX_HULL_VERTICES`` vertices per hull and no coplanar face with more than
   ``MAX_FACE_VERTICES`` vertices (polygons have at most 18 sides; there are no true cylinders).
-  The union of the parts is the object's solid; ``scoopjax.scene`` ray-casts and samples it.
+  The union of the parts is the object's solid; ``scoopjax.data.synthetic`` ray-casts and samples it.
 
 Frames and units: metres and kilograms. An object's own frame has the object resting on z = 0 in
 its default pose, with its bounding box centred on x = y = 0. Other stable resting poses are in
@@ -17,11 +17,11 @@ its default pose, with its bounding box centred on x = y = 0. Other stable resti
 
 Sizes and masses are the paper's (Table II); the paper lists sizes as unordered dimensions, so
 which dimension lies along which axis is this module's choice, stated in each object's
-``description``. Meshes are generated at load time (cached); ``python -m scoopjax.objects --write
+``description``. Meshes are generated at load time (cached); ``python -m scoopjax.data.objects --write
 DIR`` exports them as OBJ/STL files with a JSON index.
 
 Example:
-  >>> from scoopjax import objects
+  >>> from scoopjax.data import objects
   >>> obj = objects.load("metal_mug")
   >>> round(obj.mass_kg, 3), obj.mesh.is_watertight, len(obj.parts) > 10
   (0.118, True, True)

@@ -24,7 +24,7 @@ keys are used as they are), so equal keys give equal clouds.
 
 Example:
   >>> import jax
-  >>> from scoopjax import scene
+  >>> from scoopjax.data import synthetic as scene
   >>> spec = scene.table_scene("apple")
   >>> cloud = scene.render(jax.random.key(0), spec, camera=scene.Camera.kinect(spec.eye, spec.look_at, 160, 120))
   >>> cloud.points.shape, bool((cloud.labels == scene.Label.TARGET).sum() > 50)
@@ -42,7 +42,7 @@ import jax.numpy as jnp
 import numpy as np
 import trimesh
 
-from scoopjax import objects as _objects
+from scoopjax.data import objects as _objects
 
 # ----------------------------------------------------------------------------------------------
 # Types

@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import geometry
+from scoopjax.model import geometry
 from scoopjax.types import Array, pytree_dataclass
 
 MIN_POINTS = 32

@@ -41,9 +41,9 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax import geometry, hand as hand_lib
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
+from scoopjax.model import geometry, hand as hand_lib
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass
 
 KIND_FINGER, KIND_SUPPORT, KIND_PALM = 0, 1, 2
@@ -86,8 +86,8 @@ class Closure:
 
     Example:
       >>> import jax, jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
-      >>> from scoopjax.config import ModelConfig
+      >>> from scoopjax.model.hand import HandParams
+      >>> from scoopjax.model.config import ModelConfig
       >>> pts = jnp.zeros((32, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 32))
       >>> close = lambda x: close_hand(x, pts, jnp.ones(32, bool), HandParams(), ModelConfig())
       >>> c = jax.eval_shape(close, jnp.zeros(5))  # shapes only, nothing compiled
@@ -120,7 +120,7 @@ def points_in_hand(x: Array, points_plane: Array, hand: HandParams) -> Array:
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> p_h = points_in_hand(jnp.zeros(5), jnp.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]]), HandParams())
       >>> [[round(float(v), 3) for v in p] for p in p_h]  # P's origin sits over the scoop centre
       [[0.08, 0.0, 0.0], [0.08, 0.0, 0.02]]
@@ -133,7 +133,7 @@ def hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
     """Structure-of-arrays transform of P points to H and U: six (N,) coordinate arrays.
 
     Written out per coordinate because batched 3 × 3 matmuls are slow on XLA:CPU. Shared by the
-    exact model and the smooth surrogate (``scoopjax.surrogate``).
+    exact model and the smooth surrogate (``scoopjax.model.surrogate``).
 
     Args:
       x: (5,) decision vector (rad, m); pts: (x, y, z) of the points in P, (N,) each (m);
@@ -241,7 +241,7 @@ def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> on_scoop = jnp.array([[0.08, 0.0, 0.01]])  # above the scoop, in front of the palm
       >>> in_palm = jnp.array([[-0.01, 0.0, 0.02]])  # inside the palm box
       >>> ok = lambda p: bool(feasible(jnp.zeros(5), p, jnp.ones(1, bool), HandParams()))
@@ -347,7 +347,7 @@ def slab_count(x: Array, points_plane: Array, mask: Array, hand: HandParams) -> 
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> far = jnp.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])  # a metre away: out of reach
       >>> int(slab_count(jnp.zeros(5), far, jnp.ones(2, bool), HandParams()))
       0
@@ -419,8 +419,8 @@ def close_hand(
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
-      >>> from scoopjax.config import ModelConfig
+      >>> from scoopjax.model.hand import HandParams
+      >>> from scoopjax.model.config import ModelConfig
       >>> pts = jnp.zeros((32, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 32))
       >>> c = close_hand(jnp.zeros(5), pts, jnp.ones(32, bool), HandParams(), ModelConfig())
       >>> c.q.shape

@@ -19,7 +19,7 @@ import math
 
 import jax.numpy as jnp
 
-from scoopjax import geometry
+from scoopjax.model import geometry
 from scoopjax.types import Array, pytree_dataclass, static_field
 
 RIGHT, LEFT = 0, 1

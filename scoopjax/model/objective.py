@@ -15,16 +15,16 @@ from typing import Literal
 import jax
 import jax.numpy as jnp
 
-from scoopjax import contact, quality
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
+from scoopjax.model import contact, quality
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass
 
 Objective = Literal["fo1", "fo2"]
 OBJECTIVES = ("fo1", "fo2")
 """The model's objectives: fo1 = GII, fo2 = GII + A_scoop/A_tot."""
 ROBUST_OBJECTIVES = ("fo1_robust", "fo2_robust")
-"""The same objectives averaged over sampled perturbations (``scoopjax.robust``)."""
+"""The same objectives averaged over sampled perturbations (``scoopjax.planning.robust``)."""
 
 
 def parse_objective(objective: str, *, allow_robust: bool = False) -> tuple[str, bool]:
@@ -289,7 +289,7 @@ def area_ratio(x: Array, fp: Footprint, hand: HandParams) -> Array:
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> fp = Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
       ...                cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
       >>> hand = HandParams()  # scoop 16 cm × 11 cm = 176 cm²
@@ -310,7 +310,7 @@ class Evaluation:
 
     Example:
       >>> import jax, jax.numpy as jnp
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> pts = jnp.zeros((64, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 64))
       >>> fp = Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
       ...                cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
@@ -368,7 +368,7 @@ def evaluate_one(
 
     Example:
       >>> import jax, jax.numpy as jnp, numpy as np
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> v = np.random.default_rng(0).normal(size=(64, 3))
       >>> ball = jnp.asarray(0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0, 0, 0.03], jnp.float32)
       >>> m, cfg = jnp.ones(64, bool), ModelConfig(n_points=64, area_grid=32)
@@ -443,7 +443,7 @@ def evaluate_batch(
 
     Example:
       >>> import jax, jax.numpy as jnp, numpy as np
-      >>> from scoopjax.hand import HandParams
+      >>> from scoopjax.model.hand import HandParams
       >>> v = np.random.default_rng(0).normal(size=(64, 3))
       >>> ball = jnp.asarray(0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0, 0, 0.03], jnp.float32)
       >>> m, c, r = jnp.ones(64, bool), jnp.array([0.0, 0.0, 0.03]), jnp.asarray(0.03)

@@ -17,9 +17,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
+from scoopjax.model import cloud as cloud_lib, geometry, objective as obj_lib
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass, static_field
 
 DEFAULT_HAND = HandParams()

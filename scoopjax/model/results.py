@@ -1,8 +1,8 @@
 """What planning returns and what it searches over: the decision variables x, their bounds, and
 the result types :class:`Plan` and :class:`EvalResult` (world frame, SI units).
 
-A lower module shared by the planner (``scoopjax.planner``, ``scoopjax.refine``,
-``scoopjax.robust``) and host tools; it holds no search and no jit boundary. Host-side checks of
+A lower module shared by the planner (``scoopjax.planning.planner``, ``scoopjax.planning.refine``,
+``scoopjax.planning.robust``) and host tools; it holds no search and no jit boundary. Host-side checks of
 bounds and of x live here too (:func:`check_bounds`, :func:`check_x`).
 """
 
@@ -15,9 +15,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import geometry, objective as obj_lib
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams, T_plane_hand
+from scoopjax.model import geometry, objective as obj_lib
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams, T_plane_hand
 from scoopjax.types import Array, pytree_dataclass
 
 VARIABLES = ("theta_r", "theta_l", "d", "gamma", "alpha")

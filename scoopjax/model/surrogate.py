@@ -32,10 +32,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax import contact, geometry, hand as hand_lib, objective, quality
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.objective import Footprint, Objective, OBJECTIVES
+from scoopjax.model import contact, geometry, hand as hand_lib, objective, quality
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.model.objective import Footprint, Objective, OBJECTIVES
 from scoopjax.types import Array, pytree_dataclass
 
 _BIG_SQ = 1.0
@@ -188,7 +188,7 @@ def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Ar
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.objective import Footprint
+      >>> from scoopjax.model.objective import Footprint
       >>> fp = Footprint(occupancy=jnp.ones((40, 40)), origin=jnp.array([-0.02, -0.02]),
       ...                cell=jnp.asarray(1e-3), closing_radius=jnp.asarray(2e-3))  # a 40 mm square
       >>> ratio = lambda d: float(soft_area_ratio(jnp.array([0.0, 0.0, d, 0.0, 0.0]), fp,
@@ -450,7 +450,7 @@ def surrogate_one(
 
     Example:
       >>> import jax, jax.numpy as jnp, numpy as np
-      >>> from scoopjax import cloud, objective
+      >>> from scoopjax.model import cloud, objective
       >>> v = np.random.default_rng(0).normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
       >>> oc = cloud.prepare(0.0375 * v + [0, 0, 0.0375], jnp.array([0.0, 0, 1]), n_points=256)
       >>> cfg = ModelConfig(n_points=256); fp = objective.footprint(oc.points_plane, oc.mask, cfg)

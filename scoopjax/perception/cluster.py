@@ -1,16 +1,16 @@
 """Object cluster extraction for the scene segmentation: components, the target, its edges.
 
-Host-side numpy helpers of ``scoopjax.segment`` (steps 2–4): Euclidean connected components
+Host-side numpy helpers of ``scoopjax.perception.segment`` (steps 2–4): Euclidean connected components
 (image-grid neighbours for an organised cloud, a k-d tree otherwise), the choice of the target
 among the off-plane clusters and plane patches joined by convex edges (an object's own flat
 faces), and the plane points that belong to the target: its foot on the support and its layers
 inside its footprint. They are private to the segmentation (the names start with an underscore);
-``scoopjax.segment`` is the public entry point.
+``scoopjax.perception.segment`` is the public entry point.
 
 Frames and units: the input cloud's frame, metres.
 
 Example:
-  >>> from scoopjax import cluster
+  >>> from scoopjax.perception import cluster
   >>> P = np.array([[0.0, 0, 0], [0.005, 0, 0], [1, 0, 0]])
   >>> cluster._components(P, np.zeros(3, dtype=int), None, 0.01).tolist()
   [0, 0, 1]
@@ -24,7 +24,7 @@ from scipy import ndimage
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, cKDTree
 
-from scoopjax.planes import _frame_along, _sub
+from scoopjax.perception.planes import _frame_along, _sub
 
 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, 2), (2, 0), (2, 2), (2, -2))

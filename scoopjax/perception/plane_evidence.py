@@ -1,15 +1,15 @@
 """Contact evidence and kinds of the detected planes for the scene segmentation.
 
-Host-side numpy helpers of ``scoopjax.segment`` (step 5, "Candidates"): for every plane, whether
+Host-side numpy helpers of ``scoopjax.perception.segment`` (step 5, "Candidates"): for every plane, whether
 the target touches it and why ("visible", "support", "hidden side" from the target's back
 completed by circles fitted to its slices across ``up``, or "extent"), and what the plane is
 (table, wall, box floor, box wall, object face, other). They are private to the segmentation
-(the names start with an underscore); ``scoopjax.segment`` is the public entry point.
+(the names start with an underscore); ``scoopjax.perception.segment`` is the public entry point.
 
 Frames and units: the input cloud's frame, metres; ``up`` a unit anti-gravity direction.
 
 Example:
-  >>> from scoopjax import plane_evidence
+  >>> from scoopjax.perception import plane_evidence
   >>> square = np.array([[0.0, 0], [1, 0], [0, 1], [1, 1]])
   >>> plane_evidence._hull_contains(square, np.array([[0.5, 0.5], [2.0, 0.5]])).tolist()
   [True, False]
@@ -20,8 +20,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull, cKDTree
 
-from scoopjax.planes import _frame, _frame_along, _sub
-from scoopjax.segment_types import Plane
+from scoopjax.perception.planes import _frame, _frame_along, _sub
+from scoopjax.perception.types import Plane
 
 
 def _fit_circle(q: np.ndarray) -> tuple[np.ndarray, float]:

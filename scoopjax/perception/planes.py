@@ -1,16 +1,16 @@
 """Plane fitting for the scene segmentation: RANSAC, least squares, in-plane frames.
 
-Host-side numpy helpers of ``scoopjax.segment`` (step 1, "Planes"): a batched RANSAC whose
+Host-side numpy helpers of ``scoopjax.perception.segment`` (step 1, "Planes"): a batched RANSAC whose
 hypotheses are scored on a subsample and refined by least squares on the inliers, the split of
 points shared by two planes' inlier bands, the orthonormal in-plane axes of a plane, and the
 seeded sampling every stage uses. They are private to the segmentation (the names start with an
-underscore); ``scoopjax.segment`` is the public entry point.
+underscore); ``scoopjax.perception.segment`` is the public entry point.
 
 Frames and units: the input cloud's frame, metres; planes are (unit normal, offset) with
 normal · x = offset on the plane.
 
 Example:
-  >>> from scoopjax import planes
+  >>> from scoopjax.perception import planes
   >>> n, d = planes._fit_plane(np.array([[0.0, 0, 1], [1, 0, 1], [0, 1, 1], [1, 1, 1]]))
   >>> round(abs(float(n[2])), 6), round(abs(d), 6)
   (1.0, 1.0)
@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from scoopjax.segment_types import SegmentConfig
+from scoopjax.perception.types import SegmentConfig
 
 
 def _fit_plane(X: np.ndarray) -> tuple[np.ndarray, float]:

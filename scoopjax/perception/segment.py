@@ -29,11 +29,12 @@ This plays the role of the paper's ORK Tabletop + PCL step (Sec. II-C), on host-
    object face, other) from its normal against ``up`` and its role.
 
 Frames and units: input points in any fixed frame (the scene's world frame for clouds from
-``scoopjax.scene``), metres; the viewpoint (camera centre) in the same frame.
+``scoopjax.data.synthetic``), metres; the viewpoint (camera centre) in the same frame.
 
 Example:
   >>> import jax
-  >>> from scoopjax import scene, segment
+  >>> from scoopjax.data import synthetic as scene
+  >>> from scoopjax.perception import segment
   >>> spec = scene.table_scene("gelatin_box")
   >>> cloud = scene.render(jax.random.key(0), spec, spec.camera(320, 240))
   >>> seg = segment.segment_scene(cloud)
@@ -42,19 +43,19 @@ Example:
 
 Layout: this module holds the entry points (``segment``, ``segment_scene``, ``candidate_planes``,
 ``object_metrics``); the data types (``SegmentConfig``, ``Plane``, ``Segmentation``) live in
-``scoopjax.segment_types`` and are re-exported here; the stages live in ``scoopjax.planes``
-(RANSAC, plane fitting), ``scoopjax.cluster`` (components, the target, its foot and layers) and
-``scoopjax.plane_evidence`` (contact evidence, plane kinds); none of them imports this module.
+``scoopjax.perception.types`` and are re-exported here; the stages live in ``scoopjax.perception.planes``
+(RANSAC, plane fitting), ``scoopjax.perception.cluster`` (components, the target, its foot and layers) and
+``scoopjax.perception.plane_evidence`` (contact evidence, plane kinds); none of them imports this module.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from scoopjax.cluster import _components, _foot, _layers, _pick_target
-from scoopjax.plane_evidence import _evidence
-from scoopjax.planes import _fit_plane, _ransac, _reassign, _rng_from
-from scoopjax.segment_types import Plane, SegmentConfig, Segmentation
+from scoopjax.perception.cluster import _components, _foot, _layers, _pick_target
+from scoopjax.perception.plane_evidence import _evidence
+from scoopjax.perception.planes import _fit_plane, _ransac, _reassign, _rng_from
+from scoopjax.perception.types import Plane, SegmentConfig, Segmentation
 
 __all__ = ["Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
            "segment_scene"]
@@ -66,7 +67,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
 
     Args:
       points: (H, W, 3) organised cloud (NaN = no return) or (N, 3) points, metres, any fixed
-        frame (the scene's world frame for ``scoopjax.scene`` clouds).
+        frame (the scene's world frame for ``scoopjax.data.synthetic`` clouds).
       viewpoint: (3,) camera centre in the same frame, metres.
       axis: optional (3,) optical-axis direction; the target is the cluster whose centroid is
         nearest the axis through the viewpoint (default: the direction to the centroid of all
@@ -88,7 +89,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene
+      >>> from scoopjax.data import synthetic as scene
       >>> spec = scene.table_scene("chips_can")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
       >>> seg = segment(c.points, c.viewpoint, axis=c.camera.T_world_camera[:3, 2], up=(0, 0, 1))
@@ -204,10 +205,10 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
 
 
 def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Segmentation:
-    """``segment`` of a ``scoopjax.scene.SceneCloud`` (organised points, its camera's axis).
+    """``segment`` of a ``scoopjax.data.synthetic.SceneCloud`` (organised points, its camera's axis).
 
     Args:
-      cloud: a ``SceneCloud`` from ``scoopjax.scene.render``.
+      cloud: a ``SceneCloud`` from ``scoopjax.data.synthetic.render``.
       target: optional (3,) world point near the object to pick.
       key: RANSAC seed.
       config: tolerances.
@@ -217,7 +218,7 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene
+      >>> from scoopjax.data import synthetic as scene
       >>> spec = scene.wall_scene("pasta_pack")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
       >>> seg = segment_scene(c, key=0)
@@ -233,7 +234,7 @@ def candidate_planes(cloud, **kwargs) -> tuple[Plane, ...]:
     """The candidate sliding planes of a scene cloud: ``segment_scene(cloud).candidates``.
 
     Args:
-      cloud: a ``SceneCloud`` from ``scoopjax.scene.render``.
+      cloud: a ``SceneCloud`` from ``scoopjax.data.synthetic.render``.
       **kwargs: passed to ``segment_scene`` (target, key, config).
 
     Returns:
@@ -241,7 +242,7 @@ def candidate_planes(cloud, **kwargs) -> tuple[Plane, ...]:
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene
+      >>> from scoopjax.data import synthetic as scene
       >>> spec = scene.wall_scene("pasta_pack")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
       >>> [p.kind for p in candidate_planes(c)]
@@ -261,14 +262,14 @@ def object_metrics(seg: Segmentation, labels: np.ndarray, outlier: np.ndarray | 
       seg: a segmentation result.
       labels: ground-truth labels of the same points (any shape with N elements).
       outlier: optional bool mask of gross depth errors (same size).
-      target_label: the label of the object (``scoopjax.scene.Label.TARGET``).
+      target_label: the label of the object (``scoopjax.data.synthetic.Label.TARGET``).
 
     Returns:
       (recall, precision), each in [0, 1].
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene
+      >>> from scoopjax.data import synthetic as scene
       >>> spec = scene.wall_scene("pasta_pack")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
       >>> recall, precision = object_metrics(segment_scene(c), c.labels, c.outlier)

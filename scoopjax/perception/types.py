@@ -1,14 +1,14 @@
 """Data types of the scene segmentation: its tolerances, a detected plane, the result.
 
-``SegmentConfig`` is the static configuration every stage of ``scoopjax.segment`` reads;
+``SegmentConfig`` is the static configuration every stage of ``scoopjax.perception.segment`` reads;
 ``Plane`` and ``Segmentation`` are its results (host-side numpy, frozen). This module holds no logic and
-imports nothing from the project, so the segmentation stages (``scoopjax.planes``,
-``scoopjax.cluster``, ``scoopjax.plane_evidence``) and ``scoopjax.segment`` can all build on it.
+imports nothing from the project, so the segmentation stages (``scoopjax.perception.planes``,
+``scoopjax.perception.cluster``, ``scoopjax.perception.plane_evidence``) and ``scoopjax.perception.segment`` can all build on it.
 
 Frames and units: the input cloud's frame, metres.
 
 Example:
-  >>> from scoopjax.segment_types import SegmentConfig
+  >>> from scoopjax.perception.types import SegmentConfig
   >>> SegmentConfig().cluster_tol
   0.012
 """
@@ -22,7 +22,7 @@ import numpy as np
 
 @dataclasses.dataclass(frozen=True)
 class SegmentConfig:
-    """Tolerances of ``scoopjax.segment.segment`` (metres unless stated).
+    """Tolerances of ``scoopjax.perception.segment.segment`` (metres unless stated).
 
     Example:
       >>> cfg = SegmentConfig(contact_tol=0.02)
@@ -121,7 +121,8 @@ class Plane:
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene, segment
+      >>> from scoopjax.data import synthetic as scene
+      >>> from scoopjax.perception import segment
       >>> spec = scene.wall_scene("pasta_pack")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
       >>> table = segment.segment_scene(c).planes[0]
@@ -143,7 +144,7 @@ class Plane:
     """Whether the target touches the plane (a candidate sliding plane)."""
     kind: str = "other"
     """What the plane is: "table", "wall", "box_wall", "box_floor", "object_face" or "other"
-    (from its normal against ``up`` and its role in the scene; see ``scoopjax.segment``)."""
+    (from its normal against ``up`` and its role in the scene; see ``scoopjax.perception.segment``)."""
     evidence: str = ""
     """Why it touches: "visible" (target points near the plane's own points), "support" (the
     nearest up-facing plane under the target), "hidden side" (the target's completed back),
@@ -160,7 +161,8 @@ class Segmentation:
 
     Example:
       >>> import jax
-      >>> from scoopjax import scene, segment
+      >>> from scoopjax.data import synthetic as scene
+      >>> from scoopjax.perception import segment
       >>> spec = scene.wall_scene("pasta_pack")
       >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
       >>> seg = segment.segment_scene(c)
@@ -189,7 +191,8 @@ class Segmentation:
 
         Example:
           >>> import jax
-          >>> from scoopjax import scene, segment
+          >>> from scoopjax.data import synthetic as scene
+          >>> from scoopjax.perception import segment
           >>> spec = scene.wall_scene("pasta_pack")
           >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
           >>> sorted(p.kind for p in segment.segment_scene(c).candidates)

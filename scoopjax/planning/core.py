@@ -1,8 +1,8 @@
 """The traced pieces every planner entry point composes: the fitness of a prepared
-:class:`~scoopjax.problem.Problem`, the GA search over the unit box, and the :class:`Plan` it
+:class:`~scoopjax.model.problem.Problem`, the GA search over the unit box, and the :class:`Plan` it
 becomes.
 
-``scoopjax.plan``, ``scoopjax.plan_batch`` and ``scoopjax.robust.robust_plan`` differ only in
+``scoopjax.plan``, ``scoopjax.plan_batch`` and ``scoopjax.planning.robust.robust_plan`` differ only in
 the population fitness they hand to :func:`search` and in what they report; none re-implements
 the search or the assembly of a plan. :func:`settings` is the one place where their optional
 settings get their defaults and are checked.
@@ -12,17 +12,18 @@ from __future__ import annotations
 
 from typing import Callable, NamedTuple
 
-from scoopjax import objective as obj_lib, parallel, search as search_lib
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.problem import DEFAULT_CONFIG, DEFAULT_HAND, Problem
-from scoopjax.results import Bounds, Plan, check_bounds, world_fields
-from scoopjax.search import SearchConfig, SearchResult
+from scoopjax.model import objective as obj_lib
+from scoopjax.planning import parallel, search as search_lib
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.model.problem import DEFAULT_CONFIG, DEFAULT_HAND, Problem
+from scoopjax.model.results import Bounds, Plan, check_bounds, world_fields
+from scoopjax.planning.search import SearchConfig, SearchResult
 from scoopjax.types import Array
 
 
 def fitness_one(problem: Problem, hand: HandParams, objective: str) -> Callable[[Array], obj_lib.Evaluation]:
-    """x (5,) → the exact model's :class:`~scoopjax.objective.Evaluation` on ``problem``.
+    """x (5,) → the exact model's :class:`~scoopjax.model.objective.Evaluation` on ``problem``.
 
     Example:
       >>> import jax, jax.numpy as jnp, numpy as np
@@ -71,7 +72,7 @@ def search(key: Array, population_fitness: Callable[[Array], Array], lo: Array, 
       archive: size of the archive of best points (0: none; see ``search.optimize``).
 
     Returns:
-      ``(result, x)``: the :class:`~scoopjax.search.SearchResult` and the best x (5,) in SI units.
+      ``(result, x)``: the :class:`~scoopjax.planning.search.SearchResult` and the best x (5,) in SI units.
 
     Example:
       >>> import jax, jax.numpy as jnp

@@ -1,8 +1,8 @@
 """The paper's genetic algorithm (MATLAB ``ga``'s operators) on evosax's population-based interface.
 
-Kept apart from :mod:`scoopjax.search` so that code which only needs the search *settings*
-(:class:`scoopjax.search.SearchConfig`, e.g. the command line on a compile-cache hit) does not
-import evosax (≈ 1 s on the 2-core machine). :func:`scoopjax.search.make_algorithm` loads it.
+Kept apart from :mod:`scoopjax.planning.search` so that code which only needs the search *settings*
+(:class:`scoopjax.planning.search.SearchConfig`, e.g. the command line on a compile-cache hit) does not
+import evosax (≈ 1 s on the 2-core machine). :func:`scoopjax.planning.search.make_algorithm` loads it.
 """
 
 from __future__ import annotations

@@ -1,12 +1,12 @@
 """Public jit boundaries: :func:`evaluate` (x → fitness and contacts), :func:`plan` and
-:func:`plan_batch`, on a prepared :class:`~scoopjax.problem.Problem` or, as a one-line shortcut,
+:func:`plan_batch`, on a prepared :class:`~scoopjax.model.problem.Problem` or, as a one-line shortcut,
 on a cloud and a plane normal.
 
 Host-side validation happens before tracing (``Problem.build``, ``problem.settings``);
 everything inside the jitted cores is pure JAX with static shapes. A second call with the same
 point count and static config never recompiles. Refinement (``refine=``) and the robust fitness
-(``objective="fo2_robust"``) are options of :func:`plan`, composed from ``scoopjax.refine`` and
-``scoopjax.robust`` around the one search of ``scoopjax.planning_core``.
+(``objective="fo2_robust"``) are options of :func:`plan`, composed from ``scoopjax.planning.refine`` and
+``scoopjax.planning.robust`` around the one search of ``scoopjax.planning.core``.
 """
 
 from __future__ import annotations
@@ -19,16 +19,16 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import cloud as cloud_lib  # noqa: F401 - kept for callers that reach it through here
-from scoopjax import parallel, planning_core as core, refine as refine_lib, robust as robust_lib
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.planning_core import settings
-from scoopjax.problem import (DEFAULT_CONFIG, DEFAULT_HAND, Problem, as_problem, prepare,  # noqa: F401
+from scoopjax.model import cloud as cloud_lib  # noqa: F401 - kept for callers that reach it through here
+from scoopjax.planning import parallel, core, refine as refine_lib, robust as robust_lib
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.planning.core import settings
+from scoopjax.model.problem import (DEFAULT_CONFIG, DEFAULT_HAND, Problem, as_problem, prepare,  # noqa: F401
                               prepare_problem, stack)
-from scoopjax.results import (VARIABLES, Bounds, EvalResult, Plan, check_bounds, check_x, contact_names,  # noqa: F401
+from scoopjax.model.results import (VARIABLES, Bounds, EvalResult, Plan, check_bounds, check_x, contact_names,  # noqa: F401
                               world_fields)
-from scoopjax.search import SearchConfig
+from scoopjax.planning.search import SearchConfig
 from scoopjax.types import Array
 
 __all__ = ["Bounds", "EvalResult", "Plan", "Problem", "evaluate", "plan", "plan_batch"]
@@ -59,7 +59,7 @@ def evaluate(
 
     Args:
       x: (5,) or (P, 5) decision vectors [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
-      cloud: a prepared :class:`~scoopjax.problem.Problem` (the fast path: nothing is rebuilt),
+      cloud: a prepared :class:`~scoopjax.model.problem.Problem` (the fast path: nothing is rebuilt),
         or (M, 3) object points in the world frame (m), prepared on every call.
       plane_normal: (3,) sliding-plane normal in the world, out of the surface toward the object
         (with a cloud only).
@@ -194,7 +194,7 @@ def _default_key(key):
 
 
 def _refine_option(refine):
-    """The static :class:`~scoopjax.refine.RefineConfig` of ``plan(refine=...)`` (None: off)."""
+    """The static :class:`~scoopjax.planning.refine.RefineConfig` of ``plan(refine=...)`` (None: off)."""
     if refine is None or refine is False:
         return None
     rconfig = refine_lib.RefineConfig() if refine is True else refine
@@ -230,14 +230,14 @@ def plan(
     second call with the same point count and static configs does not recompile.
 
     Args:
-      cloud: a prepared :class:`~scoopjax.problem.Problem`, or (M, 3) object points in the world
+      cloud: a prepared :class:`~scoopjax.model.problem.Problem`, or (M, 3) object points in the world
         frame (m), the one-line shortcut for ``plan(Problem.build(cloud, plane_normal, ...))``.
       plane_normal: (3,) normal of the surface the scoop slides on (table, wall, another object's
         face…), pointing out of it toward the object (with a cloud only).
       key: PRNG key (default ``jax.random.key(0)``).
       objective: ``"fo2"`` (GII + A_scoop/A_tot, the paper's) or ``"fo1"`` (GII); ``"fo2_robust"``
         or ``"fo1_robust"`` maximise the mean (or lower quantile) over sampled perturbations
-        instead (``scoopjax.robust``; the same x as ``robust.robust_plan``, whose report it skips).
+        instead (``scoopjax.planning.robust``; the same x as ``robust.robust_plan``, whose report it skips).
       hand: hand dimensions (default ``HandParams()``).
       bounds: bounds of x (default ``Bounds.default()``; narrow γ to the arm's reach, d near a
         second wall).
@@ -248,7 +248,7 @@ def plan(
         (normal, point) pairs), e.g. a wall next to the object or a box's walls.
       search: static search configuration (population 50, ≤ 10 generations by default).
       refine: opt-in gradient refinement of the search's best x on the smooth surrogate
-        (``scoopjax.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
+        (``scoopjax.planning.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
         is kept only where the exact fitness improved; it compiles once more per config.
       robust, perturbation: with a robust objective, the ``robust.RobustConfig`` (default
         ``RobustConfig()``) and ``robust.Perturbation`` (default ``Perturbation.default()``).
@@ -284,7 +284,7 @@ def plan(
     if s.robust:
         robust_cfg = robust_lib.RobustConfig() if robust is None else robust
         if not isinstance(robust_cfg, robust_lib.RobustConfig):
-            raise ValueError(f"robust must be None or a scoopjax.robust.RobustConfig, got {robust!r}")
+            raise ValueError(f"robust must be None or a scoopjax.planning.robust.RobustConfig, got {robust!r}")
         pert = robust_lib.Perturbation.default() if perturbation is None else perturbation
     elif robust is not None or perturbation is not None:
         raise ValueError(f"robust and perturbation need a robust objective ('fo2_robust' or 'fo1_robust'), "
@@ -314,7 +314,7 @@ def _plan_aot(key, cloud, plane_normal, plane_offset, reference_axis, obstacles,
     """:func:`plan`'s core through ``scoopjax.cache.aot_call`` (None when the cache is off), with
     the problem's preparation inside the exported program."""
     from scoopjax import cache
-    from scoopjax.problem import host_inputs
+    from scoopjax.model.problem import host_inputs
 
     if cache._AOT_DIR is None:
         return None
@@ -349,7 +349,7 @@ def plan_batch(
     """Plan many problems in one compiled call (datasets, seeds, benchmarks).
 
     Args:
-      clouds: a sequence of B prepared :class:`~scoopjax.problem.Problem` (same config, point and
+      clouds: a sequence of B prepared :class:`~scoopjax.model.problem.Problem` (same config, point and
         obstacle counts), or of B clouds ((M_b, 3) each, m, world frame), each prepared with
         ``Problem.build`` (resampled to ``config.n_points`` points; plane offsets are the lowest
         point of each cloud).

@@ -23,12 +23,12 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from scoopjax import cloud as cloud_lib, objective as obj_lib, surrogate
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.planning_core import settings
-from scoopjax.problem import Problem, as_problem
-from scoopjax.results import Bounds, Plan, world_fields
+from scoopjax.model import cloud as cloud_lib, objective as obj_lib, surrogate
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.planning.core import settings
+from scoopjax.model.problem import Problem, as_problem
+from scoopjax.model.results import Bounds, Plan, world_fields
 from scoopjax.types import Array, pytree_dataclass, replace
 
 
@@ -247,7 +247,7 @@ def refine_in_core(
     Args:
       key: PRNG key for the jittered starts.
       x0: (5,) the GA's best x (rad, m).
-      problem: the prepared :class:`~scoopjax.problem.Problem` (cloud, footprint, obstacles in P).
+      problem: the prepared :class:`~scoopjax.model.problem.Problem` (cloud, footprint, obstacles in P).
       lo, hi: (5,) bounds; hand: the hand; params: :class:`RefineParams`.
       objective, rconfig: ``"fo1"``/``"fo2"``, :class:`RefineConfig` (static).
 
@@ -258,7 +258,7 @@ def refine_in_core(
       Traced with ``jax.eval_shape``, not compiled (``refine`` shows a real run):
 
       >>> import jax, jax.numpy as jnp
-      >>> from scoopjax.objective import Footprint
+      >>> from scoopjax.model.objective import Footprint
       >>> oc = cloud_lib.ObjectCloud(jnp.zeros((64, 3)), jnp.ones(64, bool), jnp.eye(3), jnp.zeros(3),
       ...                            jnp.zeros(3), jnp.asarray(0.03))
       >>> fp = Footprint(occupancy=jnp.ones((32, 32)), origin=jnp.array([-0.02, -0.02]),
@@ -327,7 +327,7 @@ def refine(
 
     Args:
       key: PRNG key (jittered starts).
-      plan: a :class:`~scoopjax.planner.Plan` from ``scoopjax.plan`` (single, not batched).
+      plan: a :class:`~scoopjax.planning.planner.Plan` from ``scoopjax.plan`` (single, not batched).
       cloud: the ``scoopjax.Problem`` the plan was made for, or (M, 3) object points in the world
         frame (m).
       plane_normal: (3,) sliding-plane normal in the world, toward the object (with a cloud only).

@@ -30,13 +30,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax import cloud as cloud_lib, geometry, objective as obj_lib, planning_core as core
-from scoopjax.config import ModelConfig
-from scoopjax.hand import HandParams
-from scoopjax.planning_core import settings
-from scoopjax.problem import DEFAULT_HAND, Problem, as_problem
-from scoopjax.results import Bounds, Plan, check_x
-from scoopjax.search import SearchConfig
+from scoopjax.model import cloud as cloud_lib, geometry, objective as obj_lib
+from scoopjax.planning import core
+from scoopjax.model.config import ModelConfig
+from scoopjax.model.hand import HandParams
+from scoopjax.planning.core import settings
+from scoopjax.model.problem import DEFAULT_HAND, Problem, as_problem
+from scoopjax.model.results import Bounds, Plan, check_x
+from scoopjax.planning.search import SearchConfig
 from scoopjax.types import Array, pytree_dataclass
 
 MIN_KEPT = 32
@@ -147,7 +148,7 @@ class Scenarios:
 
     Example:
       >>> import jax.numpy as jnp
-      >>> from scoopjax.objective import Footprint
+      >>> from scoopjax.model.objective import Footprint
       >>> K, N, G = 2, 32, 16
       >>> fps = Footprint(occupancy=jnp.ones((K, G, G)), origin=jnp.full((K, 2), -0.02),
       ...                 cell=jnp.full(K, 2.5e-3), closing_radius=jnp.full(K, 5e-3))
@@ -295,7 +296,7 @@ def scenario_fitness(
       Traced with ``jax.eval_shape``, not compiled (``robust_evaluate`` shows a real run):
 
       >>> import jax, jax.numpy as jnp
-      >>> from scoopjax.objective import Footprint
+      >>> from scoopjax.model.objective import Footprint
       >>> fps = Footprint(occupancy=jnp.ones((3, 32, 32)), origin=jnp.full((3, 2), -0.02),
       ...                 cell=jnp.full(3, 1.25e-3), closing_radius=jnp.full(3, 2.5e-3))
       >>> sc = Scenarios(jnp.zeros((3, 64, 3)), jnp.ones((3, 64), bool), jnp.zeros((3, 3)),

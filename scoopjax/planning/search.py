@@ -2,7 +2,7 @@
 
 The paper solved Eq. (2) with MATLAB's ``ga`` (population 50, tournament selection, scattered
 crossover, adaptive feasible mutation, stop when the average relative change of the best fitness
-falls below δ = 0.05). :class:`scoopjax.paper_ga.PaperGA` re-implements those operators on evosax's
+falls below δ = 0.05). :class:`scoopjax.planning.paper_ga.PaperGA` re-implements those operators on evosax's
 population-based interface (``init / ask / tell``, minimisation), so evosax's own CMA_ES,
 DifferentialEvolution, PSO and SimpleGA run through the same driver, :func:`optimize`.
 
@@ -91,7 +91,7 @@ def make_algorithm(config: SearchConfig, num_dims: int):
     """
     from evosax.algorithms import CMA_ES, PSO, DifferentialEvolution, SimpleGA  # evosax loads here, not on import
 
-    from scoopjax.paper_ga import PaperGA
+    from scoopjax.planning.paper_ga import PaperGA
 
     sol = jnp.zeros(num_dims, jnp.float32)
     P = config.population_size

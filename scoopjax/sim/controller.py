@@ -54,7 +54,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-from scoopjax.hand import HandParams
+from scoopjax.model.hand import HandParams
 from scoopjax.sim.mjcf import ACTUATORS, ModelConfig
 from scoopjax.sim.scene import SimScene
 

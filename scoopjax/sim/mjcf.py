@@ -41,7 +41,7 @@ from typing import Sequence
 
 import numpy as np
 
-from scoopjax.hand import HandParams
+from scoopjax.model.hand import HandParams
 
 # Collision bits (contype / conaffinity): env = table and walls, obj = objects, hand = palm and
 # scoop, scoop, finger_r, finger_l, palm. The fingers' distal links collide with the palm

@@ -21,7 +21,7 @@ from typing import Any, Sequence
 import mujoco
 import numpy as np
 
-from scoopjax.hand import HandParams
+from scoopjax.model.hand import HandParams
 from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, schedule
 from scoopjax.sim.mjcf import WRIST_JOINTS, ModelConfig, scene_mjcf
 from scoopjax.sim.scene import SimScene
@@ -641,7 +641,7 @@ def plan_for(scene: SimScene, x: Sequence[float], *, hand: HandParams | None = N
       >>> sorted(p), np.asarray(p["T_world_hand"]).shape
       (['T_world_hand', 'plane_normal', 'x'], (4, 4))
     """
-    from scoopjax import hand as hand_mod
+    from scoopjax.model import hand as hand_mod
     import jax.numpy as jnp
 
     hand = HandParams() if hand is None else hand

@@ -401,7 +401,7 @@ class SimScene:
           ('brick', 0.2)
         """
         if isinstance(obj, str):
-            from scoopjax import objects
+            from scoopjax.data import objects
 
             obj = objects.load(obj)
         T = np.asarray(getattr(obj, "rest_poses", {}).get(pose, np.eye(4)), dtype=float)

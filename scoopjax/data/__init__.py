@@ -1,0 +1,3 @@
+"""Data: the paper's object set (``objects``) and the synthetic scene generator (``synthetic``:
+object clouds, table/wall/object/box scenes and their Kinect-like depth renderings).
+"""

@@ -1,0 +1,5 @@
+"""Perception on the host (NumPy): scene segmentation into planes, the object cluster and the
+candidate sliding planes. ``segment`` holds the entry points (``segment``, ``segment_scene``,
+``candidate_planes``, ``object_metrics``); ``types`` the data types (``SegmentConfig``, ``Plane``,
+``Segmentation``); ``planes``, ``cluster`` and ``plane_evidence`` the stages.
+"""
