@@ -142,6 +142,9 @@ class VerifiedPlan:
     (the K × M batch), ``fresh_s``, ``total_s``."""
     model: Any
     """The :class:`scoopjax.sim.cloud_model.CloudModel` simulated."""
+    candidate_plans: Any = None
+    """All K candidates as one batched :class:`scoopjax.Plan` (leading axis K, the search's order);
+    ``jax.tree.map(lambda v: v[i], candidate_plans)`` is candidate i."""
 
     def to_dict(self) -> dict:
         """JSON-ready summary (degrees and mm where labelled).
@@ -350,4 +353,4 @@ def plan_verified(
     timings = {"plan_s": plan_s, "model_s": model_s, "simulate_s": simulate_s, "fresh_s": fresh_s,
                "total_s": time.perf_counter() - t_all}
     return VerifiedPlan(one(c), c, tuple(records), records[c].successes > 0, fresh_ok,
-                        verify.fresh if records[c].grasp_found else 0, timings, model)
+                        verify.fresh if records[c].grasp_found else 0, timings, model, cands)
