@@ -34,7 +34,7 @@ def main() -> None:
     args = ap.parse_args()
     import mujoco
 
-    from scoopjax import scene
+    from scoopjax.data import synthetic as scene
     from scoopjax.verify import VerifyConfig, plan_verified
 
     cloud = scene.sample_cloud(jax.random.key(0), "apple", 1500)
