@@ -64,9 +64,9 @@ class Problem:
         Example:
           >>> import jax, numpy as np
           >>> pts = np.random.default_rng(0).uniform(-0.03, 0.03, (100, 3)) + [0.5, 0.0, 0.03]
-          >>> pr = jax.eval_shape(lambda: Problem.build(pts, [0, 0, 1], config=ModelConfig(n_points=64)))
-          >>> pr.T_world_plane.shape
-          (4, 4)
+          >>> pr = Problem.build(pts, [0, 0, 1], config=ModelConfig(n_points=64, area_grid=32))
+          >>> pr.T_world_plane.shape, np.asarray(pr.T_world_plane[3]).tolist()
+          ((4, 4), [0.0, 0.0, 0.0, 1.0])
         """
         return self.cloud.T_world_plane
 
@@ -77,7 +77,7 @@ class Problem:
         Example:
           >>> pts = np.random.default_rng(0).uniform(-0.03, 0.03, (100, 3)) + [0.5, 0.0, 0.03]
           >>> pr = Problem.build(pts, [0, 0, 1], config=ModelConfig(n_points=64, area_grid=32))
-          >>> np.round(np.asarray(pr.object_center), 2).tolist()
+          >>> [round(float(v), 2) for v in pr.object_center]
           [0.5, 0.0, 0.03]
         """
         return geometry.transform(self.cloud.T_world_plane, self.cloud.center_plane[None])[0]

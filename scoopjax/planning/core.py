@@ -27,11 +27,9 @@ def fitness_one(problem: Problem, hand: HandParams, objective: str) -> Callable[
 
     Example:
       >>> import jax, jax.numpy as jnp, numpy as np
-      >>> v = np.random.default_rng(0).normal(size=(100, 3))
-      >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.03]
-      >>> cfg = ModelConfig(n_points=64, area_grid=32)
-      >>> ev = jax.eval_shape(lambda: fitness_one(Problem.build(ball, [0, 0, 1], config=cfg), DEFAULT_HAND,
-      ...                                         "fo2")(jnp.zeros(5)))  # shapes only
+      >>> box = np.random.default_rng(0).uniform(-0.03, 0.03, (100, 3)) + [0, 0, 0.03]
+      >>> pr = Problem.build(box, [0, 0, 1], config=ModelConfig(n_points=64, area_grid=32))
+      >>> ev = jax.eval_shape(fitness_one(pr, DEFAULT_HAND, "fo2"), jnp.zeros(5))  # shapes only
       >>> ev.fitness.shape, ev.closure.q.shape
       ((), (2, 4))
     """
@@ -78,7 +76,7 @@ def search(key: Array, population_fitness: Callable[[Array], Array], lo: Array, 
       >>> import jax, jax.numpy as jnp
       >>> lo, hi = jnp.zeros(5), jnp.ones(5)
       >>> res, x = search(jax.random.key(0), lambda X: -jnp.sum((X - 0.5) ** 2, axis=1), lo, hi,
-      ...                 search=SearchConfig(population_size=8, max_generations=2), split_population=False)
+      ...                 search=SearchConfig(population_size=8, max_generations=3), split_population=False)
       >>> x.shape, bool(jnp.all((x >= lo) & (x <= hi)))
       ((5,), True)
     """
