@@ -194,13 +194,19 @@ def options_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
     return out
 
 
-def fingerprint() -> dict:
-    """All three sets, with the time each took."""
+SETS = ("plan", "evaluate", "segment", "options")
+"""The fixed sets, in the order they run."""
+
+
+def fingerprint(only: tuple[str, ...] = SETS) -> dict:
+    """The sets named in ``only`` (default all four), with the time each took."""
     t0 = time.perf_counter()
     clouds = _clouds()
     sets, seconds = {}, {}
     for name, fn in (("plan", lambda: plan_set(clouds)), ("evaluate", lambda: evaluate_set(clouds)),
                      ("segment", segment_set), ("options", lambda: options_set(clouds))):
+        if name not in only:
+            continue
         t = time.perf_counter()
         sets[name] = fn()
         seconds[name] = round(time.perf_counter() - t, 2)
@@ -253,6 +259,7 @@ def _write_json(path: pathlib.Path, data: dict) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", type=pathlib.Path, help="write the fingerprint to this JSON file")
+    ap.add_argument("--sets", default=",".join(SETS), help=f"comma-separated sets to compute (default {','.join(SETS)})")
     ap.add_argument("--compare", nargs=2, type=pathlib.Path, metavar=("A", "B"), help="compare two fingerprints")
     args = ap.parse_args(argv)
     if args.compare:
@@ -265,7 +272,11 @@ def main(argv: list[str] | None = None) -> int:
     from scoopjax.planning import parallel
 
     parallel.use_all_cpu_cores()
-    _write_json(args.out, fingerprint())
+    only = tuple(s for s in args.sets.split(",") if s)
+    unknown = sorted(set(only) - set(SETS))
+    if unknown:
+        ap.error(f"unknown sets {unknown}; choose from {','.join(SETS)}")
+    _write_json(args.out, fingerprint(only))
     print(f"wrote {args.out}")
     return 0
 
