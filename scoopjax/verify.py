@@ -111,7 +111,12 @@ class Candidate:
 
     @property
     def success_rate(self) -> float:
-        """successes / trials (0 when not simulated)."""
+        """successes / trials (0 when not simulated).
+
+        Example:
+          >>> Candidate(1, np.zeros(5), 0.1, False, 0, 0, ()).success_rate
+          0.0
+        """
         return self.successes / self.trials if self.trials else 0.0
 
 
