@@ -149,7 +149,7 @@ def main(argv=None) -> None:
     exps = set(args.experiments.split(","))
     sp = T3.specs(exps & {"exp1", "exp2", "exp3"}, args.quick, 1 if args.quick else 10, 1 if args.quick else 3)
     if "fo" in exps:
-        sp += FO.specs(args.quick, 1 if args.quick else 15)
+        sp += FO.specs(args.quick, 1 if args.quick else 5)  # the paper: 5 trials per object and objective
     vc = VerifyConfig(candidates=args.K, perturbations=args.M, fresh=args.fresh)
     store = E.Trials(out / f"{NAME}.jsonl")
     todo = [s for s in sp if not store.done(s.id)]
