@@ -199,18 +199,22 @@ class Problem:
 def _batched(config, search, objective):
     # scoopjax.plan_batch shares the plane offset, γ reference axis, bounds and obstacles across
     # its batch; these experiments need them per problem, so the planner core is vmapped here.
+    # The hand is a traced argument shared by the batch: another HandParams of the same static
+    # phalanx count and flexion limit reuses the compiled program.
     core = functools.partial(_planner._plan_core, config=config, search=search, objective=objective)
     return jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, 0, None)))
 
 
 def plan_many(keys, problems: Sequence[Problem], *, objective: str, config, search, batch: int,
-              on_batch: Callable[[int], None] | None = None) -> list[dict]:
+              on_batch: Callable[[int], None] | None = None, hand=None) -> list[dict]:
     """Plan every problem; returns ``Plan.to_dict()`` dicts plus ``plan_s`` (amortised seconds).
 
     Problems are padded to a multiple of ``batch`` (repeats of the last one, discarded) so that a
-    single compiled program serves every call with the same config.
+    single compiled program serves every call with the same config. ``hand`` (default
+    ``HandParams()``) is the planning model's hand for every problem (a traced argument: no
+    recompile for other values).
     """
-    hand = scoopjax.HandParams()
+    hand = scoopjax.HandParams() if hand is None else hand
     fn = _batched(config, search, objective)
     out: list[dict] = []
     keys = jnp.stack(list(keys)) if isinstance(keys, (list, tuple)) else keys
@@ -264,6 +268,10 @@ class Setup:
     height_m: float
     """Object height above its support (along world z), m."""
     info: dict
+    tip_room: float | None = None
+    """Room ahead of the object centre to the constraint the scoop tip must not pass, along the
+    approach (m); None on the open table. The d bounds of a design follow from it
+    (:func:`d_bounds`)."""
 
 
 def _rx180() -> np.ndarray:
@@ -318,18 +326,35 @@ def _bounds(d=None, gamma=None):
     return np.asarray(b.lower), np.asarray(b.upper)
 
 
-def _d_range(cloud, approach, limit_point_along):
-    """d bounds that keep the scoop tip from passing the constraint ahead of the object.
+def _room(cloud, approach, limit_point_along) -> float:
+    """Room (m) from the cloud's centroid to the constraint ``limit`` ahead of it along ``approach``."""
+    return float(limit_point_along - np.asarray(cloud).mean(0) @ approach)
 
-    The object centre projects to ``scoop_center_x + d`` on the scoop axis, so the tip is
-    ``scoop_center_x − d`` beyond it; the tip must stop at the constraint ``limit`` along
-    ``approach`` (the paper sets d's bounds from the hand's dimensions for Experiment 2).
+
+def d_bounds(room: float | None, hand=None, d_max: float | None = None) -> tuple[float, float]:
+    """d bounds (m) of a hand: [0, d_max] on the open table; ahead of a constraint, the lower bound
+    keeps the scoop tip from passing it.
+
+    The object centre projects to ``d_origin_x + d`` on the scoop axis (``scoop_center_x + d``
+    for the default hand), so the tip is ``scoop_length − d_origin_x − d`` beyond it; the tip must
+    stop at the constraint ``room`` ahead of the centre along the approach (the paper sets d's
+    bounds from the hand's dimensions for Experiment 2). ``hand`` default ``HandParams()``,
+    ``d_max`` default ``D_MAX``: today's bounds, bit for bit.
     """
-    hand = scoopjax.HandParams()
-    c = np.asarray(cloud).mean(0) @ approach
-    room = limit_point_along - c
-    lo = min(max(0.0, float(hand.scoop_center_x) - room), D_MAX - 0.01)
-    return (lo, D_MAX)
+    d_max = D_MAX if d_max is None else float(d_max)
+    if room is None:
+        return (0.0, d_max)
+    if hand is None:  # today's expression (the default hand: scoop_length − d_origin_x = scoop_center_x)
+        reach = float(scoopjax.HandParams().scoop_center_x)
+    else:
+        reach = float(hand.scoop_length) - float(hand.d_origin_x)
+    lo = min(max(0.0, reach - room), d_max - 0.01)
+    return (lo, d_max)
+
+
+def _d_range(cloud, approach, limit_point_along, hand=None, d_max=None):
+    """d bounds that keep the scoop tip from passing the constraint ahead of the object (``d_bounds``)."""
+    return d_bounds(_room(cloud, approach, limit_point_along), hand, d_max)
 
 
 D_MAX = 0.08
@@ -338,42 +363,49 @@ GAMMA_CONSTRAINED = (-math.radians(30.0), math.radians(30.0))
 """γ range when the slide must head into a second constraint (wall, box wall)."""
 
 
-def setup_table(key, name: str, pose: str, yaw: float) -> Setup:
-    """Experiment 1: on the open table, slide on the table from any direction."""
+def setup_table(key, name: str, pose: str, yaw: float, hand=None, d_max=None) -> Setup:
+    """Experiment 1: on the open table, slide on the table from any direction.
+
+    ``hand`` and ``d_max`` (defaults: today's hand and ``D_MAX``) set the d bounds (``d_bounds``).
+    """
     spec = scene.table_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
     cloud = _cloud(key, spec)
-    lo, hi = _bounds()
+    lo, hi = _bounds() if d_max is None else _bounds(d=d_bounds(None, hand, d_max))
     pr = Problem(cloud, np.array([0.0, 0.0, 1.0]), 0.0, np.array([1.0, 0.0, 0.0]), lo, hi, np.zeros((0, 4)))
     ss = _sim_scene(spec, [0, 0, 1], [0, 0, 0], (), name)
     return Setup(pr, ss, _height(spec), {"scene": "table"})
 
 
-def setup_wall(key, name: str, pose: str, yaw: float, slide: str) -> Setup:
+def setup_wall(key, name: str, pose: str, yaw: float, slide: str, hand=None, d_max=None) -> Setup:
     """Experiment 2: against the wall y = WALL_Y; ``slide`` = "wall" (scoop down the wall toward
-    the table) or "table" (scoop on the table toward the wall)."""
+    the table) or "table" (scoop on the table toward the wall). ``hand``, ``d_max``: the d bounds'
+    hand and upper bound (``d_bounds``; defaults today's)."""
     spec = scene.wall_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
     cloud = _cloud(key, spec)
     wy = scene.WALL_Y
     wall_box = (np.array([0.0, wy + 0.02, 0.28]), np.array([0.6, 0.02, 0.32]))
     if slide == "wall":
         n, ref = np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0])
-        d = _d_range(cloud, ref, 0.0)  # the table z = 0 is ahead of the tip (along −z)
+        room = _room(cloud, ref, 0.0)  # the table z = 0 is ahead of the tip (along −z)
+        d = d_bounds(room, hand, d_max)
         obst = np.array([[0.0, 0.0, 1.0, 0.0]])  # fingers stay above the table
         pr = Problem(cloud, n, float(n @ [0, wy, 0]), ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
         ss = _sim_scene(spec, n, [0.0, wy, 0.0], (TABLE_BOX,), name)
     elif slide == "table":
         n, ref = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
-        d = _d_range(cloud, ref, wy)
+        room = _room(cloud, ref, wy)
+        d = d_bounds(room, hand, d_max)
         obst = np.array([[0.0, -1.0, 0.0, -wy]])  # fingers stay in front of the wall
         pr = Problem(cloud, n, 0.0, ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
         ss = _sim_scene(spec, n, [0.0, 0.0, 0.0], (wall_box,), name)
     else:
-        raise ValueError(slide)
-    return Setup(pr, ss, _height(spec), {"scene": f"wall/{slide}", "d_bounds_mm": [1e3 * v for v in d]})
+        raise ValueError(f"slide must be 'wall' or 'table', got {slide!r}")
+    return Setup(pr, ss, _height(spec), {"scene": f"wall/{slide}", "d_bounds_mm": [1e3 * v for v in d]}, room)
 
 
-def setup_object(key, name: str, pose: str, yaw: float) -> Setup:
-    """Experiment 3a: against the cracker box's −y face; slide down that face (like the wall)."""
+def setup_object(key, name: str, pose: str, yaw: float, hand=None, d_max=None) -> Setup:
+    """Experiment 3a: against the cracker box's −y face; slide down that face (like the wall).
+    ``hand``, ``d_max``: as in :func:`setup_wall`."""
     spec = scene.object_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
     cloud = _cloud(key, spec)
     fy = 0.03
@@ -381,18 +413,57 @@ def setup_object(key, name: str, pose: str, yaw: float) -> Setup:
     V = np.concatenate([np.asarray(p.vertices) for p in other.parts])
     cbox = ((V.min(0) + V.max(0)) / 2, (V.max(0) - V.min(0)) / 2)
     n, ref = np.array([0.0, -1.0, 0.0]), np.array([0.0, 0.0, -1.0])
-    d = _d_range(cloud, ref, 0.0)
+    room = _room(cloud, ref, 0.0)
+    d = d_bounds(room, hand, d_max)
     obst = np.array([[0.0, 0.0, 1.0, 0.0]])
     pr = Problem(cloud, n, float(n @ [0, fy, 0]), ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
     ss = _sim_scene(spec, n, [0.0, fy, 0.0], (TABLE_BOX, cbox), name)
-    return Setup(pr, ss, _height(spec), {"scene": "cracker_box_face", "d_bounds_mm": [1e3 * v for v in d]})
+    return Setup(pr, ss, _height(spec), {"scene": "cracker_box_face", "d_bounds_mm": [1e3 * v for v in d]}, room)
 
 
-def setup_box(key, name: str, pose: str, yaw: float) -> Setup:
-    """Experiment 3b: inside the open box against its far wall; slide on the floor toward it."""
+BOX_CLEARANCE = 0.087
+"""Inner length (m) of the Exp. 3 box along the slide beyond the object and the scoop: start gap
+15 + palm 20 + the palm's corners at γ = 30° 30 + 22 mm spare (the 0.40 m box of ``scene`` is a
+153 mm object + a 160 mm scoop + this)."""
+
+
+def box_inner_length(object_extent: float, scoop_length: float) -> float:
+    """Inner length (m) along the slide of an open box that holds the object and the hand:
+    ``scene.OPEN_BOX_INNER``'s 0.40 m, or longer where object + scoop + ``BOX_CLEARANCE`` need it."""
+    return max(float(scene.OPEN_BOX_INNER[1]), float(object_extent) + float(scoop_length) + BOX_CLEARANCE)
+
+
+def _target_extent(spec, axis) -> float:
+    body = [b for b in spec.bodies if b.label == scene.Label.TARGET][0]
+    v = np.concatenate([np.asarray(p.vertices) for p in body.parts]) @ np.asarray(axis, float)
+    return float(v.max() - v.min())
+
+
+def setup_box(key, name: str, pose: str, yaw: float, hand=None, d_max=None, fit_scoop_length=None) -> Setup:
+    """Experiment 3b: inside the open box against its far wall; slide on the floor toward it.
+
+    ``hand``, ``d_max``: as in :func:`setup_wall`. ``fit_scoop_length`` (m): size the box so that
+    a hand with a scoop this long fits behind the object (:func:`box_inner_length`; the box stays
+    centred on the origin, so the object, against the far wall, moves with it); None keeps
+    ``scene.OPEN_BOX_INNER`` (today's box, bit for bit). A design study passes its longest scoop,
+    so that every design meets the same box.
+    """
+    inner = tuple(scene.OPEN_BOX_INNER)
     spec = scene.box_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
+    if fit_scoop_length is not None:
+        ly = box_inner_length(_target_extent(spec, [0.0, 1.0, 0.0]), fit_scoop_length)
+        if ly > inner[1]:
+            # scene.box_scene reads the module's OPEN_BOX_INNER when called: build it with the
+            # longer box (scene.box_scene has no size argument; see the report of issue 17).
+            inner = (inner[0], ly, inner[2])
+            saved = scene.OPEN_BOX_INNER
+            try:
+                scene.OPEN_BOX_INNER = inner
+                spec = scene.box_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
+            finally:
+                scene.OPEN_BOX_INNER = saved
     cloud = _cloud(key, spec)
-    lx, ly, h = scene.OPEN_BOX_INNER
+    lx, ly, h = inner
     w = scene.OPEN_BOX_WALL
     X, Y = lx / 2, ly / 2
     zc, hz = w + h / 2, h / 2
@@ -403,11 +474,15 @@ def setup_box(key, name: str, pose: str, yaw: float) -> Setup:
         (np.array([-X - w / 2, 0.0, zc]), np.array([w / 2, Y, hz])),
     )
     n, ref = np.array([0.0, 0.0, 1.0]), np.array([0.0, 1.0, 0.0])
-    d = _d_range(cloud, ref, Y)
+    room = _room(cloud, ref, Y)
+    d = d_bounds(room, hand, d_max)
     obst = np.array([[0.0, -1.0, 0.0, -Y], [0.0, 1.0, 0.0, -Y], [-1.0, 0.0, 0.0, -X], [1.0, 0.0, 0.0, -X]])
     pr = Problem(cloud, n, float(w), ref, *_bounds(d=d, gamma=GAMMA_CONSTRAINED), obst)
     ss = _sim_scene(spec, n, [0.0, 0.0, w], walls, name)
-    return Setup(pr, ss, _height(spec), {"scene": "open_box", "d_bounds_mm": [1e3 * v for v in d]})
+    info = {"scene": "open_box", "d_bounds_mm": [1e3 * v for v in d]}
+    if fit_scoop_length is not None:
+        info["box_inner_mm"] = [1e3 * v for v in inner]
+    return Setup(pr, ss, _height(spec), info, room)
 
 
 SETUPS = {"table": setup_table, "wall": setup_wall, "object": setup_object, "box": setup_box}
@@ -437,8 +512,14 @@ class TrialSpec:
 
 
 def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, batch: int, simulate: bool = True,
-               desc: str = "trials", sim_threads: int | None = None) -> None:
-    """Run every spec not yet in ``store``; each record is appended as soon as its batch is done."""
+               desc: str = "trials", sim_threads: int | None = None, hand=None, d_max: float | None = None) -> None:
+    """Run every spec not yet in ``store``; each record is appended as soon as its batch is done.
+
+    ``hand`` (default ``HandParams()``) is planned with and simulated (the MJCF is built from the
+    same object); ``d_max`` (default ``D_MAX``) is the upper d bound, and the constrained scenes'
+    lower d bound follows from ``hand`` (``d_bounds``). Both None: today's trials, bit for bit.
+    """
+    hand_kw = {k: v for k, v in (("hand", hand), ("d_max", d_max)) if v is not None}
     todo = [s for s in specs if not store.done(s.id)]
     if not todo:
         return
@@ -451,17 +532,18 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                 setups = []
                 for s in chunk:
                     ck = jax.random.key(s.seed if s.cloud_seed is None else s.cloud_seed)
-                    setups.append(SETUPS[s.setup](jax.random.fold_in(ck, 1), s.name, s.pose, s.yaw, **dict(s.setup_kw)))
+                    setups.append(SETUPS[s.setup](jax.random.fold_in(ck, 1), s.name, s.pose, s.yaw, **dict(s.setup_kw),
+                                                  **hand_kw))
                 t0 = time.perf_counter()
                 keys = [jax.random.fold_in(jax.random.key(s.seed), 2) for s in chunk]
                 plans = plan_many(keys, [st.problem for st in setups],
-                                  objective=objective, config=config, search=search, batch=batch)
+                                  objective=objective, config=config, search=search, batch=batch, hand=hand)
                 # One re-plan for a plan whose own model found no grasp (see replan_problem).
                 redo = [i for i, p in enumerate(plans) if not grasp_found(p)]
                 if redo:
                     keys2 = [jax.random.fold_in(jax.random.key(chunk[i].seed), 3) for i in redo]
                     again = plan_many(keys2, [replan_problem(setups[i].problem) for i in redo],
-                                      objective=objective, config=config, search=search, batch=batch)
+                                      objective=objective, config=config, search=search, batch=batch, hand=hand)
                     for i, p in zip(redo, again):
                         p["replanned"] = True
                         p["first_no_grasp_reason"] = plans[i].get("no_grasp_reason", "")
@@ -473,7 +555,7 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                 if simulate and run:
                     t0 = time.perf_counter()
                     res = simulate_batch([plans[i] for i in run], [setups[i].sim_scene for i in run], backend="mujoco",
-                                         nthread=sim_threads)
+                                         nthread=sim_threads, hand=hand)
                     sim_s = time.perf_counter() - t0
                     for i, r in zip(run, res):
                         sims[i] = r

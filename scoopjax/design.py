@@ -4,14 +4,22 @@ design genes, with the batched planner inside.
 The paper asks whether "a longer scoop (or shorter fingers)" would do better. This module holds
 the outer loop: a :class:`DesignSpace` of genes (``HandParams`` fields and their ranges, SI), the
 map from the unit cube to a batch of designs, and :func:`co_design`, which runs evosax's CMA-ES
-over the genes and scores each generation's designs with one function call. :func:`planner_score`
-is the planner-only score (the mean planned fitness over a set of problems, every design × problem
-in one ``plan_batch`` call with the designs as data).
+over the genes and scores each generation's designs with one function call.
 
-**Not yet here**: the score the issue asks for is the expected *simulated* success over the
-objects and the paper's three scene kinds (table, wall, box), with the final candidates checked in
-physics. That needs the simulator of issue 14 and is passed in as ``score`` once it exists; the
-planned fitness is only a stand-in (it rewards what the planning model rewards, not lifting).
+Two scores:
+
+* :func:`sim_score` (the one issue 17 asks for): the expected *simulated* success of each design
+  over a fixed set of :class:`Scenario` (object, pose, scene kind, view cloud → planner inputs and
+  a ``sim.SimScene``). Every design × scenario is planned by one compiled planner program with the
+  design as data (per-problem hands), re-planned once where its own model finds no grasp (d
+  bounded by the fingers), and executed in C MuJoCo with the MJCF built from the *same*
+  ``HandParams`` values the planner used. Success is the simulator's honest rule (lifted, held,
+  and a finger on the object; "caught without fingers" is a failure); a plan whose model finds
+  no grasp is not executed and counts as a failure. :func:`simulated_success` returns the
+  per-scenario outcomes behind the score.
+* :func:`planner_score`: the mean planned fitness over a set of problems (every design × problem
+  in one ``plan_batch`` call), a planning-only stand-in that rewards what the planning model
+  rewards, not lifting.
 
 Example:
   >>> space = DesignSpace.default()
@@ -22,6 +30,7 @@ Example:
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Callable, Sequence
 
 import jax
@@ -30,6 +39,9 @@ import numpy as np
 
 from scoopjax.model.hand import HandParams
 from scoopjax.types import Array
+
+D_MAX = 0.08
+"""Default upper bound of d (m): ``Bounds.default()``'s and the simulator's plan validation's."""
 
 
 def _traced_fields() -> list[str]:
@@ -259,3 +271,345 @@ def co_design(key: Array, score: Callable[[HandParams], Array], space: DesignSpa
     A, S = np.stack(asked), np.stack(scores)
     i = np.unravel_index(np.argmax(S), S.shape)
     return CoDesignResult(best_unit=A[i], best_score=float(S[i]), population_unit=A, scores=S)
+
+
+# ----------------------------------------------------------------------------------------------
+# The simulated score: plan every design × scenario with the design as data, execute in C MuJoCo
+# ----------------------------------------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scenario:
+    """One trial of the simulated score: the planner's inputs and the simulated scene (SI, world).
+
+    The d bounds depend on the design (:func:`scenario_bounds`): ``lower``/``upper`` hold every
+    other variable's range and d's upper bound; where a constraint lies ahead of the object
+    (``tip_room`` not None) d's lower bound keeps the design's scoop tip from passing it.
+
+    Example:
+      >>> from scoopjax.sim import SimScene
+      >>> sc = SimScene.box()
+      >>> s = Scenario(np.zeros((8, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)),
+      ...              [-3.1, 0.0, 0.0, -3.1, -0.3], [0.0, 3.1, 0.08, 3.1, 0.3], sc, label="box")
+      >>> s.plane_normal.tolist(), s.tip_room
+      ([0.0, 0.0, 1.0], None)
+    """
+
+    cloud: np.ndarray
+    """(M, 3) view cloud of the object (world, m)."""
+    plane_normal: np.ndarray
+    """(3,) sliding-plane normal (world), toward the object."""
+    plane_offset: float
+    """Plane offset along the normal (m): the plane is ``n · p = offset``."""
+    reference_axis: np.ndarray
+    """(3,) world axis from which γ is measured."""
+    obstacles: np.ndarray
+    """(K, 4) obstacle planes [n, c] (world, free where n · p ≥ c, m); K may be 0."""
+    lower: np.ndarray
+    """(5,) lower bounds of x (rad, rad, m, rad, rad); d's is replaced per design."""
+    upper: np.ndarray
+    """(5,) upper bounds of x; d's is the upper bound for every design."""
+    sim_scene: object
+    """The ``sim.SimScene`` the plan is executed in."""
+    tip_room: float | None = None
+    """Room (m) from the cloud's centroid to the constraint ahead of it along the approach (the
+    wall, the table under a wall slide, a box wall); None on the open table."""
+    label: str = ""
+    """A name for the records (e.g. ``"table/apple/0"``)."""
+
+    def __post_init__(self) -> None:
+        for name, shape in (("cloud", (None, 3)), ("plane_normal", (3,)), ("reference_axis", (3,)),
+                            ("obstacles", (None, 4)), ("lower", (5,)), ("upper", (5,))):
+            a = np.asarray(getattr(self, name), np.float64)
+            if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
+                raise ValueError(f"Scenario.{name} must have shape {shape} (None: any), got {a.shape}")
+            object.__setattr__(self, name, a)
+
+
+def scenario_bounds(scenario: Scenario, hand: HandParams, *, replan: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """The (5,) lower and upper bounds of x for one design in one scenario (SI).
+
+    The object centre projects to ``d_origin_x + d`` on the scoop axis, so the scoop tip lies
+    ``scoop_length − d_origin_x − d`` ahead of it; ahead of a constraint ``tip_room`` away, d's
+    lower bound is ``scoop_length − d_origin_x − tip_room`` (≥ 0, and at least 10 mm below d's
+    upper bound): the rule of the paper's Experiment 2 ("based on the length of the fingers" for
+    the re-plan, ``replan=True``: d's lower bound 0).
+
+    Args:
+      scenario: the scenario.
+      hand: one design (scalar leaves).
+      replan: the bounds of the one re-plan (d down to 0).
+
+    Returns:
+      ``(lower, upper)``, each (5,) float64 (rad, rad, m, rad, rad).
+
+    Example:
+      >>> from scoopjax.sim import SimScene
+      >>> s = Scenario(np.zeros((8, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)),
+      ...              [-3.1, 0.0, 0.0, -3.1, -0.3], [0.0, 3.1, 0.08, 3.1, 0.3], SimScene.box(), tip_room=0.05)
+      >>> lo, hi = scenario_bounds(s, HandParams())  # 160 mm scoop, d from its centre: tip 80 mm - d ahead
+      >>> round(float(lo[2]), 3), round(float(hi[2]), 3)
+      (0.03, 0.08)
+      >>> round(float(scenario_bounds(s, HandParams(), replan=True)[0][2]), 3)
+      0.0
+    """
+    lo, hi = scenario.lower.copy(), scenario.upper.copy()
+    d_max = float(hi[2])
+    if scenario.tip_room is None or replan:
+        lo[2] = 0.0
+    else:
+        reach = float(hand.scoop_length) - float(hand.d_origin_x)
+        lo[2] = min(max(0.0, reach - float(scenario.tip_room)), d_max - 0.01)
+    return lo, hi
+
+
+def design_at(hands: HandParams, i: int) -> HandParams:
+    """Design ``i`` of a batch (leaves (P,)) as a :class:`HandParams` of Python floats.
+
+    The planner and the MJCF both take this one object, so the simulated hand is the planned one.
+
+    Example:
+      >>> h = DesignSpace.default().hands(jnp.full((3, 5), 0.5))
+      >>> design_at(h, 2).scoop_length, design_at(h, 2).n_phalanges
+      (0.14000000059604645, 4)
+    """
+    return jax.tree.map(lambda v: float(np.asarray(v).reshape(-1)[i]), hands)
+
+
+def n_designs(hands: HandParams) -> int:
+    """P, the number of designs in a batch (1 for a single hand of scalar leaves).
+
+    Example:
+      >>> n_designs(HandParams()), n_designs(DesignSpace.default().hands(jnp.zeros((4, 5))))
+      (1, 4)
+    """
+    leaf = np.asarray(jax.tree_util.tree_leaves(hands)[0])
+    return 1 if leaf.ndim == 0 else int(leaf.shape[0])
+
+
+@functools.lru_cache(maxsize=8)
+def _plan_fn(config, search, objective: str):
+    """One compiled program: a chunk of problems, each with its own inputs, bounds and hand."""
+    from scoopjax.planning import planner
+
+    # Under lax.map's sequential loop the tier switches stay cheap; keep the config as given.
+    core = functools.partial(planner._plan_core, config=config, search=search, objective=objective)
+
+    def chunk(keys, pts, mask, n, off, ref, obs, lo, hi, hands):
+        return jax.lax.map(lambda a: core(*a), (keys, pts, mask, n, off, ref, obs, lo, hi, hands))
+
+    return jax.jit(chunk)
+
+
+def _host_inputs(s: Scenario, config, n_obstacles: int):
+    from scoopjax.model import cloud as cloud_lib
+
+    pts, n = cloud_lib.validate(s.cloud, s.plane_normal, reference_axis=s.reference_axis)
+    idx, m = cloud_lib.resample_indices(len(pts), config.n_points)
+    obs = cloud_lib.validate_obstacles(s.obstacles if len(s.obstacles) else None)
+    pad = np.tile(np.asarray([[0.0, 0.0, 1.0, -10.0]], np.float32), (n_obstacles - len(obs), 1))  # never binds
+    return (pts[idx].astype(np.float32), m, np.asarray(n, np.float32), np.float32(s.plane_offset),
+            np.asarray(s.reference_axis, np.float32), np.concatenate([obs, pad]).astype(np.float32))
+
+
+def plan_scenarios(keys: Sequence[Array], scenarios: Sequence[Scenario], hands: Sequence[HandParams], *,
+                   objective: str = "fo2", config=None, search=None, chunk: int = 4,
+                   replan: Sequence[bool] | None = None) -> list[dict]:
+    """Plan problem b = (scenario b, design b) for every b, in chunks of one compiled program.
+
+    Args:
+      keys: B PRNG keys.
+      scenarios: B scenarios.
+      hands: B designs (scalar leaves), one per problem: designs as data.
+      objective: ``"fo1"`` or ``"fo2"``.
+      config, search: the planner's static ``ModelConfig`` and ``SearchConfig`` (defaults).
+      chunk: problems per call (padded with repeats of the last one): one compile per
+        (config, search, objective, chunk) for any designs and scenarios with at most
+        ``max(4, K)`` obstacle planes.
+      replan: B flags: use :func:`scenario_bounds`' re-plan bounds for that problem.
+
+    Returns:
+      B ``Plan.to_dict()`` dicts, in order.
+
+    Raises:
+      ValueError: lists of different lengths or ``chunk`` < 1.
+
+    Example:
+      >>> plan_scenarios([], [], [])
+      []
+    """
+    from scoopjax.model.config import ModelConfig
+    from scoopjax.planning.search import SearchConfig
+
+    config = ModelConfig() if config is None else config
+    search = SearchConfig() if search is None else search
+    B = len(scenarios)
+    replan = [False] * B if replan is None else list(replan)
+    if not (len(keys) == len(hands) == len(replan) == B):
+        raise ValueError(f"keys, scenarios, hands and replan must have one entry per problem: got {len(keys)}, "
+                         f"{B}, {len(hands)}, {len(replan)}")
+    if chunk < 1:
+        raise ValueError(f"chunk must be at least 1, got {chunk}")
+    if B == 0:
+        return []
+    K = max([4] + [len(s.obstacles) for s in scenarios])
+    fn = _plan_fn(config, search, objective)
+    out: list[dict] = []
+    for s0 in range(0, B, chunk):
+        idx = list(range(s0, min(s0 + chunk, B)))
+        idx += [idx[-1]] * (chunk - len(idx))
+        cols = list(zip(*[_host_inputs(scenarios[b], config, K) for b in idx]))
+        bnds = [scenario_bounds(scenarios[b], hands[b], replan=replan[b]) for b in idx]
+        lo = np.stack([b[0] for b in bnds]).astype(np.float32)
+        hi = np.stack([b[1] for b in bnds]).astype(np.float32)
+        H = jax.tree.map(lambda *v: jnp.asarray(v, jnp.float32), *[hands[b] for b in idx])
+        plans = fn(jnp.stack([keys[b] for b in idx]), *[np.stack(c) for c in cols], lo, hi, H)
+        plans = jax.block_until_ready(plans)
+        for j in range(min(chunk, B - s0)):
+            out.append(jax.tree_util.tree_map(lambda a: a[j], plans).to_dict())
+    return out
+
+
+@dataclasses.dataclass(frozen=True)
+class SimEvaluation:
+    """Outcome of :func:`simulated_success`: P designs × S scenarios.
+
+    Example:
+      >>> e = SimEvaluation(np.array([[True, False], [False, False]]), np.array([["", "planner"], ["thrown"] * 2]), [])
+      >>> e.rate.tolist()
+      [0.5, 0.0]
+    """
+
+    success: np.ndarray
+    """(P, S) bool: lifted, held, a finger on the object (the simulator's rule)."""
+    failure: np.ndarray
+    """(P, S) str: ``""`` on success, ``"planner"`` (no grasp in the model, not executed) or the
+    simulator's failure kind."""
+    records: list
+    """P lists of S dicts (plan and outcome, mm and degrees in labelled fields)."""
+
+    @property
+    def rate(self) -> np.ndarray:
+        """(P,) success rate over the scenarios.
+
+        Example:
+          >>> SimEvaluation(np.ones((1, 4), bool), np.full((1, 4), ""), []).rate.tolist()
+          [1.0]
+        """
+        return self.success.mean(axis=1)
+
+
+def _plan_found(p: dict) -> bool:
+    return bool(p.get("grasp_found", False))
+
+
+def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: Array, objective: str = "fo2",
+                      config=None, search=None, chunk: int = 4, replan: bool = True, sim_cfg=None,
+                      nthread: int | None = None,
+                      on_design: Callable[[int, list], None] | None = None) -> SimEvaluation:
+    """Plan and execute every design × scenario; per-scenario success.
+
+    Each design's S scenarios are planned (designs as data: one compiled program serves every
+    design), re-planned once where the model finds no grasp (``replan``; d bounded by the fingers,
+    :func:`scenario_bounds`), and executed in C MuJoCo with the MJCF built from that design
+    (``sim.simulate_batch(..., hand=design)``: the same ``HandParams`` values the planner used).
+    Scenario s gets the same planning keys for every design (common random numbers: designs
+    differ by their geometry, not by the GA's draws).
+
+    Args:
+      hands: P designs (leaves (P,)) or one (scalar leaves).
+      scenarios: S scenarios.
+      key: PRNG key; scenario s plans with ``fold_in(key, s)`` (its re-plan with
+        ``fold_in(fold_in(key, s), 1)``).
+      objective, config, search, chunk: the planner's (see :func:`plan_scenarios`).
+      replan: re-plan once a plan whose model found no grasp.
+      sim_cfg: the simulator's ``ControllerConfig`` (default).
+      nthread: C MuJoCo threads.
+      on_design: called with (design index, its S records) as each design finishes.
+
+    Returns:
+      A :class:`SimEvaluation`.
+
+    Raises:
+      ValueError: no scenarios.
+
+    Example:
+      >>> simulated_success(HandParams(), [], key=jax.random.key(0))
+      Traceback (most recent call last):
+      ...
+      ValueError: scenarios is empty: give at least one Scenario
+    """
+    from scoopjax.sim import simulate_batch
+
+    if not scenarios:
+        raise ValueError("scenarios is empty: give at least one Scenario")
+    S, P = len(scenarios), n_designs(hands)
+    keys = [jax.random.fold_in(key, s) for s in range(S)]
+    succ = np.zeros((P, S), bool)
+    fail = np.full((P, S), "", dtype=object)
+    records = []
+    for i in range(P):
+        h = design_at(hands, i)
+        plans = plan_scenarios(keys, scenarios, [h] * S, objective=objective, config=config, search=search,
+                               chunk=chunk)
+        redo = [s for s, p in enumerate(plans) if not _plan_found(p)] if replan else []
+        if redo:
+            again = plan_scenarios([jax.random.fold_in(keys[s], 1) for s in redo], [scenarios[s] for s in redo],
+                                   [h] * len(redo), objective=objective, config=config, search=search, chunk=chunk,
+                                   replan=[True] * len(redo))
+            for s, p in zip(redo, again):
+                plans[s] = dict(p, replanned=True)
+        run = [s for s, p in enumerate(plans) if _plan_found(p)]  # no plan executed that cannot grasp
+        res = simulate_batch([plans[s] for s in run], [scenarios[s].sim_scene for s in run], backend="mujoco",
+                             hand=h, cfg=sim_cfg, nthread=nthread) if run else []
+        sim = dict(zip(run, res))
+        recs = []
+        for s, p in enumerate(plans):
+            r = sim.get(s)
+            ok = bool(r.success) if r is not None else False
+            why = ("" if ok else r.failure) if r is not None else "planner"
+            succ[i, s], fail[i, s] = ok, why
+            rec = {"scenario": scenarios[s].label, "success": ok, "failure": why, "grasp_found": _plan_found(p),
+                   "replanned": bool(p.get("replanned", False)), "fitness": float(p["fitness"]),
+                   "d_mm": float(p["d_mm"]), "theta_r_deg": float(p["theta_r_deg"]),
+                   "theta_l_deg": float(p["theta_l_deg"]), "alpha_deg": float(p["alpha_deg"]),
+                   "x": [float(v) for v in p["x"]], "T_world_hand": np.asarray(p["T_world_hand"], float).tolist(),
+                   "plane_normal": [float(v) for v in p["plane_normal"]]}
+            if r is not None:
+                mm = lambda v: float(1e3 * v) if np.isfinite(v) else None
+                rec.update({"lift_mm": mm(r.lift), "push_mm": mm(r.push), "finger_at_lift": bool(r.finger_at_lift),
+                            "start_collisions": len(r.start_collisions), "reason": r.reason})
+            recs.append(rec)
+        records.append(recs)
+        if on_design is not None:
+            on_design(i, recs)
+    return SimEvaluation(success=succ, failure=fail, records=records)
+
+
+def sim_score(scenarios: Sequence[Scenario], *, key: Array, **kwargs) -> Callable[[HandParams], Array]:
+    """The co-design score: ``score(hands) -> (P,)`` simulated success rates over ``scenarios``.
+
+    Args:
+      scenarios: the fixed scenario set (keep it apart from the set that checks the final
+        candidates).
+      key: PRNG key of the planner (the same for every call: a design's score is a function of
+        the design alone).
+      **kwargs: passed to :func:`simulated_success` (objective, config, search, chunk, replan,
+        sim_cfg, nthread, on_design).
+
+    Returns:
+      ``score(hands) -> (P,)`` float64 success rates in [0, 1], for :func:`co_design`.
+
+    Example:
+      >>> score = sim_score([], key=jax.random.key(0))
+      >>> score(HandParams())
+      Traceback (most recent call last):
+      ...
+      ValueError: scenarios is empty: give at least one Scenario
+    """
+    scenarios = list(scenarios)
+
+    def score(hands: HandParams) -> np.ndarray:
+        return simulated_success(hands, scenarios, key=key, **kwargs).rate
+
+    return score

@@ -189,3 +189,105 @@ def test_co_design_climbs_a_known_optimum_with_fixed_seeds():
     np.testing.assert_array_equal(r.population_unit, r2.population_unit)  # fixed seed: the same run
     with pytest.raises(ValueError, match="population must be at least 4"):
         co_design(jax.random.key(0), score, space, population=2)
+
+
+# ----------------------------------------------------------------------------------------------
+# The simulated score (issue 17, deliverable 3)
+# ----------------------------------------------------------------------------------------------
+
+def _benchmarks():
+    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
+    import _experiments
+
+    return _experiments
+
+
+def _scenario(E, setup, name, pose, yaw, seed, **kw):
+    from scoopjax.design import Scenario
+
+    st = E.SETUPS[setup](jax.random.fold_in(jax.random.key(seed), 1), name, pose, yaw, **kw)
+    pr = st.problem
+    return Scenario(pr.cloud, pr.normal, pr.offset, pr.reference_axis, pr.obstacles, pr.lower, pr.upper,
+                    st.sim_scene, st.tip_room, f"{setup}/{name}")
+
+
+def test_scenario_bounds_follow_the_design_and_match_the_experiments_rule():
+    # Independent reference: the tip lies scoop_length − d_origin_x − d ahead of the object centre,
+    # so d ≥ L − d_origin_x − room, clipped to [0, d_max − 10 mm]; the experiments' wall setups apply
+    # the same rule (written separately in benchmarks/_experiments.py).
+    from scoopjax.design import Scenario, scenario_bounds
+    from scoopjax.sim import SimScene
+
+    E = _benchmarks()
+    lo, hi = [-3.0, 0.0, 0.0, -0.5, -0.3], [0.0, 3.0, 0.08, 0.5, 0.3]
+    short = dataclasses.replace(HandParams(), scoop_length=0.10, d_offset=-0.01)  # tip 0.10 − 0.04 = 60 mm ahead
+    for room, hand, want in ((0.05, HandParams(), 0.03), (0.05, short, 0.01), (0.20, HandParams(), 0.0),
+                             (-0.05, HandParams(), 0.07), (None, short, 0.0)):
+        s = Scenario(np.zeros((4, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)), lo, hi, SimScene.box(), room)
+        a, b = scenario_bounds(s, hand)
+        assert a[2] == pytest.approx(want, abs=1e-12) and b[2] == 0.08
+        np.testing.assert_array_equal(np.delete(a, 2), np.delete(np.asarray(lo), 2))
+        assert scenario_bounds(s, hand, replan=True)[0][2] == 0.0
+        assert E.d_bounds(room, hand) == pytest.approx((want, 0.08), abs=1e-12)
+    # the default hand through either path: today's bounds
+    assert E.d_bounds(0.05) == E.d_bounds(0.05, HandParams()) == pytest.approx((0.03, 0.08))
+
+
+def test_experiment_setups_default_unchanged_and_box_sized_for_the_longest_scoop():
+    E = _benchmarks()
+    k = jax.random.fold_in(jax.random.key(3), 1)
+    a = E.setup_wall(k, "gelatin_box", "default", 0.0, "wall")
+    b = E.setup_wall(k, "gelatin_box", "default", 0.0, "wall", hand=HandParams())
+    np.testing.assert_array_equal(a.problem.lower, b.problem.lower)
+    assert a.info == b.info and a.tip_room == pytest.approx(b.tip_room)
+    c = E.setup_wall(k, "gelatin_box", "default", 0.0, "wall", hand=HandParams.identified(), d_max=0.0797)
+    assert c.problem.lower[2] < a.problem.lower[2] and c.problem.upper[2] == pytest.approx(0.0797)  # a shorter scoop
+    assert E.box_inner_length(0.153, 0.160) == pytest.approx(0.40)  # today's box: 153 mm object + 160 mm scoop
+    box = E.setup_box(k, "box", "default", 0.0)
+    assert "box_inner_mm" not in box.info  # no fit asked: today's box and records
+    from scoopjax.data import synthetic
+
+    big = E.setup_box(k, "chips_can", "lying_y", 0.0, fit_scoop_length=0.20)
+    ext = E._target_extent(synthetic.box_scene("chips_can", pose=E.pose_matrix("chips_can", "lying_y")), [0, 1, 0])
+    assert big.info["box_inner_mm"][1] == pytest.approx(1e3 * (ext + 0.20 + E.BOX_CLEARANCE))
+    assert big.tip_room > 0
+
+
+def test_scenario_rejects_bad_shapes():
+    from scoopjax.design import Scenario
+    from scoopjax.sim import SimScene
+
+    with pytest.raises(ValueError, match=r"Scenario.lower must have shape \(5,\)"):
+        Scenario(np.zeros((4, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)), [0.0] * 4, [0.0] * 5, SimScene.box())
+
+
+@pytest.mark.slow  # one planner compile and a few C MuJoCo rollouts (~1–2 min on a quiet 2-core machine)
+def test_sim_score_is_a_rate_that_matches_direct_simulation_and_does_not_recompile():
+    from scoopjax import design as D
+    from scoopjax.sim import simulate_batch
+
+    E = _benchmarks()
+    scen = [_scenario(E, "table", "gelatin_box", "default", 0.3, 1),
+            _scenario(E, "wall", "chips_can", "default", 0.0, 2, slide="table")]
+    kw = dict(config=CFG, search=SEARCH, chunk=2)
+    space = D.DesignSpace.default()
+    hands = space.hands(np.array([[0.66, 0.5, 0.5, 0.6, 0.62], [0.2, 0.5, 0.8, 0.5, 0.4]]))
+    ev = D.simulated_success(hands, scen, key=jax.random.key(0), **kw)
+    assert ev.success.shape == (2, 2) and np.all((ev.rate >= 0) & (ev.rate <= 1))
+    fn = D._plan_fn(CFG, SEARCH, "fo2")
+    size = fn._cache_size()
+    # Independent check: the same plans executed directly with the MJCF of the same design.
+    for i in range(2):
+        h = D.design_at(hands, i)
+        for s, rec in enumerate(ev.records[i]):
+            if rec["failure"] == "planner":
+                assert not rec["grasp_found"] and not ev.success[i, s]
+                continue
+            r = simulate_batch([rec], [scen[s].sim_scene], hand=h)[0]
+            assert r.success == ev.success[i, s] and (r.failure or "") == (rec["failure"] or "")
+    # The score is the mean of the outcomes, and other designs of the same shapes reuse the program.
+    score = D.sim_score(scen, key=jax.random.key(0), **kw)
+    other = space.hands(np.array([[0.9, 0.3, 0.2, 0.5, 0.5], [0.1, 0.9, 0.4, 0.3, 0.7]]))
+    s2 = score(other)
+    assert s2.shape == (2,) and np.all((s2 >= 0) & (s2 <= 1))
+    assert fn._cache_size() == size == 1
