@@ -25,9 +25,17 @@ Fixed sets (all seeds fixed, all inputs made by ``scoopjax.data.synthetic``):
   ``plan`` and ``scoopjax.planning.refine.refine``, ``robust.robust_plan`` (fo2_robust and fo2),
   ``robust.robust_evaluate``, and ``evaluate`` with obstacles, offset and reference axis and at a
   single x. Every result's arrays are hashed, ``T_world_hand`` included.
+* ``model``: the model's traced functions themselves (``scoopjax.model``: the exact closing
+  ``contact.close_hand`` with and without slab compaction, ``contact.feasible``/``slab_count``,
+  ``objective.evaluate_batch``; the smooth ``surrogate.soft_close``, ``surrogate_one`` and its
+  gradient, with and without ``n_near``) on 64 fixed x over three 256-point problems (table,
+  wall with the table as an obstacle), seconds to run; plus, in ``model_hlo``, a SHA-256 of the
+  lowered StableHLO text (no debug locations) of the same jitted programs: equal text means the
+  same compiled program, a sufficient (not necessary) condition for equal results.
 
-Only the public API is used (``scoopjax.plan``, ``scoopjax.evaluate``, ``scoopjax.perception.segment``), so the
-same script runs before and after a change of internal names.
+The first four sets use only the public API (``scoopjax.plan``, ``scoopjax.evaluate``,
+``scoopjax.perception.segment``), so the same script runs before and after a change of internal
+names; ``model`` uses the public functions of ``scoopjax.model``'s modules that both sides have.
 """
 
 from __future__ import annotations
@@ -194,21 +202,112 @@ def options_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
     return out
 
 
-SETS = ("plan", "evaluate", "segment", "options")
+def _model_problems() -> dict[str, Any]:
+    """Three small prepared problems (N = 256): two on the table, one on a wall above the table.
+
+    Each has one obstacle row (the tables' a zero row, which the model ignores), so the three
+    share every compiled program.
+    """
+    import jax
+    import jax.numpy as jnp
+
+    from scoopjax.data import synthetic as scene
+    from scoopjax.model.config import ModelConfig
+    from scoopjax.model.problem import Problem
+
+    cfg = ModelConfig(n_points=256, area_grid=48)
+    table = [([0.0, 0.0, 1.0], [0.0, 0.0, 0.0])]
+    specs = {"table/apple": ("apple", [0.0, 0.0, 1.0], {}),
+             "table/banana": ("banana", [0.0, 0.0, 1.0], {}),
+             "wall/gelatin_box": ("gelatin_box", [0.0, -1.0, 0.0], dict(reference_axis=[0.0, 0.0, 1.0], obstacles=table))}
+    out = {}
+    for i, (label, (name, normal, kw)) in enumerate(specs.items()):
+        cloud = scene.sample_cloud(jax.random.key(600 + i), name, 1024)
+        pr = Problem.build(cloud, normal, config=cfg, **kw)
+        obs = pr.obstacles_plane if pr.obstacles_plane.shape[0] else jnp.zeros((1, 4), jnp.float32)
+        oc = pr.cloud
+        out[label] = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, pr.footprint, obs)
+    return out, cfg
+
+
+def model_set() -> tuple[dict[str, dict], dict[str, dict]]:
+    """The model's traced functions on 64 fixed x per problem: (result digests, StableHLO digests)."""
+    import jax
+    import jax.numpy as jnp
+
+    import scoopjax
+    from scoopjax.model import contact, objective, surrogate
+    from scoopjax.model.hand import HandParams
+
+    try:  # the kernels' module since issue 16 (contact's before)
+        from scoopjax.model.distances import points_in_hand
+    except ImportError:
+        points_in_hand = contact.points_in_hand
+    hand = HandParams()
+    b = scoopjax.Bounds.default()
+    lo, hi = np.asarray(b.lower, np.float32), np.asarray(b.upper, np.float32)
+    X = jnp.asarray(lo + np.random.default_rng(610).random((64, 5), dtype=np.float32) * (hi - lo))
+    temps = {"warm": surrogate.temperature(), "cold": surrogate.temperature(2e-4, 1e-4)}
+    problems, cfg = _model_problems()
+
+    def soft_fit(x, args, tau, near, obj="fo2"):
+        pts, m, c, r, fp, obs = args
+        return surrogate.surrogate_one(x, pts, m, c, r, fp, hand, cfg, tau, obj, obs, near).fitness
+
+    programs = {
+        "close_hand": lambda X, a: jax.vmap(lambda x: contact.close_hand(x, a[0], a[1], hand, cfg, a[5]))(X),
+        "close_hand_slab64": lambda X, a: jax.vmap(
+            lambda x: contact.close_hand(x, a[0], a[1], hand, cfg, a[5], slab_size=64))(X),
+        "feasible_slab": lambda X, a: jax.vmap(lambda x: (
+            contact.feasible(x, points_in_hand(x, a[0], hand), a[1], hand),
+            contact.slab_count(x, a[0], a[1], hand)))(X),
+        "evaluate_batch/fo1": lambda X, a: objective.evaluate_batch(X, *a[:5], hand, cfg, "fo1", a[5]),
+        "evaluate_batch/fo2": lambda X, a: objective.evaluate_batch(X, *a[:5], hand, cfg, "fo2", a[5]),
+        "soft_close": lambda X, a, t: jax.vmap(
+            lambda x: surrogate.soft_close(x, a[0], a[1], hand, cfg, t.length, a[5]))(X),
+        "surrogate_grad/near_all": lambda X, a, t: jax.vmap(
+            lambda x: jax.value_and_grad(soft_fit)(x, a, t, None))(X),
+        "surrogate_grad/near64": lambda X, a, t: jax.vmap(
+            lambda x: jax.value_and_grad(soft_fit)(x, a, t, 64))(X),
+        "surrogate_one/fo1": lambda X, a, t: jax.vmap(lambda x: surrogate.surrogate_one(
+            x, *a[:5], hand, cfg, t, "fo1", a[5]))(X),
+    }
+    out, hlo = {}, {}
+    for name, fn in programs.items():
+        jitted = jax.jit(fn)
+        soft = name.startswith(("soft", "surrogate"))
+        first = next(iter(problems.values()))
+        lowered = jitted.lower(X, first, temps["warm"]) if soft else jitted.lower(X, first)
+        hlo[name] = {"sha256": hashlib.sha256(lowered.as_text().encode()).hexdigest()}
+        for label, args in problems.items():
+            if soft:
+                for tname, tau in temps.items():
+                    out[f"{name}/{tname}/{label}"] = {"sha256": _digest(jitted(X, args, tau))}
+            else:
+                out[f"{name}/{label}"] = {"sha256": _digest(jitted(X, args))}
+    return out, hlo
+
+
+SETS = ("plan", "evaluate", "segment", "options", "model")
 """The fixed sets, in the order they run."""
 
 
 def fingerprint(only: tuple[str, ...] = SETS) -> dict:
-    """The sets named in ``only`` (default all four), with the time each took."""
+    """The sets named in ``only`` (default all five), with the time each took (``model`` also
+    writes the set ``model_hlo``)."""
     t0 = time.perf_counter()
-    clouds = _clouds()
+    clouds = _clouds() if set(only) & {"plan", "evaluate", "options"} else {}
     sets, seconds = {}, {}
     for name, fn in (("plan", lambda: plan_set(clouds)), ("evaluate", lambda: evaluate_set(clouds)),
-                     ("segment", segment_set), ("options", lambda: options_set(clouds))):
+                     ("segment", segment_set), ("options", lambda: options_set(clouds)), ("model", model_set)):
         if name not in only:
             continue
         t = time.perf_counter()
-        sets[name] = fn()
+        result = fn()
+        if name == "model":
+            sets["model"], sets["model_hlo"] = result
+        else:
+            sets[name] = result
         seconds[name] = round(time.perf_counter() - t, 2)
         print(f"{name}: {len(sets[name])} items in {seconds[name]:.1f} s", file=sys.stderr)
     return {"sets": sets, "seconds": seconds, "total_s": round(time.perf_counter() - t0, 2), "git": _git()}

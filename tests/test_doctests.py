@@ -19,6 +19,7 @@ MODULES = [
     "scoopjax.model.hand",
     "scoopjax.model.cloud",
     "scoopjax.model.contact",
+    "scoopjax.model.distances",
     "scoopjax.model.quality",
     "scoopjax.model.objective",
     "scoopjax.planning.search",

@@ -2,7 +2,9 @@
 
 The quasi-static model of ``SSG.md`` / ``SYNGRASP.md``, for ONE decision vector ``x``; ``vmap``
 it over a population. The rule, stated exactly (the NumPy reference in ``tests/reference.py``
-implements the same words independently):
+implements the same words independently). This module is the model's exact decision layer: the
+distances it compares with the finger radius, the palm and the margins are computed by
+``scoopjax.model.distances``, which the smooth layer (``scoopjax.model.surrogate``) shares.
 
 **Frames.** Object points come in the plane frame P. For ``x = [θR, θL, d, γ, α]`` the hand frame
 H sits at ``T_plane_hand(x)``; the upper hand U (palm, fingers) is H pitched by α about y.
@@ -41,7 +43,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import geometry, hand as hand_lib
+from scoopjax.model import distances, geometry, hand as hand_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass
@@ -107,103 +109,18 @@ class Closure:
     """(2, n) bool: which links were stopped by the plane, an obstacle, the palm or the other finger."""
 
 
-def points_in_hand(x: Array, points_plane: Array, hand: HandParams) -> Array:
-    """Object points from the plane frame P to the hand frame H at pose ``x``.
-
-    Args:
-      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad); only d and γ move H.
-      points_plane: (N, 3) points in P (m).
-      hand: the hand (scoop centre offset).
-
-    Returns:
-      (N, 3) the same points in H (m).
-
-    Example:
-      >>> import jax.numpy as jnp
-      >>> from scoopjax.model.hand import HandParams
-      >>> p_h = points_in_hand(jnp.zeros(5), jnp.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.02]]), HandParams())
-      >>> [[round(float(v), 3) for v in p] for p in p_h]  # P's origin sits over the scoop centre
-      [[0.08, 0.0, 0.0], [0.08, 0.0, 0.02]]
-    """
-    T = hand_lib.T_plane_hand(x, hand)
-    return (points_plane - T[:3, 3]) @ T[:3, :3]
-
-
-def hand_coords(x: Array, pts: tuple[Array, Array, Array], hand: HandParams):
-    """Structure-of-arrays transform of P points to H and U: six (N,) coordinate arrays.
-
-    Written out per coordinate because batched 3 × 3 matmuls are slow on XLA:CPU. Shared by the
-    exact model and the smooth surrogate (``scoopjax.model.surrogate``).
-
-    Args:
-      x: (5,) decision vector (rad, m); pts: (x, y, z) of the points in P, (N,) each (m);
-      hand: the hand.
-
-    Returns:
-      ``((xh, yh, zh), (xu, yu, zu))``: the points in H and in U, (N,) each (m).
-
-    Example:
-      >>> (xh, yh, zh), _ = hand_coords(jnp.zeros(5), (jnp.zeros(1), jnp.zeros(1), jnp.ones(1)), HandParams())
-      >>> float(zh[0])
-      1.0
-    """
-    px, py, pz = pts
-    d, g, a = x[2], x[3], x[4]
-    cg, sg = jnp.cos(g), jnp.sin(g)
-    ox = px + (hand.d_origin_x + d) * cg
-    oy = py + (hand.d_origin_x + d) * sg
-    xh = cg * ox + sg * oy
-    yh = -sg * ox + cg * oy
-    zh = pz
-    ca, sa = jnp.cos(a), jnp.sin(a)
-    xu = ca * xh - sa * zh
-    zu = sa * xh + ca * zh
-    return (xh, yh, zh), (xu, yh, zu)
-
-
-def half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
-    """Squared 2D (x, z) distance from points to the half-strip swept by segment [a, b] along −x.
-
-    Args:
-      px, pz: (...) point coordinates (m); a, b: (2,) the segment's ends (x, z) (m).
-
-    Returns:
-      (...) squared distances (m²), 0 inside the half-strip.
-
-    Example:
-      >>> a, b = jnp.array([0.0, 0.0]), jnp.array([0.0, 1.0])
-      >>> half_strip_sqdist(jnp.array([-5.0, 2.0]), jnp.array([0.5, 0.5]), a, b).tolist()  # behind, in front
-      [0.0, 4.0]
-    """
-    abx, abz = b[0] - a[0], b[1] - a[1]
-    inv = 1.0 / jnp.where(jnp.abs(abz) > 1e-9, abz, 1.0)
-    t = (pz - a[1]) * inv
-    inside = (jnp.abs(abz) > 1e-9) & (t >= 0.0) & (t <= 1.0) & (px <= a[0] + t * abx)
-    wx, wz = px - a[0], pz - a[1]
-    inv_den = 1.0 / jnp.maximum(abx * abx + abz * abz, 1e-12)
-    ts = jnp.clip((wx * abx + wz * abz) * inv_den, 0.0, 1.0)
-    d_seg = (wx - ts * abx) ** 2 + (wz - ts * abz) ** 2
-
-    def ray(c: Array) -> Array:
-        dx = jnp.maximum(px - c[0], 0.0)
-        return dx * dx + (pz - c[1]) ** 2
-
-    return jnp.where(inside, 0.0, jnp.minimum(d_seg, jnp.minimum(ray(a), ray(b))))
-
-
 def _feasible(x, p_h, p_u, mask, hand: HandParams, obs_n_h=None, obs_c_h=None) -> Array:
     xh, yh, zh = p_h
     xu, yu, zu = p_u
     lo, hi = hand_lib.palm_box_u(hand)
     in_palm = (xu > lo[0]) & (xu < hi[0]) & (yu > lo[1]) & (yu < hi[1]) & (zu > lo[2]) & (zu < hi[2])
     R = hand_lib.R_hand_upper(x[4])
-    base_h = _rotate(R, hand_lib.finger_base_u(hand))  # (2, 3)
+    base_h = geometry.rotate(R, hand_lib.finger_base_u(hand))  # (2, 3)
     tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
     r2 = hand.finger_radius**2
     bad = in_palm
     for f in range(2):
-        d2 = half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
-        bad = bad | (d2 < r2)
+        bad = bad | (distances.finger_sweep_sqdist(p_h, base_h, tip_h, f) < r2)
     ok = ~jnp.any(mask & bad)
     if obs_n_h is not None:
         ok = ok & ~_hand_crosses(x, hand, obs_n_h, obs_c_h)
@@ -215,12 +132,7 @@ def _hand_crosses(x, hand: HandParams, obs_n_h: Array, obs_c_h: Array) -> Array:
 
     Rows with a zero normal (padding) are ignored.
     """
-    lo, hi = hand_lib.palm_box_u(hand)
-    corners_u = jnp.stack(
-        [jnp.stack([a, b, c]) for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])]
-    )
-    corners = jnp.concatenate([hand_lib.scoop_corners_h(hand), _rotate(hand_lib.R_hand_upper(x[4]), corners_u)])
-    s = geometry.dot(corners[:, None, :], obs_n_h[None]) - obs_c_h  # (12, K)
+    s = distances.hand_corner_obstacle_sd(x, hand, obs_n_h, obs_c_h)  # (12, K)
     on = geometry.dot(obs_n_h, obs_n_h) > 0.5
     return jnp.any((s < 0.0) & on[None, :])
 
@@ -251,43 +163,6 @@ def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
     R = hand_lib.R_hand_upper(x[4])
     p_u = p_h @ R
     return _feasible(x, tuple(p_h.T), tuple(p_u.T), mask, hand)
-
-
-def seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
-    """Squared 2D distances (..., M) from points (pa, pc) to segments a→b of shape (..., 2).
-
-    Measured in the segment's own axes (along, across), so no per-point division is needed.
-
-    Example:
-      >>> seg_sqdist_2d(jnp.array([0.0, 0.0]), jnp.array([1.0, 0.0]), jnp.array([0.5, 2.0]),
-      ...               jnp.array([1.0, 0.0])).tolist()  # points (0.5, 1) and (2, 0)
-      [1.0, 1.0]
-    """
-    ab = b - a
-    length = jnp.sqrt(ab[..., 0] ** 2 + ab[..., 1] ** 2)
-    inv = 1.0 / jnp.maximum(length, 1e-12)
-    ea, ec = (ab[..., 0] * inv)[..., None], (ab[..., 1] * inv)[..., None]
-    wa, wc = pa - a[..., 0:1], pc - a[..., 1:2]
-    along = wa * ea + wc * ec
-    across = wa * ec - wc * ea
-    beyond = along - jnp.clip(along, 0.0, length[..., None])
-    return beyond * beyond + across * across
-
-
-def _flexion_plane_coords(x: Array, p_u: tuple[Array, Array, Array], hand: HandParams):
-    """Points (U) in each finger's flexion-plane coordinates: along the straight finger from its
-    base, across it toward flexion, and the squared offset from the plane; (2, N) each (m, m²).
-
-    ``p_u`` holds (N,) coordinates shared by both fingers, or (2, M) ones, row f for finger f.
-    """
-    base = hand_lib.finger_base_u(hand)
-    st, ct = jnp.sin(x[0:2]), jnp.cos(x[0:2])
-    ry = p_u[1] - base[:, 1:2]  # (N,) or per-finger (2, M) coordinates: (2, ·) either way
-    rz = p_u[2] - base[:, 2:3]
-    pa = p_u[0] - base[:, 0:1]
-    pc = -st[:, None] * ry - ct[:, None] * rz
-    ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2
-    return pa, pc, ph2
 
 
 def _in_slab(pa: Array, pc: Array, ph2: Array, hand: HandParams) -> Array:
@@ -352,8 +227,9 @@ def slab_count(x: Array, points_plane: Array, mask: Array, hand: HandParams) -> 
       >>> int(slab_count(jnp.zeros(5), far, jnp.ones(2, bool), HandParams()))
       0
     """
-    _, p_u = hand_coords(x, (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2]), hand)
-    slab = mask[None, :] & _in_slab(*_flexion_plane_coords(x, p_u, hand), hand)
+    _, p_u = distances.hand_coords(x, (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2]), hand)
+    coords = distances.flexion_plane_coords(x[0:2], p_u, hand_lib.finger_base_u(hand))
+    slab = mask[None, :] & _in_slab(*coords, hand)
     return jnp.max(jnp.sum(slab, axis=1)).astype(jnp.int32)
 
 
@@ -367,11 +243,6 @@ def _first_argmin(v: Array) -> Array:
     return jnp.min(jnp.where(v == m, iota, v.shape[-1] - 1), axis=-1)
 
 
-def _rotate(R: Array, v: Array) -> Array:
-    """R @ v for (..., 3) vectors, written out (tiny batched matmuls are slow on XLA:CPU)."""
-    return jnp.stack([geometry.dot(R[i], v) for i in range(3)], axis=-1)
-
-
 def _any_in_capsules(a: Array, b: Array, pa: Array, pc: Array, slack: Array) -> Array:
     """(2, n) bool: some point's in-plane squared distance to link a→b is below its ``slack``.
 
@@ -380,7 +251,7 @@ def _any_in_capsules(a: Array, b: Array, pa: Array, pc: Array, slack: Array) -> 
       pa, pc: (2, 1, M) point coordinates in the same planes (m).
       slack: (2, 1, M) r² minus the point's squared offset from the plane (m²; −∞: ignore).
     """
-    t = seg_sqdist_2d(a, b, pa, pc) < slack
+    t = distances.seg_sqdist_2d(a, b, pa, pc) < slack
     # Halve with elementwise ORs down to 20 candidates: XLA:CPU would otherwise store the whole
     # (2, n, M) pred array and reduce it with a slow reduce-window.
     while t.shape[-1] > 20:
@@ -433,12 +304,12 @@ def close_hand(
     qmax = hand.flex_max
     theta, alpha = x[0:2], x[4]
     pts = (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2])
-    p_h, p_u = hand_coords(x, pts, hand)
+    p_h, p_u = distances.hand_coords(x, pts, hand)
     R_hu = hand_lib.R_hand_upper(alpha)
     base = hand_lib.finger_base_u(hand)
     e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
     # Every point in each finger's flexion-plane coordinates: (2, N) each.
-    pa_all, pc_all, ph2_all = _flexion_plane_coords(x, p_u, hand)
+    pa_all, pc_all, ph2_all = distances.flexion_plane_coords(theta, p_u, base)
     slab = mask[None, :] & _in_slab(pa_all, pc_all, ph2_all, hand)  # only these can touch a finger
     m = config.finger_points if slab_size is None else slab_size
     if m is not None and m < slab.shape[1]:
@@ -447,8 +318,8 @@ def close_hand(
         # from per-row arrays costs ~15× more on XLA:CPU), and redo their coordinates: the same
         # float operations on the same values as for all N.
         picked = points_plane[sel]  # (2, m, 3)
-        _, p_u_sel = hand_coords(x, (picked[..., 0], picked[..., 1], picked[..., 2]), hand)
-        pa, pc, ph2 = _flexion_plane_coords(x, p_u_sel, hand)
+        _, p_u_sel = distances.hand_coords(x, (picked[..., 0], picked[..., 1], picked[..., 2]), hand)
+        pa, pc, ph2 = distances.flexion_plane_coords(theta, p_u_sel, base)
     else:
         sel = None
         pa, pc, ph2 = pa_all, pc_all, ph2_all
@@ -458,40 +329,23 @@ def close_hand(
     pa, pc = pa[:, None, :], pc[:, None, :]
 
     lo, hi = hand_lib.palm_box_u(hand)
-    t_samples = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0], jnp.float32)
-    palm_sample_ok = jnp.ones((n, 5), bool).at[0].set(t_samples >= 0.5)
+    t_samples, palm_sample_ok = distances.palm_samples(n)
     if obstacles is None:
         obstacles = jnp.zeros((0, 4), jnp.float32)
-    T_ph = hand_lib.T_plane_hand(x, hand)
-    obs_n_h = _rotate(T_ph[:3, :3].T, obstacles[:, :3])  # normals in H
-    obs_c_h = obstacles[:, 3] - geometry.dot(obstacles[:, :3], T_ph[:3, 3])
-    obs_on = geometry.dot(obstacles[:, :3], obstacles[:, :3]) > 0.5
-
-    def chains(q: Array) -> Array:
-        return jax.vmap(hand_lib.finger_chain_2d, in_axes=(0, None))(q, hand)  # (2, n+1, 2)
-
-    def joints_u(chain: Array) -> Array:
-        return base[:, None, :] + chain[..., 0:1] * e_axis[:, None] + chain[..., 1:2] * e_flex[:, None]
+    obs_n_h, obs_c_h, obs_on = distances.obstacles_in_hand(x, obstacles, hand)
+    chains = lambda q: distances.finger_chains(q, hand)  # (2, n+1, 2)
+    joints_u = lambda chain: distances.finger_joints_u(chain, base, e_axis, e_flex)  # (2, n+1, 3)
 
     def blocked_links(chain: Array) -> Array:
+        """The exact decision layer of the obstacle rule: a distance below the radius blocks."""
         j_u = joints_u(chain)  # (2, n+1, 3)
-        j_h = _rotate(R_hu, j_u)
-        z = j_h[..., 2]
-        low = jnp.minimum(z[:, :-1], z[:, 1:]) < r  # sliding plane
-        s = geometry.dot(j_h[..., None, :], obs_n_h) - obs_c_h  # (2, n+1, K)
-        s = jnp.where(obs_on, s, jnp.inf)
-        s = jnp.minimum(s[:, :-1], s[:, 1:])  # (2, n, K)
-        s_min = jnp.full(s.shape[:-1], jnp.inf, s.dtype)
-        for k in range(s.shape[-1]):  # the min over the few planes, written out (no tiny reduce)
-            s_min = jnp.minimum(s_min, s[..., k])
+        j_h = geometry.rotate(R_hu, j_u)
+        low = distances.link_plane_clearance(j_h) < r  # sliding plane
+        s_min = distances.link_obstacle_clearance(j_h, obs_n_h, obs_c_h, obs_on)
         a, b = j_u[:, :-1], j_u[:, 1:]  # (2, n, 3)
-        samp = a[:, :, None, :] + t_samples[None, None, :, None] * (b - a)[:, :, None, :]
-        near = (geometry.point_box_sqdist(samp, lo, hi) < r2) & palm_sample_ok  # (2, n, 5)
+        near = (distances.link_palm_sqdist(a, b, t_samples, lo, hi) < r2) & palm_sample_ok  # (2, n, 5)
         palm = near[..., 0] | near[..., 1] | near[..., 2] | near[..., 3] | near[..., 4]  # no tiny reduce
-        # (n, n): right link i vs left link j, every quantity at the pair shape so XLA fuses it.
-        pair = lambda v, f, ax: jnp.broadcast_to(jnp.expand_dims(v[f], ax), (n, n, 3))
-        seg_d2 = geometry.segment_segment_sqdist(pair(a, 0, 1), pair(b, 0, 1), pair(a, 1, 0), pair(b, 1, 0))
-        hit = seg_d2 < (2 * r) ** 2
+        hit = distances.link_link_sqdist(a, b) < (2 * r) ** 2  # (n, n): right link i vs left link j
         right, left = hit[:, 0], hit[0, :]  # any over the other finger's links, written out
         for j in range(1, n):
             right, left = right | hit[:, j], left | hit[j, :]
@@ -527,7 +381,7 @@ def close_hand(
     # Each link's contact: the point closest to its axis at the sweep where it first touched.
     # The touching point lies in the slab (ph2 < r²) and every point off it is farther, so the slab
     # suffices; compaction keeps the points' order, so ties resolve as they would over all N.
-    d2_at = seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa, pc) + ph2[:, None]
+    d2_at = distances.seg_sqdist_2d(seg[..., 0:2], seg[..., 2:4], pa, pc) + ph2[:, None]
     d2_at = jnp.where(slab[:, None, :], d2_at, jnp.inf)  # (2, n, M)
     cidx = _first_argmin(d2_at)
     if sel is not None:
@@ -537,10 +391,10 @@ def close_hand(
         """(K, 3) the cloud's points ``idx`` in H: gathered from the shared cloud (cheap on XLA:CPU,
         unlike a gather from per-row arrays), with the same float operations as ``p_h``."""
         q = points_plane[idx]
-        return jnp.stack(hand_coords(x, (q[:, 0], q[:, 1], q[:, 2]), hand)[0], axis=-1)
+        return jnp.stack(distances.hand_coords(x, (q[:, 0], q[:, 1], q[:, 2]), hand)[0], axis=-1)
 
     cp = cloud_in_h(cidx.reshape(-1))  # (2n, 3)
-    j_h = _rotate(R_hu, joints_u(chains(q)))
+    j_h = geometry.rotate(R_hu, joints_u(chains(q)))
     a_h, b_h = j_h[:, :-1].reshape(-1, 3), j_h[:, 1:].reshape(-1, 3)
     _, tpar = jax.vmap(geometry.point_segment_sqdist)(cp, a_h, b_h)
     fn = geometry.normalize(cp - (a_h + tpar[:, None] * (b_h - a_h)))
@@ -560,10 +414,7 @@ def close_hand(
     has_sup = w.sum() > 0
 
     # Palm contact: the point closest to the palm's front-face rectangle (x_U = 0).
-    xu, yu, zu = p_u
-    ey = jnp.maximum(jnp.abs(yu) - hand.palm_half_width, 0.0)
-    ez = jnp.maximum(jnp.maximum(-zu, zu - hand.palm_height), 0.0)
-    d2_palm = jnp.where(mask, xu**2 + ey**2 + ez**2, jnp.inf)
+    d2_palm = jnp.where(mask, distances.palm_face_sqdist(p_u, hand), jnp.inf)
     ipalm = _first_argmin(d2_palm)
     has_palm = d2_palm[ipalm] <= config.contact_margin**2
 

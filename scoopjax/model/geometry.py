@@ -33,6 +33,25 @@ def dot(u: Array, v: Array) -> Array:
     return u[..., 0] * v[..., 0] + u[..., 1] * v[..., 1] + u[..., 2] * v[..., 2]
 
 
+def rotate(R: Array, v: Array) -> Array:
+    """``R @ v`` for (..., 3) vectors, written out with :func:`dot` (tiny batched matmuls are slow
+    on XLA:CPU).
+
+    Args:
+      R: (3, 3) rotation (or any matrix) ``R_a_b``.
+      v: (..., 3) vectors in frame b.
+
+    Returns:
+      (..., 3) the vectors in frame a.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> (jnp.round(rotate(rot_z(jnp.pi / 2), jnp.array([[1.0, 0.0, 0.0]])), 6) + 0.0).tolist()
+      [[0.0, 1.0, 0.0]]
+    """
+    return jnp.stack([dot(R[i], v) for i in range(3)], axis=-1)
+
+
 def safe_norm(v: Array, axis: int = -1, keepdims: bool = False) -> Array:
     """Euclidean norm whose gradient is finite at zero.
 

@@ -15,7 +15,7 @@ from typing import Literal
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import contact, quality
+from scoopjax.model import contact, distances, quality
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass
@@ -391,7 +391,7 @@ def _closure_gii(x, points_plane, mask, center_plane, radius, hand, config, obst
     """The closed hand at x and the GII of its grasp (0 when infeasible or no finger touches)."""
     clo = contact.close_hand(x, points_plane, mask, hand, config, obstacles, slab_size=slab_size)
     c = clo.contacts
-    center_h = contact.points_in_hand(x, center_plane[None], hand)[0]
+    center_h = distances.points_in_hand(x, center_plane[None], hand)[0]
     unit = radius if config.normalize_length else config.length_unit
     G = quality.grasp_matrix(c.points_h, c.normals_h, center_h, mask=c.mask, length_unit=unit)
     any_finger = jnp.any(clo.finger_touch)

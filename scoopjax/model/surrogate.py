@@ -3,7 +3,10 @@ relaxed by a temperature, for gradient-based refinement (pure JAX, one x; ``vmap
 
 Every hard decision of the exact model (``contact`` module docstring) becomes a sigmoid of a
 signed distance over a length temperature τ (m), so that each one tends to its exact
-counterpart as τ → 0:
+counterpart as τ → 0. This is the model's smooth decision layer: the distances come from
+``scoopjax.model.distances``, shared with the exact layer (``contact``); the few computations the
+two layers still do each their own way (kept so that results stay bit-identical) are listed
+there.
 
 * **contact**: link j touches with weight ``t_j = σ((r − d_j)/τ)``, d_j the distance of the closest
   valid point to the link's axis segment; its contact point is the soft-argmin point (softmax of
@@ -32,10 +35,10 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import contact, geometry, hand as hand_lib, objective, quality
+from scoopjax.model import distances, geometry, hand as hand_lib, objective, quality
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.model.objective import Footprint, Objective, OBJECTIVES
+from scoopjax.model.objective import Footprint, Objective, parse_objective
 from scoopjax.types import Array, pytree_dataclass
 
 _BIG_SQ = 1.0
@@ -207,8 +210,13 @@ def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Ar
 
 
 def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array) -> Array:
-    """() soft version of ``contact.feasible``: Π over valid points of (1 − soft violation)."""
-    xh, yh, zh = p_h
+    """() soft version of ``contact.feasible``: Π over valid points of (1 − soft violation).
+
+    The palm term uses the box depth (the exact layer tests the six faces with strict
+    comparisons: the same decision, other operations, so they are not shared). Unlike the exact
+    rule, the scoop and palm corners are not tested against obstacle planes here (a known
+    difference between the layers, left as it is so that results stay bit-identical).
+    """
     xu, yu, zu = p_u
     lo, hi = hand_lib.palm_box_u(hand)
     depth = jnp.minimum(
@@ -217,11 +225,13 @@ def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array) -> Array:
     )
     log_ok = jax.nn.log_sigmoid(-depth / tau)
     R = hand_lib.R_hand_upper(x[4])
+    # A matmul, where the exact layer writes the rotation out (geometry.rotate): kept, as the two
+    # round differently (see the distances module doc).
     base_h = hand_lib.finger_base_u(hand) @ R.T
     tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
     r = hand.finger_radius
     for f in range(2):
-        d2 = contact.half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
+        d2 = distances.finger_sweep_sqdist(p_h, base_h, tip_h, f)
         log_ok = log_ok + jax.nn.log_sigmoid(-(r - _sqrt(d2)) / tau)
     return jnp.exp(jnp.sum(jnp.where(mask, log_ok, 0.0)))
 
@@ -302,17 +312,12 @@ def soft_close(
     qmax = hand.flex_max
     theta, alpha = x[0:2], x[4]
     pts = (points_plane[:, 0], points_plane[:, 1], points_plane[:, 2])
-    p_h, p_u = contact.hand_coords(x, pts, hand)
+    p_h, p_u = distances.hand_coords(x, pts, hand)
     P_h = jnp.stack(p_h, axis=-1)  # (N, 3)
     R_hu = hand_lib.R_hand_upper(alpha)
     base = hand_lib.finger_base_u(hand)
     e_axis, e_flex, _ = hand_lib.finger_axes_u(theta)
-    st, ct = jnp.sin(theta), jnp.cos(theta)
-    ry = p_u[1][None, :] - base[:, 1:2]
-    rz = p_u[2][None, :] - base[:, 2:3]
-    ph2 = (ct[:, None] * ry - st[:, None] * rz) ** 2  # (2, N)
-    pa = jnp.broadcast_to(p_u[0][None, :], ry.shape)
-    pc = -st[:, None] * ry - ct[:, None] * rz
+    pa, pc, ph2 = distances.flexion_plane_coords(theta, p_u, base)  # (2, N) each
     fmask = jnp.broadcast_to(mask[None, :], ph2.shape)
     P_f = jnp.broadcast_to(P_h[None], (2,) + P_h.shape)  # (2, N, 3)
     if n_near is not None and n_near < ph2.shape[1]:
@@ -323,34 +328,35 @@ def soft_close(
     pa, pc, ph2 = pa[:, None, :], pc[:, None, :], ph2[:, None, :]
 
     lo, hi = hand_lib.palm_box_u(hand)
-    t_samples = jnp.array([0.0, 0.25, 0.5, 0.75, 1.0], jnp.float32)
-    palm_sample_ok = jnp.ones((n, 5), bool).at[0].set(t_samples >= 0.5)
+    t_samples, palm_sample_ok = distances.palm_samples(n)
     if obstacles is None:
         obstacles = jnp.zeros((0, 4), jnp.float32)
+    # The obstacle planes in H and the links' distances to them by matmuls, 1e3 for "no plane"
+    # (finite, so that gradients stay finite); the exact layer writes them out with ∞
+    # (distances.obstacles_in_hand, link_obstacle_clearance). Not shared: the two round
+    # differently (see the distances module doc).
     T_ph = hand_lib.T_plane_hand(x, hand)
     obs_n_h = obstacles[:, :3] @ T_ph[:3, :3]
     obs_c_h = obstacles[:, 3] - obstacles[:, :3] @ T_ph[:3, 3]
     obs_on = jnp.sum(obstacles[:, :3] ** 2, -1) > 0.5
 
-    def chains(q: Array) -> Array:
-        return jax.vmap(hand_lib.finger_chain_2d, in_axes=(0, None))(q, hand)
-
-    def joints_u(chain: Array) -> Array:
-        return base[:, None, :] + chain[..., 0:1] * e_axis[:, None] + chain[..., 1:2] * e_flex[:, None]
+    chains = lambda q: distances.finger_chains(q, hand)
+    joints_u = lambda chain: distances.finger_joints_u(chain, base, e_axis, e_flex)
 
     def soft_blocked(chain: Array) -> Array:
+        """The smooth decision layer of the obstacle rule: σ((radius − distance)/τ), soft or."""
         j_u = joints_u(chain)
-        j_h = j_u @ R_hu.T
-        z = j_h[..., 2]
-        b_low = _sig((r - jnp.minimum(z[:, :-1], z[:, 1:])) / tau)
+        j_h = j_u @ R_hu.T  # a matmul (the exact layer: geometry.rotate; they round differently)
+        b_low = _sig((r - distances.link_plane_clearance(j_h)) / tau)
         s = j_h @ obs_n_h.T - obs_c_h
         s = jnp.where(obs_on, s, 1e3)
         s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=1e3)
         b_obs = _sig((r - s_min) / tau)
         a, b = j_u[:, :-1], j_u[:, 1:]
-        samp = a[:, :, None, :] + t_samples[None, None, :, None] * (b - a)[:, :, None, :]
-        d_box = _sqrt(geometry.point_box_sqdist(samp, lo, hi))
+        d_box = _sqrt(distances.link_palm_sqdist(a, b, t_samples, lo, hi))
         b_palm = jnp.max(jnp.where(palm_sample_ok, _sig((r - d_box) / tau), 0.0), axis=-1)
+        # The fingers' distance by a nested vmap (the exact layer: distances.link_link_sqdist on
+        # broadcast pairs, the same values in another program; kept, see the distances module doc).
         seg_d2 = jax.vmap(
             lambda p1, q1: jax.vmap(lambda p2, q2: geometry.segment_segment_sqdist(p1, q1, p2, q2))(
                 a[1], b[1]
@@ -369,7 +375,7 @@ def soft_close(
         q_new = q + (1.0 - stop) * (q_try - q)
         chain = chains(q_new)
         a, b = chain[:, :-1], chain[:, 1:]
-        d2 = contact.seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, N)
+        d2 = distances.seg_sqdist_2d(a, b, pa, pc) + ph2  # (2, n, N)
         d2 = jnp.where(fmask[:, None, :], d2, _BIG_SQ)
         touch = _sig((r - _sqrt(jnp.min(d2, axis=-1))) / tau)
         w = _softargmin_weights(d2, scale)
@@ -398,10 +404,7 @@ def soft_close(
     sup = (P_h * w_sup[:, None]).sum(0) / jnp.where(S > 1e-9, S, 1.0)
     has_sup = jnp.minimum(S, 1.0)
 
-    xu, yu, zu = p_u
-    ey = jnp.maximum(jnp.abs(yu) - hand.palm_half_width, 0.0)
-    ez = jnp.maximum(jnp.maximum(-zu, zu - hand.palm_height), 0.0)
-    d2_palm = jnp.where(mask, xu**2 + ey**2 + ez**2, _BIG_SQ)
+    d2_palm = jnp.where(mask, distances.palm_face_sqdist(p_u, hand), _BIG_SQ)
     w_palm = _softargmin_weights(d2_palm, scale)
     palm_pt = w_palm @ P_h
     has_palm = _sig((m - _sqrt(jnp.min(d2_palm))) / tau)
@@ -460,10 +463,9 @@ def surrogate_one(
       >>> bool(jnp.all(jnp.isfinite(g)))
       True
     """
-    if objective not in OBJECTIVES:
-        raise ValueError(f"objective must be one of {OBJECTIVES}, got {objective!r}")
+    objective, _ = parse_objective(objective)
     clo = soft_close(x, points_plane, mask, hand, config, tau.length, obstacles, n_near)
-    center_h = contact.points_in_hand(x, center_plane[None], hand)[0]
+    center_h = distances.points_in_hand(x, center_plane[None], hand)[0]
     unit = radius if config.normalize_length else config.length_unit
     G = quality.grasp_matrix(
         clo.points_h, jnp.zeros_like(clo.points_h), center_h, mask=clo.weights, length_unit=unit
