@@ -164,12 +164,13 @@ def aot_call(name: str, fn: Callable, args: tuple, statics: str, out_treedef: An
 
 def _aot_call(name, fn, args, statics, out_treedef):
     import jax
-    import jax.numpy as jnp
     import numpy as np
     from jax.sharding import Mesh, NamedSharding, PartitionSpec
 
     leaves, in_tree = jax.tree_util.tree_flatten(args)
-    leaves = [jnp.asarray(v) for v in leaves]
+    # device_put, not jnp.asarray: the same dtypes and weak types, but NumPy inputs are converted on
+    # the host instead of by one small compiled program each (each a cache read on a warm start).
+    leaves = [v if isinstance(v, jax.Array) else jax.device_put(v) for v in leaves]
     h = hashlib.sha256()
     devs = jax.devices()
     for part in (name, statics, str(in_tree), repr([(v.shape, str(v.dtype)) for v in leaves]), _source_hash(),

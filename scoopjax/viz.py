@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from typing import Any
 
+import jax
 import numpy as np
 
 from scoopjax.model import hand as hand_lib
@@ -20,6 +21,15 @@ def _mpl():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+@jax.jit
+def _hand_points(x, q, hand):
+    """The model's hand geometry at (x, q) in one compiled program (a host call otherwise
+    dispatches one program per operation): finger points in H, R_HU, the palm box in U, the
+    scoop corners in H."""
+    return (hand_lib.finger_points_h(x[:2], q, x[4], hand), hand_lib.R_hand_upper(x[4]), hand_lib.palm_box_u(hand),
+            hand_lib.scoop_corners_h(hand))
 
 
 def hand_geometry_world(plan: Any, hand: HandParams | None = None) -> dict[str, np.ndarray]:
@@ -48,13 +58,11 @@ def hand_geometry_world(plan: Any, hand: HandParams | None = None) -> dict[str, 
     x = np.asarray(plan.x, np.float32)
     T = np.asarray(plan.T_world_hand, np.float64)
     q = np.asarray(plan.q, np.float32)
-    f_h = np.asarray(hand_lib.finger_points_h(x[:2], q, x[4], hand), np.float64)
-    R_hu = np.asarray(hand_lib.R_hand_upper(x[4]), np.float64)
-    lo, hi = (np.asarray(v, np.float64) for v in hand_lib.palm_box_u(hand))
+    f_h, R_hu, (lo, hi), scoop_h = jax.tree_util.tree_map(lambda v: np.asarray(v, np.float64), _hand_points(x, q, hand))
     corners_u = np.array([[a, b, c] for a in (lo[0], hi[0]) for b in (lo[1], hi[1]) for c in (lo[2], hi[2])])
     to_w = lambda p: p @ T[:3, :3].T + T[:3, 3]
     return {
-        "scoop": to_w(np.asarray(hand_lib.scoop_corners_h(hand), np.float64)),
+        "scoop": to_w(scoop_h),
         "palm": to_w(corners_u @ R_hu.T),
         "fingers": to_w(f_h),
     }

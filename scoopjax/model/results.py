@@ -9,6 +9,7 @@ bounds and of x live here too (:func:`check_bounds`, :func:`check_x`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 from typing import Any
 
 import jax
@@ -169,8 +170,9 @@ class Bounds:
           ([-180.0, 0.0, 0.0, -180.0, -20.0], 0.08)
         """
         return Bounds(
-            lower=jnp.array([-np.pi, 0.0, 0.0, -np.pi, -np.radians(20.0)], jnp.float32),
-            upper=jnp.array([0.0, np.pi, 0.08, np.pi, np.radians(20.0)], jnp.float32),
+            # built in NumPy and put on the device: no compiled conversion program on the host path
+            lower=jax.device_put(np.array([-np.pi, 0.0, 0.0, -np.pi, -np.radians(20.0)], np.float32)),
+            upper=jax.device_put(np.array([0.0, np.pi, 0.08, np.pi, np.radians(20.0)], np.float32)),
         )
 
     def narrowed(self, **ranges: tuple[float, float]) -> "Bounds":
@@ -226,6 +228,14 @@ def check_bounds(bounds: Bounds) -> Bounds:
     if lo[2] < 0:
         raise ValueError("d must be ≥ 0 (the object centre is on the scoop-tip side)")
     return bounds
+
+
+@functools.partial(jax.jit, static_argnames=("n_finger",))
+def _grasp_found(feasible: Array, fitness: Array, contact_mask: Array, *, n_finger: int) -> Array:
+    """The rule of :attr:`Plan.grasp_found` as one compiled program: a host call of the property
+    dispatches one program instead of one per operation (inside a trace it is inlined)."""
+    finger = jnp.any(contact_mask[..., :n_finger], axis=-1)
+    return jnp.logical_and(jnp.logical_and(feasible, fitness > 0), finger)
 
 
 @pytree_dataclass
@@ -314,9 +324,7 @@ class Plan:
           >>> bool(p.grasp_found), bool(dataclasses.replace(p, contact_mask=p.contact_mask.at[1].set(True)).grasp_found)
           (False, True)
         """
-        n_finger = 2 * self.q.shape[-1]
-        finger = jnp.any(self.contact_mask[..., :n_finger], axis=-1)
-        return jnp.logical_and(jnp.logical_and(self.feasible, self.fitness > 0), finger)
+        return _grasp_found(self.feasible, self.fitness, self.contact_mask, n_finger=2 * self.q.shape[-1])
 
     @property
     def no_grasp_reason(self) -> str | list[str]:
