@@ -659,7 +659,7 @@ def config_dict(cfg, srch, batch) -> dict:
     return {"model_config": dataclasses.asdict(cfg), "search_config": dataclasses.asdict(srch), "batch": batch,
             "view_points": VIEW_POINTS, "depth_noise": dataclasses.asdict(scene.DepthNoise()),
             "sim_backend": "mujoco (C, mujoco.rollout in control chunks, closed loop)",
-            "sim_model": dataclasses.asdict(__import__("scoopjax.sim", fromlist=["ModelConfig"]).ModelConfig()),
+            "sim_model": dataclasses.asdict(__import__("scoopjax.sim", fromlist=["PhysicsConfig"]).PhysicsConfig()),
             "hand": {f.name: float(getattr(scoopjax.HandParams(), f.name)) for f in dataclasses.fields(scoopjax.HandParams())},
             "sim_controller": dataclasses.asdict(__import__("scoopjax.sim", fromlist=["ControllerConfig"]).ControllerConfig())}
 

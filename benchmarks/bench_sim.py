@@ -45,7 +45,7 @@ def main() -> None:
     import jax
     import mujoco
 
-    from scoopjax.sim import ControllerConfig, ModelConfig, SimScene, box_plan, simulate_batch
+    from scoopjax.sim import ControllerConfig, PhysicsConfig, SimScene, box_plan, simulate_batch
 
     scene = SimScene.box((0.06, 0.06, 0.04), mass=0.1)
     rng = np.random.default_rng(0)
@@ -55,7 +55,7 @@ def main() -> None:
     rows = []
     for backend in args.backends:
         for dt in (args.dt if backend == "mujoco" else args.mjx_dt):
-            mc = ModelConfig(timestep=dt)
+            mc = PhysicsConfig(timestep=dt)
             for B in args.batches:
                 t0 = time.perf_counter()
                 res = simulate_batch(plans[:B], scene, backend=backend, model_cfg=mc)  # warm-up / compile

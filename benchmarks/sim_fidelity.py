@@ -32,7 +32,7 @@ from pathlib import Path
 
 import numpy as np
 
-from scoopjax.sim import ControllerConfig, ModelConfig, SimScene, agreement_plans, plan_for, simulate_batch
+from scoopjax.sim import ControllerConfig, PhysicsConfig, SimScene, agreement_plans, plan_for, simulate_batch
 
 OBJECTS = {
     "box 60x60x40 100 g": lambda **kw: SimScene.box((0.06, 0.06, 0.04), 0.1, **kw),
@@ -67,8 +67,8 @@ def backends(out: Path) -> None:
 
     scene = SimScene.box((0.06, 0.06, 0.04), 0.1)
     plans = agreement_plans(scene)
-    runs = {"mujoco": ("mujoco", ModelConfig()), "mjx_guarded": ("mjx", ModelConfig()),
-            "mjx_unguarded": ("mjx", ModelConfig(mjx_capsule_guard=False))}
+    runs = {"mujoco": ("mujoco", PhysicsConfig()), "mjx_guarded": ("mjx", PhysicsConfig()),
+            "mjx_unguarded": ("mjx", PhysicsConfig(mjx_capsule_guard=False))}
     labels, detail, timings = {}, {}, {}
     for name, (backend, mc) in runs.items():
         t0 = time.perf_counter()
@@ -83,7 +83,7 @@ def backends(out: Path) -> None:
         print(f"C vs {k}: {n}/{len(plans)} agree")
     out.write_text(json.dumps({
         "benchmark": "sim_fidelity --backends", "scene": "box 60x60x40 mm, 100 g", "n_plans": len(plans),
-        "dt": ModelConfig().timestep, "agreement": agree, "labels": labels, "detail": detail, "timings": timings,
+        "dt": PhysicsConfig().timestep, "agreement": agree, "labels": labels, "detail": detail, "timings": timings,
         "versions": {"jax": jax.__version__, "mujoco": mujoco.__version__}, "machine": platform.platform(),
         "note": "2-core machine shared with other jobs: timings are inflated by load",
     }, indent=1))
@@ -91,10 +91,10 @@ def backends(out: Path) -> None:
 
 
 SETTINGS = {
-    "baseline (dt 2 ms, Newton 20/10, tol 1e-8)": ModelConfig(),
+    "baseline (dt 2 ms, Newton 20/10, tol 1e-8)": PhysicsConfig(),
     "islands off (numerically different, physically equal: the chaos floor)": "noisland",
-    "dt 4 ms": ModelConfig(timestep=0.004),
-    "Newton 12 / line search 6": ModelConfig(iterations=12, ls_iterations=6),
+    "dt 4 ms": PhysicsConfig(timestep=0.004),
+    "Newton 12 / line search 6": PhysicsConfig(iterations=12, ls_iterations=6),
 }
 """Physics settings compared by ``--settings`` (label agreement with the baseline, speed)."""
 
@@ -116,7 +116,7 @@ def settings(out: Path, n_plans: int = 64) -> None:
         base = None
         for vname, mc in SETTINGS.items():
             if mc == "noisland":  # same MJCF, island discovery switched off on the compiled model
-                mc = ModelConfig()
+                mc = PhysicsConfig()
                 m = build_model(scene, None, mc)
                 m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
                 res = simulate_batch(plans, scene, model_cfg=mc)
@@ -223,7 +223,7 @@ def main() -> None:
             hand = HandParams(**scene_kw.pop("hand", {}))
             scene = make(**scene_kw)
             cfg = ControllerConfig(**ckw)
-            res = simulate_batch(plans(scene), scene, model_cfg=ModelConfig(**mkw), cfg=cfg, hand=hand)
+            res = simulate_batch(plans(scene), scene, model_cfg=PhysicsConfig(**mkw), cfg=cfg, hand=hand)
             rows[(vname, oname)] = rollout_stats(res, scene.mass)
             print(vname, "|", oname, json.dumps(rows[(vname, oname)]), flush=True)
     objs = list(OBJECTS)

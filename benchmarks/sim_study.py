@@ -34,7 +34,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 
 VARIANTS: dict[str, tuple[dict, dict, dict]] = {
-    # name: (ModelConfig kwargs, ControllerConfig kwargs, HandParams kwargs)
+    # name: (PhysicsConfig kwargs, ControllerConfig kwargs, HandParams kwargs)
     "baseline": ({}, {}, {}),
 }
 """Variants, each one change from the defaults; extend on the command line with ``--variant NAME:JSON``."""
@@ -91,9 +91,9 @@ def build_trials(recs: list[dict]) -> list[dict]:
 
 def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict) -> list[dict]:
     from scoopjax.model.hand import HandParams
-    from scoopjax.sim import ControllerConfig, ModelConfig, simulate_batch
+    from scoopjax.sim import ControllerConfig, PhysicsConfig, simulate_batch
 
-    res = simulate_batch([t["plan"] for t in trials], [t["sim_scene"] for t in trials], model_cfg=ModelConfig(**mkw),
+    res = simulate_batch([t["plan"] for t in trials], [t["sim_scene"] for t in trials], model_cfg=PhysicsConfig(**mkw),
                          cfg=ControllerConfig(**ckw), hand=HandParams(**hkw), nthread=1)
     rows = []
     for t, r in zip(trials, res):

@@ -218,7 +218,7 @@ def main(argv=None) -> None:
     note = (f"Produced by `benchmarks/table3_success.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). Planner: fo2, GA population {srch.population_size}, "
             f"{cfg.n_points} model points, a fresh partial view cloud per trial; execution: C MuJoCo "
-            f"(`mujoco.rollout` in 20 ms closed-loop chunks), default `ModelConfig` and `ControllerConfig`; success = "
+            f"(`mujoco.rollout` in 20 ms closed-loop chunks), default `PhysicsConfig` and `ControllerConfig`; success = "
             f"lifted ≥ 5 cm, ≤ 3 cm slip during the transport and a finger on the object at the end of the lift; a plan "
             f"whose model found no grasp is re-planned once (d bounded by the fingers) and never executed. Exp. 1: {trials1} trials per object; Exp. 2: {per_or} per orientation."
             + (" **Reduced trial counts** (not the paper's)." if reduced else " Trial counts as in the paper."))

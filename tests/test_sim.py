@@ -13,7 +13,7 @@ from scoopjax.model.hand import HandParams
 from scoopjax.sim import (
     agreement_plans,
     ControllerConfig,
-    ModelConfig,
+    PhysicsConfig,
     SimScene,
     box_plan,
     plan_for,
@@ -128,7 +128,7 @@ def test_slide_tilt_law_and_stop_at_measured_dstar(scene):
     """With an object that does not move the slide ends at D*, and the tilt, ω = k (v/D) α with
     k = 1/ln(D0/D*), reaches α there and follows α·ln(D0/D)/ln(D0/D*) on the way (not α·ln(D0/D*))."""
     alpha = math.radians(12.0)
-    cfg, mc, hand = ControllerConfig(), ModelConfig(), HandParams()
+    cfg, mc, hand = ControllerConfig(), PhysicsConfig(), HandParams()
     sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, model_cfg=mc, cfg=cfg)
     t, u, cl = _ideal_drive(sch, mc, cfg, scene)
     assert cl.slide_reached[0] and not cl.slide_stalled[0]
@@ -147,7 +147,7 @@ def test_slide_end_with_d_measured_once_or_by_camera(scene):
     after the planned travel, at α; with the camera the slide stops once the object stops
     approaching, after about one stall window, and is not counted as having reached d*."""
     alpha = math.radians(12.0)
-    mc, hand = ModelConfig(), HandParams()
+    mc, hand = PhysicsConfig(), HandParams()
     for mode in ("once", "camera"):
         cfg = ControllerConfig(d_estimate=mode)
         sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, model_cfg=mc, cfg=cfg)
@@ -188,7 +188,7 @@ def test_lift_is_against_gravity_and_transport_horizontal(normal):
     base = SimScene.box()
     sc = SimScene(base.parts, base.mass, object_pos=np.array([0.0, 0.0, 0.03]) + 0.02 * n, plane_normal=n,
                   plane_origin=np.zeros(3))
-    cfg, mc, hand = ControllerConfig(), ModelConfig(), HandParams()
+    cfg, mc, hand = ControllerConfig(), PhysicsConfig(), HandParams()
     sch = schedule(as_plan(plan_for(sc, [-0.5, 0.5, 0.02, 0.3, 0.1])), sc, hand=hand, model_cfg=mc, cfg=cfg)
     t, u, cl = _ideal_drive(sch, mc, cfg, sc)
     st = cl.start_step[0]
@@ -227,7 +227,7 @@ def test_tendon_finger_is_underactuated():
 
     from scoopjax.sim import hand_mjcf
 
-    mc = ModelConfig()
+    mc = PhysicsConfig()
     m = mujoco.MjModel.from_xml_string(hand_mjcf(HandParams(), mc))
     j1 = m.joint("flex_r1").id
     m.jnt_range[j1] = (0.0, 0.05)  # the proximal link blocked after 0.05 rad (an obstacle)
@@ -251,7 +251,7 @@ def test_free_finger_curls_onto_the_scoop_not_through_the_palm():
     from scoopjax.sim import hand_mjcf
 
     for contact in (True, False):
-        m = mujoco.MjModel.from_xml_string(hand_mjcf(HandParams(), ModelConfig(finger_palm_contact=contact)))
+        m = mujoco.MjModel.from_xml_string(hand_mjcf(HandParams(), PhysicsConfig(finger_palm_contact=contact)))
         d = mujoco.MjData(m)
         d.ctrl[m.actuator("tendon").id] = ControllerConfig().tendon_force
         for _ in range(3000):
@@ -266,7 +266,7 @@ def test_free_finger_curls_onto_the_scoop_not_through_the_palm():
 def test_start_collisions_are_reported(scene):
     """A box where the hand starts: the rollout reports the penetrating hand–environment pairs."""
     p = box_plan(scene)
-    sch = schedule(as_plan(p), scene, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+    sch = schedule(as_plan(p), scene, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
     start = scene.R_world_plane @ sch.wrist0[:3] + scene.plane_origin
     blocked = SimScene(scene.parts, scene.mass, scene.object_pos, boxes=((start + [0.0, 0.0, 0.05], np.array([0.01, 0.01, 0.05])),))
     assert simulate(p, scene).start_collisions == ()
@@ -277,7 +277,7 @@ def test_start_collisions_are_reported(scene):
 ATOL_PLANE = 1e-9  # m; kinematics only
 
 
-def _palm_lowest_z(scene: SimScene, alpha: float, mc: ModelConfig) -> float:
+def _palm_lowest_z(scene: SimScene, alpha: float, mc: PhysicsConfig) -> float:
     """World height of the palm's lowest point with H on the plane and the palm pitched by α."""
     import mujoco
 
@@ -302,9 +302,9 @@ def _palm_lowest_z(scene: SimScene, alpha: float, mc: ModelConfig) -> float:
 def test_palm_stays_above_the_plane(scene, alpha_deg):
     """For every α in its bounds the stepped palm clears the table; the plain box dips at α = −20°."""
     alpha = math.radians(alpha_deg)
-    assert _palm_lowest_z(scene, alpha, ModelConfig(palm_bevel=math.radians(20.0))) >= -ATOL_PLANE
+    assert _palm_lowest_z(scene, alpha, PhysicsConfig(palm_bevel=math.radians(20.0))) >= -ATOL_PLANE
     if alpha_deg == -20.0:
-        assert _palm_lowest_z(scene, alpha, ModelConfig()) < -0.003  # 20 mm · sin 20° − 3 mm
+        assert _palm_lowest_z(scene, alpha, PhysicsConfig()) < -0.003  # 20 mm · sin 20° − 3 mm
 
 
 def test_plan_object_and_dict_agree(scene):

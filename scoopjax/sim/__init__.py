@@ -1,12 +1,12 @@
 """Simulated execution of scoop grasps: the SSG's MJCF, the paper's controller, C MuJoCo and MJX.
 
 Public names: ``simulate``, ``simulate_batch``, ``SimResult``, ``ContactEvent``, ``SimScene``,
-``ControllerConfig``, ``ModelConfig``, ``hand_mjcf``, ``scene_mjcf``, ``build_model``,
+``ControllerConfig``, ``PhysicsConfig``, ``hand_mjcf``, ``scene_mjcf``, ``build_model``,
 ``plan_for``, ``box_plan``, ``agreement_plans``, ``render_keyframes``, ``render_video``.
 """
 
 from scoopjax.sim.controller import DEFAULT_BOUNDS, ControllerConfig
-from scoopjax.sim.mjcf import ModelConfig, hand_mjcf, scene_mjcf
+from scoopjax.sim.mjcf import PhysicsConfig, hand_mjcf, scene_mjcf
 from scoopjax.sim.rollout import (
     BACKENDS,
     ContactEvent,
@@ -25,7 +25,7 @@ __all__ = [
     "DEFAULT_BOUNDS",
     "ContactEvent",
     "ControllerConfig",
-    "ModelConfig",
+    "PhysicsConfig",
     "SimResult",
     "SimScene",
     "agreement_plans",

@@ -55,7 +55,7 @@ from typing import Any, Mapping
 import numpy as np
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim.mjcf import ACTUATORS, ModelConfig
+from scoopjax.sim.mjcf import ACTUATORS, PhysicsConfig
 from scoopjax.sim.scene import SimScene
 
 DEFAULT_BOUNDS = (
@@ -150,7 +150,7 @@ class ControllerConfig:
     """Finger flexion ramp (s)."""
     tendon_force: float = 0.12
     """Final tendon motor force (N m of joint torque on each flexion joint); see
-    ``ModelConfig.flex_stiffness`` for the contact forces it gives."""
+    ``PhysicsConfig.flex_stiffness`` for the contact forces it gives."""
     scoop_speed: float = 1.5
     """Closing speed of the scoop servo's target (rad/s)."""
     scoop_close: float = 1.0
@@ -328,7 +328,7 @@ class Schedule:
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
       >>> round(sch.slide_length, 4), round(sch.D_star, 4)
       (0.105, 0.1)
     """
@@ -369,7 +369,7 @@ class Schedule:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
+          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
           >>> sch.nstep_max(ControllerConfig(), 0.002)
           1680
         """
@@ -378,7 +378,7 @@ class Schedule:
         return k * int(math.ceil(n / k))
 
 
-def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: ModelConfig,
+def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: PhysicsConfig,
              cfg: ControllerConfig) -> Schedule:
     """The plan's start pose, slide geometry and set-points in the arm-base frame (see module docstring).
 
@@ -398,7 +398,7 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc, alpha=0.2)), sc, hand=HandParams(), model_cfg=ModelConfig(),
+      >>> sch = schedule(as_plan(box_plan(sc, alpha=0.2)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
       ...                cfg=ControllerConfig())
       >>> round(sch.alpha, 6), sch.wrist0.round(4).tolist()
       (0.2, [-0.205, 0.0, 0.0215, 0.0, 0.0, 0.0])
@@ -499,13 +499,13 @@ class ClosedLoop:
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
-      >>> cl = ClosedLoop([sch], ModelConfig(), ControllerConfig())
+      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+      >>> cl = ClosedLoop([sch], PhysicsConfig(), ControllerConfig())
       >>> cl.k, cl.phase.tolist()
       (10, [0])
     """
 
-    def __init__(self, schedules: list[Schedule], model_cfg: ModelConfig, cfg: ControllerConfig):
+    def __init__(self, schedules: list[Schedule], model_cfg: PhysicsConfig, cfg: ControllerConfig):
         self.cfg, self.mc = cfg, model_cfg
         self.dt = model_cfg.timestep
         self.k = max(int(round(cfg.control_period / self.dt)), 1)
@@ -545,8 +545,8 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(),
-          ...                           cfg=ControllerConfig())], ModelConfig(), ControllerConfig())
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+          ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
           >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.1, 0.0, 0.02]]),
           ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
           ...                 hand_quat=np.array([[1.0, 0, 0, 0]]), f_scoop=np.zeros(1), palm_contact=np.zeros(1, bool))
@@ -561,8 +561,8 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(),
-          ...                           cfg=ControllerConfig())], ModelConfig(), ControllerConfig())
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+          ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
           >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.0, 0.2, 0.02]]),
           ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
           ...                 hand_quat=np.array([[0.7071068, 0, 0, 0.7071068]]), f_scoop=np.zeros(1),
@@ -597,8 +597,8 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(),
-          ...                           cfg=ControllerConfig())], ModelConfig(), ControllerConfig())
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+          ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
           >>> cl.horizon(0.0, np.ones(1, bool))  # the settle (50 ms at 2 ms) is one chunk
           25
         """
@@ -629,8 +629,8 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=ModelConfig(), cfg=ControllerConfig())
-          >>> cl = ClosedLoop([sch], ModelConfig(), ControllerConfig())
+          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+          >>> cl = ClosedLoop([sch], PhysicsConfig(), ControllerConfig())
           >>> m = Measurement(q=np.r_[sch.wrist0, 0.0][None], wrist_force=np.zeros((1, 3)), obj_pos=sc.object_pos[None],
           ...                 obj_quat=sc.object_quat[None], hand_pos=np.zeros((1, 3)), hand_quat=np.array([[1.0, 0, 0, 0]]),
           ...                 f_scoop=np.zeros(1), palm_contact=np.zeros(1, bool))

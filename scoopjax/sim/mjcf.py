@@ -9,7 +9,7 @@ The model (one body tree, everything inside MJX's supported subset):
   the scoop hinge line, ``wrist_roll`` about the hand's x). The body origin is H's origin (on the
   scoop hinge line at the scoop's top surface), so pitching never moves the scoop hinge. The
   palm box is x ∈ [−palm_depth, 0], |y| ≤ palm_half_width, z ∈ [0, palm_height] in U;
-  ``ModelConfig.palm_bevel`` steps its back-bottom edge (``palm_boxes``) so that it clears the
+  ``PhysicsConfig.palm_bevel`` steps its back-bottom edge (``palm_boxes``) so that it clears the
   plane for α down to −20°. A site
   ``wrist_ft`` on the palm's back face carries the wrist force/torque sensor (the paper's ATI).
 * ``scoop`` — child of the palm on the hinge ``scoop_hinge`` (axis −y of U, so a positive angle
@@ -45,7 +45,7 @@ from scoopjax.model.hand import HandParams
 
 # Collision bits (contype / conaffinity): env = table and walls, obj = objects, hand = palm and
 # scoop, scoop, finger_r, finger_l, palm. The fingers' distal links collide with the palm
-# (``ModelConfig.finger_palm_contact``); the first phalanx, mounted on it, never does.
+# (``PhysicsConfig.finger_palm_contact``); the first phalanx, mounted on it, never does.
 _ENV, _OBJ, _HAND, _SCOOP, _FR, _FL, _PALM = 1, 2, 4, 8, 16, 32, 64
 
 ACTUATORS = (
@@ -59,11 +59,11 @@ WRIST_JOINTS = ACTUATORS[:6]
 
 
 @dataclasses.dataclass(frozen=True)
-class ModelConfig:
+class PhysicsConfig:
     """Physics settings of the generated scene model (SI units).
 
     Example:
-      >>> cfg = ModelConfig(timestep=0.004)
+      >>> cfg = PhysicsConfig(timestep=0.004)
       >>> cfg.timestep, cfg.iterations
       (0.004, 20)
     """
@@ -160,7 +160,7 @@ def _hand_params_np(hand: HandParams) -> dict:
             for f in dataclasses.fields(hand)}
 
 
-def _hand_body(hand: HandParams, cfg: ModelConfig, indent: str) -> str:
+def _hand_body(hand: HandParams, cfg: PhysicsConfig, indent: str) -> str:
     """The ``palm`` body with the wrist, scoop and fingers (MJCF text)."""
     p = _hand_params_np(hand)
     L, w, t, wl = p["scoop_length"], p["scoop_half_width"], p["scoop_thickness"], p["scoop_wedge_length"]
@@ -258,7 +258,7 @@ def palm_boxes(hand: HandParams, bevel: float) -> list[tuple[np.ndarray, np.ndar
     return [box(-front, 0.0, 0.0), box(-pd, -front, zb)]
 
 
-def _palm_geoms(hand: HandParams, cfg: ModelConfig) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
+def _palm_geoms(hand: HandParams, cfg: PhysicsConfig) -> list[tuple[str, np.ndarray, np.ndarray, float]]:
     """(name, centre, half sizes, mass) of the palm boxes; names ``palm``, ``palm_back``."""
     boxes = palm_boxes(hand, cfg.palm_bevel)
     vol = np.array([np.prod(h) for _, h in boxes])
@@ -274,7 +274,7 @@ def _wedge_vertices(hand: HandParams) -> np.ndarray:
     return np.array([[x0, -w, 0], [x0, w, 0], [x0, -w, -t], [x0, w, -t], [L, -w, -t], [L, w, -t]])
 
 
-def _tendon_actuators_sensors(hand: HandParams, cfg: ModelConfig) -> tuple[str, str]:
+def _tendon_actuators_sensors(hand: HandParams, cfg: PhysicsConfig) -> tuple[str, str]:
     n = int(hand.n_phalanges)
     joints = "\n".join(f'      <joint joint="flex_{s}{j}" coef="1"/>' for s in "rl" for j in range(1, n + 1))
     tendon = f'  <tendon>\n    <fixed name="flex">\n{joints}\n    </fixed>\n  </tendon>'
@@ -295,7 +295,7 @@ def _tendon_actuators_sensors(hand: HandParams, cfg: ModelConfig) -> tuple[str, 
     return tendon, act
 
 
-def _contact_excludes(hand: HandParams, cfg: ModelConfig) -> str:
+def _contact_excludes(hand: HandParams, cfg: PhysicsConfig) -> str:
     """The ``<contact>`` block: the first phalanges are mounted on the palm (their base capsule
     overlaps its front face by construction), so they never collide with it."""
     if not cfg.finger_palm_contact:
@@ -304,7 +304,7 @@ def _contact_excludes(hand: HandParams, cfg: ModelConfig) -> str:
     return "  <contact>\n" + ex + "  </contact>\n"
 
 
-def _header(name: str, cfg: ModelConfig) -> str:
+def _header(name: str, cfg: PhysicsConfig) -> str:
     return (
         f'<mujoco model="{name}">\n'
         '  <compiler angle="radian" autolimits="true"/>\n'
@@ -313,12 +313,12 @@ def _header(name: str, cfg: ModelConfig) -> str:
     )
 
 
-def hand_mjcf(hand: HandParams | None = None, cfg: ModelConfig | None = None) -> str:
+def hand_mjcf(hand: HandParams | None = None, cfg: PhysicsConfig | None = None) -> str:
     """MJCF text of the SSG alone (wrist, palm, scoop, fingers, tendon, actuators, wrist F/T).
 
     Args:
       hand: the hand dimensions (default ``HandParams()``).
-      cfg: physics settings (default ``ModelConfig()``).
+      cfg: physics settings (default ``PhysicsConfig()``).
 
     Returns:
       A self-contained MJCF string; ``models/ssg_hand.xml`` is this for the defaults.
@@ -330,7 +330,7 @@ def hand_mjcf(hand: HandParams | None = None, cfg: ModelConfig | None = None) ->
       10
     """
     hand = HandParams() if hand is None else hand
-    cfg = ModelConfig() if cfg is None else cfg
+    cfg = PhysicsConfig() if cfg is None else cfg
     tendon, act = _tendon_actuators_sensors(hand, cfg)
     return (
         _header("ssg_hand", cfg)
@@ -368,13 +368,13 @@ def _quat_from_R(R: np.ndarray) -> np.ndarray:
     return q
 
 
-def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = None) -> str:
+def scene_mjcf(scene, hand: HandParams | None = None, cfg: PhysicsConfig | None = None) -> str:
     """MJCF text of a full scene: the SSG, the sliding plane, boxes and the object.
 
     Args:
       scene: a ``scoopjax.sim.scene.SimScene``.
       hand: the hand dimensions (default ``HandParams()``).
-      cfg: physics settings (default ``ModelConfig()``).
+      cfg: physics settings (default ``PhysicsConfig()``).
 
     Returns:
       A self-contained MJCF string (object parts as inline convex meshes).
@@ -387,7 +387,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: ModelConfig | None = 
       ('object', 10)
     """
     hand = HandParams() if hand is None else hand
-    cfg = ModelConfig() if cfg is None else cfg
+    cfg = PhysicsConfig() if cfg is None else cfg
     tendon, act = _tendon_actuators_sensors(hand, cfg)
     R_wp = scene.R_world_plane
     q_wp = _quat_from_R(R_wp)

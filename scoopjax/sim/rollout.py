@@ -23,7 +23,7 @@ import numpy as np
 
 from scoopjax.model.hand import HandParams
 from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, schedule
-from scoopjax.sim.mjcf import WRIST_JOINTS, ModelConfig, scene_mjcf
+from scoopjax.sim.mjcf import WRIST_JOINTS, PhysicsConfig, scene_mjcf
 from scoopjax.sim.scene import SimScene
 
 BACKENDS = ("mujoco", "mjx")
@@ -106,17 +106,17 @@ class SimResult:
 
 
 @functools.lru_cache(maxsize=32)
-def _build(scene_key: str, scene: SimScene, hand: HandParams, model_cfg: ModelConfig) -> mujoco.MjModel:
+def _build(scene_key: str, scene: SimScene, hand: HandParams, model_cfg: PhysicsConfig) -> mujoco.MjModel:
     return mujoco.MjModel.from_xml_string(scene_mjcf(scene, hand, model_cfg))
 
 
-def build_model(scene: SimScene, hand: HandParams | None = None, model_cfg: ModelConfig | None = None) -> mujoco.MjModel:
+def build_model(scene: SimScene, hand: HandParams | None = None, model_cfg: PhysicsConfig | None = None) -> mujoco.MjModel:
     """The compiled MuJoCo model of ``scene`` (cached by content).
 
     Args:
       scene: the scene.
       hand: hand dimensions (default ``HandParams()``).
-      model_cfg: physics settings (default ``ModelConfig()``).
+      model_cfg: physics settings (default ``PhysicsConfig()``).
 
     Returns:
       The ``mujoco.MjModel``; the same scene with equal settings returns the same object.
@@ -128,7 +128,7 @@ def build_model(scene: SimScene, hand: HandParams | None = None, model_cfg: Mode
       (10, True)
     """
     hand = HandParams() if hand is None else hand
-    model_cfg = ModelConfig() if model_cfg is None else model_cfg
+    model_cfg = PhysicsConfig() if model_cfg is None else model_cfg
     return _build(scene.key() + repr(hand) + repr(model_cfg), scene, hand, model_cfg)
 
 
@@ -340,7 +340,7 @@ class _MjxChunks:
         return sens, (np.asarray(qpos, dtype=float)[idx, :n] if want_qpos else None)
 
 
-def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: ModelConfig, cfg: ControllerConfig, want_qpos: bool):
+def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool):
     """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (NaN after a rollout stopped), qpos, controller, steps."""
     B = len(schs)
     dt = model_cfg.timestep
@@ -380,7 +380,7 @@ def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: ModelConfig, cfg: 
 
 
 def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int, n: int, cfg: ControllerConfig,
-           model_cfg: ModelConfig, record_every: int, timings: dict, backend: str, start_coll: tuple) -> SimResult:
+           model_cfg: PhysicsConfig, record_every: int, timings: dict, backend: str, start_coll: tuple) -> SimResult:
     """Success, failure kind, events, forces and trajectories of rollout ``b`` from its first ``n`` sensor rows."""
     lay = _layout(m)
     sens = sens[:n]
@@ -514,7 +514,7 @@ def simulate_batch(
     backend: str = "mujoco",
     key: Any = None,
     hand: HandParams | None = None,
-    model_cfg: ModelConfig | None = None,
+    model_cfg: PhysicsConfig | None = None,
     cfg: ControllerConfig | None = None,
     bounds: tuple[tuple[float, float], ...] | None = None,
     nthread: int | None = None,
@@ -555,7 +555,7 @@ def simulate_batch(
     if record_every < 1:
         raise ValueError(f"record_every must be >= 1, got {record_every}")
     hand = HandParams() if hand is None else hand
-    model_cfg = ModelConfig() if model_cfg is None else model_cfg
+    model_cfg = PhysicsConfig() if model_cfg is None else model_cfg
     cfg = ControllerConfig() if cfg is None else cfg
     pa = [as_plan(p, bounds) for p in plans]
     if isinstance(scenes, SimScene):
