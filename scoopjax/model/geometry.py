@@ -1,12 +1,17 @@
 """Frames and distances: plane frames from a normal, rigid transforms, point/segment distances.
 
 Everything here is pure JAX, works on one item (vmap for batches) and is NaN-safe: degenerate
-inputs (zero-length segments, parallel segments) return defined values.
+inputs (zero-length segments, parallel segments) return defined values; except the two host
+(NumPy) functions of the plane frame, :func:`plane_frame_np` and :func:`plane_axes_np`, the one
+home of that concept for host-side code (simulation scenes, scene segmentation).
 """
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax.numpy as jnp
+import numpy as np
 
 from scoopjax.types import Array
 
@@ -183,6 +188,65 @@ def plane_frame(normal: Array, reference_axis: Array | None = None) -> Array:
     x = normalize(ref - jnp.dot(ref, z) * z)
     y = jnp.cross(z, x)
     return jnp.stack([x, y, z], axis=1)
+
+
+def plane_frame_np(normal: Any, reference_axis: Any = None) -> np.ndarray:
+    """Host (NumPy, float64) twin of :func:`plane_frame`: the same rule, for host-side code.
+
+    The simulator's scenes build P with it (``scoopjax.sim.scene``); the traced model uses
+    :func:`plane_frame` (float32). The operations are those the scenes used before this function
+    existed, so moving them here changed no bit.
+
+    Args:
+      normal: (3,) plane normal in the world frame (any positive length).
+      reference_axis: optional (3,) world direction fixing x (default world x, or world y when
+        world x is within ~25 deg of the normal).
+
+    Returns:
+      (3, 3) float64 ``R_world_plane``, columns P's x, y, z in the world.
+
+    Example:
+      >>> R = plane_frame_np([1.0, 0.0, 0.0])  # a wall: x falls back to world y
+      >>> (R.T + 0.0).tolist()
+      [[0.0, 1.0, 0.0], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]]
+    """
+    z = np.asarray(normal, dtype=float)
+    z = z / np.linalg.norm(z)
+    if reference_axis is None:
+        ref = np.array([0.0, 1.0, 0.0]) if abs(z[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
+    else:
+        ref = np.asarray(reference_axis, dtype=float)
+    x = ref - ref.dot(z) * z
+    x /= np.linalg.norm(x)
+    return np.stack([x, np.cross(z, x), z], axis=1)
+
+
+def plane_axes_np(normal: np.ndarray) -> np.ndarray:
+    """(2, 3) orthonormal in-plane axes of a plane with unit ``normal`` (host, float64).
+
+    P's y and −x of :func:`plane_frame_np` up to rounding (the same reference axis, except at
+    exactly |n_x| = 0.9), computed by cross products: the first axis is ``n × ref`` normalised,
+    the second ``n × first``. The scene segmentation's rasters and angle bins are built on it
+    (``scoopjax.perception``). It is not computed as ``plane_frame_np`` because that would move
+    every raster coordinate by rounding, and the redesign that gave the plane frame one home
+    (issue 16) had to keep the segmentation bit-identical; unifying the two is a result change
+    for a later step.
+
+    Args:
+      normal: (3,) unit plane normal (any frame).
+
+    Returns:
+      (2, 3) float64 rows: two orthonormal directions spanning the plane.
+
+    Example:
+      >>> F = plane_axes_np(np.array([0.0, 0.0, 1.0]))
+      >>> (F + 0.0).tolist(), np.allclose(F, plane_frame_np([0.0, 0.0, 1.0])[:, [1, 0]].T * [[1], [-1]])
+      ([[0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]], True)
+    """
+    n = normal
+    e1 = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    e1 /= np.linalg.norm(e1)
+    return np.stack([e1, np.cross(n, e1)])
 
 
 def transform(T: Array, p: Array) -> Array:

@@ -4,15 +4,16 @@ Host-side numpy helpers of ``scoopjax.perception.segment`` (steps 2–4): Euclid
 (image-grid neighbours for an organised cloud, a k-d tree otherwise), the choice of the target
 among the off-plane clusters and plane patches joined by convex edges (an object's own flat
 faces), and the plane points that belong to the target: its foot on the support and its layers
-inside its footprint. They are private to the segmentation (the names start with an underscore);
-``scoopjax.perception.segment`` is the public entry point.
+inside its footprint. They are the segmentation's stages, public so that its sibling modules
+share them (no module reaches into another's private names); ``scoopjax.perception.segment`` is
+the entry point users call.
 
 Frames and units: the input cloud's frame, metres.
 
 Example:
   >>> from scoopjax.perception import cluster
   >>> P = np.array([[0.0, 0, 0], [0.005, 0, 0], [1, 0, 0]])
-  >>> cluster._components(P, np.zeros(3, dtype=int), None, 0.01).tolist()
+  >>> cluster.components(P, np.zeros(3, dtype=int), None, 0.01).tolist()
   [0, 0, 1]
 """
 
@@ -24,15 +25,29 @@ from scipy import ndimage
 from scipy.sparse.csgraph import connected_components
 from scipy.spatial import Delaunay, cKDTree
 
-from scoopjax.perception.planes import _frame_along, _sub
+from scoopjax.perception.planes import frame_along, subsample
 
 
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, 2), (2, 0), (2, 2), (2, -2))
 """Image-grid neighbours linked in organised clouds (2-pixel steps bridge a dropped pixel)."""
 
 
-def _components(P: np.ndarray, group: np.ndarray, shape: tuple[int, int] | None, tol: float) -> np.ndarray:
-    """(N,) component id of points with group ≥ 0, linking same-group neighbours within tol; −1 else."""
+def components(P: np.ndarray, group: np.ndarray, shape: tuple[int, int] | None, tol: float) -> np.ndarray:
+    """(N,) component id of points with group ≥ 0, linking same-group neighbours within tol; −1 else.
+
+    Args:
+      P: (N, 3) points (m); group: (N,) group per point (−1: not clustered);
+      shape: (H, W) of an organised cloud (image-grid neighbours) or None (a k-d tree);
+      tol: link distance (m).
+
+    Returns:
+      (N,) component ids numbered 0, 1, ... by decreasing size, −1 where group < 0.
+
+    Example:
+      >>> P = np.array([[0.0, 0, 0], [0.005, 0, 0], [1, 0, 0]])
+      >>> components(P, np.zeros(3, dtype=int), None, 0.01).tolist()
+      [0, 0, 1]
+    """
     N = len(P)
     rows, cols = [], []
     if shape is not None:
@@ -74,7 +89,7 @@ def _components(P: np.ndarray, group: np.ndarray, shape: tuple[int, int] | None,
     return out
 
 
-def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg) -> np.ndarray:
+def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg) -> np.ndarray:
     """(N,) mask of the target: a group of clusters and plane patches joined by convex edges.
 
     Nodes are the off-plane clusters and the plane patches. A patch A and a node B are joined
@@ -82,6 +97,30 @@ def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg
     other): the faces of one convex-edged object. Support surfaces (the object in front of them)
     and concave corners (table–wall, box floor–walls) are never joined. The target is the
     group of at most ``max_object_extent`` nearest the optical axis (or the caller's point).
+
+    Args:
+      rng: the seeded generator; P: (N, 3) points (m); X: (K, 3) the valid ones; vp: (3,)
+      viewpoint; group: (N,) plane index or −1; patch, cluster: (N,) plane-patch and off-plane
+      component ids (:func:`components`); models: [(normal, offset), ...]; axis: optional (3,)
+      optical axis; target: optional (3,) point to pick the nearest group to; cfg: tolerances.
+
+    Returns:
+      (N,) bool mask of the target's points.
+
+    Example:
+      >>> from scoopjax.perception.planes import rng_from
+      >>> from scoopjax.perception.types import SegmentConfig
+      >>> g, s = np.linspace(-0.2, 0.2, 41), np.linspace(-0.03, 0.03, 7)
+      >>> table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)  # z = 0, 1 cm grid
+      >>> lid = np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)  # a 6 cm square, 6 cm up
+      >>> P, cfg = np.concatenate([table, lid]), SegmentConfig()
+      >>> group = np.r_[np.zeros(len(table), int), -np.ones(len(lid), int)]  # the table is plane 0
+      >>> models, vp = [(np.array([0.0, 0, 1]), 0.0)], np.array([0.0, -0.4, 0.4])
+      >>> patch = components(P, group, None, cfg.cluster_tol)
+      >>> cluster = components(P, np.where(group < 0, 0, -1), None, cfg.cluster_tol)
+      >>> obj = pick_target(rng_from(0), P, P, vp, group, patch, cluster, models, None, None, cfg)
+      >>> int(obj.sum()), bool(obj[len(table):].all())
+      (49, True)
     """
     nodes = []  # (indices, plane id or -1)
     min_patch = max(cfg.min_cluster_points, int(cfg.min_patch_fraction * len(X)))
@@ -98,7 +137,7 @@ def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg
         k = int(group[idx[0]])
         main_patch.setdefault(k, len(nodes))
         nodes.append((idx, k))
-    subs = [P[_sub(rng, idx, 1500)] for idx, _ in nodes]
+    subs = [P[subsample(rng, idx, 1500)] for idx, _ in nodes]
     lo = np.stack([s.min(0) for s in subs])
     hi = np.stack([s.max(0) for s in subs])
     trees = [cKDTree(s) for s in subs]
@@ -198,7 +237,7 @@ def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg
         if len(fo) < 4:
             continue
         try:
-            tri = Delaunay(fo[_sub(rng, np.arange(len(fo)), 3000)])
+            tri = Delaunay(fo[subsample(rng, np.arange(len(fo)), 3000)])
         except Exception:  # degenerate footprint
             continue
         c = P[idx].mean(0)
@@ -207,9 +246,29 @@ def _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg
     return obj
 
 
-def _foot(P, obj, group, models, vp, cfg) -> np.ndarray:
+def foot(P, obj, group, models, vp, cfg) -> np.ndarray:
     """Indices of plane points within ``band`` of the target that lie nearer the target's local
-    surface (a plane through its ``foot_neighbours`` nearest points) than their own plane."""
+    surface (a plane through its ``foot_neighbours`` nearest points) than their own plane.
+
+    Args:
+      P: (N, 3) points (m); obj: (N,) target mask; group: (N,) plane index or −1;
+      models: [(normal, offset), ...]; vp: (3,) viewpoint (m); cfg: tolerances.
+
+    Returns:
+      (M,) indices of plane points to give to the target.
+
+    Example:
+      >>> from scoopjax.perception.planes import rng_from
+      >>> from scoopjax.perception.types import SegmentConfig
+      >>> g, s = np.linspace(-0.2, 0.2, 41), np.linspace(-0.03, 0.03, 7)
+      >>> table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)  # z = 0, 1 cm grid
+      >>> lid = np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)  # a 6 cm square, 6 cm up
+      >>> P, cfg = np.concatenate([table, lid]), SegmentConfig()
+      >>> group = np.r_[np.zeros(len(table), int), -np.ones(len(lid), int)]  # the table is plane 0
+      >>> models, vp = [(np.array([0.0, 0, 1]), 0.0)], np.array([0.0, -0.4, 0.4])
+      >>> foot(P, group < 0, group, models, vp, cfg).tolist()  # a lid 6 cm up has no foot
+      []
+    """
     on = np.flatnonzero(group >= 0)
     O = P[obj]
     if not len(on) or len(O) < cfg.foot_neighbours:
@@ -234,9 +293,28 @@ def _foot(P, obj, group, models, vp, cfg) -> np.ndarray:
     return near[(r_pl > cfg.band_k_sigma * sig) | (flat & (r_obj < r_pl) & (r_pl > cfg.foot_k_sigma * sig))]
 
 
-def _layers(P, obj, group, models, cfg) -> np.ndarray:
+def layers(P, obj, group, models, cfg) -> np.ndarray:
     """(N,) mask of plane points that are a layer of the target: inside the target's filled footprint
-    on their plane (eroded by two cells), in groups lying ``layer_tol`` in front of the plane on average."""
+    on their plane (eroded by two cells), in groups lying ``layer_tol`` in front of the plane on average.
+
+    Args:
+      P: (N, 3) points (m); obj: (N,) target mask; group: (N,) plane index or −1;
+      models: [(normal, offset), ...]; cfg: tolerances.
+
+    Returns:
+      (N,) bool mask of the layer points.
+
+    Example:
+      >>> from scoopjax.perception.types import SegmentConfig
+      >>> s = np.linspace(-0.03, 0.03, 13)
+      >>> lid = np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)  # the target
+      >>> sheet = np.stack(np.meshgrid(s[3:-3], s[3:-3], [0.004]), -1).reshape(-1, 3)  # 4 mm up
+      >>> P = np.concatenate([lid, sheet])  # the sheet is in the table's inlier band
+      >>> group = np.r_[-np.ones(len(lid), int), np.zeros(len(sheet), int)]
+      >>> lay = layers(P, group < 0, group, [(np.array([0.0, 0, 1]), 0.0)], SegmentConfig())
+      >>> int(lay.sum()), len(sheet)  # under the target's footprint: a layer of it
+      (49, 49)
+    """
     out = np.zeros(len(P), dtype=bool)
     O = P[obj]
     if len(O) < 3:
@@ -247,7 +325,7 @@ def _layers(P, obj, group, models, cfg) -> np.ndarray:
         idx = np.flatnonzero(group == k)
         if not len(idx):
             continue
-        F = _frame_along(n, O)
+        F = frame_along(n, O)
         q = O @ F.T
         lo = q.min(0) - 3 * cell
         ij = np.floor((q - lo) / cell).astype(int)
@@ -262,7 +340,7 @@ def _layers(P, obj, group, models, cfg) -> np.ndarray:
     sel = np.flatnonzero(inside >= 0)
     if not len(sel):
         return out
-    comp = _components(P[sel], inside[sel], None, cfg.cluster_tol)  # few points: a k-d tree
+    comp = components(P[sel], inside[sel], None, cfg.cluster_tol)  # few points: a k-d tree
     res = np.zeros(len(sel))
     for k, (n, d) in enumerate(models):
         s = inside[sel] == k

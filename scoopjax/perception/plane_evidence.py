@@ -3,8 +3,9 @@
 Host-side numpy helpers of ``scoopjax.perception.segment`` (step 5, "Candidates"): for every plane, whether
 the target touches it and why ("visible", "support", "hidden side" from the target's back
 completed by circles fitted to its slices across ``up``, or "extent"), and what the plane is
-(table, wall, box floor, box wall, object face, other). They are private to the segmentation
-(the names start with an underscore); ``scoopjax.perception.segment`` is the public entry point.
+(table, wall, box floor, box wall, object face, other). :func:`evidence` is the stage
+``scoopjax.perception.segment`` calls (public, so no module reaches into another's private
+names); the rest is this module's own. ``scoopjax.perception.segment`` is the entry point users call.
 
 Frames and units: the input cloud's frame, metres; ``up`` a unit anti-gravity direction.
 
@@ -20,7 +21,8 @@ from __future__ import annotations
 import numpy as np
 from scipy.spatial import ConvexHull, cKDTree
 
-from scoopjax.perception.planes import _frame, _frame_along, _sub
+from scoopjax.model import geometry
+from scoopjax.perception.planes import frame_along, subsample
 from scoopjax.perception.types import Plane
 
 
@@ -38,7 +40,7 @@ def _hidden_side(O: np.ndarray, up: np.ndarray, cfg) -> np.ndarray:
     behind too). Slices that fit no circle (flat faces, irregular shapes) add nothing."""
     if len(O) < cfg.circle_min_points:
         return np.zeros((0, 3))
-    F = _frame_along(up, O)
+    F = frame_along(up, O)
     h = O @ up
     q = O @ F.T
     b = np.floor((h - h.min()) / cfg.slice_height).astype(int)
@@ -87,13 +89,31 @@ def _hull_contains(pts2: np.ndarray, query2: np.ndarray) -> np.ndarray:
     return np.all(query2 @ eq[:, :2].T + eq[:, 2] <= 1e-9, axis=1)
 
 
-def _evidence(rng, P, O, group, models, up, cfg):
+def evidence(rng, P, O, group, models, up, cfg):
     """The detected planes with their contact evidence and kinds, and the ``up`` direction used.
 
-    Returns ([(model index, Plane), ...] in detection order, (3,) unit up).
+    Args:
+      rng: the seeded generator; P: (N, 3) points (m); O: (M, 3) the target's points;
+      group: (N,) plane index or −1; models: [(normal, offset), ...]; up: optional (3,)
+      anti-gravity direction (default: from the planes the target touches); cfg: tolerances.
+
+    Returns:
+      ``([(model index, Plane), ...] in detection order, (3,) unit up)``.
+
+    Example:
+      >>> from scoopjax.perception.planes import rng_from
+      >>> from scoopjax.perception.types import SegmentConfig
+      >>> g, s = np.linspace(-0.2, 0.2, 41), np.linspace(-0.03, 0.03, 7)
+      >>> table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)
+      >>> side = np.stack(np.meshgrid(s, [-0.03], s + 0.03), -1).reshape(-1, 3)  # a face standing on it
+      >>> P = np.concatenate([table, side])
+      >>> group = np.r_[np.zeros(len(table), int), -np.ones(len(side), int)]
+      >>> planes, up = evidence(rng_from(0), P, side, group, [(np.array([0.0, 0, 1]), 0.0)], None, SegmentConfig())
+      >>> [(k, p.kind, p.touches) for k, p in planes], up.tolist()
+      ([(0, 'table', True)], [0.0, 0.0, 1.0])
     """
     kept = [k for k in range(len(models)) if np.sum(group == k) >= cfg.min_cluster_points]
-    Osub = O[_sub(rng, np.arange(len(O)), 2000)]
+    Osub = O[subsample(rng, np.arange(len(O)), 2000)]
     rows = []
     for k in kept:
         n, d = models[k]
@@ -106,8 +126,8 @@ def _evidence(rng, P, O, group, models, up, cfg):
             dist, _ = cKDTree(pts).query(O[near], distance_upper_bound=cfg.support_radius)
             cp = int(np.isfinite(dist).sum())
         gap = float(np.percentile(s, 2)) if len(s) else float("inf")
-        F = _frame(n)
-        sub = pts[_sub(rng, np.arange(len(pts)), 3000)]
+        F = geometry.plane_axes_np(n)
+        sub = pts[subsample(rng, np.arange(len(pts)), 3000)]
         ext2 = sub @ F.T
         reach = len(near) >= cfg.min_contact_points and gap < cfg.contact_tol and \
             np.mean(_hull_contains(ext2, Osub @ F.T)) >= cfg.min_overlap

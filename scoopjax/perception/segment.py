@@ -52,9 +52,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from scoopjax.perception.cluster import _components, _foot, _layers, _pick_target
-from scoopjax.perception.plane_evidence import _evidence
-from scoopjax.perception.planes import _fit_plane, _ransac, _reassign, _rng_from
+from scoopjax.perception.cluster import components, foot, layers, pick_target
+from scoopjax.perception.plane_evidence import evidence
+from scoopjax.perception.planes import fit_plane, ransac, reassign, rng_from
 from scoopjax.perception.types import Plane, SegmentConfig, Segmentation
 
 __all__ = ["Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
@@ -117,7 +117,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         up = np.asarray(up, dtype=float).reshape(3)
         if not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
             raise ValueError(f"up must be a finite non-zero (3,) direction, got {up.tolist()}")
-    rng = _rng_from(key)
+    rng = rng_from(key)
     cfg = config
     N = len(P)
     idx_valid = np.flatnonzero(valid)
@@ -138,7 +138,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         ri = np.flatnonzero(rem)
         if len(ri) < min_pts:
             break
-        n, d, inl = _ransac(rng, X[ri], thr[ri], cfg)
+        n, d, inl = ransac(rng, X[ri], thr[ri], cfg)
         if inl.sum() < min_pts:
             break
         res = (X[ri[inl]] @ n - d) / sig[ri[inl]]
@@ -154,10 +154,10 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         raise ValueError(f"no plane found: no plane holds {min_pts} of the {nv} valid points")
 
     # points in two planes' bands (edges, corners, rims) go to the nearer plane
-    group[idx_valid] = _reassign(X, group[idx_valid], models, thr)
+    group[idx_valid] = reassign(X, group[idx_valid], models, thr)
 
     # split plane inliers into patches; drop small ones back to the pool
-    patch = _components(P, group, shape, cfg.cluster_tol)
+    patch = components(P, group, shape, cfg.cluster_tol)
     counts = np.bincount(patch[patch >= 0]) if np.any(patch >= 0) else np.zeros(0, int)
     small = (patch >= 0) & (counts[np.maximum(patch, 0)] < cfg.min_cluster_points)
     group[small] = -1
@@ -174,29 +174,29 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
             core = np.abs(Y @ n - d) < 2.0 * sy + 0.5 * cfg.min_thr
             if core.sum() < 3:
                 break
-            n2, d2 = _fit_plane(Y[core])
+            n2, d2 = fit_plane(Y[core])
             n, d = (n2, d2) if n2 @ n > 0 else (-n2, -d2)
         models[k] = (n, d)
 
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)
-    cluster = _components(P, off, shape, cfg.cluster_tol)
-    obj = _pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
+    cluster = components(P, off, shape, cfg.cluster_tol)
+    obj = pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
     group[obj] = -1
     patch[obj] = -1
 
     # 3. the target's foot (plane points nearer its local surface) and layers (inside its footprint)
     if cfg.band > 0:
-        give = _foot(P, obj, group, models, vp, cfg)
+        give = foot(P, obj, group, models, vp, cfg)
         obj[give] = True
         group[give] = -1
-    lay = _layers(P, obj, group, models, cfg)
+    lay = layers(P, obj, group, models, cfg)
     obj |= lay
     group[lay] = -1
 
     # 4. planes with contact evidence
     O = P[obj]
-    planes, up = _evidence(rng, P, O, group, models, up, cfg)
+    planes, up = evidence(rng, P, O, group, models, up, cfg)
     plane_index = np.full(N, -1)
     for i, (k, _) in enumerate(planes):
         plane_index[group == k] = i
