@@ -258,16 +258,12 @@ def foot(P, obj, group, models, vp, cfg) -> np.ndarray:
       (M,) indices of plane points to give to the target.
 
     Example:
-      >>> from scoopjax.perception.planes import rng_from
       >>> from scoopjax.perception.types import SegmentConfig
-      >>> g, s = np.linspace(-0.2, 0.2, 41), np.linspace(-0.03, 0.03, 7)
-      >>> table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)  # z = 0, 1 cm grid
-      >>> lid = np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)  # a 6 cm square, 6 cm up
-      >>> P, cfg = np.concatenate([table, lid]), SegmentConfig()
-      >>> group = np.r_[np.zeros(len(table), int), -np.ones(len(lid), int)]  # the table is plane 0
-      >>> models, vp = [(np.array([0.0, 0, 1]), 0.0)], np.array([0.0, -0.4, 0.4])
-      >>> foot(P, group < 0, group, models, vp, cfg).tolist()  # a lid 6 cm up has no foot
-      []
+      >>> s = np.linspace(-0.03, 0.03, 13)
+      >>> P = np.concatenate([np.stack(np.meshgrid(s, s, [h]), -1).reshape(-1, 3) for h in (0.06, 0.0)])
+      >>> group = np.repeat([-1, 0], len(s) ** 2)  # a lid 6 cm above a patch of plane 0 (z = 0)
+      >>> foot(P, group < 0, group, [(np.array([0.0, 0, 1]), 0.0)], np.array([0.0, -0.4, 0.4]), SegmentConfig())
+      array([], dtype=int64)
     """
     on = np.flatnonzero(group >= 0)
     O = P[obj]
