@@ -134,6 +134,18 @@ def _source_hash() -> str:
     return _SOURCE_HASH[0]
 
 
+def aot_enabled() -> bool:
+    """Whether :func:`aot_call` is on (after :func:`enable`, until the process ends).
+
+    Callers use it to skip preparing the exported call's inputs when the cache is off.
+
+    Example:
+      >>> isinstance(aot_enabled(), bool)
+      True
+    """
+    return _AOT_DIR is not None
+
+
 def aot_call(name: str, fn: Callable, args: tuple, statics: str, out_treedef: Any) -> Any:
     """Call ``fn(*args)`` through an exported program stored in the cache, or return None.
 

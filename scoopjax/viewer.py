@@ -185,7 +185,7 @@ class Viewer:
         if self.obstacles is not None:
             planes += [(row, (120, 120, 120), f"/obstacle_{i}") for i, row in enumerate(self.obstacles)]
         for row, color, name in planes:
-            q = viz._obstacle_quads(row[None], c, 0.15)[0]
+            q = viz.obstacle_quads(row[None], c, 0.15)[0]
             self.server.scene.add_mesh_simple(name, q.astype(np.float32), np.array([[0, 1, 2], [0, 2, 3]]), color=color,
                                               opacity=0.3, side="double")
 

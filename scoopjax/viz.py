@@ -76,8 +76,23 @@ def _no_grasp(plan: Any) -> str | None:
     return f"NO GRASP FOUND ({getattr(plan, 'no_grasp_reason', '') or 'no finger contact'}): do not execute"
 
 
-def _obstacle_quads(obstacles: Any, center: np.ndarray, span: float) -> list[np.ndarray]:
-    """Square patches (4, 3) of the obstacle planes [n, c] (n·p = c), around ``center``'s projection."""
+def obstacle_quads(obstacles: Any, center: np.ndarray, span: float) -> list[np.ndarray]:
+    """Square patches of obstacle planes for drawing, centred on a point's projection.
+
+    Args:
+      obstacles: (K, 4) rows [n, c] of the planes n̂·p = c, n̂ = n/|n| (world frame, m; c is the
+        offset along the unit normal, as the CLI's ``--obstacle`` rows are written).
+      center: (3,) world point (m); each patch is centred on its projection onto the plane.
+      span: half the side of each square (m).
+
+    Returns:
+      K arrays (4, 3) of corner points in the world (m), in order around the square.
+
+    Example:
+      >>> q = obstacle_quads([[0.0, 0.0, 2.0, 0.1]], np.array([0.3, 0.0, 0.5]), 0.1)[0]  # the plane z = 0.1
+      >>> q.shape, bool(np.allclose(q[:, 2], 0.1)), q.mean(0).round(3).tolist()
+      ((4, 3), True, [0.3, 0.0, 0.1])
+    """
     quads = []
     for row in np.atleast_2d(np.asarray(obstacles, np.float64)):
         n = row[:3] / np.linalg.norm(row[:3])
@@ -156,7 +171,7 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
     handles = [Patch(facecolor="tab:blue", alpha=0.35, label="scoop"), Patch(facecolor="tab:orange", alpha=0.25, label="palm"),
                Patch(facecolor="tab:brown", alpha=0.2, label="sliding plane")]
     if obstacles is not None and len(np.atleast_2d(obstacles)):
-        for q in _obstacle_quads(obstacles, pts.mean(0), 0.08):
+        for q in obstacle_quads(obstacles, pts.mean(0), 0.08):
             ax.add_collection3d(Poly3DCollection([q * mm], facecolor="tab:gray", alpha=0.15, edgecolor="tab:gray"))
         handles.append(Patch(facecolor="tab:gray", alpha=0.3, label="obstacle plane"))
     if legend:

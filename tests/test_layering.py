@@ -17,8 +17,6 @@ ROOT = pathlib.Path(__file__).resolve().parents[1] / "scoopjax"
 
 KNOWN = {
     ("scoopjax/design.py", "planner._plan_core"),
-    ("scoopjax/planning/planner.py", "cache._AOT_DIR"),
-    ("scoopjax/viewer.py", "viz._obstacle_quads"),
 }
 """Private attribute uses that predate this test, in files whose owners have yet to fix them:
 give the name a public one (or keep it home), then delete the entry. Never add one."""

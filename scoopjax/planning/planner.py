@@ -316,7 +316,7 @@ def _plan_aot(key, cloud, plane_normal, plane_offset, reference_axis, obstacles,
     from scoopjax import cache
     from scoopjax.model.problem import host_inputs
 
-    if cache._AOT_DIR is None:
+    if not cache.aot_enabled():
         return None
     pts, mask, n, off, ref, obs = host_inputs(cloud, plane_normal, plane_offset=plane_offset,
                                               reference_axis=reference_axis, obstacles=obstacles, config=s.config)
