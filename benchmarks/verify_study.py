@@ -17,7 +17,15 @@ neither plan saw). A plan whose model found no grasp is re-planned once (as in t
 otherwise counts as a planner failure for both columns.
 
 Usage: ``PYTHONPATH=. python benchmarks/verify_study.py [--quick] [--experiments exp1,exp2,exp3,fo]
-[-K 8] [-M 4] [--fresh 8] [--heldout 4] [--out DIR]``; resumable (``verify_study.jsonl``).
+[-K 8] [-M 4] [--fresh 8] [--heldout 4] [--exp2-trials N] [--out DIR]``; resumable
+(``verify_study.jsonl``). The tables are written for the experiments asked for: run it with every
+experiment (the default) to write the whole table from the records (done trials are not re-run).
+
+``--exp2-trials N`` (1–3) keeps the first N of the paper's 3 trials per Exp. 2 orientation (every
+object, orientation and both slides; the trials' ids, seeds and yaws are those of the full set):
+a deterministic subset for a run that cannot do all 198. Pending trials run Exp. 3 first, then
+Exp. 2 trial index 0 of every orientation, then 1, then 2, so a run stopped early leaves a clean
+first-N subset.
 """
 
 from __future__ import annotations
@@ -70,6 +78,7 @@ def run_one(spec, cfg, srch, vc: VerifyConfig, heldout: int) -> dict:
         vp = plan_verified(pr.cloud, pr.normal, key=jax.random.fold_in(jax.random.key(spec.seed), 3), verify=vc, **kw)
         replanned = True
     verify_s = time.perf_counter() - t0
+    t_trial = t0
     rec = {"id": spec.id, "group": spec.group if spec.group in GROUPS[:5] else spec.objective, "object": spec.name,
            "pose": spec.pose, "yaw_deg": math.degrees(spec.yaw), "objective": spec.objective, "seed": spec.seed,
            "replanned": replanned, "verify_s": verify_s, "timings_s": vp.timings, "chosen": vp.chosen,
@@ -91,7 +100,19 @@ def run_one(spec, cfg, srch, vc: VerifyConfig, heldout: int) -> dict:
                       "finger_at_lift": bool(r.finger_at_lift),
                       "heldout": [int(sum(h.success for h in held)), heldout],
                       "x": [float(v) for v in np.asarray(p.x)]}
+    rec["trial_s"] = time.perf_counter() - t_trial  # planning, verification and the true-world rollouts
     return rec
+
+
+def exp2_trial(spec) -> int | None:
+    """Trial index t of an Exp. 2 spec (id ``exp2_<slide>/<object>/<orientation>/<t>``), else None."""
+    return int(spec.id.rsplit("/", 1)[1]) if spec.group in ("exp2_wall", "exp2_table") else None
+
+
+def run_order(spec) -> tuple:
+    """Pending trials' order: everything but Exp. 2 first, then Exp. 2 by trial index (see the module doc)."""
+    t = exp2_trial(spec)
+    return (0, 0) if t is None else (1, t)
 
 
 def tally(recs):
@@ -142,6 +163,8 @@ def main(argv=None) -> None:
     ap.add_argument("-M", type=int, default=4, help="perturbations per candidate (default 4)")
     ap.add_argument("--fresh", type=int, default=8, help="fresh model-world draws of the chosen plan (default 8)")
     ap.add_argument("--heldout", type=int, default=4, help="held-out true-world draws per plan (default 4)")
+    ap.add_argument("--exp2-trials", type=int, default=3, choices=(1, 2, 3),
+                    help="Exp. 2: the first N of the 3 trials per orientation (default 3: all)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -150,9 +173,10 @@ def main(argv=None) -> None:
     sp = T3.specs(exps & {"exp1", "exp2", "exp3"}, args.quick, 1 if args.quick else 10, 1 if args.quick else 3)
     if "fo" in exps:
         sp += FO.specs(args.quick, 1 if args.quick else 5)  # the paper: 5 trials per object and objective
+    sp = [s for s in sp if exp2_trial(s) is None or exp2_trial(s) < args.exp2_trials]
     vc = VerifyConfig(candidates=args.K, perturbations=args.M, fresh=args.fresh)
     store = E.Trials(out / f"{NAME}.jsonl")
-    todo = [s for s in sp if not store.done(s.id)]
+    todo = sorted((s for s in sp if not store.done(s.id)), key=run_order)  # stable: the specs' order within
     t0 = time.perf_counter()
     with E.progress() as prog:
         task = prog.add_task(f"verified trials ({len(sp) - len(todo)} already done)", total=len(todo))
@@ -166,10 +190,14 @@ def main(argv=None) -> None:
             f"{mi['cpu_count']} CPUs, load average {os.getloadavg()[0]:.1f} at the end); K = {args.K} candidates × M = {args.M} perturbations "
             f"(object start pose, std 5 mm / 5°) on the cloud model, {args.fresh} fresh model draws, {args.heldout} "
             f"held-out true-world draws per plan; planner: GA population {srch.population_size}, {cfg.n_points} points. "
-            + ("**Quick mode: reduced counts.**" if args.quick else "Trial counts as in the paper."))
+            + ("**Quick mode: reduced counts.**" if args.quick else
+               f"**Exp. 2: the first {args.exp2_trials} of the paper's 3 trials per orientation** (every object, "
+               "orientation and both slides; a deterministic subset, same trials in both columns); other trial "
+               "counts as in the paper." if args.exp2_trials < 3 and exps & {"exp2"} else "Trial counts as in the paper."))
     (out / f"{NAME}.md").write_text(markdown(t, note))
     E.write_summary(out, NAME, {"config": {"K": args.K, "M": args.M, "fresh": args.fresh, "heldout": args.heldout,
-                                           "quick": args.quick, **E.config_dict(cfg, srch, 1)},
+                                           "quick": args.quick, "exp2_trials": args.exp2_trials,
+                                           **E.config_dict(cfg, srch, 1)},
                                 "this_run_wall_s": time.perf_counter() - t0, "tally": t, "_records": recs})
     print(markdown(t, note))
 

@@ -278,11 +278,9 @@ def _plan_one(cloud, normal, kw: dict, args) -> tuple[Any, Any, str, Any]:
             kw["plane_offset"] = float(np.dot(n / np.linalg.norm(n), point))
     key = jax.random.key(args.seed)
     if getattr(args, "verify", None):
-        from scoopjax.verify import VerifyConfig, plan_verified
-
-        vc = VerifyConfig(candidates=args.verify, perturbations=args.verify_perturbations, fresh=args.verify_fresh,
-                          mass=args.mass, density=args.density)
-        vp = plan_verified(cloud, normal, key=key, verify=vc, **kw)
+        vc = scoopjax.VerifyConfig(candidates=args.verify, perturbations=args.verify_perturbations,
+                                   fresh=args.verify_fresh, mass=args.mass, density=args.density)
+        vp = scoopjax.plan(cloud, normal, key=key, verify=vc, **kw)  # the API's path: a VerifiedPlan
         return vp.plan, None, _verify_table(vp), vp
     if args.robust:
         from scoopjax.planning import robust

@@ -12,7 +12,14 @@ success there over-states its success in general. ``VerifyConfig(fresh=F)`` re-s
 chosen plan on F *fresh* perturbations (other random draws) and reports that rate apart.
 
 Host-side orchestration (NumPy + the simulator); the search itself is the jitted planner.
-``scoopjax.plan(..., verify=VerifyConfig(...))`` calls :func:`plan_verified`.
+
+This module also holds the public :func:`scoopjax.plan` (:func:`plan`): the host-level entry point
+that calls :func:`scoopjax.planning.planner.plan` unchanged when ``verify`` is None (same compiled
+program, same result, bit for bit) and :func:`plan_verified` otherwise. It lives here, not in
+``scoopjax.planning``, because imports point one way: ``scoopjax.model`` ← ``scoopjax.planning`` ←
+host tools (this module, which also uses ``scoopjax.sim``); the planning package never imports
+the simulator. Importing this module imports neither MuJoCo nor ``scoopjax.sim``: they are
+imported inside the functions that simulate.
 """
 
 from __future__ import annotations
@@ -24,6 +31,9 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
+
+from scoopjax.model.problem import Problem
+from scoopjax.planning import planner as _planner
 
 BACKENDS = ("mujoco", "mjx")
 """Simulators the verifier can run (C MuJoCo with threads; MJX for accelerators)."""
@@ -247,9 +257,28 @@ def choose(candidates: Sequence[Candidate]) -> int:
     return max(keyed)[1]
 
 
+def _world_inputs(problem: Problem) -> tuple[np.ndarray, np.ndarray, float, np.ndarray]:
+    """The world-frame inputs of the cloud model from a prepared :class:`~scoopjax.Problem`.
+
+    Returns ``(points, normal, offset, obstacles)``: the problem's valid resampled points in the
+    world ((N', 3), m), its unit plane normal, the plane offset c of n·p = c (m; P's origin lies on
+    the plane) and its obstacle planes back in the world ((K, 4) rows [n, c], free n·p ≥ c).
+    """
+    oc = problem.cloud
+    R = np.asarray(oc.R_world_plane, np.float64)
+    o = np.asarray(oc.origin_world, np.float64)
+    pts = np.asarray(oc.points_plane, np.float64)[np.asarray(oc.mask, bool)] @ R.T + o
+    n = np.asarray(problem.plane_normal, np.float64)
+    n = n / np.linalg.norm(n)
+    obs_p = np.asarray(problem.obstacles_plane, np.float64).reshape(-1, 4)
+    n_w = obs_p[:, :3] @ R.T  # p_P = Rᵀ(p_w − o): n_P·p_P ≥ c_P ⇔ (R n_P)·p_w ≥ c_P + (R n_P)·o
+    obs = np.concatenate([n_w, (obs_p[:, 3] + n_w @ o)[:, None]], axis=1)
+    return pts, n, float(n @ o), obs
+
+
 def plan_verified(
     cloud: Any,
-    plane_normal: Any,
+    plane_normal: Any = None,
     *,
     key: Any = None,
     verify: VerifyConfig | None = None,
@@ -262,27 +291,37 @@ def plan_verified(
 ) -> VerifiedPlan:
     """Plan, then choose among the search's K best distinct candidates by simulated success.
 
+    ``scoopjax.plan(..., verify=VerifyConfig(...))`` calls this; call it directly for the
+    simulation's own settings (``environment``, ``sim_kwargs``).
+
     Args:
-      cloud: (N, 3) object points (m, world frame).
-      plane_normal: (3,) sliding-plane normal, out of the surface toward the object.
-      key: PRNG key (default ``jax.random.key(0)``): split for the search and the perturbations.
+      cloud: (N, 3) object points (m, world frame), or a prepared :class:`scoopjax.Problem` (the
+        plane arguments then left out; the cloud model is built from its N resampled points).
+      plane_normal: (3,) sliding-plane normal, out of the surface toward the object (with a cloud).
+      key: PRNG key (default ``jax.random.key(0)``): split into the search's, the perturbations'
+        and the fresh draws' keys.
       verify: the :class:`VerifyConfig` (default ``VerifyConfig()``).
-      plane_offset: the sliding plane's offset along the unit normal (m; default: the cloud's lowest
-        point along the normal, as :func:`scoopjax.plan` does).
-      obstacles: (K, 4) obstacle planes for the planner; the verifier simulates them as slabs.
+      plane_offset: the sliding plane's offset along the unit normal (m; with a cloud). Passed to
+        the planner as given (None: its default, the lowest point of its resampled cloud, so the
+        rank-0 candidate is ``scoopjax.plan``'s plan bit for bit); the cloud model's plane is this
+        offset or, when None, the cloud's lowest point along the normal.
+      obstacles: (K, 4) obstacle planes or (normal, point) pairs, as for the planner (with a
+        cloud); the verifier simulates them as slabs (world-axis-aligned normals only).
       environment: static boxes ``((3,) centre, (3,) half sizes)`` of the scene when known (they
         replace the obstacle slabs in the simulation, not in the planner).
       hand: hand dimensions (default ``HandParams()``), for the planner and the simulator alike.
       sim_kwargs: extra arguments of :func:`scoopjax.sim.simulate_batch` (``model_cfg``, ``cfg``,
         ``nthread``).
       **plan_kwargs: the other arguments of :func:`scoopjax.plan` (objective, bounds, config,
-        search, reference_axis, ...; not ``top_k``, ``refine`` or ``robust``).
+        search, reference_axis, robust, perturbation, top_k_tolerance, split_population; not
+        ``top_k``, which is ``verify.candidates``, or ``refine``).
 
     Returns:
       The :class:`VerifiedPlan`.
 
     Raises:
-      ValueError: bad inputs (as :func:`scoopjax.plan`; a cloud without 4 points above the plane).
+      ValueError: bad inputs (as :func:`scoopjax.plan`; a cloud without 4 points above the plane;
+        ``top_k`` or ``refine`` given; plane arguments given with a Problem).
 
     Example:
       >>> import scoopjax, numpy as np
@@ -291,37 +330,55 @@ def plan_verified(
     """
     import jax
 
-    import scoopjax
     from scoopjax import sim
+    from scoopjax.model import cloud as cloud_lib
     from scoopjax.sim.cloud_model import object_from_cloud
 
     verify = VerifyConfig() if verify is None else verify
-    for bad in ("top_k", "refine", "robust", "verify"):
-        if plan_kwargs.get(bad) is not None:
-            raise ValueError(f"plan_verified: {bad}= cannot be combined with verification")
+    if not isinstance(verify, VerifyConfig):
+        raise ValueError(f"verify must be a scoopjax.VerifyConfig, got {verify!r}")
+    for bad in ("top_k", "refine", "verify"):
+        if plan_kwargs.get(bad) not in (None, False):
+            raise ValueError(f"plan_verified: {bad}= cannot be combined with verification (it plans with "
+                             f"top_k=verify.candidates itself); leave {bad} out")
         plan_kwargs.pop(bad, None)
     t_all = time.perf_counter()
     key = jax.random.key(0) if key is None else key
     k_plan, k_sim, k_fresh = jax.random.split(key, 3)
-    pts = np.asarray(cloud, np.float64)
-    n = np.asarray(plane_normal, np.float64)
-    if n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
-        raise ValueError(f"plane_normal must be a non-zero (3,) vector, got {plane_normal!r}")
-    nu = n / np.linalg.norm(n)
-    if plane_offset is None and pts.ndim == 2 and pts.shape[-1] == 3 and len(pts):
-        plane_offset = float(np.min(pts @ nu))
+    if isinstance(cloud, Problem):
+        given = [name for name, v in (("plane_normal", plane_normal), ("plane_offset", plane_offset),
+                                      ("obstacles", obstacles)) if v is not None]
+        if given:
+            raise ValueError(f"the Problem already holds its plane and obstacles: leave out {', '.join(given)} "
+                             "(or build a new Problem with them)")
+        plan_args: tuple = (cloud,)
+        pts, nu, model_offset, model_obstacles = _world_inputs(cloud)
+        if not len(model_obstacles):
+            model_obstacles = None
+    else:
+        pts = np.asarray(cloud, np.float64)
+        n = np.asarray(plane_normal, np.float64) if plane_normal is not None else None
+        if n is None or n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
+            raise ValueError(f"plane_normal must be a non-zero (3,) vector (with a cloud), got {plane_normal!r}")
+        nu = n / np.linalg.norm(n)
+        model_offset = plane_offset
+        if model_offset is None and pts.ndim == 2 and pts.shape[-1] == 3 and len(pts):
+            model_offset = float(np.min(pts @ nu))
+        plan_args = (cloud, plane_normal)
+        plan_kwargs.update(plane_offset=plane_offset, obstacles=obstacles)
+        # (normal, point) pairs become (K, 4) rows for the slabs, as the planner reads them
+        model_obstacles = None if obstacles is None else cloud_lib.validate_obstacles(obstacles).astype(np.float64)
     if hand is not None:
         plan_kwargs["hand"] = hand
     t0 = time.perf_counter()
-    cands = scoopjax.plan(cloud, plane_normal, key=k_plan, top_k=verify.candidates, plane_offset=plane_offset,
-                          obstacles=obstacles, **plan_kwargs)
+    cands = _planner.plan(*plan_args, key=k_plan, top_k=verify.candidates, **plan_kwargs)
     K = int(np.asarray(cands.x).shape[0])
     found = np.atleast_1d(np.asarray(cands.grasp_found, bool))
     plan_s = time.perf_counter() - t0
 
     t0 = time.perf_counter()
-    model = object_from_cloud(pts, n, plane_offset, obstacles=obstacles, environment=environment, model=verify.model,
-                              mass=verify.mass, density=verify.density)
+    model = object_from_cloud(pts, nu, model_offset, obstacles=model_obstacles, environment=environment,
+                              model=verify.model, mass=verify.mass, density=verify.density)
     model_s = time.perf_counter() - t0
 
     def one(i):
@@ -359,3 +416,147 @@ def plan_verified(
                "total_s": time.perf_counter() - t_all}
     return VerifiedPlan(one(c), c, tuple(records), records[c].successes > 0, fresh_ok,
                         verify.fresh if records[c].grasp_found else 0, timings, model, cands)
+
+
+def _verify_option(verify: Any) -> VerifyConfig | None:
+    """The :class:`VerifyConfig` of ``plan(verify=...)`` (None: no verification)."""
+    if verify is None or verify is False:
+        return None
+    if verify is True:
+        return VerifyConfig()
+    if not isinstance(verify, VerifyConfig):
+        raise ValueError(f"verify must be None, True or a scoopjax.VerifyConfig (e.g. VerifyConfig(candidates=8)), "
+                         f"got {verify!r}")
+    return verify
+
+
+def plan(
+    cloud: Any,
+    plane_normal: Any = None,
+    *,
+    key: Any = None,
+    objective: str = "fo2",
+    hand: Any = None,
+    bounds: Any = None,
+    config: Any = None,
+    search: Any = None,
+    plane_offset: float | None = None,
+    reference_axis: Any = None,
+    obstacles: Any = None,
+    refine: Any = None,
+    robust: Any = None,
+    perturbation: Any = None,
+    top_k: int | None = None,
+    top_k_tolerance: float = 0.02,
+    split_population: bool = True,
+    verify: VerifyConfig | bool | None = None,
+) -> Any:
+    """Plan the SSG's pre-grasp configuration for a problem; optionally verify it in physics first.
+
+    Runs the paper's genetic algorithm (or another evosax algorithm, ``search.algorithm``) on
+    fo1 or fo2 inside one compiled call; the same key gives the same plan, bit for bit, and a
+    second call with the same point count and static configs does not recompile. With ``verify``
+    the search's K best distinct candidates are then executed in C MuJoCo (MJX on a GPU) on a
+    collision model built from the cloud, under M perturbations of the object's start pose, and
+    the most successful one is chosen (:func:`plan_verified`).
+
+    This is the public ``scoopjax.plan``. With ``verify=None`` (the default) it is
+    :func:`scoopjax.planning.planner.plan` called with the same arguments: the same compiled
+    program and the same result, with no extra compile and no simulator imported.
+
+    Args:
+      cloud: a prepared :class:`~scoopjax.Problem`, or (M, 3) object points in the world frame (m),
+        the one-line shortcut for ``plan(Problem.build(cloud, plane_normal, ...))``.
+      plane_normal: (3,) normal of the surface the scoop slides on (table, wall, another object's
+        face…), pointing out of it toward the object (with a cloud only).
+      key: PRNG key (default ``jax.random.key(0)``). With ``verify`` it is split into the
+        search's key and the perturbations' keys, so the rank-0 candidate is the plan of
+        ``plan(cloud, key=jax.random.split(key, 3)[0])``.
+      objective: ``"fo2"`` (GII + A_scoop/A_tot, the paper's) or ``"fo1"`` (GII); ``"fo2_robust"``
+        or ``"fo1_robust"`` maximise the mean (or lower quantile) over sampled perturbations
+        instead (``scoopjax.planning.robust``).
+      hand: hand dimensions (default ``HandParams()``); with ``verify`` also the simulated hand.
+      bounds: bounds of x (default ``Bounds.default()``; narrow γ to the arm's reach, d near a
+        second wall).
+      config: static model configuration (default ``ModelConfig()``; with a cloud only).
+      search: static search configuration (population 50, ≤ 10 generations by default).
+      plane_offset: offset c of the plane n·p = c (m, default the lowest cloud point along n;
+        with a cloud only).
+      reference_axis: (3,) world axis fixing γ = 0 (e.g. toward the robot base; with a cloud only).
+      obstacles: extra planes the fingers must not cross ((K, 4) rows [n, c], free n·p ≥ c, or
+        (normal, point) pairs), e.g. a wall next to the object or a box's walls (with a cloud
+        only). With ``verify`` they are simulated as 2 cm slabs (world-axis-aligned normals only;
+        :func:`plan_verified` takes ``environment`` boxes for other scenes).
+      refine: opt-in gradient refinement of the search's best x on the smooth surrogate
+        (``scoopjax.planning.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
+        is kept only where the exact fitness improved; it compiles once more per config. Not
+        with ``verify``.
+      robust, perturbation: with a robust objective, the ``robust.RobustConfig`` (default
+        ``RobustConfig()``) and ``robust.Perturbation`` (default ``Perturbation.default()``).
+      top_k: K ≥ 1 to get up to K ranked, distinct candidates instead of one plan: a batched
+        :class:`~scoopjax.Plan` (leading axis K' ≤ K, fewer when the search saw fewer distinct
+        points) whose first entry is the plan ``top_k=None`` returns, bit for bit, followed by the
+        best other points the search evaluated, fitness descending. Compiles once more per K.
+        Not with ``verify`` (which takes ``verify.candidates`` candidates itself).
+      top_k_tolerance: two candidates are distinct when at least one variable differs by more
+        than this fraction of its bound range (static; default 2 %; also the distinctness of
+        the verified candidates).
+      split_population: split each generation over the JAX devices (a no-op on one device);
+        False gives results that do not depend on the device count.
+      verify: None (default): no simulation. A :class:`VerifyConfig` (or ``True`` for
+        ``VerifyConfig()``): sim-verified planning, K = ``verify.candidates`` candidates × M =
+        ``verify.perturbations`` start-pose perturbations on the cloud model (see
+        :mod:`scoopjax.verify` for the model and its limits, and for selection bias).
+
+    Returns:
+      Without ``verify``: the :class:`~scoopjax.Plan` (or the (K',) batch of candidates with
+      ``top_k``). Check :attr:`Plan.grasp_found` before executing it.
+
+      With ``verify``: a :class:`VerifiedPlan`, not a bare Plan. Execute ``result.plan`` (the
+      chosen candidate's :class:`~scoopjax.Plan`) only if ``result.verified``; ``result.candidates``
+      holds every candidate's model fitness, simulated successes out of M and failure kinds, and
+      ``result.timings`` how long each stage took. A robot user needs that verdict and those records
+      next to the plan, and a Plan cannot carry them: it is a jit-compatible pytree of arrays
+      shared by every compiled program (``plan_batch``, ``evaluate``, the AOT cache), so host
+      records (strings, timings, a MuJoCo scene) cannot become its leaves. The return type
+      follows the argument: ``verify=None`` always gives a Plan, a VerifyConfig always a
+      VerifiedPlan.
+
+    Raises:
+      ValueError: a bad cloud, normal, offset, reference axis, obstacle, bound, objective or
+        config (the message names the input and the fix); a ``verify`` that is not a
+        VerifyConfig; ``verify`` with ``top_k`` or ``refine``; plane arguments with a Problem.
+
+    Example:
+      >>> import numpy as np, scoopjax
+      >>> from scoopjax.planning import planner
+      >>> rng = np.random.default_rng(0)
+      >>> v = rng.normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> ball, cfg = 0.0375 * v + [0, 0, 0.0375], scoopjax.ModelConfig(n_points=256)
+      >>> p = scoopjax.plan(ball, [0, 0, 1], config=cfg)  # verify=None: the planner's own call
+      >>> bool(p.fitness > 0.2), p.x.shape, bool(p.grasp_found)
+      (True, (5,), True)
+      >>> bool((p.x == planner.plan(ball, [0, 0, 1], config=cfg).x).all())
+      True
+      >>> scoopjax.plan(ball, [0, 0, 1], verify=VerifyConfig(candidates=4), top_k=4)
+      Traceback (most recent call last):
+      ...
+      ValueError: plan: verify= cannot be combined with top_k= (verification plans with top_k=verify.candidates itself)
+    """
+    vc = _verify_option(verify)
+    if vc is None:
+        return _planner.plan(cloud, plane_normal, key=key, objective=objective, hand=hand, bounds=bounds,
+                             config=config, search=search, plane_offset=plane_offset, reference_axis=reference_axis,
+                             obstacles=obstacles, refine=refine, robust=robust, perturbation=perturbation,
+                             top_k=top_k, top_k_tolerance=top_k_tolerance, split_population=split_population)
+    why = {"top_k": "verification plans with top_k=verify.candidates itself",
+           "refine": "the verified candidates are the search's own points; leave refine out"}
+    for name, v in (("top_k", top_k), ("refine", refine)):
+        if v is not None and v is not False:
+            raise ValueError(f"plan: verify= cannot be combined with {name}= ({why[name]})")
+    kw = {k: v for k, v in (("bounds", bounds), ("config", config), ("search", search),
+                            ("reference_axis", reference_axis), ("robust", robust),
+                            ("perturbation", perturbation)) if v is not None}
+    return plan_verified(cloud, plane_normal, key=key, verify=vc, plane_offset=plane_offset, obstacles=obstacles,
+                         hand=hand, objective=objective, top_k_tolerance=top_k_tolerance,
+                         split_population=split_population, **kw)

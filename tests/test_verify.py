@@ -1,5 +1,6 @@
-"""Sim-verified planning (issue 15): the cloud model, common perturbations, selection, and the
-verifier's records against a direct re-simulation in C MuJoCo."""
+"""Sim-verified planning (issue 15): the cloud model, common perturbations, selection, the
+verifier's records against a direct re-simulation in C MuJoCo, and the public
+``scoopjax.plan(..., verify=...)``."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from hypothesis import strategies as st
 
 import scoopjax
 from conftest import box_cloud, sphere_cloud
-from scoopjax import sim
+from scoopjax import sim, verify as verify_lib
+from scoopjax.planning import planner
 from scoopjax.planning.search import SearchConfig
 from scoopjax.sim.cloud_model import extrude_to_plane, object_from_cloud
 from scoopjax.verify import Candidate, VerifyConfig, choose, perturbed_scenes, plan_verified
@@ -122,3 +124,100 @@ def test_verifier_records_match_a_direct_simulation():
     assert 0 <= vp.fresh_successes <= vp.fresh_trials
     d = vp.to_dict()
     assert d["candidates"][vp.chosen]["successes"] == c.successes and d["object_model"]["parts"] == 1
+
+
+# --- the public scoopjax.plan(..., verify=...) ---------------------------------------------------
+
+
+def test_plan_is_the_planners_signature_plus_verify():
+    """scoopjax.plan keeps every parameter of the planner (names, kinds, defaults) and adds verify."""
+    import inspect
+
+    a = inspect.signature(planner.plan).parameters
+    b = inspect.signature(scoopjax.plan).parameters
+    assert list(b) == list(a) + ["verify"] and b["verify"].default is None
+    assert all((a[k].kind, a[k].default) == (b[k].kind, b[k].default) for k in a)
+    doc = scoopjax.plan.__doc__
+    assert all(f"{k}:" in doc or f"{k}," in doc for k in b)  # every argument documented
+    assert "Example:" in doc and "Returns:" in doc and "Raises:" in doc
+
+
+def test_plan_without_verify_is_the_planning_plan_with_no_extra_compile():
+    """verify=None: the same compiled program and the same plan, bit for bit, as the planner's plan."""
+    pts = sphere_cloud(300)
+    kw = dict(key=jax.random.key(3), config=TINY_CFG, search=TINY_SEARCH)
+    ref = planner.plan(pts, [0, 0, 1], **kw)
+    n0 = planner._plan_jit._cache_size()
+    got = scoopjax.plan(pts, [0, 0, 1], **kw)
+    got_none = scoopjax.plan(pts, [0, 0, 1], verify=None, **kw)
+    assert planner._plan_jit._cache_size() == n0
+    for p in (got, got_none):
+        assert type(p) is type(ref)
+        np.testing.assert_array_equal(np.asarray(p.x), np.asarray(ref.x))
+        np.testing.assert_array_equal(np.asarray(p.fitness), np.asarray(ref.fitness))
+
+
+def test_plan_with_verify_calls_plan_verified(monkeypatch):
+    """A VerifyConfig (or True) routes to plan_verified with the plan's arguments, and its result is returned."""
+    seen = []
+    monkeypatch.setattr(verify_lib, "plan_verified", lambda *a, **k: seen.append((a, k)) or "verified")
+    vc = VerifyConfig(candidates=3, perturbations=2)
+    key = jax.random.key(1)
+    assert scoopjax.plan("cloud", [0, 0, 1], key=key, verify=vc, objective="fo1", plane_offset=0.01,
+                         config=TINY_CFG) == "verified"
+    (args, kw), = seen
+    assert args == ("cloud", [0, 0, 1]) and kw["verify"] is vc and kw["key"] is key
+    assert kw["objective"] == "fo1" and kw["plane_offset"] == 0.01 and kw["config"] is TINY_CFG
+    assert scoopjax.plan("cloud", [0, 0, 1], verify=True) == "verified" and seen[-1][1]["verify"] == VerifyConfig()
+
+
+def test_plan_verify_rejects_what_it_cannot_combine():
+    with pytest.raises(ValueError, match="verify must be None, True or a scoopjax.VerifyConfig"):
+        scoopjax.plan(box_cloud(100), [0, 0, 1], verify=8)
+    with pytest.raises(ValueError, match="cannot be combined with top_k"):
+        scoopjax.plan(box_cloud(100), [0, 0, 1], verify=VerifyConfig(), top_k=4)
+    with pytest.raises(ValueError, match="cannot be combined with refine"):
+        scoopjax.plan(box_cloud(100), [0, 0, 1], verify=VerifyConfig(), refine=True)
+    with pytest.raises(ValueError, match="plane_normal must be a non-zero"):
+        scoopjax.plan(box_cloud(100), verify=VerifyConfig())
+    pr = jax.eval_shape(lambda: scoopjax.Problem.build(box_cloud(100), [0, 0, 1], config=TINY_CFG))
+    with pytest.raises(ValueError, match="leave out plane_normal"):
+        scoopjax.plan(pr, [0, 0, 1], verify=VerifyConfig())
+
+
+def test_world_inputs_of_a_problem_give_back_its_cloud_plane_and_obstacles():
+    """The cloud model of a Problem: its resampled points, plane and obstacles back in the world."""
+    cloud = box_cloud(600) + [0.4, 0.1, 0.0]
+    obstacles = np.array([[0.0, -1.0, 0.0, -0.15], [1.0, 0.0, 0.0, 0.3]])
+    pr = scoopjax.Problem.build(cloud, [0, 0, 1], obstacles=obstacles, config=TINY_CFG)
+    pts, n, off, obs = verify_lib._world_inputs(pr)
+    assert pts.shape == (64, 3)
+    dist = np.linalg.norm(pts[:, None] - cloud[None], axis=-1).min(1)
+    np.testing.assert_allclose(dist, 0.0, atol=ATOL_FLOAT32_M)  # every point is one of the cloud's
+    np.testing.assert_allclose(n, [0, 0, 1], atol=1e-7)
+    assert off == pytest.approx(pts[:, 2].min(), abs=ATOL_FLOAT32_M)  # lowest resampled point (the planner's default)
+    np.testing.assert_allclose(obs, obstacles, atol=ATOL_FLOAT32_M)
+
+
+ATOL_FLOAT32_M = 1e-6
+"""Metres: float32 round trip world → P → world at ~0.5 m from the origin (ulp ~6e-8 m)."""
+
+
+def test_plan_with_verify_end_to_end_on_a_cloud_and_on_a_problem():
+    """scoopjax.plan(verify=...) returns a VerifiedPlan whose rank-0 candidate is the planner's plan
+    with the search's key; a Problem gives the same candidates (2 × 3 single rollouts)."""
+    cloud = box_cloud(600)
+    key = jax.random.key(11)
+    vc = VerifyConfig(candidates=3, perturbations=1)
+    kw = dict(search=TINY_SEARCH)
+    vp = scoopjax.plan(cloud, [0, 0, 1], key=key, verify=vc, config=TINY_CFG, **kw)
+    assert isinstance(vp, scoopjax.VerifiedPlan) and vp.chosen == choose(vp.candidates)
+    assert all(c.trials == (1 if c.grasp_found else 0) for c in vp.candidates)
+    k_plan = jax.random.split(key, 3)[0]
+    ref = planner.plan(cloud, [0, 0, 1], key=k_plan, config=TINY_CFG, **kw)
+    np.testing.assert_array_equal(np.asarray(vp.candidate_plans.x)[0], np.asarray(ref.x))
+    np.testing.assert_array_equal(np.asarray(vp.plan.x), np.asarray(vp.candidate_plans.x)[vp.chosen])
+    pr = scoopjax.Problem.build(cloud, [0, 0, 1], config=TINY_CFG)
+    vq = scoopjax.plan(pr, key=key, verify=vc, **kw)
+    np.testing.assert_array_equal(np.asarray(vq.candidate_plans.x), np.asarray(vp.candidate_plans.x))
+    assert vq.model.scene.world_vertices()[:, 2].min() == pytest.approx(0.0, abs=ATOL_FLOAT32_M)
