@@ -221,3 +221,24 @@ def test_plan_with_verify_end_to_end_on_a_cloud_and_on_a_problem():
     vq = scoopjax.plan(pr, key=key, verify=vc, **kw)
     np.testing.assert_array_equal(np.asarray(vq.candidate_plans.x), np.asarray(vp.candidate_plans.x))
     assert vq.model.scene.world_vertices()[:, 2].min() == pytest.approx(0.0, abs=ATOL_FLOAT32_M)
+
+
+def test_plan_verified_simulates_the_planners_obstacle_pairs_as_slabs(monkeypatch):
+    """(normal, point) obstacle pairs, as the planner takes them, reach the cloud model as slabs, and the
+    planner gets the plane offset as given (the planner is stubbed: no model grasp, so no rollout)."""
+    import collections
+
+    Cands = collections.namedtuple("Cands", "x fitness grasp_found")  # a pytree, like a batched Plan
+    seen = {}
+
+    def fake_plan(*args, **kw):
+        seen.update(kw)
+        return Cands(np.zeros((2, 5), np.float32), np.zeros(2, np.float32), np.zeros(2, bool))
+
+    monkeypatch.setattr(planner, "plan", fake_plan)
+    wall = [([0.0, -1.0, 0.0], [0.0, 0.05, 0.0])]  # free side y <= 0.05
+    vp = plan_verified(box_cloud(500), [0, 0, 1], verify=VerifyConfig(candidates=2), obstacles=wall)
+    (c, h), = vp.model.scene.boxes
+    assert c[1] - h[1] == pytest.approx(0.05, abs=ATOL_FLOAT32_M)
+    assert seen["top_k"] == 2 and seen["plane_offset"] is None and seen["obstacles"] is wall
+    assert not vp.verified and all(cand.trials == 0 for cand in vp.candidates)
