@@ -261,7 +261,7 @@ def test_scenario_rejects_bad_shapes():
         Scenario(np.zeros((4, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)), [0.0] * 4, [0.0] * 5, SimScene.box())
 
 
-@pytest.mark.slow  # one planner compile and a few C MuJoCo rollouts (~1–2 min on a quiet 2-core machine)
+@pytest.mark.slow  # one planner compile and a few C MuJoCo rollouts (249 s at load 15 on the 2-core machine)
 def test_sim_score_is_a_rate_that_matches_direct_simulation_and_does_not_recompile():
     from scoopjax import design as D
     from scoopjax.sim import simulate_batch
