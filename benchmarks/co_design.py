@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import json
 import math
 import os
 import pathlib
@@ -124,6 +125,7 @@ class Evaluator:
     def __init__(self, store: E.Trials, stage: str, scenarios, key, kw, prog, task):
         self.store, self.stage, self.scenarios, self.key, self.kw = store, stage, scenarios, key, kw
         self.prog, self.task = prog, task
+        self.evaluated = 0
 
     def rid(self, h: HandParams) -> str:
         return f"{self.stage}/{design_key(h)}"
@@ -157,6 +159,7 @@ class Evaluator:
                 self.prog.advance(self.task, len(self.scenarios))
 
             D.simulated_success(sub, self.scenarios, key=self.key, on_design=done, **self.kw)
+            self.evaluated += len(todo)
         return np.array([self.store.records[self.rid(h)]["rate"] for h in designs])
 
 
@@ -306,13 +309,16 @@ def main(argv=None) -> None:
         cands = dict(refs, best=picks[0], **({"runner_up": picks[1]} if len(picks) > 1 else {}))
         ev_check(stack(list(cands.values())), names=list(cands))
     wall = time.perf_counter() - t_start
+    n_new = [ev_search.evaluated + ev_check.evaluated]
     ids = [ev_search.rid(h) for h in refs.values()] + [ev_search.rid(D.design_at(SPACE.hands(flat[k:k + 1]), 0))
                                                       for k in range(len(flat))]
     ids = list(dict.fromkeys(ids))  # in order, each design once
     ref_names = {ev_search.rid(h): nm for nm, h in refs.items()}
     search = [dict(store.records[i], name=ref_names.get(i, store.records[i].get("name"))) for i in ids]
     check = [dict(store.records[ev_check.rid(h)], name=nm) for nm, h in cands.items()]
-    best_search = max(search, key=lambda r: r["rate"])
+    best_search = store.records[ev_search.rid(cands["best"])]  # the searched design picked, on the set it was picked on
+    default_search = store.records[ev_search.rid(refs["default"])]
+    compute_s = float(sum(store.records[i]["wall_s"] for i in ids) + sum(r["wall_s"] for r in check))
     slope, se = _slope(search)
     by = {r["name"]: r for r in check}
 
@@ -334,8 +340,11 @@ def main(argv=None) -> None:
         f"{wall_c(by['identified'], 'wall_wall')};",
         f"- the best co-designed hand ({by['best']['genes']['scoop_length_mm']:.0f} mm scoop, "
         f"{by['best']['genes']['finger_length_mm']:.0f} mm fingers, d origin {by['best']['genes']['d_offset_mm']:.1f} mm; "
-        f"{best_search['rate'] * 100:.0f} % on the search set it was picked on): **{frac(by['best'])}**; wall slides "
+        f"{best_search['success']}/{best_search['n']} on the search set it was picked on): **{frac(by['best'])}**; wall slides "
         f"{wall_c(by['best'], 'wall_wall')}.",
+        "",
+        f"On the search set, the best of the {len(ids) - len(refs)} searched designs scored {best_search['success']}/"
+        f"{best_search['n']} against today's default {default_search['success']}/{default_search['n']}.",
         "",
         f"Across the {len(search)} designs of the search, the success rate changes by {100 * slope:+.1f} ± "
         f"{100 * se:.1f} percentage points per 10 mm of scoop length (least squares, ± one standard error; other genes "
@@ -350,22 +359,35 @@ def main(argv=None) -> None:
             f"execution: C MuJoCo with the MJCF of the same `HandParams`, default physics and controller; one re-plan "
             f"where the model finds no grasp (never executed). CMA-ES (evosax) over {', '.join(g.name for g in SPACE.genes)}"
             f" ({pop} designs × {gens} generations from the centre of the ranges, σ₀ = 0.3 of each range), after the 4 reference "
-            f"designs. Wall time {wall / 60:.1f} min (this run; a resumed run counts only what it computed) at 1-minute "
-            f"load {load0[0]:.1f} → {os.getloadavg()[0]:.1f} on a shared machine: not a speed measurement.")
+            f"designs (the identified one with d ≤ 80 mm like every design here; its fit's bound is 79.7 mm). Compute: "
+            f"{compute_s / 60:.1f} min summed over the design evaluations (median {np.median([r['wall_s'] for r in search + check]):.0f} s "
+            f"per design and set, 1-minute load {min(r['load1'] for r in search + check):.1f}–"
+            f"{max(r['load1'] for r in search + check):.1f} on a shared 2-core machine: not a speed measurement); this "
+            f"invocation {wall / 60:.1f} min (a resumed run recomputes nothing it finds in the JSONL).")
     (out / f"{NAME}.md").write_text(markdown(search, check, note, answer))
     plot(search, check, out)
+    prev = out / f"{NAME}_summary.json"
+    runs = []
+    if prev.exists():
+        try:
+            runs = json.loads(prev.read_text()).get("runs", [])
+        except (json.JSONDecodeError, OSError):
+            runs = []
+    runs.append({"wall_s": wall, "load_avg_at_start": load0, "load_avg_at_end": os.getloadavg(),
+                 "designs_evaluated": n_new[0], "written": time.strftime("%Y-%m-%dT%H:%M:%S")})
     E.write_summary(out, NAME, {
+        "runs": runs,
         "config": {"model_config": dataclasses.asdict(cfg), "search_config": dataclasses.asdict(srch),
                    "genes": [dataclasses.asdict(g) for g in SPACE.genes], "population": pop, "generations": gens,
                    "conditions": CONDITIONS, "objects": names, "search_scenarios": len(search_sc),
                    "check_scenarios": len(check_sc), "search_seed": SEARCH_SEED, "check_seed": CHECK_SEED,
                    "quick": args.quick, "chunk": args.chunk,
                    "box_fit_scoop_length_m": SPACE.genes[0].high},
-        "this_run_wall_s": wall, "load_avg_at_start": load0, "load_avg_at_end": os.getloadavg(),
+        "this_run_wall_s": wall, "evaluations_compute_s": compute_s, "load_avg_at_start": load0, "load_avg_at_end": os.getloadavg(),
         "design_wall_s_median": float(np.median([r["wall_s"] for r in search + check])),
         "references": {k: genes_mm(h) for k, h in refs.items()},
         "check": [{k: r[k] for k in ("name", "genes", "success", "n", "rate", "by_condition", "failures")} for r in check],
-        "best_search_rate": best_search["rate"], "rate_slope_per_10mm_scoop": slope, "rate_slope_se": se,
+        "best_search_rate": best_search["rate"], "default_search_rate": default_search["rate"], "rate_slope_per_10mm_scoop": slope, "rate_slope_se": se,
         "answer": answer,
     })
     print("\n".join(answer))
