@@ -224,17 +224,19 @@ def _slope(search: list[dict]) -> tuple[float, float]:
     return float(coef[0]), se
 
 
-def markdown(search, check, note, answer) -> str:
+def markdown(search, check, note, answer, verdict) -> str:
     L = ["# Hand-design co-optimisation scored in physics (issue 17)", "", note, "", "## The answer", "", *answer, "",
+         *verdict, "",
          "## Check set (separate seeds): reference designs and the best co-designed ones", "",
          "| design | scoop (mm) | fingers (mm) | finger / scoop | d origin (mm from scoop centre) | success | "
-         + " | ".join(COND_LABEL[c] for c in CONDITIONS) + " | failures |",
-         "|---|---|---|---|---|---|" + "---|" * len(CONDITIONS) + "---|"]
+         "success of the executed plans | " + " | ".join(COND_LABEL[c] for c in CONDITIONS) + " | failures |",
+         "|---|---|---|---|---|---|---|" + "---|" * len(CONDITIONS) + "---|"]
     for r in check:
         g = r["genes"]
         fails = ", ".join(f"{k} {v}" for k, v in sorted(r["failures"].items(), key=lambda kv: -kv[1]))
         L.append(f"| {r['name']} | {g['scoop_length_mm']:.1f} | {g['finger_length_mm']:.1f} | {g['finger_to_scoop']:.2f} | "
-                 f"{g['d_offset_mm']:.1f} | **{r['success']}/{r['n']}** | {_cond_cells(r)} | {fails} |")
+                 f"{g['d_offset_mm']:.1f} | **{r['success']}/{r['n']}** | {r['success']}/{r['n'] - r['failures'].get('planner', 0)} | "
+                 f"{_cond_cells(r)} | {fails} |")
     L += ["", "## Search set: every evaluated design", "",
           "| generation | design | scoop (mm) | fingers (mm) | finger / scoop | d origin (mm) | success | "
           + " | ".join(COND_LABEL[c] for c in CONDITIONS) + " | wall s | load |",
@@ -343,6 +345,12 @@ def main(argv=None) -> None:
         f"{best_search['success']}/{best_search['n']} on the search set it was picked on): **{frac(by['best'])}**; wall slides "
         f"{wall_c(by['best'], 'wall_wall')}.",
         "",
+        "Part of every difference is the planner: a plan whose own model finds no grasp (even after the re-plan) is "
+        "not executed. Successes among the executed plans: "
+        + ", ".join(f"{nm} {by[nm]['success']}/{by[nm]['n'] - by[nm]['failures'].get('planner', 0)}"
+                    for nm in ("default", "longer_scoop", "shorter_fingers", "identified", "best"))
+        + " (names as above).",
+        "",
         f"On the search set, the best of the {len(ids) - len(refs)} searched designs scored {best_search['success']}/"
         f"{best_search['n']} against today's default {default_search['success']}/{default_search['n']}.",
         "",
@@ -364,7 +372,23 @@ def main(argv=None) -> None:
             f"per design and set, 1-minute load {min(r['load1'] for r in search + check):.1f}–"
             f"{max(r['load1'] for r in search + check):.1f} on a shared 2-core machine: not a speed measurement); this "
             f"invocation {wall / 60:.1f} min (a resumed run recomputes nothing it finds in the JSONL).")
-    (out / f"{NAME}.md").write_text(markdown(search, check, note, answer))
+    se2 = 2 * math.sqrt(0.25 * 2 / max(len(check_sc), 1)) * len(check_sc)  # two standard errors, in trials
+    d_long = by["longer_scoop"]["success"] - by["default"]["success"]
+    d_short = by["shorter_fingers"]["success"] - by["default"]["success"]
+    better = [nm for nm in ("longer_scoop", "shorter_fingers", "best") if by[nm]["success"] - by["default"]["success"] > se2]
+    verdict = [
+        "The paper's question: would \"a longer scoop (or shorter fingers)\" have avoided its wall-slide failures? "
+        f"Here, on the check set, the longer scoop changes today's total by {d_long:+d} and the shorter fingers by "
+        f"{d_short:+d} of {len(check_sc)} trials (two standard errors ≈ {se2:.0f} trials); on the slides down the wall "
+        f"{wall_c(by['longer_scoop'], 'wall_wall')} and {wall_c(by['shorter_fingers'], 'wall_wall')} against "
+        f"{wall_c(by['default'], 'wall_wall')}. "
+        + ("So neither would do better in this simulation, and no searched design beats today's by more than the noise."
+           if not better else f"Better than today's beyond the noise: {', '.join(better)}.")
+        + " This answers it for the simulated hand and controller (issue 14's defaults, the same for every design), "
+          "not for the real SSG."]
+    tmp = out / f".{NAME}.md.tmp"
+    tmp.write_text(markdown(search, check, note, answer, verdict))
+    os.replace(tmp, out / f"{NAME}.md")
     plot(search, check, out)
     prev = out / f"{NAME}_summary.json"
     runs = []
@@ -388,7 +412,7 @@ def main(argv=None) -> None:
         "references": {k: genes_mm(h) for k, h in refs.items()},
         "check": [{k: r[k] for k in ("name", "genes", "success", "n", "rate", "by_condition", "failures")} for r in check],
         "best_search_rate": best_search["rate"], "default_search_rate": default_search["rate"], "rate_slope_per_10mm_scoop": slope, "rate_slope_se": se,
-        "answer": answer,
+        "answer": answer, "verdict": verdict,
     })
     print("\n".join(answer))
 
