@@ -186,7 +186,9 @@ def main(argv=None) -> None:
     recs = [store.records[s.id] for s in sp]
     t = tally(recs)
     mi = E.machine_info()
-    note = (f"Produced by `benchmarks/verify_study.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
+    note = (f"Produced by `benchmarks/verify_study.py{' --quick' if args.quick else ''}` from the records in "
+            f"`{NAME}.jsonl` (this table written at commit `{E.git_commit()}`; {len(todo)} of its {len(sp)} trials run "
+            f"by this call, the others by the earlier runs that appended them: see the JSONL's git history; "
             f"{mi['cpu_count']} CPUs, load average {os.getloadavg()[0]:.1f} at the end); K = {args.K} candidates × M = {args.M} perturbations "
             f"(object start pose, std 5 mm / 5°) on the cloud model, {args.fresh} fresh model draws, {args.heldout} "
             f"held-out true-world draws per plan; planner: GA population {srch.population_size}, {cfg.n_points} points. "
