@@ -291,3 +291,31 @@ def test_sim_score_is_a_rate_that_matches_direct_simulation_and_does_not_recompi
     s2 = score(other)
     assert s2.shape == (2,) and np.all((s2 >= 0) & (s2 <= 1))
     assert fn._cache_size() == size == 1
+
+
+@pytest.mark.slow  # benchmarks/co_design.py --quick end to end, twice (126 s at load 7-9 on the 2-core machine)
+def test_co_design_script_quick_writes_outputs_and_resumes(tmp_path):
+    import json
+    import os
+    import subprocess
+
+    root = pathlib.Path(__file__).resolve().parents[1]
+    env = dict(os.environ, PYTHONPATH=str(root) + os.pathsep + os.environ.get("PYTHONPATH", ""))
+    cmd = [sys.executable, str(root / "benchmarks" / "co_design.py"), "--quick", "--out", str(tmp_path)]
+    r = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=1800)
+    assert r.returncode == 0, r.stdout[-3000:] + r.stderr[-3000:]
+    recs = [json.loads(x) for x in (tmp_path / "co_design.jsonl").read_text().splitlines() if x.strip()]
+    checks = [x for x in recs if x["stage"] == "check"]
+    assert {x["name"] for x in checks} >= {"default", "identified", "longer_scoop", "shorter_fingers", "best"}
+    for x in recs:
+        assert 0 <= x["success"] <= x["n"] and x["rate"] == pytest.approx(x["success"] / x["n"])
+        assert sum(c[1] for c in x["by_condition"].values()) == x["n"]
+        for s in x["scenarios"]:
+            assert s["success"] == (s["failure"] == "")  # honest success: every failure has a kind
+            assert s["failure"] != "planner" or not s["grasp_found"]
+    assert (tmp_path / "co_design.png").stat().st_size > 10_000 and "The answer" in (tmp_path / "co_design.md").read_text()
+    r2 = subprocess.run(cmd, cwd=root, env=env, capture_output=True, text=True, timeout=1800)
+    assert r2.returncode == 0, r2.stderr[-3000:]
+    s = json.loads((tmp_path / "co_design_summary.json").read_text())
+    assert [run["designs_evaluated"] for run in s["runs"]][-1] == 0  # the rerun recomputed nothing
+    assert len((tmp_path / "co_design.jsonl").read_text().splitlines()) == len(recs)
