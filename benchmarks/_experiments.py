@@ -201,7 +201,7 @@ def _batched(config, search, objective):
     # its batch; these experiments need them per problem, so the planner core is vmapped here.
     # The hand is a traced argument shared by the batch: another HandParams of the same static
     # phalanx count and flexion limit reuses the compiled program.
-    core = functools.partial(_planner._plan_core, config=config, search=search, objective=objective)
+    core = functools.partial(_planner.plan_core, config=config, search=search, objective=objective)
     return jax.jit(jax.vmap(core, in_axes=(0, 0, 0, 0, 0, 0, 0, 0, 0, None)))
 
 

@@ -393,7 +393,7 @@ def _plan_fn(config, search, objective: str):
     from scoopjax.planning import planner
 
     # Under lax.map's sequential loop the tier switches stay cheap; keep the config as given.
-    core = functools.partial(planner._plan_core, config=config, search=search, objective=objective)
+    core = functools.partial(planner.plan_core, config=config, search=search, objective=objective)
 
     def chunk(keys, pts, mask, n, off, ref, obs, lo, hi, hands):
         return jax.lax.map(lambda a: core(*a), (keys, pts, mask, n, off, ref, obs, lo, hi, hands))

@@ -15,9 +15,7 @@ import pathlib
 
 ROOT = pathlib.Path(__file__).resolve().parents[1] / "scoopjax"
 
-KNOWN = {
-    ("scoopjax/design.py", "planner._plan_core"),
-}
+KNOWN: set[tuple[str, str]] = set()
 """Private attribute uses that predate this test, in files whose owners have yet to fix them:
 give the name a public one (or keep it home), then delete the entry. Never add one."""
 

@@ -153,10 +153,42 @@ _STATIC = ("search", "objective", "robust", "refine", "split_population", "top_k
 _plan_jit = jax.jit(_solve, static_argnames=_STATIC)
 
 
-def _plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=None, *, config, search, objective,
-               refine=None, split_population=True, top_k=0, top_k_tolerance=0.02):
-    """The planner core on validated host inputs (``problem.host_inputs``), for callers that vmap
-    or export it with the preparation inside: ``_solve`` of ``problem.prepare``."""
+def plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=None, *, config, search, objective,
+              refine=None, split_population=True, top_k=0, top_k_tolerance=0.02):
+    """The traceable planner on validated host inputs, with the problem's preparation inside.
+
+    For callers that vmap or export the whole planner (the experiments' batches, the co-design's
+    designs × problems, the exported CLI program): :func:`scoopjax.model.problem.prepare` of the
+    inputs, then the same search and plan assembly as :func:`plan`.
+
+    Args:
+      key: PRNG key of the search.
+      pts, mask, n, off, ref, obs: the outputs of :func:`scoopjax.model.problem.host_inputs`
+        (points (N, 3) world, m; mask (N,); plane normal (3,); plane offset (m); reference axis
+        (3,); obstacle rows (K, 4)).
+      lo, hi: (5,) bounds of x (rad, rad, m, rad, rad).
+      hand: :class:`~scoopjax.model.hand.HandParams` (traced: designs may be data).
+      refine_params: the refinement's traced parameters (with ``refine`` only).
+      config, search, objective, refine, split_population, top_k, top_k_tolerance: static
+        settings, as in :func:`plan`.
+
+    Returns:
+      The :class:`~scoopjax.model.results.Plan` (or the top-k candidates with ``top_k``).
+
+    Example:
+      >>> import jax, numpy as np
+      >>> from scoopjax.model.config import ModelConfig
+      >>> from scoopjax.model.hand import HandParams
+      >>> from scoopjax.model.problem import host_inputs
+      >>> from scoopjax.model.results import Bounds
+      >>> from scoopjax.planning.search import SearchConfig
+      >>> cfg, b = ModelConfig(n_points=64), Bounds.default()
+      >>> args = host_inputs(np.random.default_rng(0).normal(size=(100, 3)) * 0.02 + [0, 0, 0.03], [0, 0, 1], config=cfg)
+      >>> run = lambda k: plan_core(k, *args, b.lower, b.upper, HandParams(), config=cfg, search=SearchConfig(),
+      ...                           objective="fo2")
+      >>> jax.eval_shape(run, jax.random.key(0)).x.shape  # shapes only, nothing compiled
+      (5,)
+    """
     problem = prepare(pts, mask, n, off, ref, obs, config=config)
     return _solve(key, problem, lo, hi, hand, refine_params, search=search, objective=objective, refine=refine,
                   split_population=split_population, top_k=top_k, top_k_tolerance=top_k_tolerance)
@@ -324,7 +356,7 @@ def _plan_aot(key, cloud, plane_normal, plane_offset, reference_axis, obstacles,
     config, search, objective = s.config, s.search, s.objective
 
     def fn(kd, pts, mask, n, off, ref, obs, lo, hi, hand):
-        return _plan_core(jax.random.wrap_key_data(kd, impl=impl), pts, mask, n, off, ref, obs, lo, hi, hand,
+        return plan_core(jax.random.wrap_key_data(kd, impl=impl), pts, mask, n, off, ref, obs, lo, hi, hand,
                           config=config, search=search, objective=objective)
 
     treedef = jax.tree_util.tree_structure(Plan(**{f.name: 0 for f in dataclasses.fields(Plan)}))
