@@ -337,8 +337,9 @@ class JobConfig:
     def __post_init__(self):
         if self.perception not in ("segment", "none"):
             raise ValueError(f"perception must be 'segment' or 'none', got {self.perception!r}")
-        if self.objective not in ("fo1", "fo2"):
-            raise ValueError(f"objective must be 'fo1' or 'fo2', got {self.objective!r}")
+        from scoopjax.model.objective import parse_objective
+
+        parse_objective(self.objective)  # the one check of an objective name (ValueError)
         if self.noise_sigma_1m < 0:
             raise ValueError("noise must be non-negative")
 

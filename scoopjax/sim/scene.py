@@ -12,15 +12,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-
-def _plane_frame_np(normal: np.ndarray) -> np.ndarray:
-    """(3, 3) R_world_plane with z = normal and x = world x projected (world y if x ∥ normal)."""
-    z = np.asarray(normal, dtype=float)
-    z = z / np.linalg.norm(z)
-    ref = np.array([0.0, 1.0, 0.0]) if abs(z[0]) > 0.9 else np.array([1.0, 0.0, 0.0])
-    x = ref - ref.dot(z) * z
-    x /= np.linalg.norm(x)
-    return np.stack([x, np.cross(z, x), z], axis=1)
+from scoopjax.model.geometry import plane_frame_np
 
 
 def _quat_to_R(q: np.ndarray) -> np.ndarray:
@@ -182,7 +174,7 @@ class SimScene:
           [1.0, 0.0, 0.0]
         """
         if "R_world_plane" not in self._cache:
-            self._cache["R_world_plane"] = _plane_frame_np(self.plane_normal)
+            self._cache["R_world_plane"] = plane_frame_np(self.plane_normal)
         return self._cache["R_world_plane"].copy()
 
     @property
