@@ -65,6 +65,17 @@ def box_cloud(n: int = 1024, size=(0.06, 0.06, 0.04), seed: int = SEED) -> np.nd
     return u + [0.0, 0.0, c / 2]
 
 
+def box_faces_cloud(n: int, seed: int = 1) -> np.ndarray:
+    """(n, 3) points on the faces of an 80 × 120 × 60 mm box resting on z = 0 (m): uniform in the
+    box, each point pushed onto the face normal to a random axis (more points per area on the
+    small faces than ``box_cloud``)."""
+    rng = np.random.default_rng(seed)
+    p = rng.uniform(-1, 1, size=(n, 3))
+    ax = rng.integers(0, 3, n)
+    p[np.arange(n), ax] = np.sign(p[np.arange(n), ax])
+    return p * [0.04, 0.06, 0.03] + [0, 0, 0.03]
+
+
 def cylinder_cloud(n: int = 1024, radius: float = 0.0375, height: float = 0.12, seed: int = SEED) -> np.ndarray:
     """(n, 3) points on a closed standing cylinder (m) resting on z = 0."""
     rng = np.random.default_rng(seed)

@@ -8,6 +8,7 @@ pytestmark = pytest.mark.slow  # the robust objective compiles one planner per s
 
 import scoopjax
 from scoopjax.planning import robust
+from conftest import box_faces_cloud
 
 N = 256
 CFG = scoopjax.ModelConfig(n_points=N)
@@ -16,11 +17,7 @@ ATOL_ZERO = 1e-5
 
 
 def _box():
-    rng = np.random.default_rng(1)
-    p = rng.uniform(-1, 1, size=(N, 3))
-    ax = rng.integers(0, 3, N)
-    p[np.arange(N), ax] = np.sign(p[np.arange(N), ax])
-    return p * [0.04, 0.06, 0.03] + [0, 0, 0.03]
+    return box_faces_cloud(N)
 
 
 def _cylinder():
