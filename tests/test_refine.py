@@ -17,10 +17,6 @@ STEPS, K = 8, 3
 """Small settings: one compile shared by every test (same static shapes)."""
 
 
-def _box():
-    return box_faces_cloud(N)
-
-
 def _sphere():
     v = np.random.default_rng(0).normal(size=(N, 3))
     v /= np.linalg.norm(v, axis=1, keepdims=True)
@@ -30,7 +26,7 @@ def _sphere():
 @pytest.mark.parametrize("seed", [0])
 @pytest.mark.parametrize("shape", ["box", "sphere"])
 def test_never_worse_than_ga(shape, seed):
-    c = _box() if shape == "box" else _sphere()
+    c = box_faces_cloud(N) if shape == "box" else _sphere()
     p = scoopjax.plan(c, [0, 0, 1], key=jax.random.key(seed), config=CFG)
     p2, r = refine.refine(jax.random.key(seed + 10), p, c, [0, 0, 1], steps=STEPS, k=K, config=CFG)
     assert float(p2.fitness) >= float(p.fitness)
@@ -57,7 +53,7 @@ def test_refine_x_keeps_start_when_surrogate_misleads():
 
 
 def test_no_recompile_on_second_call():
-    c = _box()
+    c = box_faces_cloud(N)
     p = scoopjax.plan(c, [0, 0, 1], config=CFG)
     refine.refine(jax.random.key(0), p, c, [0, 0, 1], steps=STEPS, k=K, config=CFG)
     n0 = refine._refine_jit._cache_size()
