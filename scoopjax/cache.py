@@ -14,11 +14,14 @@ Delete the folder to clear it.
 
 JAX's cache is looked up only after a program has been traced and lowered, and tracing the
 planner costs more CPU than loading it (~20 s on a loaded 2-core VM). So the planner also goes
-through :func:`aot_call` while the cache is on: the first call exports the traced program
-(``jax.export``, StableHLO) to ``<cache>/aot/``, keyed on scoopjax's source, the JAX version, the
-devices, the static configs and the argument shapes; a later process deserialises it instead of
-tracing, and its compile is a hit in JAX's cache. Results are bit for bit those of the traced
-call. Any problem on this path falls back to the ordinary call.
+through :func:`aot_call` while the cache is on: the first call compiles the traced program and
+stores the compiled executable (``jax.experimental.serialize_executable``) in ``<cache>/aot/``,
+keyed on scoopjax's source, the JAX version, the devices and this CPU's model and instruction set,
+the static configs and the argument shapes; a later process loads it instead of tracing, lowering
+and hashing the program (lowering an exported StableHLO module alone took 0.7 s of a 4.3 s warm
+``scoopjax plan``). Results are bit for bit those of the traced call. Any problem on this path
+falls back to the ordinary call. Like JAX's own cache, the folder holds executable code: keep it
+private to the user (it is created with the user's default permissions, files readable).
 """
 
 from __future__ import annotations
@@ -27,6 +30,7 @@ import hashlib
 import os
 import sys
 import tempfile
+import time
 from pathlib import Path
 from typing import Any, Callable
 
@@ -117,8 +121,11 @@ def enable(environ: dict | None = None) -> Path | None:
     return path
 
 
+AOT_MAX_BYTES = 256 * 1024**2
+"""Size bound of the stored compiled programs (``<cache>/aot/``, ≈ 5 MB per planner config);
+the oldest are deleted beyond it."""
 _AOT_DIR: Path | None = None
-"""Folder of exported programs while :func:`enable` is in effect (None: :func:`aot_call` is off)."""
+"""Folder of stored compiled programs while :func:`enable` is in effect (None: :func:`aot_call` is off)."""
 _LOADED: dict[str, Any] = {}
 _SOURCE_HASH: list[str] = []
 
@@ -137,7 +144,7 @@ def _source_hash() -> str:
 def aot_enabled() -> bool:
     """Whether :func:`aot_call` is on (after :func:`enable`, until the process ends).
 
-    Callers use it to skip preparing the exported call's inputs when the cache is off.
+    Callers use it to skip preparing the stored call's inputs when the cache is off.
 
     Example:
       >>> isinstance(aot_enabled(), bool)
@@ -147,7 +154,7 @@ def aot_enabled() -> bool:
 
 
 def aot_call(name: str, fn: Callable, args: tuple, statics: str, out_treedef: Any) -> Any:
-    """Call ``fn(*args)`` through an exported program stored in the cache, or return None.
+    """Call ``fn(*args)`` through a compiled program stored in the cache, or return None.
 
     Args:
       name: a label for the file name (e.g. ``"plan"``).
@@ -174,10 +181,50 @@ def aot_call(name: str, fn: Callable, args: tuple, statics: str, out_treedef: An
         return None
 
 
+def _cpu_signature() -> str:
+    """This machine's CPU model and instruction-set flags (a compiled CPU program is only valid on
+    a CPU with the same instructions; a cache folder may be shared across machines)."""
+    try:
+        text = Path("/proc/cpuinfo").read_text()
+    except OSError:
+        import platform
+
+        return platform.machine() + platform.processor()
+    keep = [ln for ln in text.splitlines() if ln.split(":")[0].strip() in ("model name", "flags", "Features")]
+    return "\n".join(sorted(set(keep)))
+
+
+def _write_atomic(path: Path, blob: bytes) -> None:
+    """Write ``blob`` to ``path`` through a temporary file and a rename (readable, mode 0644)."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, "wb") as f:
+            f.write(blob)
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
+    except OSError:
+        pass
+
+
+def _prune(folder: Path, max_bytes: int) -> None:
+    """Delete the least recently modified files of ``folder`` until it holds ≤ ``max_bytes``."""
+    try:
+        files = sorted((f.stat().st_mtime, f.stat().st_size, f) for f in folder.iterdir() if f.is_file())
+        total = sum(size for _, size, _ in files)
+        for _, size, f in files:
+            if total <= max_bytes:
+                break
+            f.unlink(missing_ok=True)
+            total -= size
+    except OSError:
+        pass
+
+
 def _aot_call(name, fn, args, statics, out_treedef):
     import jax
     import numpy as np
-    from jax.sharding import Mesh, NamedSharding, PartitionSpec
+    from jax.experimental import serialize_executable
 
     leaves, in_tree = jax.tree_util.tree_flatten(args)
     # device_put, not jnp.asarray: the same dtypes and weak types, but NumPy inputs are converted on
@@ -185,37 +232,58 @@ def _aot_call(name, fn, args, statics, out_treedef):
     leaves = [v if isinstance(v, jax.Array) else jax.device_put(v) for v in leaves]
     h = hashlib.sha256()
     devs = jax.devices()
-    for part in (name, statics, str(in_tree), repr([(v.shape, str(v.dtype)) for v in leaves]), _source_hash(),
+    for part in (name, statics, str(in_tree), repr([(v.shape, str(v.dtype), bool(getattr(v, "weak_type", False)))
+                                                    for v in leaves]), _source_hash(),
                  jax.__version__, getattr(jax.lib, "__version__", ""), jax.default_backend(), str(len(devs)),
-                 devs[0].device_kind):
+                 devs[0].device_kind, _cpu_signature()):
         h.update(part.encode() + b"\0")
     key = h.hexdigest()
-    entry = _LOADED.get(key)
-    if entry is None:
-        path = _AOT_DIR / f"{name}-{key[:40]}.jaxexport"
-        exp = None
-        if path.exists():
-            try:
-                exp = jax.export.deserialize(bytearray(path.read_bytes()))
-            except Exception:  # noqa: BLE001 - a damaged file: export again
-                exp = None
-        if exp is None:
-            def flat(*lv):
-                return jax.tree_util.tree_leaves(fn(*jax.tree_util.tree_unflatten(in_tree, lv)))
+    call = _LOADED.get(key)
+    path = _AOT_DIR / f"{name}-{key[:40]}.jaxexec"
+    # The compiled call's argument and result structures: flat(*leaves) -> list of leaves.
+    exec_in = jax.tree_util.tree_structure((tuple(range(len(leaves))), {}))
+    exec_out = jax.tree_util.tree_structure(list(range(out_treedef.num_leaves)))
+    if call is None and path.exists():
+        try:
+            call = serialize_executable.deserialize_and_load(path.read_bytes(), exec_in, exec_out)
+            out = jax.block_until_ready(call(*leaves))  # a broken executable fails here, not later
+        except Exception:  # noqa: BLE001 - a damaged or foreign file: compile again
+            path.unlink(missing_ok=True)
+            call = None
+        else:
+            _LOADED[key] = call
+            return jax.tree_util.tree_unflatten(out_treedef, list(out))
+    if call is None:
+        def flat(*lv):
+            return jax.tree_util.tree_leaves(fn(*jax.tree_util.tree_unflatten(in_tree, lv)))
 
-            exp = jax.export.export(jax.jit(flat))(*leaves)
-            blob = exp.serialize()
+        # Serialised right after compiling, before it first runs (an XLA:CPU executable that has
+        # run holds lazily built kernels and no longer serialises: "`LessThan` is not
+        # serializable"), under a module name of its own so that it is compiled afresh rather
+        # than read from JAX's cache (an executable loaded from a cache serialises into one whose
+        # kernels are missing when loaded again: "Function iota_convert_fusion not found";
+        # jaxlib 0.10.2). The stored bytes are loaded back and checked against the fresh call.
+        blob = None
+        for salt in ("", f"_{os.getpid()}_{time.time_ns()}"):
+            flat.__name__ = flat.__qualname__ = f"scoopjax_{name}_{key[:16]}{salt}"
+            call = jax.jit(flat).lower(*leaves).compile()
             try:
-                path.parent.mkdir(parents=True, exist_ok=True)
-                fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-                with os.fdopen(fd, "wb") as f:
-                    f.write(blob)
-                os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
-            except OSError:
-                pass
-        mesh = Mesh(np.array(devs[: exp.nr_devices]), ("d",))
-        entry = (jax.jit(exp.call), NamedSharding(mesh, PartitionSpec()))
-        _LOADED[key] = entry
-    call, replicated = entry
-    out = call(*[jax.device_put(v, replicated) for v in leaves])
+                blob, _, _ = serialize_executable.serialize(call)
+            except Exception:  # noqa: BLE001 - not storable: keep the in-process call
+                blob = None
+            out = jax.block_until_ready(call(*leaves))
+            try:
+                again = serialize_executable.deserialize_and_load(blob, exec_in, exec_out)
+                same = all(np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
+                           for a, b in zip(jax.block_until_ready(again(*leaves)), out))
+            except Exception:  # noqa: BLE001 - the stored bytes would not load: try once afresh
+                same = False
+            if same:
+                _write_atomic(path, blob)
+                _prune(_AOT_DIR, AOT_MAX_BYTES)
+            if same or blob is None:  # stored, or this backend cannot store programs at all
+                break
+        _LOADED[key] = call
+        return jax.tree_util.tree_unflatten(out_treedef, list(out))
+    out = call(*leaves)
     return jax.tree_util.tree_unflatten(out_treedef, list(out))

@@ -153,6 +153,40 @@ def test_cache_location_and_switch(tmp_path, monkeypatch):
             jax.config.update(k, v)
 
 
+def test_stored_program_round_trip_and_damaged_file(tmp_path, monkeypatch):
+    """aot_call stores a compiled program (one with a sort, whose kernel XLA:CPU builds lazily), a
+    later call with an empty in-process table loads it bit for bit without compiling, and a damaged
+    file is replaced instead of failing the call. Files are readable (mode 0644)."""
+    import jax
+    import jax.numpy as jnp
+
+    def fn(a):
+        return {"s": jnp.sort(a) * 2.0, "i": jnp.argsort(a)}
+
+    x = jnp.asarray(np.random.default_rng(3).normal(size=37), jnp.float32)
+    treedef = jax.tree_util.tree_structure(fn(x))
+    ref = jax.jit(fn)(x)
+    monkeypatch.setattr(cache, "_AOT_DIR", tmp_path / "aot")
+    monkeypatch.setattr(cache, "_LOADED", {})
+    first = cache.aot_call("t", fn, (x,), "", treedef)
+    (stored,) = (tmp_path / "aot").glob("t-*.jaxexec")
+    assert stored.stat().st_mode & 0o777 == 0o644
+    cache._LOADED.clear()
+    compiles = []
+    monkeypatch.setattr(jax.stages.Lowered, "compile", lambda *a, **k: compiles.append(1))
+    second = cache.aot_call("t", fn, (x,), "", treedef)
+    assert not compiles and len(cache._LOADED) == 1
+    monkeypatch.undo()
+    monkeypatch.setattr(cache, "_AOT_DIR", tmp_path / "aot")
+    monkeypatch.setattr(cache, "_LOADED", {})
+    stored.write_bytes(b"not an executable")
+    third = cache.aot_call("t", fn, (x,), "", treedef)
+    assert stored.stat().st_size > 1000  # stored again
+    for out in (first, second, third):
+        for k in ("s", "i"):
+            np.testing.assert_array_equal(np.asarray(out[k]), np.asarray(ref[k]))
+
+
 @pytest.mark.slow
 def test_second_process_loads_the_cached_programs(tmp_path):
     """Two `scoopjax plan` processes with one cache folder: the first fills it, both print the same plan."""
@@ -171,9 +205,9 @@ def test_second_process_loads_the_cached_programs(tmp_path):
 
 
 @pytest.mark.slow
-def test_exported_plan_is_bit_identical_and_loaded_without_tracing(tmp_path, monkeypatch):
-    """With the cache on, plan() goes through an exported program: the same plan bit for bit, and a
-    later process (here: the in-process table cleared) loads it from disk without exporting again."""
+def test_stored_plan_program_is_bit_identical_and_loaded_without_compiling(tmp_path, monkeypatch):
+    """With the cache on, plan() goes through a stored compiled program: the same plan bit for bit,
+    and a later process (here: the in-process table cleared) loads it from disk without compiling."""
     import jax
 
     import scoopjax
@@ -189,13 +223,13 @@ def test_exported_plan_is_bit_identical_and_loaded_without_tracing(tmp_path, mon
     try:
         cache.enable({cache.ENV: str(tmp_path)})
         a = scoopjax.plan(pts, [0, 0, 1], key=jax.random.key(5), config=cfg, search=srch)
-        assert list((tmp_path / "aot").glob("plan-*.jaxexport"))
+        assert list((tmp_path / "aot").glob("plan-*.jaxexec"))
         cache._LOADED.clear()
 
         def no_export(*a, **k):
-            raise AssertionError("exported again")
+            raise AssertionError("compiled again")
 
-        monkeypatch.setattr(jax.export, "export", no_export)
+        monkeypatch.setattr(jax.stages.Lowered, "compile", no_export)
         b = scoopjax.plan(pts, [0, 0, 1], key=jax.random.key(5), config=cfg, search=srch)
         assert len(cache._LOADED) == 1  # the aot path ran (a fallback would not fill the table)
     finally:

@@ -158,7 +158,7 @@ def plan_core(key, pts, mask, n, off, ref, obs, lo, hi, hand, refine_params=None
     """The traceable planner on validated host inputs, with the problem's preparation inside.
 
     For callers that vmap or export the whole planner (the experiments' batches, the co-design's
-    designs × problems, the exported CLI program): :func:`scoopjax.model.problem.prepare` of the
+    designs × problems, the stored CLI program): :func:`scoopjax.model.problem.prepare` of the
     inputs, then the same search and plan assembly as :func:`plan`.
 
     Args:
@@ -344,7 +344,7 @@ def plan(
 
 def _plan_aot(key, cloud, plane_normal, plane_offset, reference_axis, obstacles, s):
     """:func:`plan`'s core through ``scoopjax.cache.aot_call`` (None when the cache is off), with
-    the problem's preparation inside the exported program."""
+    the problem's preparation inside the stored program."""
     from scoopjax import cache
     from scoopjax.model.problem import host_inputs
 
