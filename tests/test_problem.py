@@ -3,6 +3,7 @@ plan and plan_batch take; the cloud shortcut gives the same results bit for bit.
 
 from __future__ import annotations
 
+import dataclasses
 import subprocess
 import sys
 
@@ -38,6 +39,26 @@ def test_evaluate_on_problem_equals_cloud_shortcut_and_does_not_recompile():
     n = planner._evaluate_jit._cache_size()
     scoopjax.evaluate(_xs(2), scoopjax.Problem.build(_ball(3), [0, 0, 1], config=CFG))  # other values, same shapes
     assert planner._evaluate_jit._cache_size() == n
+
+
+def test_repeated_evaluate_keeps_one_device_copy_of_the_problem():
+    """evaluate() places a prepared problem (and the hand) on the devices once and reuses that copy:
+    the same results on every call, the problem's leaves and equality untouched, and a replaced
+    problem (new values) gets its own copy, not the old one's."""
+    pr = scoopjax.Problem.build(_ball(0), [0, 0, 1], config=CFG)
+    leaves = jax.tree_util.tree_leaves(pr)
+    a = scoopjax.evaluate(_xs(1), pr)
+    copy = vars(pr)[planner._ON_DEVICES][1]
+    b = scoopjax.evaluate(_xs(1), pr)
+    assert vars(pr)[planner._ON_DEVICES][1] is copy
+    for f, g in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+        np.testing.assert_array_equal(np.asarray(f), np.asarray(g))
+    assert len(jax.tree_util.tree_leaves(pr)) == len(leaves)
+    other = scoopjax.Problem.build(_ball(3), [0, 0, 1], config=CFG)
+    moved = dataclasses.replace(pr, cloud=other.cloud)  # a new object: no stale copy carried over
+    assert planner._ON_DEVICES not in vars(moved)
+    ref = planner._evaluate_jit(jax.numpy.asarray(_xs(1)), moved, scoopjax.HandParams(), objective="fo2")
+    np.testing.assert_array_equal(np.asarray(scoopjax.evaluate(_xs(1), moved).fitness), np.asarray(ref.fitness))
 
 
 def test_problem_fields_are_in_the_plane_frame():

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Callable
+from typing import Any
 
 import jax
 import numpy as np
@@ -87,3 +88,62 @@ def split_leading(fn: Callable, size: int) -> Callable:
     # check_vma=False: the row-wise functions close over replicated arrays (the cloud, the
     # footprint), which shard_map's varying-axis check would otherwise ask to be cast.
     return jax.shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
+
+
+def split_leading_shared(fn: Callable, size: int) -> Callable:
+    """``fn(rows, *shared)`` with ``rows``' leading axis split over the devices and ``shared``
+    passed whole to every device (else ``fn`` itself).
+
+    The shared arguments are explicit operands instead of values ``fn`` closes over, so arrays
+    already on every device (:func:`replicate`) are used where they are, not copied on each call.
+
+    Args:
+      fn: a function of a pytree ``rows`` with leading axis ``size`` (row-wise independent) and
+        any number of shared pytrees; it returns arrays with that same leading axis.
+      size: static length of the leading axis.
+
+    Returns:
+      A function with the same signature and results.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> f = split_leading_shared(jax.vmap(lambda v, s: s * v, in_axes=(0, None)), 4)
+      >>> f(jnp.arange(4.0), jnp.asarray(3.0)).tolist()
+      [0.0, 3.0, 6.0, 9.0]
+    """
+    n = device_count()
+    if n == 1 or size % n:
+        return fn
+    mesh = Mesh(np.array(jax.devices()), (AXIS,))
+
+    def split(rows, *shared):
+        specs = (PartitionSpec(AXIS),) + (PartitionSpec(),) * len(shared)
+        return jax.shard_map(fn, mesh=mesh, in_specs=specs, out_specs=PartitionSpec(AXIS), check_vma=False)(
+            rows, *shared)
+
+    return split
+
+
+def replicate(tree: Any) -> Any:
+    """A copy of ``tree`` with every leaf placed on every device (one device: on that one).
+
+    Arguments of a jitted call that spans several devices are otherwise copied to each device on
+    every call (≈ 0.1 ms a leaf on the 2-core VM: a prepared problem and a hand have 26).
+    Python scalars become arrays once, here.
+
+    Args:
+      tree: a pytree of arrays and scalars (e.g. a ``Problem``, a ``HandParams``).
+
+    Returns:
+      The same pytree on every device, replicated.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> r = replicate({"a": jnp.ones(3), "b": 0.5})
+      >>> len(r["a"].devices()) == device_count(), float(r["b"])
+      (True, 0.5)
+    """
+    from jax.sharding import NamedSharding
+
+    mesh = Mesh(np.array(jax.devices()), (AXIS,))
+    return jax.device_put(tree, NamedSharding(mesh, PartitionSpec()))

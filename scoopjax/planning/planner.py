@@ -36,11 +36,28 @@ __all__ = ["Bounds", "EvalResult", "Plan", "Problem", "evaluate", "plan", "plan_
 
 @functools.partial(jax.jit, static_argnames=("objective",))
 def _evaluate_jit(x, problem, hand, *, objective):
-    def rows(X):
+    def rows(X, problem, hand):
         ev = core.fitness_batch(problem, hand, objective)(X)
         return EvalResult(**jax.vmap(lambda e, xi: world_fields(e, problem.T_world_plane, xi, hand))(ev, X))
 
-    return parallel.split_leading(rows, x.shape[0])(x)
+    return parallel.split_leading_shared(rows, x.shape[0])(x, problem, hand)
+
+
+_ON_DEVICES = "_scoopjax_on_devices"
+"""Attribute under which :func:`_on_devices` keeps an object's copy on every device."""
+
+
+def _on_devices(obj):
+    """``obj`` (a frozen pytree dataclass) replicated on every device, made once per object and
+    device set and kept on the object (not a field: pytrees, equality and copies ignore it), so
+    repeated ``evaluate`` calls on one problem copy nothing."""
+    devices = tuple(d.id for d in jax.devices())
+    cached = vars(obj).get(_ON_DEVICES)
+    if cached is not None and cached[0] == devices:
+        return cached[1]
+    copy = parallel.replicate(obj)
+    object.__setattr__(obj, _ON_DEVICES, (devices, copy))
+    return copy
 
 
 def evaluate(
@@ -89,7 +106,7 @@ def evaluate(
     single = xs.ndim == 1
     problem = as_problem(cloud, plane_normal, plane_offset=plane_offset, reference_axis=reference_axis,
                           obstacles=obstacles, config=config)
-    out = _evaluate_jit(jnp.atleast_2d(xs), problem, hand, objective=objective)
+    out = _evaluate_jit(jnp.atleast_2d(xs), _on_devices(problem), _on_devices(hand), objective=objective)
     if single:
         out = jax.tree_util.tree_map(lambda a: a[0], out)
     return out
