@@ -58,7 +58,7 @@ def main() -> None:
             mc = PhysicsConfig(timestep=dt)
             for B in args.batches:
                 t0 = time.perf_counter()
-                res = simulate_batch(plans[:B], scene, backend=backend, model_cfg=mc)  # warm-up / compile
+                res = simulate_batch(plans[:B], scene, backend=backend, physics=mc)  # warm-up / compile
                 first = time.perf_counter() - t0
                 compile_s = res[0].timings["compile_s"]
                 reps = args.repeats if backend == "mujoco" else args.mjx_repeats
@@ -66,7 +66,7 @@ def main() -> None:
                 load0 = os.getloadavg()[0]
                 for _ in range(reps):
                     t0 = time.perf_counter()
-                    res = simulate_batch(plans[:B], scene, backend=backend, model_cfg=mc)
+                    res = simulate_batch(plans[:B], scene, backend=backend, physics=mc)
                     walls.append(time.perf_counter() - t0)
                     runs.append(res[0].timings["run_s"])
                 wall = statistics.median(walls)

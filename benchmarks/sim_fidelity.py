@@ -72,7 +72,7 @@ def backends(out: Path) -> None:
     labels, detail, timings = {}, {}, {}
     for name, (backend, mc) in runs.items():
         t0 = time.perf_counter()
-        res = simulate_batch(plans, scene, backend=backend, model_cfg=mc)
+        res = simulate_batch(plans, scene, backend=backend, physics=mc)
         timings[name] = {"wall_s": time.perf_counter() - t0, **res[0].timings}
         labels[name] = [r.success for r in res]
         detail[name] = [{"success": r.success, "failure": r.failure, "lift_m": r.lift, "slip_m": r.slip, "reason": r.reason,
@@ -119,10 +119,10 @@ def settings(out: Path, n_plans: int = 64) -> None:
                 mc = PhysicsConfig()
                 m = build_model(scene, None, mc)
                 m.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
-                res = simulate_batch(plans, scene, model_cfg=mc)
+                res = simulate_batch(plans, scene, physics=mc)
                 m.opt.disableflags &= ~int(mujoco.mjtDisableBit.mjDSBL_ISLAND)
             else:
-                res = simulate_batch(plans, scene, model_cfg=mc)
+                res = simulate_batch(plans, scene, physics=mc)
             lab = [r.success for r in res]
             base = lab if base is None else base
             rows.append({"scene": sname, "setting": vname, "successes": sum(lab), "n": n_plans,
@@ -223,7 +223,7 @@ def main() -> None:
             hand = HandParams(**scene_kw.pop("hand", {}))
             scene = make(**scene_kw)
             cfg = ControllerConfig(**ckw)
-            res = simulate_batch(plans(scene), scene, model_cfg=PhysicsConfig(**mkw), cfg=cfg, hand=hand)
+            res = simulate_batch(plans(scene), scene, physics=PhysicsConfig(**mkw), cfg=cfg, hand=hand)
             rows[(vname, oname)] = rollout_stats(res, scene.mass)
             print(vname, "|", oname, json.dumps(rows[(vname, oname)]), flush=True)
     objs = list(OBJECTS)

@@ -93,7 +93,7 @@ def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict) -> list[dic
     from scoopjax.model.hand import HandParams
     from scoopjax.sim import ControllerConfig, PhysicsConfig, simulate_batch
 
-    res = simulate_batch([t["plan"] for t in trials], [t["sim_scene"] for t in trials], model_cfg=PhysicsConfig(**mkw),
+    res = simulate_batch([t["plan"] for t in trials], [t["sim_scene"] for t in trials], physics=PhysicsConfig(**mkw),
                          cfg=ControllerConfig(**ckw), hand=HandParams(**hkw), nthread=1)
     rows = []
     for t, r in zip(trials, res):

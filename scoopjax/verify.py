@@ -310,7 +310,7 @@ def plan_verified(
       environment: static boxes ``((3,) centre, (3,) half sizes)`` of the scene when known (they
         replace the obstacle slabs in the simulation, not in the planner).
       hand: hand dimensions (default ``HandParams()``), for the planner and the simulator alike.
-      sim_kwargs: extra arguments of :func:`scoopjax.sim.simulate_batch` (``model_cfg``, ``cfg``,
+      sim_kwargs: extra arguments of :func:`scoopjax.sim.simulate_batch` (``physics``, ``cfg``,
         ``nthread``).
       **plan_kwargs: the other arguments of :func:`scoopjax.plan` (objective, bounds, config,
         search, reference_axis, robust, perturbation, top_k_tolerance, split_population; not

@@ -129,7 +129,7 @@ def test_slide_tilt_law_and_stop_at_measured_dstar(scene):
     k = 1/ln(D0/D*), reaches α there and follows α·ln(D0/D)/ln(D0/D*) on the way (not α·ln(D0/D*))."""
     alpha = math.radians(12.0)
     cfg, mc, hand = ControllerConfig(), PhysicsConfig(), HandParams()
-    sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, model_cfg=mc, cfg=cfg)
+    sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, physics=mc, cfg=cfg)
     t, u, cl = _ideal_drive(sch, mc, cfg, scene)
     assert cl.slide_reached[0] and not cl.slide_stalled[0]
     assert abs(cl.tilt_end[0] - alpha) <= ATOL_TILT_REL * alpha
@@ -150,7 +150,7 @@ def test_slide_end_with_d_measured_once_or_by_camera(scene):
     mc, hand = PhysicsConfig(), HandParams()
     for mode in ("once", "camera"):
         cfg = ControllerConfig(d_estimate=mode)
-        sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, model_cfg=mc, cfg=cfg)
+        sch = schedule(as_plan(box_plan(scene, d=0.03, alpha=alpha)), scene, hand=hand, physics=mc, cfg=cfg)
         t, u, cl = _ideal_drive(sch, mc, cfg, scene, rides=True)
         i0, i1 = cl.start_step[0, PHASES.index("slide")], cl.start_step[0, PHASES.index("flex")]
         travel = float((u[i1 - 1, :2] - u[i0, :2]) @ sch.x_a[:2])
@@ -189,7 +189,7 @@ def test_lift_is_against_gravity_and_transport_horizontal(normal):
     sc = SimScene(base.parts, base.mass, object_pos=np.array([0.0, 0.0, 0.03]) + 0.02 * n, plane_normal=n,
                   plane_origin=np.zeros(3))
     cfg, mc, hand = ControllerConfig(), PhysicsConfig(), HandParams()
-    sch = schedule(as_plan(plan_for(sc, [-0.5, 0.5, 0.02, 0.3, 0.1])), sc, hand=hand, model_cfg=mc, cfg=cfg)
+    sch = schedule(as_plan(plan_for(sc, [-0.5, 0.5, 0.02, 0.3, 0.1])), sc, hand=hand, physics=mc, cfg=cfg)
     t, u, cl = _ideal_drive(sch, mc, cfg, sc)
     st = cl.start_step[0]
     world = lambda k: sc.R_world_plane @ u[k, :3]  # wrist slide targets in the world (m)
@@ -266,7 +266,7 @@ def test_free_finger_curls_onto_the_scoop_not_through_the_palm():
 def test_start_collisions_are_reported(scene):
     """A box where the hand starts: the rollout reports the penetrating hand–environment pairs."""
     p = box_plan(scene)
-    sch = schedule(as_plan(p), scene, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+    sch = schedule(as_plan(p), scene, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
     start = scene.R_world_plane @ sch.wrist0[:3] + scene.plane_origin
     blocked = SimScene(scene.parts, scene.mass, scene.object_pos, boxes=((start + [0.0, 0.0, 0.05], np.array([0.01, 0.01, 0.05])),))
     assert simulate(p, scene).start_collisions == ()

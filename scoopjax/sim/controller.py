@@ -328,7 +328,7 @@ class Schedule:
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
       >>> round(sch.slide_length, 4), round(sch.D_star, 4)
       (0.105, 0.1)
     """
@@ -369,7 +369,7 @@ class Schedule:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
           >>> sch.nstep_max(ControllerConfig(), 0.002)
           1680
         """
@@ -378,7 +378,7 @@ class Schedule:
         return k * int(math.ceil(n / k))
 
 
-def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: PhysicsConfig,
+def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, physics: PhysicsConfig,
              cfg: ControllerConfig) -> Schedule:
     """The plan's start pose, slide geometry and set-points in the arm-base frame (see module docstring).
 
@@ -386,7 +386,7 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
       plan: a validated plan.
       scene: the scene (its plane must be the plan's plane).
       hand: the hand the model was built from.
-      model_cfg: the model's physics settings.
+      physics: the model's physics settings.
       cfg: the controller settings.
 
     Returns:
@@ -398,12 +398,12 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, model_cfg: 
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc, alpha=0.2)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+      >>> sch = schedule(as_plan(box_plan(sc, alpha=0.2)), sc, hand=HandParams(), physics=PhysicsConfig(),
       ...                cfg=ControllerConfig())
       >>> round(sch.alpha, 6), sch.wrist0.round(4).tolist()
       (0.2, [-0.205, 0.0, 0.0215, 0.0, 0.0, 0.0])
     """
-    del model_cfg  # the settings the controller needs are passed to ClosedLoop
+    del physics  # the settings the controller needs are passed to ClosedLoop
     R_wp, o = scene.R_world_plane, np.asarray(scene.plane_origin, dtype=float)
     n = scene.unit_normal
     if plan.plane_normal @ n < math.cos(math.radians(5.0)):
@@ -499,15 +499,15 @@ class ClosedLoop:
     Example:
       >>> from scoopjax.sim.rollout import box_plan
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
       >>> cl = ClosedLoop([sch], PhysicsConfig(), ControllerConfig())
       >>> cl.k, cl.phase.tolist()
       (10, [0])
     """
 
-    def __init__(self, schedules: list[Schedule], model_cfg: PhysicsConfig, cfg: ControllerConfig):
-        self.cfg, self.mc = cfg, model_cfg
-        self.dt = model_cfg.timestep
+    def __init__(self, schedules: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig):
+        self.cfg, self.mc = cfg, physics
+        self.dt = physics.timestep
         self.k = max(int(round(cfg.control_period / self.dt)), 1)
         B = len(schedules)
         st = lambda f: np.stack([np.asarray(getattr(s, f), dtype=float) for s in schedules])
@@ -545,7 +545,7 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
           ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
           >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.1, 0.0, 0.02]]),
           ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
@@ -561,7 +561,7 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
           ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
           >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.0, 0.2, 0.02]]),
           ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
@@ -597,7 +597,7 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(),
+          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
           ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
           >>> cl.horizon(0.0, np.ones(1, bool))  # the settle (50 ms at 2 ms) is one chunk
           25
@@ -629,7 +629,7 @@ class ClosedLoop:
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
-          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), model_cfg=PhysicsConfig(), cfg=ControllerConfig())
+          >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
           >>> cl = ClosedLoop([sch], PhysicsConfig(), ControllerConfig())
           >>> m = Measurement(q=np.r_[sch.wrist0, 0.0][None], wrist_force=np.zeros((1, 3)), obj_pos=sc.object_pos[None],
           ...                 obj_quat=sc.object_quat[None], hand_pos=np.zeros((1, 3)), hand_quat=np.array([[1.0, 0, 0, 0]]),

@@ -76,7 +76,7 @@ def render_keyframes(plan: Any, scene: SimScene, out_dir: str | Path, *, result:
       out_dir: folder for ``00_pregrasp.png`` … ``05_moved.png`` (created).
       result: a ``SimResult`` with ``qpos`` (from ``return_qpos=True``) to reuse, else one is run.
       width, height: image size (pixels, ≤ 640 × 480 with the scene's offscreen buffer).
-      **kw: forwarded to ``simulate`` (backend, model_cfg, cfg, ...).
+      **kw: forwarded to ``simulate`` (backend, physics, cfg, ...).
 
     Returns:
       The PNG paths.
@@ -92,7 +92,7 @@ def render_keyframes(plan: Any, scene: SimScene, out_dir: str | Path, *, result:
     import imageio.v3 as iio
 
     res = _rollout(plan, scene, result, **kw)
-    m = build_model(scene, kw.get("hand"), kw.get("model_cfg"))
+    m = build_model(scene, kw.get("hand"), kw.get("physics"))
     ev = {e.name: e.time for e in res.contact_events}  # the closed loop's phase starts of this rollout
     end = float(res.times[-1])
     times = [ev.get("phase_approach", 0.0), ev.get("phase_flex", end), ev.get("phase_scoop", end),
@@ -136,7 +136,7 @@ def render_video(plan: Any, scene: SimScene, out: str | Path, *, result: SimResu
     import imageio.v3 as iio
 
     res = _rollout(plan, scene, result, **kw)
-    m = build_model(scene, kw.get("hand"), kw.get("model_cfg"))
+    m = build_model(scene, kw.get("hand"), kw.get("physics"))
     step = max(1, int(round((1.0 / fps) / max(float(np.median(np.diff(res.times))), 1e-9))))
     imgs = _frames(m, res.qpos[::step], scene, width, height)
     out = Path(out)

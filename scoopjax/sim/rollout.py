@@ -106,17 +106,17 @@ class SimResult:
 
 
 @functools.lru_cache(maxsize=32)
-def _build(scene_key: str, scene: SimScene, hand: HandParams, model_cfg: PhysicsConfig) -> mujoco.MjModel:
-    return mujoco.MjModel.from_xml_string(scene_mjcf(scene, hand, model_cfg))
+def _build(scene_key: str, scene: SimScene, hand: HandParams, physics: PhysicsConfig) -> mujoco.MjModel:
+    return mujoco.MjModel.from_xml_string(scene_mjcf(scene, hand, physics))
 
 
-def build_model(scene: SimScene, hand: HandParams | None = None, model_cfg: PhysicsConfig | None = None) -> mujoco.MjModel:
+def build_model(scene: SimScene, hand: HandParams | None = None, physics: PhysicsConfig | None = None) -> mujoco.MjModel:
     """The compiled MuJoCo model of ``scene`` (cached by content).
 
     Args:
       scene: the scene.
       hand: hand dimensions (default ``HandParams()``).
-      model_cfg: physics settings (default ``PhysicsConfig()``).
+      physics: physics settings (default ``PhysicsConfig()``).
 
     Returns:
       The ``mujoco.MjModel``; the same scene with equal settings returns the same object.
@@ -128,8 +128,8 @@ def build_model(scene: SimScene, hand: HandParams | None = None, model_cfg: Phys
       (10, True)
     """
     hand = HandParams() if hand is None else hand
-    model_cfg = PhysicsConfig() if model_cfg is None else model_cfg
-    return _build(scene.key() + repr(hand) + repr(model_cfg), scene, hand, model_cfg)
+    physics = PhysicsConfig() if physics is None else physics
+    return _build(scene.key() + repr(hand) + repr(physics), scene, hand, physics)
 
 
 def _qadr(m: mujoco.MjModel, joint: str) -> int:
@@ -340,11 +340,11 @@ class _MjxChunks:
         return sens, (np.asarray(qpos, dtype=float)[idx, :n] if want_qpos else None)
 
 
-def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool):
+def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool):
     """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (NaN after a rollout stopped), qpos, controller, steps."""
     B = len(schs)
-    dt = model_cfg.timestep
-    ctl = ClosedLoop(schs, model_cfg, cfg)
+    dt = physics.timestep
+    ctl = ClosedLoop(schs, physics, cfg)
     nmax = max(s.nstep_max(cfg, dt) for s in schs)
     ns = stepper.sens0.shape[1]
     sens = np.full((B, nmax, ns), np.nan)
@@ -380,11 +380,11 @@ def _run(stepper, lay: dict, schs: list[Schedule], model_cfg: PhysicsConfig, cfg
 
 
 def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int, n: int, cfg: ControllerConfig,
-           model_cfg: PhysicsConfig, record_every: int, timings: dict, backend: str, start_coll: tuple) -> SimResult:
+           physics: PhysicsConfig, record_every: int, timings: dict, backend: str, start_coll: tuple) -> SimResult:
     """Success, failure kind, events, forces and trajectories of rollout ``b`` from its first ``n`` sensor rows."""
     lay = _layout(m)
     sens = sens[:n]
-    dt = model_cfg.timestep
+    dt = physics.timestep
     t = (np.arange(n) + 1) * dt
     op, oq = sens[:, lay["obj_pos"]], sens[:, lay["obj_quat"]]
     hp, hq = sens[:, lay["hand_pos"]], sens[:, lay["hand_quat"]]
@@ -514,7 +514,7 @@ def simulate_batch(
     backend: str = "mujoco",
     key: Any = None,
     hand: HandParams | None = None,
-    model_cfg: PhysicsConfig | None = None,
+    physics: PhysicsConfig | None = None,
     cfg: ControllerConfig | None = None,
     bounds: tuple[tuple[float, float], ...] | None = None,
     nthread: int | None = None,
@@ -533,7 +533,7 @@ def simulate_batch(
         batch shape).
       key: optional JAX PRNG key; if given, each rollout's object start pose is perturbed by
         normal noise of std ``pose_noise`` = (position m, yaw rad).
-      hand, model_cfg, cfg: hand dimensions, physics settings, controller settings.
+      hand, physics, cfg: hand dimensions, physics settings, controller settings.
       bounds: bounds of x (default ``controller.DEFAULT_BOUNDS``).
       nthread: C backend threads (default: the CPUs this process may run on).
       record_every: keep every k-th step in the returned trajectories.
@@ -555,7 +555,7 @@ def simulate_batch(
     if record_every < 1:
         raise ValueError(f"record_every must be >= 1, got {record_every}")
     hand = HandParams() if hand is None else hand
-    model_cfg = PhysicsConfig() if model_cfg is None else model_cfg
+    physics = PhysicsConfig() if physics is None else physics
     cfg = ControllerConfig() if cfg is None else cfg
     pa = [as_plan(p, bounds) for p in plans]
     if isinstance(scenes, SimScene):
@@ -573,9 +573,9 @@ def simulate_batch(
     for idx in groups.values():
         scene = scenes[idx[0]]
         t0 = time.perf_counter()
-        m = build_model(scene, hand, model_cfg)
+        m = build_model(scene, hand, physics)
         lay = _layout(m)
-        schs = [schedule(pa[i], scene, hand=hand, model_cfg=model_cfg, cfg=cfg) for i in idx]
+        schs = [schedule(pa[i], scene, hand=hand, physics=physics, cfg=cfg) for i in idx]
         qpos0 = np.stack([_initial_qpos(m, sch, None if noise is None else noise[i]) for sch, i in zip(schs, idx)])
         coll = _start_collisions(m, qpos0)
         build_s = time.perf_counter() - t0
@@ -584,14 +584,14 @@ def simulate_batch(
             stepper = _CChunks(m, qpos0, nthread)
             compile_s = 0.0
         else:
-            k = max(int(round(cfg.control_period / model_cfg.timestep)), 1)
-            stepper = _MjxChunks(m, qpos0, k, model_cfg.mjx_capsule_guard)
+            k = max(int(round(cfg.control_period / physics.timestep)), 1)
+            stepper = _MjxChunks(m, qpos0, k, physics.mjx_capsule_guard)
             compile_s = stepper.compile_s
             t0 = time.perf_counter()
-        sens, qpos, ctl, steps = _run(stepper, lay, schs, model_cfg, cfg, return_qpos)
+        sens, qpos, ctl, steps = _run(stepper, lay, schs, physics, cfg, return_qpos)
         timings = {"build_s": build_s, "compile_s": compile_s, "run_s": time.perf_counter() - t0, "batch": len(idx)}
         for b, i in enumerate(idx):
-            out[i] = _score(m, sens[b], None if qpos is None else qpos[b], ctl, b, int(steps[b]), cfg, model_cfg,
+            out[i] = _score(m, sens[b], None if qpos is None else qpos[b], ctl, b, int(steps[b]), cfg, physics,
                             record_every, timings, backend, coll[b])
     return out  # type: ignore[return-value]
 
