@@ -29,7 +29,6 @@ from __future__ import annotations
 import hashlib
 import os
 import sys
-import tempfile
 import time
 from pathlib import Path
 from typing import Any, Callable
@@ -195,14 +194,12 @@ def _cpu_signature() -> str:
 
 
 def _write_atomic(path: Path, blob: bytes) -> None:
-    """Write ``blob`` to ``path`` through a temporary file and a rename (readable, mode 0644)."""
+    """Write ``blob`` to ``path`` atomically (readable, 0644 less the umask); never fails."""
+    from scoopjax import io
+
     try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "wb") as f:
-            f.write(blob)
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)  # atomic: a concurrent reader sees the old file or the new one
+        with io.atomic_path(path) as tmp:
+            tmp.write_bytes(blob)
     except OSError:
         pass
 

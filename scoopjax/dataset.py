@@ -647,10 +647,10 @@ def _resolve_source(src):
 
 
 def _atomic_write(path: pathlib.Path, write) -> None:
-    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
-    write(tmp)
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, path)
+    from scoopjax import io
+
+    with io.atomic_path(path) as tmp:
+        write(tmp)
 
 
 def write_shard(out: pathlib.Path, index: int, rows: list[dict]) -> pathlib.Path:

@@ -14,6 +14,7 @@ atomically (temporary file, rename) with mode 0644 less the umask, like any ordi
 
 from __future__ import annotations
 
+import contextlib
 import json
 import os
 import re
@@ -21,7 +22,7 @@ import struct
 import tempfile
 import warnings
 from pathlib import Path
-from typing import Any
+from typing import Any, Iterator
 
 import numpy as np
 
@@ -61,6 +62,41 @@ def publish(tmp: str | os.PathLike, path: str | os.PathLike) -> None:
     """
     os.chmod(tmp, 0o644 & ~_umask())
     os.replace(tmp, path)
+
+
+@contextlib.contextmanager
+def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
+    """A temporary file beside ``path`` to write; on success it becomes ``path`` atomically.
+
+    The one way scoopjax writes a file: readers never see a half-written one, missing parent
+    folders are created, the file gets mode 0644 less the umask (:func:`publish`), and on an
+    error the temporary file is removed and ``path`` left as it was.
+
+    Args:
+      path: the final name (replaced if it exists).
+
+    Yields:
+      The temporary file's path (an empty file, same folder, hidden name ending ``.tmp``).
+
+    Example:
+      >>> import os, tempfile
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> with atomic_path(Path(tmp.name) / "sub" / "blob.bin") as t:
+      ...     _ = t.write_bytes(b"abc")
+      >>> os.listdir(Path(tmp.name) / "sub"), (Path(tmp.name) / "sub" / "blob.bin").read_bytes()
+      (['blob.bin'], b'abc')
+      >>> tmp.cleanup()
+    """
+    p = Path(path)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=f".{p.name}.", suffix=".tmp")
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        publish(tmp, p)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
 
 
 def lzf_decompress(data: bytes, size: int) -> bytes:
@@ -339,14 +375,6 @@ def write_json(path: str | os.PathLike, data: Any) -> None:
       (0.5, ['plan.json'])
       >>> tmp.cleanup()
     """
-    p = Path(path)
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=p.parent, prefix=p.name, suffix=".tmp")
-    try:
-        with os.fdopen(fd, "w") as f:
-            json.dump(data, f, indent=2)
-            f.write("\n")
-        publish(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic_path(path) as tmp, open(tmp, "w") as f:
+        json.dump(data, f, indent=2)
+        f.write("\n")

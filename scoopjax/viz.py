@@ -358,18 +358,9 @@ def save(fig, path: str) -> None:
       >>> plt.close(fig); tmp.cleanup()
     """
     import os
-    import tempfile
 
-    d = os.path.dirname(os.path.abspath(path))
-    os.makedirs(d, exist_ok=True)
+    from scoopjax import io
+
     ext = os.path.splitext(path)[1] or ".png"
-    fd, tmp = tempfile.mkstemp(dir=d, suffix=ext)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight")
-        from scoopjax import io
-
-        io.publish(tmp, path)  # 0644 less the umask, not mkstemp's 0600
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with io.atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=120, bbox_inches="tight", format=ext[1:])

@@ -17,7 +17,6 @@ from __future__ import annotations
 import hashlib
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -115,12 +114,11 @@ def convex_parts(mesh: Any, *, threshold: float = 0.05, max_parts: int = 16, cac
         parts = [np.asarray(pv, np.float64) for pv, _ in res if len(pv) >= 4]
     parts = [_limit(p) for p in parts]
     if cache:
+        from scoopjax import io
+
         try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".npz")
-            with os.fdopen(fd, "wb") as fh:
+            with io.atomic_path(path) as tmp, open(tmp, "wb") as fh:
                 np.savez(fh, **{f"p{i}": p for i, p in enumerate(parts)})
-            os.replace(tmp, path)
         except OSError:
             pass  # no cache: decompose again next time
     return parts
