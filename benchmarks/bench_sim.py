@@ -6,6 +6,16 @@ of a 60 × 60 × 40 mm, 100 g box with random plans. Warm-up excluded, median of
 MJX compile time reported apart. Writes ``benchmarks/results/bench_sim.json``.
 
     python benchmarks/bench_sim.py [--backends mujoco mjx] [--batches 1 16 50] [--dt 0.002 0.004]
+    python benchmarks/bench_sim.py --ab REF [--batches 50] [--dt 0.002] [--repeats 9]
+
+``--ab REF`` compares the C backend of the working tree with that of git revision ``REF``
+(``scoopjax/sim/rollout.py`` and ``controller.py`` loaded from ``git show REF:...`` under other
+module names; the MJCF, scene and MuJoCo are shared) as an interleaved A/B in one process: the
+calls alternate REF, new, REF, new, … on the same plans, the order of each pair alternating too,
+and each variant's median wall and CPU time (``time.process_time``, all threads) are reported with
+the median of the per-pair ratios. Both variants' outcomes are checked to be the same
+(success, failure, lift, slip and steps of every rollout). The rows go to ``--out`` only when it
+is given explicitly; otherwise the A/B is printed.
 """
 
 from __future__ import annotations
@@ -29,6 +39,70 @@ def _git_commit() -> str:
         return "unknown"
 
 
+def reference_simulate_batch(ref: str):
+    """``simulate_batch`` of the C backend as it was at git revision ``ref`` (its rollout and controller modules)."""
+    import sys
+    import types
+
+    root = Path(__file__).resolve().parent.parent
+    mods = {}
+    for part in ("controller", "rollout"):
+        src = subprocess.check_output(["git", "show", f"{ref}:scoopjax/sim/{part}.py"], cwd=root, text=True)
+        name = f"scoopjax.sim._ref_{part}"
+        mod = types.ModuleType(name)
+        mod.__file__ = f"<{ref}:scoopjax/sim/{part}.py>"
+        sys.modules[name] = mod  # dataclasses look their module up while the class is made
+        exec(compile(src.replace("scoopjax.sim.controller", "scoopjax.sim._ref_controller"), mod.__file__, "exec"),
+             mod.__dict__)
+        mods[part] = mod
+    return mods["rollout"].simulate_batch
+
+
+def _outcomes(res) -> str:
+    """The outcomes of a batch as text (repr round-trips floats exactly, and NaN equals NaN)."""
+    return repr([(r.success, r.failure, r.lift, r.slip, r.push, r.steps) for r in res])
+
+
+def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scene) -> list[dict]:
+    """Interleaved A/B of the C backend at ``ref`` against the working tree (see the module docstring)."""
+    from scoopjax.sim import PhysicsConfig, simulate_batch
+
+    variants = {"ref": reference_simulate_batch(ref), "new": simulate_batch}
+    rows = []
+    for dt in dts:
+        mc = PhysicsConfig(timestep=dt)
+        for B in batches:
+            outs = {name: _outcomes(f(plans[:B], scene, physics=mc)) for name, f in variants.items()}  # warm-up
+            if outs["ref"] != outs["new"]:
+                raise SystemExit(f"dt {dt} batch {B}: the two variants' outcomes differ")
+            wall = {name: [] for name in variants}
+            cpu = {name: [] for name in variants}
+            loads = [os.getloadavg()[0]]
+            for rep in range(repeats):
+                order = ("ref", "new") if rep % 2 == 0 else ("new", "ref")
+                for name in order:
+                    c0, t0 = time.process_time(), time.perf_counter()
+                    res = variants[name](plans[:B], scene, physics=mc)
+                    wall[name].append(time.perf_counter() - t0)
+                    cpu[name].append(time.process_time() - c0)
+                    if _outcomes(res) != outs[name]:
+                        raise SystemExit(f"{name}: outcomes changed between repeats")
+                loads.append(os.getloadavg()[0])
+            med = {k: statistics.median(v) for k, v in wall.items()}
+            row = {"backend": "mujoco", "dt": dt, "batch": B, "ref": ref, "repeats": repeats,
+                   "wall_s_median": {k: round(v, 4) for k, v in med.items()},
+                   "rollouts_per_s": {k: round(B / v, 2) for k, v in med.items()},
+                   "rollouts_per_s_best": {k: round(B / min(v), 2) for k, v in wall.items()},
+                   "cpu_s_median": {k: round(statistics.median(v), 4) for k, v in cpu.items()},
+                   "speedup_median_of_pairs": round(statistics.median(a / b for a, b in zip(wall["ref"], wall["new"])), 3),
+                   "cpu_ratio_median_of_pairs": round(statistics.median(a / b for a, b in zip(cpu["ref"], cpu["new"])), 3),
+                   "walls_s": {k: [round(x, 3) for x in v] for k, v in wall.items()},
+                   "load_1min": [round(x, 2) for x in loads], "outcomes_identical": True}
+            rows.append(row)
+            print(json.dumps(row), flush=True)
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--backends", nargs="+", default=["mujoco", "mjx"])
@@ -37,7 +111,8 @@ def main() -> None:
     ap.add_argument("--mjx-dt", nargs="+", type=float, default=[0.004])
     ap.add_argument("--repeats", type=int, default=5)
     ap.add_argument("--mjx-repeats", type=int, default=1)
-    ap.add_argument("--out", default=str(Path(__file__).parent / "results" / "bench_sim.json"))
+    ap.add_argument("--out", default=None, help="default benchmarks/results/bench_sim.json (not written by --ab unless given)")
+    ap.add_argument("--ab", metavar="REF", help="interleaved A/B of the C backend: git revision REF against the working tree")
     ap.add_argument("--keep-other-backends", action="store_true",
                     help="keep the rows of backends not run now from the existing --out file (marked with their commit)")
     args = ap.parse_args()
@@ -52,6 +127,14 @@ def main() -> None:
     plans = [box_plan(scene, d=rng.uniform(0, 0.05), gamma=rng.uniform(-3, 3), alpha=rng.uniform(-0.3, 0.3),
                       theta=(rng.uniform(-1.5, 0), rng.uniform(0, 1.5))) for _ in range(max(args.batches))]
     cfg = ControllerConfig()
+    if args.ab:
+        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene)
+        if args.out:
+            Path(args.out).write_text(json.dumps({"benchmark": "bench_sim --ab", "git_commit": _git_commit(),
+                                                  "dirty": _dirty(), "results": rows}, indent=2))
+            print(f"wrote {args.out}")
+        return
+    args.out = args.out or str(Path(__file__).parent / "results" / "bench_sim.json")
     rows = []
     for backend in args.backends:
         for dt in (args.dt if backend == "mujoco" else args.mjx_dt):
@@ -103,6 +186,13 @@ def main() -> None:
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")
+
+
+def _dirty() -> bool:
+    try:
+        return bool(subprocess.check_output(["git", "status", "--porcelain", "scoopjax"], cwd=Path(__file__).parent, text=True).strip())
+    except Exception:  # noqa: BLE001 - not a checkout
+        return False
 
 
 def _mjx_version() -> str:

@@ -73,6 +73,9 @@ _BOUND_TOL = 1e-6
 PHASES = ("settle", "approach", "slide", "flex", "scoop", "lift", "move", "hold")
 """Phase names in order; ``Schedule``/``ClosedLoop`` number them 0 … 7 (8 = done)."""
 
+_TIMED = np.array([True, False, False, True, False, True, True, True, False])
+"""By phase number 0 … 8: the phase ends after a duration (settle, flex, lift, move, hold), not on an event."""
+
 
 D_ESTIMATES = ("camera", "once")
 """How the slide knows d(t): ``ControllerConfig.d_estimate``."""
@@ -538,6 +541,12 @@ class ClosedLoop:
         self.slide_stalled = np.zeros(B, bool)
         self.slide_blocked = np.zeros(B, bool)
         self.f_scoop_prev = np.zeros(B)
+        self.t_touch = np.full(B, np.nan)  # when the approach touched (or timed out)
+        self.D_once = np.zeros(B)  # the one measurement of d before the slide (d_estimate "once")
+        self.slide_x0 = np.zeros((B, 2))  # wrist target (x, y) at the start of the slide
+        self.t_stop = np.zeros(B)  # when the scoop stopped closing
+        # duration of each timed phase (settle, flex, lift, move, hold), by phase number 0 … 8
+        self._dur = np.array([cfg.t_settle, 0.0, 0.0, cfg.t_flex, 0.0, cfg.t_lift, cfg.t_move, cfg.t_hold, 0.0])
 
     def center(self, m: Measurement) -> np.ndarray:
         """(B, 3) the object centre in the world (m), from the measured body pose.
@@ -602,11 +611,9 @@ class ClosedLoop:
           >>> cl.horizon(0.0, np.ones(1, bool))  # the settle (50 ms at 2 ms) is one chunk
           25
         """
-        cfg = self.cfg
-        dur = np.array([cfg.t_settle, 0.0, 0.0, cfg.t_flex, 0.0, cfg.t_lift, cfg.t_move, cfg.t_hold, 0.0])
         ph = self.phase[active]
-        timed = np.isin(ph, (0, 3, 5, 6, 7))
-        left = np.where(timed, self.t0[active] + dur[np.minimum(ph, 8)] - t, self.k * self.dt)
+        timed = _TIMED[ph]
+        left = np.where(timed, self.t0[active] + self._dur[np.minimum(ph, 8)] - t, self.k * self.dt)
         n = int(np.ceil(np.min(left) / self.dt - 1e-6)) if left.size else self.k
         return max(n, 1)
 
@@ -653,16 +660,13 @@ class ClosedLoop:
         a = active & (ph == 1)
         touch = a & ~self.touched & (np.linalg.norm(m.wrist_force - self.f_ref, axis=1) >= cfg.force_threshold)
         self.touched |= touch
-        self.t_touch = getattr(self, "t_touch", np.full(B, np.nan))
         self.t_touch[touch] = t
         late = a & ~self.touched & (t - self.t0 >= cfg.t_approach_max - 1e-9)
         self.touched |= late
         self.t_touch[late] = t
         go = a & self.touched & (t - self.t_touch >= cfg.t_press - 1e-9)
         self.slide_start_c[go] = cen[go]
-        self.D_once = getattr(self, "D_once", np.zeros(B))
         self.D_once[go] = D[go]  # the one measurement of d before the slide (d_estimate "once")
-        self.slide_x0 = getattr(self, "slide_x0", np.zeros((B, 2)))
         self.slide_x0[go] = self.target[go, :2]
         self._enter(go, 2, t, step)
         # slide: ends at the measured D*, or after the travel limit
@@ -703,7 +707,6 @@ class ClosedLoop:
                                            | (self.closing >= cfg.scoop_close - 1e-9))
         self.f_scoop_prev = m.f_scoop.copy()
         self.scoop_stopped |= stop
-        self.t_stop = getattr(self, "t_stop", np.zeros(B))
         self.t_stop[stop] = t
         lift = sc & self.scoop_stopped & (t - self.t_stop >= cfg.t_scoop_hold - 1e-9)
         self.lift0[lift] = q[lift, :3]
@@ -720,39 +723,47 @@ class ClosedLoop:
         ctrl = np.zeros((B, k, 10))
         tgt = np.repeat(self.target[:, None, :], k, axis=1)  # (B, k, 6)
         ph = self.phase
-        force_ctl = (ph >= 1) & (ph <= 3) & self.touched
-        z_force = q[:, 2] - cfg.normal_force / self.mc.normal_kp
+        # Each phase's targets are computed on its own rows only (the same arithmetic per element
+        # as on the whole batch; a phase with no rollout in it costs nothing).
         # approach (before touch): descend at approach_speed from the start height
         app = (ph == 1) & ~self.touched
-        z_app = self.z_app0[:, None] - cfg.approach_speed * np.clip(tau[None] - self.t0[:, None], 0, None)
-        tgt[:, :, 2] = np.where(app[:, None], z_app, tgt[:, :, 2])
-        tgt[:, :, 2] = np.where(force_ctl[:, None], z_force[:, None], tgt[:, :, 2])
+        if app.any():
+            tgt[app, :, 2] = self.z_app0[app, None] - cfg.approach_speed * np.clip(tau[None] - self.t0[app, None], 0, None)
+        force_ctl = (ph >= 1) & (ph <= 3) & self.touched
+        if force_ctl.any():
+            tgt[force_ctl, :, 2] = (q[force_ctl, 2] - cfg.normal_force / self.mc.normal_kp)[:, None]
         # slide: velocity along x_a from the slide start; tilt integrates ω = k (v / D) α
         sl = ph == 2
-        xy = self.slide_x0[:, None, :] + cfg.slide_speed * np.clip(tau[None] - self.t0[:, None], 0, None)[..., None] * self.x_a[:, None, :2]
-        tgt[:, :, :2] = np.where(sl[:, None, None], xy, tgt[:, :, :2])
+        if sl.any():
+            tgt[sl, :, :2] = (self.slide_x0[sl, None, :] + cfg.slide_speed * np.clip(tau[None] - self.t0[sl, None], 0, None)[..., None]
+                              * self.x_a[sl, None, :2])
         D = np.maximum(D, self.D_star)
         omega = self.k_tilt * cfg.slide_speed / D * self.alpha  # ω = k (v / D) α, D measured at this instant
         tilt = self.tilt[:, None] + np.where(sl, omega, 0.0)[:, None] * (dt * (np.arange(k) + 1))[None]
         tilt = np.where(self.alpha[:, None] >= 0, np.minimum(tilt, self.alpha[:, None]), np.maximum(tilt, self.alpha[:, None]))
-        self.tilt = tilt[:, -1].copy()
         # flex: tendon ramps up; the tilt completes to α
-        r_flex = np.clip((tau[None] - self.t0[:, None]) / cfg.t_flex, 0.0, 1.0)
         fl = ph == 3
-        tilt = np.where(fl[:, None], self.tilt_end[:, None] + (self.alpha - self.tilt_end)[:, None] * r_flex, tilt)
-        tendon = np.where(fl[:, None], cfg.tendon_force * r_flex, np.where(ph[:, None] >= 4, cfg.tendon_force, 0.0))
-        self.tilt = np.where(ph >= 3, tilt[:, -1], self.tilt)
+        tendon = np.zeros((B, k))
+        tendon[ph >= 4] = cfg.tendon_force
+        if fl.any():
+            r_flex = np.clip((tau[None] - self.t0[fl, None]) / cfg.t_flex, 0.0, 1.0)
+            tilt[fl] = self.tilt_end[fl, None] + (self.alpha[fl] - self.tilt_end[fl])[:, None] * r_flex
+            tendon[fl] = cfg.tendon_force * r_flex
+        self.tilt = tilt[:, -1].copy()
         # scoop: the target closes at scoop_speed until stopped
         grow = (ph == 4) & ~self.scoop_stopped
         closing = self.closing[:, None] + np.where(grow[:, None], cfg.scoop_speed * dt * (np.arange(k) + 1)[None], 0.0)
         closing = np.minimum(closing, cfg.scoop_close)
         self.closing = closing[:, -1]
         # lift and move: from the measured wrist position at the lift's start (the press released)
-        r_lift = np.where((ph == 5)[:, None], _min_jerk((tau[None] - self.t0[:, None]) / cfg.t_lift), (ph >= 6).astype(float)[:, None])
-        r_move = np.where((ph == 6)[:, None], _min_jerk((tau[None] - self.t0[:, None]) / cfg.t_move), (ph >= 7).astype(float)[:, None])
         lifting = ph >= 5
-        pos = self.lift0[:, None, :] + cfg.lift_height * r_lift[..., None] * self.up[:, None, :] + r_move[..., None] * self.move[:, None, :]
-        tgt[:, :, :3] = np.where(lifting[:, None, None], pos, tgt[:, :, :3])
+        if lifting.any():
+            pl = ph[lifting]
+            t0 = self.t0[lifting, None]
+            r_lift = np.where((pl == 5)[:, None], _min_jerk((tau[None] - t0) / cfg.t_lift), 1.0)
+            r_move = np.where((pl == 6)[:, None], _min_jerk((tau[None] - t0) / cfg.t_move), (pl >= 7).astype(float)[:, None])
+            tgt[lifting, :, :3] = (self.lift0[lifting, None, :] + cfg.lift_height * r_lift[..., None] * self.up[lifting, None, :]
+                                   + r_move[..., None] * self.move[lifting, None, :])
         self.target = tgt[:, -1].copy()
         ctrl[:, :, 0:3] = tgt[:, :, :3]
         ctrl[:, :, 3] = self.wrist0[:, 3:4]

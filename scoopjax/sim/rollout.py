@@ -209,28 +209,39 @@ def _measure(lay: dict, row: np.ndarray) -> Measurement:
                        palm_contact=(row[:, lay["palm_object"]] > 0).any(axis=1))
 
 
-def _start_collisions(m: mujoco.MjModel, qpos0: np.ndarray) -> list[tuple[str, ...]]:
-    """Per rollout, the penetrating geom pairs at the initial state that involve a hand geom."""
-    d = mujoco.MjData(m)
-    hand_bodies = set()
+def _hand_bodies(m: mujoco.MjModel) -> set[int]:
+    """The bodies of the hand: the palm and everything below it."""
     palm = m.body("palm").id
+    out = set()
     for b in range(m.nbody):
         a = b
         while a > 0 and a != palm:
             a = int(m.body_parentid[a])
         if a == palm:
-            hand_bodies.add(b)
+            out.add(b)
+    return out
+
+
+def _penetrations(m: mujoco.MjModel, d: mujoco.MjData, hand_bodies: set[int]) -> tuple[str, ...]:
+    """The penetrating geom pairs of a forwarded ``d`` that involve one hand geom."""
+    pairs = []
+    for c in d.contact[:d.ncon]:
+        b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
+        if c.dist < -1e-4 and (b1 in hand_bodies) != (b2 in hand_bodies):
+            pairs.append(f"{m.geom(c.geom1).name}/{m.geom(c.geom2).name}")
+    return tuple(sorted(set(pairs)))
+
+
+def _start_collisions(m: mujoco.MjModel, qpos0: np.ndarray) -> list[tuple[str, ...]]:
+    """Per rollout, the penetrating geom pairs at the initial state that involve a hand geom."""
+    d = mujoco.MjData(m)
+    hand_bodies = _hand_bodies(m)
     out = []
     for q in qpos0:
         mujoco.mj_resetData(m, d)
         d.qpos[:] = q
         mujoco.mj_forward(m, d)
-        pairs = []
-        for c in d.contact[:d.ncon]:
-            b1, b2 = int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])
-            if c.dist < -1e-4 and (b1 in hand_bodies) != (b2 in hand_bodies):
-                pairs.append(f"{m.geom(c.geom1).name}/{m.geom(c.geom2).name}")
-        out.append(tuple(sorted(set(pairs))))
+        out.append(_penetrations(m, d, hand_bodies))
     return out
 
 
@@ -254,12 +265,15 @@ class _CChunks:
         B = qpos0.shape[0]
         self.state = np.empty((B, mujoco.mj_stateSize(m, self.spec)))
         self.sens0 = np.empty((B, m.nsensordata))
+        hand_bodies = _hand_bodies(m)
+        self.start_collisions = []  # the same forward pass as _start_collisions, done once
         for b in range(B):
             mujoco.mj_resetData(m, d)
             d.qpos[:] = qpos0[b]
             mujoco.mj_forward(m, d)  # sensors of the initial state: the controller's first measurement
             self.sens0[b] = d.sensordata
             mujoco.mj_getState(m, d, self.state[b], self.spec)
+            self.start_collisions.append(_penetrations(m, d, hand_bodies))
 
     def step(self, idx: np.ndarray, ctrl: np.ndarray, want_qpos: bool):
         """Advance rollouts ``idx`` by ctrl's (len(idx), k, nu) steps → (len(idx), k, ns) sensors, qpos or None."""
@@ -341,13 +355,13 @@ class _MjxChunks:
 
 
 def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool):
-    """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (NaN after a rollout stopped), qpos, controller, steps."""
+    """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (unset after a rollout stopped), qpos, controller, steps."""
     B = len(schs)
     dt = physics.timestep
     ctl = ClosedLoop(schs, physics, cfg)
     nmax = max(s.nstep_max(cfg, dt) for s in schs)
     ns = stepper.sens0.shape[1]
-    sens = np.full((B, nmax, ns), np.nan)
+    sens = np.empty((B, nmax, ns))  # rows past a rollout's own steps stay unset: _score reads only its first steps[b]
     qpos = None
     last = stepper.sens0.copy()
     active = np.ones(B, bool)
@@ -364,7 +378,7 @@ def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: 
         sens[idx, step:step + kk] = s_chunk
         if want_qpos:
             if qpos is None:
-                qpos = np.full((B, nmax, q_chunk.shape[2]), np.nan)
+                qpos = np.empty((B, nmax, q_chunk.shape[2]))
             qpos[idx, step:step + kk] = q_chunk
         last[idx] = s_chunk[:, -1]
         step += kk
@@ -577,11 +591,12 @@ def simulate_batch(
         lay = _layout(m)
         schs = [schedule(pa[i], scene, hand=hand, physics=physics, cfg=cfg) for i in idx]
         qpos0 = np.stack([_initial_qpos(m, sch, None if noise is None else noise[i]) for sch, i in zip(schs, idx)])
-        coll = _start_collisions(m, qpos0)
+        coll = _start_collisions(m, qpos0) if backend != "mujoco" else None  # C: found by _CChunks' forward pass
         build_s = time.perf_counter() - t0
         t0 = time.perf_counter()
         if backend == "mujoco":
             stepper = _CChunks(m, qpos0, nthread)
+            coll = stepper.start_collisions
             compile_s = 0.0
         else:
             k = max(int(round(cfg.control_period / physics.timestep)), 1)
