@@ -26,6 +26,7 @@ private to the user (it is created with the user's default permissions, files re
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import os
 import sys
@@ -180,6 +181,7 @@ def aot_call(name: str, fn: Callable, args: tuple, statics: str, out_treedef: An
         return None
 
 
+@functools.lru_cache(maxsize=1)
 def _cpu_signature() -> str:
     """This machine's CPU model and instruction-set flags (a compiled CPU program is only valid on
     a CPU with the same instructions; a cache folder may be shared across machines)."""
