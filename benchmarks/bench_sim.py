@@ -6,7 +6,7 @@ of a 60 × 60 × 40 mm, 100 g box with random plans. Warm-up excluded, median of
 MJX compile time reported apart. Writes ``benchmarks/results/bench_sim.json``.
 
     python benchmarks/bench_sim.py [--backends mujoco mjx] [--batches 1 16 50] [--dt 0.002 0.004]
-    python benchmarks/bench_sim.py --ab REF [--batches 50] [--dt 0.002] [--repeats 9]
+    python benchmarks/bench_sim.py --ab REF [--batches 50] [--dt 0.002] [--repeats 9] [--scenes 4]
 
 ``--ab REF`` compares the C backend of the working tree with that of git revision ``REF``
 (``scoopjax/sim/rollout.py`` and ``controller.py`` loaded from ``git show REF:...`` under other
@@ -15,7 +15,8 @@ calls alternate REF, new, REF, new, … on the same plans, the order of each pai
 and each variant's median wall and CPU time (``time.process_time``, all threads) are reported with
 the median of the per-pair ratios. Both variants' outcomes are checked to be the same
 (success, failure, lift, slip and steps of every rollout). The rows go to ``--out`` only when it
-is given explicitly; otherwise the A/B is printed.
+is given explicitly; otherwise the A/B is printed. ``--scenes M`` spreads each batch over M
+perturbed copies of the scene (B / M plans, each in every copy), the shape of ``verify``'s batch.
 """
 
 from __future__ import annotations
@@ -63,7 +64,20 @@ def _outcomes(res) -> str:
     return repr([(r.success, r.failure, r.lift, r.slip, r.push, r.steps) for r in res])
 
 
-def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scene) -> list[dict]:
+def workload(plans, scene, B: int, n_scenes: int):
+    """B plans and their scenes: one scene, or (as ``verify`` does) B / n_scenes plans each in n_scenes perturbed copies."""
+    if n_scenes <= 1:
+        return plans[:B], scene
+    import jax
+
+    from scoopjax.verify import perturbed_scenes
+
+    worlds = perturbed_scenes(scene, jax.random.key(0), n_scenes, 0.005, 0.1)
+    K = max(B // n_scenes, 1)
+    return [p for p in plans[:K] for _ in worlds], [w for _ in range(K) for w in worlds]
+
+
+def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scene, n_scenes: int = 1) -> list[dict]:
     """Interleaved A/B of the C backend at ``ref`` against the working tree (see the module docstring)."""
     from scoopjax.sim import PhysicsConfig, simulate_batch
 
@@ -72,7 +86,8 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
     for dt in dts:
         mc = PhysicsConfig(timestep=dt)
         for B in batches:
-            outs = {name: _outcomes(f(plans[:B], scene, physics=mc)) for name, f in variants.items()}  # warm-up
+            ps, scs = workload(plans, scene, B, n_scenes)
+            outs = {name: _outcomes(f(ps, scs, physics=mc)) for name, f in variants.items()}  # warm-up
             if outs["ref"] != outs["new"]:
                 raise SystemExit(f"dt {dt} batch {B}: the two variants' outcomes differ")
             wall = {name: [] for name in variants}
@@ -82,17 +97,17 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
                 order = ("ref", "new") if rep % 2 == 0 else ("new", "ref")
                 for name in order:
                     c0, t0 = time.process_time(), time.perf_counter()
-                    res = variants[name](plans[:B], scene, physics=mc)
+                    res = variants[name](ps, scs, physics=mc)
                     wall[name].append(time.perf_counter() - t0)
                     cpu[name].append(time.process_time() - c0)
                     if _outcomes(res) != outs[name]:
                         raise SystemExit(f"{name}: outcomes changed between repeats")
                 loads.append(os.getloadavg()[0])
             med = {k: statistics.median(v) for k, v in wall.items()}
-            row = {"backend": "mujoco", "dt": dt, "batch": B, "ref": ref, "repeats": repeats,
+            row = {"backend": "mujoco", "dt": dt, "batch": len(ps), "scenes": n_scenes, "ref": ref, "repeats": repeats,
                    "wall_s_median": {k: round(v, 4) for k, v in med.items()},
-                   "rollouts_per_s": {k: round(B / v, 2) for k, v in med.items()},
-                   "rollouts_per_s_best": {k: round(B / min(v), 2) for k, v in wall.items()},
+                   "rollouts_per_s": {k: round(len(ps) / v, 2) for k, v in med.items()},
+                   "rollouts_per_s_best": {k: round(len(ps) / min(v), 2) for k, v in wall.items()},
                    "cpu_s_median": {k: round(statistics.median(v), 4) for k, v in cpu.items()},
                    "speedup_median_of_pairs": round(statistics.median(a / b for a, b in zip(wall["ref"], wall["new"])), 3),
                    "cpu_ratio_median_of_pairs": round(statistics.median(a / b for a, b in zip(cpu["ref"], cpu["new"])), 3),
@@ -113,6 +128,8 @@ def main() -> None:
     ap.add_argument("--mjx-repeats", type=int, default=1)
     ap.add_argument("--out", default=None, help="default benchmarks/results/bench_sim.json (not written by --ab unless given)")
     ap.add_argument("--ab", metavar="REF", help="interleaved A/B of the C backend: git revision REF against the working tree")
+    ap.add_argument("--scenes", type=int, default=1,
+                    help="with --ab: spread each batch over this many perturbed copies of the scene, as verify does")
     ap.add_argument("--keep-other-backends", action="store_true",
                     help="keep the rows of backends not run now from the existing --out file (marked with their commit)")
     args = ap.parse_args()
@@ -128,7 +145,7 @@ def main() -> None:
                       theta=(rng.uniform(-1.5, 0), rng.uniform(0, 1.5))) for _ in range(max(args.batches))]
     cfg = ControllerConfig()
     if args.ab:
-        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene)
+        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene, args.scenes)
         if args.out:
             Path(args.out).write_text(json.dumps({"benchmark": "bench_sim --ab", "git_commit": _git_commit(),
                                                   "dirty": _dirty(), "results": rows}, indent=2))

@@ -4,7 +4,8 @@ Both backends run the same MJCF (``scene_mjcf``) in chunks of one control period
 controller (``controller.ClosedLoop``) reads the state at the end of a chunk and sets the next
 chunk's targets, so the slide ends where the *simulated* object is, not where it was planned to
 be. The C backend rolls out only the rollouts still running (a rollout stops once its outcome is
-decided); MJX keeps its compiled batch shape and ignores finished rows. Both are scored by the
+decided), and the scene groups of a batch with several scenes at the same time; MJX keeps its
+compiled batch shape and ignores finished rows. Both are scored by the
 same host-side code (``_score``).
 """
 
@@ -249,17 +250,25 @@ _DATAS: dict = {}
 
 
 class _CChunks:
-    """C MuJoCo chunk stepper: ``mujoco.rollout`` over the active rollouts, states carried between chunks."""
+    """C MuJoCo chunk stepper: ``mujoco.rollout`` over the active rollouts, states carried between chunks.
 
-    def __init__(self, m: mujoco.MjModel, qpos0: np.ndarray, nthread: int):
+    With ``pool`` (a ``mujoco.rollout.Rollout``) the chunks run on that pool's threads with MjData of
+    their own, so that several steppers may run at once (one per thread of ``simulate_batch``);
+    without it, on the module's persistent pool with MjData cached per model.
+    """
+
+    def __init__(self, m: mujoco.MjModel, qpos0: np.ndarray, nthread: int, pool: Any = None):
         from mujoco import rollout
 
-        self.rollout, self.m = rollout, m
+        self.rollout, self.m, self.pool = rollout, m, pool
         self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        key = (id(m), nthread)
-        if key not in _DATAS:
-            _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))])
-        self.datas = _DATAS[key][1]
+        if pool is None:
+            key = (id(m), nthread)
+            if key not in _DATAS:
+                _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))])
+            self.datas = _DATAS[key][1]
+        else:
+            self.datas = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
         self.nthread = nthread
         d = self.datas[0]
         B = qpos0.shape[0]
@@ -282,10 +291,13 @@ class _CChunks:
         sens = np.empty((n, k, m.nsensordata))
         state = np.empty((n, k, self.state.shape[1]))
         # shapes and dtypes are made right here, so the wrapper's checks are skipped
-        self.rollout.rollout([m] * n, self.datas, np.ascontiguousarray(self.state[idx]),
-                             np.ascontiguousarray(ctrl, dtype=np.float64), control_spec=mujoco.mjtState.mjSTATE_CTRL.value,
-                             skip_checks=True, nstep=k, state=state, sensordata=sens, chunk_size=1,
-                             persistent_pool=self.nthread > 1)
+        args = ([m] * n, self.datas, np.ascontiguousarray(self.state[idx]), np.ascontiguousarray(ctrl, dtype=np.float64))
+        kw = dict(control_spec=mujoco.mjtState.mjSTATE_CTRL.value, skip_checks=True, nstep=k, state=state, sensordata=sens,
+                  chunk_size=1)
+        if self.pool is None:
+            self.rollout.rollout(*args, **kw, persistent_pool=self.nthread > 1)
+        else:
+            self.pool.rollout(*args, **kw)
         self.state[idx] = state[:, -1]
         return sens, (state[:, :, 1:1 + m.nq] if want_qpos else None)
 
@@ -549,7 +561,9 @@ def simulate_batch(
         normal noise of std ``pose_noise`` = (position m, yaw rad).
       hand, physics, cfg: hand dimensions, physics settings, controller settings.
       bounds: bounds of x (default ``controller.DEFAULT_BOUNDS``).
-      nthread: C backend threads (default: the CPUs this process may run on).
+      nthread: C backend threads (default: the CPUs this process may run on). With several
+        scenes, up to ``max(nthread, 2)`` scene groups run at once, each on ``nthread`` threads of
+        its own (the outcomes are those of one group after the other).
       record_every: keep every k-th step in the returned trajectories.
       return_qpos: also return the recorded qpos (for ``render``).
       pose_noise: see ``key``.
@@ -584,7 +598,8 @@ def simulate_batch(
     for i, s in enumerate(scenes):
         groups.setdefault(id(s), []).append(i)
     out: list[SimResult | None] = [None] * len(pa)
-    for idx in groups.values():
+    prepared = []
+    for idx in groups.values():  # models are built here, one group after the other (the MJCF compiler is not threaded)
         scene = scenes[idx[0]]
         t0 = time.perf_counter()
         m = build_model(scene, hand, physics)
@@ -592,10 +607,13 @@ def simulate_batch(
         schs = [schedule(pa[i], scene, hand=hand, physics=physics, cfg=cfg) for i in idx]
         qpos0 = np.stack([_initial_qpos(m, sch, None if noise is None else noise[i]) for sch, i in zip(schs, idx)])
         coll = _start_collisions(m, qpos0) if backend != "mujoco" else None  # C: found by _CChunks' forward pass
-        build_s = time.perf_counter() - t0
+        prepared.append((idx, m, lay, schs, qpos0, coll, time.perf_counter() - t0))
+
+    def run_group(group: tuple, pool: Any = None) -> None:
+        idx, m, lay, schs, qpos0, coll, build_s = group
         t0 = time.perf_counter()
         if backend == "mujoco":
-            stepper = _CChunks(m, qpos0, nthread)
+            stepper = _CChunks(m, qpos0, nthread, pool)
             coll = stepper.start_collisions
             compile_s = 0.0
         else:
@@ -608,7 +626,48 @@ def simulate_batch(
         for b, i in enumerate(idx):
             out[i] = _score(m, sens[b], None if qpos is None else qpos[b], ctl, b, int(steps[b]), cfg, physics,
                             record_every, timings, backend, coll[b])
+
+    if backend == "mujoco" and len(prepared) > 1 and nthread > 1:
+        _run_concurrently(prepared, run_group, nthread)
+    else:
+        for group in prepared:
+            run_group(group)
     return out  # type: ignore[return-value]
+
+
+def _run_concurrently(groups: list, run_group: Any, nthread: int) -> None:
+    """Run the C backend's scene groups ``max(nthread, 2)`` at a time, each on a thread pool of its own.
+
+    Every group still runs its own chunks (its own controller, horizon and ``mujoco.rollout``
+    calls), exactly as when the groups run one after the other: only the wall time changes. One
+    group's Python (controller, scoring) then runs while the others' physics runs, and when one
+    group is left it still has ``nthread`` threads.
+    """
+    import queue
+    from concurrent.futures import ThreadPoolExecutor
+
+    from mujoco import rollout
+
+    width = min(len(groups), max(nthread, 2))
+    free: queue.SimpleQueue = queue.SimpleQueue()
+    pools = [rollout.Rollout(nthread=nthread) for _ in range(width)]
+    for p in pools:
+        free.put(p)
+
+    def one(group):
+        pool = free.get()
+        try:
+            run_group(group, pool)
+        finally:
+            free.put(pool)
+
+    try:
+        with ThreadPoolExecutor(max_workers=width) as ex:
+            for f in [ex.submit(one, g) for g in groups]:
+                f.result()
+    finally:
+        for p in pools:
+            p.close()
 
 
 def simulate(plan: Any, scene: SimScene, *, backend: str = "mujoco", key: Any = None, **kwargs: Any) -> SimResult:
