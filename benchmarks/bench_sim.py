@@ -14,8 +14,9 @@ module names; the MJCF, scene and MuJoCo are shared) as an interleaved A/B in on
 calls alternate REF, new, REF, new, … on the same plans, the order of each pair alternating too,
 and each variant's median wall and CPU time (``time.process_time``, all threads) are reported with
 the median of the per-pair ratios. Both variants' outcomes are checked to be the same
-(success, failure, lift, slip and steps of every rollout). The rows go to ``--out`` only when it
-is given explicitly; otherwise the A/B is printed. ``--scenes M`` spreads each batch over M
+(success, failure, lift, slip, push and steps of every rollout). The rows go to ``--out`` (under
+its key ``"ab"``, the file's other keys kept) only when it is given explicitly; otherwise the A/B is
+printed. ``--scenes M`` spreads each batch over M
 perturbed copies of the scene (B / M plans, each in every copy), the shape of ``verify``'s batch.
 """
 
@@ -146,10 +147,14 @@ def main() -> None:
     cfg = ControllerConfig()
     if args.ab:
         rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene, args.scenes)
-        if args.out:
-            Path(args.out).write_text(json.dumps({"benchmark": "bench_sim --ab", "git_commit": _git_commit(),
-                                                  "dirty": _dirty(), "results": rows}, indent=2))
-            print(f"wrote {args.out}")
+        if args.out:  # kept under "ab" (one entry per REF and scene count), the file's other keys stay
+            out = Path(args.out)
+            doc = json.loads(out.read_text()) if out.exists() else {"benchmark": "bench_sim"}
+            key = f"{args.ab} scenes={args.scenes}"
+            doc.setdefault("ab", {})[key] = {"git_commit": _git_commit(), "dirty": _dirty(),
+                                             "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "results": rows}
+            out.write_text(json.dumps(doc, indent=2))
+            print(f"wrote {out} (ab[{key!r}])")
         return
     args.out = args.out or str(Path(__file__).parent / "results" / "bench_sim.json")
     rows = []
@@ -200,6 +205,10 @@ def main() -> None:
                    "controller": cfg.__dict__ | {"transport": list(cfg.transport)}},
         "results": rows,
     }
+    if Path(args.out).exists():  # the A/B entries of --ab runs are kept
+        old_ab = json.loads(Path(args.out).read_text()).get("ab")
+        if old_ab:
+            out["ab"] = old_ab
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(out, indent=2))
     print(f"wrote {args.out}")
