@@ -128,3 +128,24 @@ def test_stepper_on_its_own_pool_equals_the_persistent_pool(scene):
     with mj_rollout.Rollout(nthread=2) as pool:
         b = rollout_mod._CChunks(m, qpos0, 2, pool).step(idx, ctrl, False)[0]
     np.testing.assert_array_equal(a, b)
+
+
+def test_per_model_caches_are_bounded(monkeypatch):
+    """The per-model caches (sensor layouts, MjData, MJX programs) keep at most MODEL_CACHE_SIZE
+    entries, dropping the oldest, and a dropped model's layout is recomputed equal."""
+    from scoopjax.sim import rollout as ro
+
+    monkeypatch.setattr(ro, "MODEL_CACHE_SIZE", 2)
+    cache = {}
+    for i in range(5):
+        ro._remember(cache, i, str(i))
+    assert list(cache) == [3, 4]
+    m = ro.build_model(SimScene.box())
+    monkeypatch.setattr(ro, "_LAYOUTS", {})
+    first = ro._layout(m)
+    for i in range(3):  # push m's entry out
+        ro._remember(ro._LAYOUTS, ("other", i), (None, {}))
+    assert id(m) not in ro._LAYOUTS and len(ro._LAYOUTS) == 2
+    again = ro._layout(m)
+    assert again.keys() == first.keys() and all(np.array_equal(np.asarray(again[k]), np.asarray(first[k]))
+                                                 for k in first)

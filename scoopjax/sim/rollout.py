@@ -185,21 +185,34 @@ _CONTACT_GROUPS = {
 """Contact-sensor groups scored by ``_score``: event name → the geoms whose contact with the object counts."""
 
 _LAYOUTS: dict = {}
+MODEL_CACHE_SIZE = 32
+"""Models whose per-model data (sensor layouts, MjData, MJX programs) are kept; the oldest beyond
+it are dropped (a long-running process that verifies many scenes would otherwise keep every model)."""
+
+
+def _remember(cache: dict, key, value):
+    """Insert ``value`` under ``key``, dropping the oldest entries beyond :data:`MODEL_CACHE_SIZE`."""
+    cache[key] = value
+    while len(cache) > MODEL_CACHE_SIZE:
+        cache.pop(next(iter(cache)), None)
+    return value
 
 
 def _layout(m: mujoco.MjModel) -> dict:
     """Sensor slices and contact-sensor columns of ``m`` (computed once per model)."""
     key = id(m)
-    if key not in _LAYOUTS:
-        names = [m.sensor(i).name for i in range(m.nsensor)]
-        lay = {nm: _sens(m, nm) for nm in ("obj_pos", "obj_quat", "hand_pos", "hand_quat", "wrist_force",
-                                          "f_scoop", "f_wrist_z")}
-        lay["q"] = np.array([int(m.sensor(f"q_{j}").adr[0]) for j in (*WRIST_JOINTS, "scoop_hinge")])
-        for group, geoms in _CONTACT_GROUPS.items():
-            lay[group] = np.array([int(m.sensor(nm).adr[0]) for nm in names
-                                   if nm.startswith("c_obj") and nm.split("_", 2)[2] in geoms], dtype=int)
-        _LAYOUTS[key] = (m, lay)  # keep m alive so id(m) stays unique
-    return _LAYOUTS[key][1]
+    entry = _LAYOUTS.get(key)
+    if entry is not None:
+        return entry[1]
+    names = [m.sensor(i).name for i in range(m.nsensor)]
+    lay = {nm: _sens(m, nm) for nm in ("obj_pos", "obj_quat", "hand_pos", "hand_quat", "wrist_force",
+                                      "f_scoop", "f_wrist_z")}
+    lay["q"] = np.array([int(m.sensor(f"q_{j}").adr[0]) for j in (*WRIST_JOINTS, "scoop_hinge")])
+    for group, geoms in _CONTACT_GROUPS.items():
+        lay[group] = np.array([int(m.sensor(nm).adr[0]) for nm in names
+                               if nm.startswith("c_obj") and nm.split("_", 2)[2] in geoms], dtype=int)
+    _remember(_LAYOUTS, key, (m, lay))  # keep m alive so id(m) stays unique while cached
+    return lay
 
 
 def _measure(lay: dict, row: np.ndarray) -> Measurement:
@@ -264,9 +277,10 @@ class _CChunks:
         self.spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
         if pool is None:
             key = (id(m), nthread)
-            if key not in _DATAS:
-                _DATAS[key] = (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))])
-            self.datas = _DATAS[key][1]
+            entry = _DATAS.get(key)
+            if entry is None:
+                entry = _remember(_DATAS, key, (m, [mujoco.MjData(m) for _ in range(max(nthread, 1))]))
+            self.datas = entry[1]
         else:
             self.datas = [mujoco.MjData(m) for _ in range(max(nthread, 1))]
         self.nthread = nthread
@@ -308,8 +322,9 @@ _MJX_CACHE: dict = {}
 def _mjx_fns(m: mujoco.MjModel, B: int, k: int, guard: bool = True):
     """Jitted MJX init ``(B, nq) qpos → data, sensors`` and chunk ``data, (B, k, nu) → data, sensors, qpos``."""
     key = (id(m), B, k, guard)
-    if key in _MJX_CACHE:
-        return _MJX_CACHE[key][1], 0.0
+    entry = _MJX_CACHE.get(key)
+    if entry is not None:
+        return entry[1], 0.0
     import jax
     import jax.numpy as jnp
     from mujoco import mjx
@@ -335,7 +350,7 @@ def _mjx_fns(m: mujoco.MjModel, B: int, k: int, guard: bool = True):
         f_init = jax.jit(jax.vmap(init)).lower(jnp.zeros((B, m.nq), jnp.float32)).compile()
         d_shape = jax.eval_shape(jax.vmap(init), jnp.zeros((B, m.nq), jnp.float32))[0]
         f_chunk = jax.jit(jax.vmap(chunk)).lower(d_shape, jnp.zeros((B, k, m.nu), jnp.float32)).compile()
-    _MJX_CACHE[key] = (m, (f_init, f_chunk))  # keep m alive so id(m) stays unique
+    _remember(_MJX_CACHE, key, (m, (f_init, f_chunk)))  # keep m alive so id(m) stays unique while cached
     return (f_init, f_chunk), time.perf_counter() - t0
 
 
