@@ -60,15 +60,17 @@ def use_all_cpu_cores() -> int:
 
 
 def split_leading(fn: Callable, size: int) -> Callable:
-    """``fn`` with its leading axis of length ``size`` split over the devices (else ``fn`` itself).
+    """``fn(rows, *shared)`` with the leading axis (length ``size``) of every leaf of ``rows``
+    split over the devices and ``shared`` passed whole to every device (else ``fn`` itself).
 
-    ``fn`` must map arrays with a leading axis of ``size`` to arrays with that same leading axis,
-    independently per row (a ``vmap``-ed function). Arguments and results are pytrees; every
-    leaf is split. When there is one device, or ``size`` is not a multiple of the device count,
-    ``fn`` is returned unchanged.
+    ``fn`` must map ``rows`` to arrays with that same leading axis, independently per row (a
+    ``vmap``-ed function). Values ``fn`` closes over are copied to every device on each call;
+    passing them as ``shared`` operands instead uses arrays already on every device
+    (:func:`replicate`) where they are. When there is one device, or ``size`` is not a multiple
+    of the device count, ``fn`` is returned unchanged.
 
     Args:
-      fn: the batched function.
+      fn: the batched function of a pytree ``rows`` and any number of shared pytrees.
       size: static length of the leading axis.
 
     Returns:
@@ -79,36 +81,8 @@ def split_leading(fn: Callable, size: int) -> Callable:
       >>> f = split_leading(jax.vmap(lambda v: 2.0 * v), 4)
       >>> f(jnp.arange(4.0)).tolist()
       [0.0, 2.0, 4.0, 6.0]
-    """
-    n = device_count()
-    if n == 1 or size % n:
-        return fn
-    mesh = Mesh(np.array(jax.devices()), (AXIS,))
-    spec = PartitionSpec(AXIS)
-    # check_vma=False: the row-wise functions close over replicated arrays (the cloud, the
-    # footprint), which shard_map's varying-axis check would otherwise ask to be cast.
-    return jax.shard_map(fn, mesh=mesh, in_specs=spec, out_specs=spec, check_vma=False)
-
-
-def split_leading_shared(fn: Callable, size: int) -> Callable:
-    """``fn(rows, *shared)`` with ``rows``' leading axis split over the devices and ``shared``
-    passed whole to every device (else ``fn`` itself).
-
-    The shared arguments are explicit operands instead of values ``fn`` closes over, so arrays
-    already on every device (:func:`replicate`) are used where they are, not copied on each call.
-
-    Args:
-      fn: a function of a pytree ``rows`` with leading axis ``size`` (row-wise independent) and
-        any number of shared pytrees; it returns arrays with that same leading axis.
-      size: static length of the leading axis.
-
-    Returns:
-      A function with the same signature and results.
-
-    Example:
-      >>> import jax.numpy as jnp
-      >>> f = split_leading_shared(jax.vmap(lambda v, s: s * v, in_axes=(0, None)), 4)
-      >>> f(jnp.arange(4.0), jnp.asarray(3.0)).tolist()
+      >>> g = split_leading(jax.vmap(lambda v, s: s * v, in_axes=(0, None)), 4)
+      >>> g(jnp.arange(4.0), jnp.asarray(3.0)).tolist()
       [0.0, 3.0, 6.0, 9.0]
     """
     n = device_count()
@@ -118,6 +92,8 @@ def split_leading_shared(fn: Callable, size: int) -> Callable:
 
     def split(rows, *shared):
         specs = (PartitionSpec(AXIS),) + (PartitionSpec(),) * len(shared)
+        # check_vma=False: the row-wise functions close over replicated arrays (the cloud, the
+        # footprint), which shard_map's varying-axis check would otherwise ask to be cast.
         return jax.shard_map(fn, mesh=mesh, in_specs=specs, out_specs=PartitionSpec(AXIS), check_vma=False)(
             rows, *shared)
 

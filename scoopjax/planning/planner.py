@@ -40,7 +40,7 @@ def _evaluate_jit(x, problem, hand, *, objective):
         ev = core.fitness_batch(problem, hand, objective)(X)
         return EvalResult(**jax.vmap(lambda e, xi: world_fields(e, problem.T_world_plane, xi, hand))(ev, X))
 
-    return parallel.split_leading_shared(rows, x.shape[0])(x, problem, hand)
+    return parallel.split_leading(rows, x.shape[0])(x, problem, hand)
 
 
 _ON_DEVICES = "_scoopjax_on_devices"
