@@ -14,7 +14,8 @@ module names; the MJCF, scene and MuJoCo are shared) as an interleaved A/B in on
 calls alternate REF, new, REF, new, … on the same plans, the order of each pair alternating too,
 and each variant's median wall and CPU time (``time.process_time``, all threads) are reported with
 the median of the per-pair ratios. Both variants' outcomes are checked to be the same
-(success, failure, lift, slip, push and steps of every rollout). The rows go to ``--out`` (under
+(success, failure, lift, slip, push and steps of every rollout; ``--changed-ok`` times a change meant
+to alter them and records each side's successes instead). The rows go to ``--out`` (under
 its key ``"ab"``, the file's other keys kept) only when it is given explicitly; otherwise the A/B is
 printed. ``--scenes M`` spreads each batch over M
 perturbed copies of the scene (B / M plans, each in every copy), the shape of ``verify``'s batch.
@@ -78,8 +79,13 @@ def workload(plans, scene, B: int, n_scenes: int):
     return [p for p in plans[:K] for _ in worlds], [w for _ in range(K) for w in worlds]
 
 
-def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scene, n_scenes: int = 1) -> list[dict]:
-    """Interleaved A/B of the C backend at ``ref`` against the working tree (see the module docstring)."""
+def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scene, n_scenes: int = 1,
+       changed_ok: bool = False) -> list[dict]:
+    """Interleaved A/B of the C backend at ``ref`` against the working tree (see the module docstring).
+
+    With ``changed_ok`` (a change meant to alter the physics) the outcomes may differ: the row then
+    records each variant's successes and how many success labels agree instead of stopping.
+    """
     from scoopjax.sim import PhysicsConfig, simulate_batch
 
     variants = {"ref": reference_simulate_batch(ref), "new": simulate_batch}
@@ -88,9 +94,11 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
         mc = PhysicsConfig(timestep=dt)
         for B in batches:
             ps, scs = workload(plans, scene, B, n_scenes)
-            outs = {name: _outcomes(f(ps, scs, physics=mc)) for name, f in variants.items()}  # warm-up
-            if outs["ref"] != outs["new"]:
-                raise SystemExit(f"dt {dt} batch {B}: the two variants' outcomes differ")
+            first = {name: f(ps, scs, physics=mc) for name, f in variants.items()}  # warm-up
+            outs = {name: _outcomes(r) for name, r in first.items()}
+            identical = outs["ref"] == outs["new"]
+            if not identical and not changed_ok:
+                raise SystemExit(f"dt {dt} batch {B}: the two variants' outcomes differ (--changed-ok to time them anyway)")
             wall = {name: [] for name in variants}
             cpu = {name: [] for name in variants}
             loads = [os.getloadavg()[0]]
@@ -113,7 +121,9 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
                    "speedup_median_of_pairs": round(statistics.median(a / b for a, b in zip(wall["ref"], wall["new"])), 3),
                    "cpu_ratio_median_of_pairs": round(statistics.median(a / b for a, b in zip(cpu["ref"], cpu["new"])), 3),
                    "walls_s": {k: [round(x, 3) for x in v] for k, v in wall.items()},
-                   "load_1min": [round(x, 2) for x in loads], "outcomes_identical": True}
+                   "load_1min": [round(x, 2) for x in loads], "outcomes_identical": identical,
+                   "successes": {k: int(sum(r.success for r in v)) for k, v in first.items()},
+                   "labels_equal": int(sum(a.success == b.success for a, b in zip(first["ref"], first["new"])))}
             rows.append(row)
             print(json.dumps(row), flush=True)
     return rows
@@ -129,6 +139,8 @@ def main() -> None:
     ap.add_argument("--mjx-repeats", type=int, default=1)
     ap.add_argument("--out", default=None, help="default benchmarks/results/bench_sim.json (not written by --ab unless given)")
     ap.add_argument("--ab", metavar="REF", help="interleaved A/B of the C backend: git revision REF against the working tree")
+    ap.add_argument("--changed-ok", action="store_true",
+                    help="with --ab: time the variants even if their outcomes differ (a change meant to alter the physics)")
     ap.add_argument("--scenes", type=int, default=1,
                     help="with --ab: spread each batch over this many perturbed copies of the scene, as verify does")
     ap.add_argument("--keep-other-backends", action="store_true",
@@ -146,7 +158,7 @@ def main() -> None:
                       theta=(rng.uniform(-1.5, 0), rng.uniform(0, 1.5))) for _ in range(max(args.batches))]
     cfg = ControllerConfig()
     if args.ab:
-        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene, args.scenes)
+        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene, args.scenes, args.changed_ok)
         if args.out:  # kept under "ab" (one entry per REF and scene count), the file's other keys stay
             out = Path(args.out)
             doc = json.loads(out.read_text()) if out.exists() else {"benchmark": "bench_sim"}

@@ -4,7 +4,8 @@
 * the thread count (which MjData and which thread step a rollout) does not matter;
 * the controller's per-phase row subsets give each rollout what a batch of that rollout alone gives
   (same measurements, same chunk lengths);
-* the start collisions found in the stepper's initial forward pass are those of a separate pass.
+* the start collisions found in the stepper's initial forward pass are those of a separate pass;
+* a rollout gives the same alone as in any batch (the control grid is the same for every rollout).
 
 Equality is exact (bit for bit): these are the same floating-point operations, only scheduled or
 batched differently.
@@ -101,6 +102,20 @@ def test_controller_rows_do_not_depend_on_the_batch(scene, monkeypatch):
             phases_seen.add(int(alone.phase[0]))
             np.testing.assert_array_equal(mine[0], u[b])
     assert phases_seen >= {0, 1, 2, 3, 4, 5, 6, 7}  # every phase's branch was compared
+
+
+def test_a_rollout_is_the_same_alone_and_in_any_batch(scene):
+    """Each plan simulated alone gives, bit for bit, what it gives in a batch of other plans (and in
+    the reversed batch): every rollout decides on the same control-period grid, so its control
+    instants, and each chunk's solver start, do not depend on the other rollouts."""
+    plans = _plans(scene, 6)
+    together = simulate_batch(plans, scene, nthread=2, return_qpos=True)
+    reversed_ = simulate_batch(plans[::-1], scene, nthread=2, return_qpos=True)[::-1]
+    assert len({r.steps for r in together}) > 1  # the batch mixes rollouts of different lengths
+    assert len({r.success for r in together}) == 2  # and successes with failures (early stops)
+    for i, p in enumerate(plans):
+        alone = simulate_batch([p], scene, nthread=1, return_qpos=True)[0]
+        assert _fields(alone) == _fields(together[i]) == _fields(reversed_[i]), i
 
 
 def test_start_collisions_of_the_stepper_equal_a_separate_pass(scene):

@@ -73,10 +73,6 @@ _BOUND_TOL = 1e-6
 PHASES = ("settle", "approach", "slide", "flex", "scoop", "lift", "move", "hold")
 """Phase names in order; ``Schedule``/``ClosedLoop`` number them 0 … 7 (8 = done)."""
 
-_TIMED = np.array([True, False, False, True, False, True, True, True, False])
-"""By phase number 0 … 8: the phase ends after a duration (settle, flex, lift, move, hold), not on an event."""
-
-
 D_ESTIMATES = ("camera", "once")
 """How the slide knows d(t): ``ControllerConfig.d_estimate``."""
 
@@ -545,8 +541,6 @@ class ClosedLoop:
         self.D_once = np.zeros(B)  # the one measurement of d before the slide (d_estimate "once")
         self.slide_x0 = np.zeros((B, 2))  # wrist target (x, y) at the start of the slide
         self.t_stop = np.zeros(B)  # when the scoop stopped closing
-        # duration of each timed phase (settle, flex, lift, move, hold), by phase number 0 … 8
-        self._dur = np.array([cfg.t_settle, 0.0, 0.0, cfg.t_flex, 0.0, cfg.t_lift, cfg.t_move, cfg.t_hold, 0.0])
 
     def center(self, m: Measurement) -> np.ndarray:
         """(B, 3) the object centre in the world (m), from the measured body pose.
@@ -590,32 +584,32 @@ class ClosedLoop:
         self.start_step[mask, phase] = step
 
     def horizon(self, t: float, active: np.ndarray) -> int:
-        """Steps until the next decision of any active rollout (≥ 1).
+        """Steps until the next control instant: one control period, for every rollout and phase.
 
-        Phases that wait for a measured event (approach, slide, scoop) decide every control
-        period; timed phases (settle, flex, lift, move, hold) decide at their end only, so they are
-        rolled out as one chunk when no other rollout needs the controller sooner.
+        Every rollout decides on the same grid (t = 0, T, 2T, … with T = ``control_period``),
+        whatever the other rollouts of its batch are doing, as a real 50 Hz controller does: a timed
+        phase ends at the first control instant at or after its duration. So a rollout's
+        trajectory is the same alone or in any batch, on any backend's chunking. (Rolling a timed
+        phase out as one chunk when no other rollout needed the controller sooner made a rollout's
+        control instants depend on its batch.)
 
         Args:
-          t: the current simulated time (s).
-          active: (B,) rollouts still running.
+          t: the current simulated time (s); unused, kept for the call signature.
+          active: (B,) rollouts still running; unused, kept for the call signature.
 
         Returns:
-          The number of steps of the next chunk.
+          The number of steps of the next chunk, ``round(control_period / dt)``.
 
         Example:
           >>> from scoopjax.sim.rollout import box_plan
           >>> sc = SimScene.box()
           >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
           ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
-          >>> cl.horizon(0.0, np.ones(1, bool))  # the settle (50 ms at 2 ms) is one chunk
-          25
+          >>> cl.horizon(0.0, np.ones(1, bool))  # 20 ms at 2 ms
+          10
         """
-        ph = self.phase[active]
-        timed = _TIMED[ph]
-        left = np.where(timed, self.t0[active] + self._dur[np.minimum(ph, 8)] - t, self.k * self.dt)
-        n = int(np.ceil(np.min(left) / self.dt - 1e-6)) if left.size else self.k
-        return max(n, 1)
+        del t, active
+        return self.k
 
     def controls(self, t: float, step: int, m: Measurement, active: np.ndarray, n_steps: int | None = None,
                  max_steps: int | None = None) -> np.ndarray:
@@ -626,8 +620,7 @@ class ClosedLoop:
           step: steps done so far.
           m: the measurement (rows of the active rollouts are used).
           active: (B,) rollouts still running.
-          n_steps: length of the chunk; None: ``horizon`` after this update (one control period
-            while a rollout waits for an event, a whole timed phase otherwise).
+          n_steps: length of the chunk; None: ``horizon`` (one control period).
           max_steps: cap on the chunk length when ``n_steps`` is None.
 
         Returns:
@@ -643,7 +636,7 @@ class ClosedLoop:
           ...                 f_scoop=np.zeros(1), palm_contact=np.zeros(1, bool))
           >>> u = cl.controls(0.0, 0, m, np.ones(1, bool))
           >>> u.shape, bool(np.allclose(u[0, -1, :3], sch.wrist0[:3]))  # the settle holds the start pose
-          ((1, 25, 10), True)
+          ((1, 10, 10), True)
         """
         cfg, B = self.cfg, len(self.phase)
         ph = self.phase
