@@ -306,7 +306,8 @@ def plan_verified(
         rank-0 candidate is ``scoopjax.plan``'s plan bit for bit); the cloud model's plane is this
         offset or, when None, the cloud's lowest point along the normal.
       obstacles: (K, 4) obstacle planes or (normal, point) pairs, as for the planner (with a
-        cloud); the verifier simulates them as slabs (world-axis-aligned normals only).
+        cloud); the verifier simulates them as slabs behind the planes (oriented boxes where a
+        normal is not a world axis).
       environment: static boxes ``((3,) centre, (3,) half sizes)`` of the scene when known (they
         replace the obstacle slabs in the simulation, not in the planner).
       hand: hand dimensions (default ``HandParams()``), for the planner and the simulator alike.
@@ -485,8 +486,8 @@ def plan(
       reference_axis: (3,) world axis fixing γ = 0 (e.g. toward the robot base; with a cloud only).
       obstacles: extra planes the fingers must not cross ((K, 4) rows [n, c], free n·p ≥ c, or
         (normal, point) pairs), e.g. a wall next to the object or a box's walls (with a cloud
-        only). With ``verify`` they are simulated as 2 cm slabs (world-axis-aligned normals only;
-        :func:`plan_verified` takes ``environment`` boxes for other scenes).
+        only). With ``verify`` they are simulated as 4 cm slabs behind the planes (oriented boxes
+        where a normal is not a world axis; :func:`plan_verified` also takes ``environment`` boxes).
       refine: opt-in gradient refinement of the search's best x on the smooth surrogate
         (``scoopjax.planning.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
         is kept only where the exact fitness improved; it compiles once more per config. Not

@@ -17,7 +17,7 @@ from conftest import box_cloud, sphere_cloud
 from scoopjax import sim, verify as verify_lib
 from scoopjax.planning import planner
 from scoopjax.planning.search import SearchConfig
-from scoopjax.sim.cloud_model import extrude_to_plane, object_from_cloud
+from scoopjax.sim.cloud_model import SLAB, extrude_to_plane, object_from_cloud
 from scoopjax.verify import Candidate, VerifyConfig, choose, perturbed_scenes, plan_verified
 
 RTOL_VOLUME = 0.02
@@ -66,11 +66,31 @@ def test_extrusion_projects_onto_the_plane(nx, ny, nz, off):
     np.testing.assert_allclose(ext[:50] - ext[50:], 0.05 * np.tile(u, (50, 1)), atol=1e-9)
 
 
+@settings(max_examples=25, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(0.02, math.pi - 0.02), st.floats(-0.2, 0.2))
+def test_an_oblique_obstacle_plane_is_a_slab_behind_it_in_mujoco(azimuth, polar, offset):
+    """An obstacle plane whose normal is no world axis (a segmented wall a degree off, a slanted
+    face) is simulated as an oriented slab: in MuJoCo's own frame of the compiled geom, the box's
+    local z is the normal, its free face lies on the plane and the whole box is behind it."""
+    import mujoco
+
+    n = np.array([math.sin(polar) * math.cos(azimuth), math.sin(polar) * math.sin(azimuth), math.cos(polar)])
+    model = object_from_cloud(box_cloud(100), [0, 0, 1], 0.0, mass=0.1, obstacles=[[*n, offset]])
+    m = sim.build_model(model.scene)
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    g = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "box0")
+    R, c, half = d.geom_xmat[g].reshape(3, 3), d.geom_xpos[g], m.geom_size[g]
+    np.testing.assert_allclose(R[:, 2], n, atol=1e-9)
+    corners = np.array([c + R @ (half * (2 * np.array(s) - 1)) for s in np.ndindex(2, 2, 2)])
+    heights = np.sort(corners @ n - offset)  # signed distance of each corner from the plane
+    np.testing.assert_allclose(heights[4:], 0.0, atol=1e-9)  # the free face on the plane
+    np.testing.assert_allclose(heights[:4], -2 * SLAB, atol=1e-9)  # the rest behind it
+
+
 def test_bad_model_inputs_name_the_input():
     with pytest.raises(ValueError, match="at least 4"):
         object_from_cloud(box_cloud(100), [0, 0, -1], 0.0)  # flipped normal: nothing above the plane
-    with pytest.raises(ValueError, match="axis-aligned"):
-        object_from_cloud(box_cloud(100), [0, 0, 1], 0.0, obstacles=[[0.6, 0.8, 0, -0.1]])
     with pytest.raises(ValueError, match="not both"):
         object_from_cloud(box_cloud(100), [0, 0, 1], 0.0, mass=0.1, density=500.0)
     with pytest.raises(ValueError, match="candidates"):

@@ -125,21 +125,38 @@ def _height_field_mesh(cloud: np.ndarray, n: np.ndarray, offset: float, cell: fl
     return m
 
 
-def _obstacle_boxes(obstacles: Any, center: np.ndarray) -> tuple[tuple[np.ndarray, np.ndarray], ...]:
-    """Axis-aligned slabs standing for obstacle planes (n, offset): the hand stays on n·p ≥ offset."""
+def _quat_z_to(n: np.ndarray) -> np.ndarray:
+    """Unit quaternion (w, x, y, z) of the shortest rotation taking +z to the unit vector ``n``."""
+    z = np.array([0.0, 0.0, 1.0])
+    c = float(np.dot(z, n))
+    if c < -1.0 + 1e-12:  # n = −z: a half turn about x
+        return np.array([0.0, 1.0, 0.0, 0.0])
+    q = np.array([1.0 + c, *np.cross(z, n)])
+    return q / np.linalg.norm(q)
+
+
+def _obstacle_boxes(obstacles: Any, center: np.ndarray) -> tuple[tuple[np.ndarray, ...], ...]:
+    """Slabs standing for obstacle planes (n, offset): the hand stays on n·p ≥ offset.
+
+    A plane whose normal is a world axis becomes an axis-aligned box; any other (a segmented wall
+    a degree off, a slanted surface) an oriented box whose local z is the normal. Either way the
+    slab's free face lies on the plane, ``WORLD_HALF`` wide around the object's centre projected
+    onto it, ``2 SLAB`` thick behind it.
+    """
     out = []
     for row in np.asarray(obstacles, np.float64).reshape(-1, 4):
         n, off = row[:3], float(row[3])
         n = n / np.linalg.norm(n)
         axis = int(np.argmax(np.abs(n)))
-        if abs(abs(n[axis]) - 1.0) > 1e-6:
-            raise ValueError(f"obstacle normal {n.round(4).tolist()}: the verifier represents obstacle planes as "
-                             "world-axis-aligned slabs; give axis-aligned normals or pass environment boxes")
-        c = center.copy()
-        half = np.full(3, WORLD_HALF)
-        c[axis] = (off - SLAB) / n[axis]
-        half[axis] = SLAB
-        out.append((c, half))
+        if abs(abs(n[axis]) - 1.0) <= 1e-6:
+            c = center.copy()
+            half = np.full(3, WORLD_HALF)
+            c[axis] = (off - SLAB) / n[axis]
+            half[axis] = SLAB
+            out.append((c, half))
+        else:
+            foot = center - (float(center @ n) - off) * n  # the object's centre projected onto the plane
+            out.append((foot - SLAB * n, np.array([WORLD_HALF, WORLD_HALF, SLAB]), _quat_z_to(n)))
     return tuple(out)
 
 
@@ -163,7 +180,8 @@ def object_from_cloud(
       plane_normal: (3,) sliding-plane normal (out of the surface, toward the object).
       plane_offset: the sliding plane's offset along the unit normal (m).
       obstacles: (K, 4) obstacle planes (unit normal toward the free side, offset), as given to
-        the planner; each becomes a 2 cm slab (axis-aligned normals only). Ignored when
+        the planner; each becomes a 4 cm slab behind the plane (an oriented box where the
+        normal is not a world axis). Ignored when
         ``environment`` is given.
       environment: static boxes of the scene, ``((3,) centre, (3,) half sizes)`` in the world (m),
         when the caller knows them (e.g. a box's walls of finite height).

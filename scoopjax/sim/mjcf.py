@@ -403,9 +403,11 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: PhysicsConfig | None 
             f' solref="{_v(cfg.object_solref)}" rgba="0.2 0.75 0.3 1"/>'
         )
     boxes = []
-    for j, (c, hs) in enumerate(scene.boxes):
+    for j, b in enumerate(scene.boxes):
+        c, hs = b[0], b[1]
+        quat = f' quat="{_v(b[2])}"' if len(b) > 2 else ""  # an oriented box (SimScene.boxes)
         boxes.append(
-            f'    <geom name="box{j}" type="box" pos="{_v(c)}" size="{_v(hs)}" contype="{_ENV}"'
+            f'    <geom name="box{j}" type="box" pos="{_v(c)}"{quat} size="{_v(hs)}" contype="{_ENV}"'
             f' conaffinity="{_OBJ | _HAND}" friction="{_f(cfg.object_friction)} 0.005 0.0001" rgba="0.6 0.6 0.6 1"/>'
         )
     p0 = scene.plane_origin

@@ -145,7 +145,8 @@ class SimScene:
     plane_origin: np.ndarray = dataclasses.field(default_factory=lambda: np.zeros(3))
     """(3,) a point of the sliding plane in the world (m)."""
     boxes: tuple[tuple[np.ndarray, np.ndarray], ...] = ()
-    """Static axis-aligned boxes (walls, obstacles): ((3,) centre, (3,) half sizes) in the world (m)."""
+    """Static boxes (walls, obstacles): ((3,) centre, (3,) half sizes) in the world (m), axis-aligned,
+    or ((3,) centre, (3,) half sizes, (4,) unit quaternion w, x, y, z of the box frame in the world)."""
     name: str = "object"
     """A label for reports."""
     _cache: dict = dataclasses.field(default_factory=dict, init=False, repr=False)
@@ -256,8 +257,10 @@ class SimScene:
         for a in (self.object_pos, self.object_quat, self.plane_normal, self.plane_origin):
             h.update(np.asarray(a, dtype=np.float64).tobytes())
         h.update(repr(self.mass).encode())
-        for c, s in self.boxes:
-            h.update(np.asarray(c, dtype=np.float64).tobytes() + np.asarray(s, dtype=np.float64).tobytes())
+        for b in self.boxes:
+            h.update(np.asarray(b[0], dtype=np.float64).tobytes() + np.asarray(b[1], dtype=np.float64).tobytes())
+            if len(b) > 2:  # an oriented box (axis-aligned boxes hash as before)
+                h.update(np.asarray(b[2], dtype=np.float64).tobytes())
         return h.hexdigest()
 
     @staticmethod
