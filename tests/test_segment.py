@@ -22,12 +22,15 @@ SCENES = {"table": scene.table_scene, "wall": scene.wall_scene, "object": scene.
           "box": scene.box_scene}
 
 # Known limitations at the test seed, kept visible as strict xfails (a fix makes them fail loudly).
-BOX_REGRESSION = ("the Exp. 3 box was enlarged to 0.40 m along the slide (issue 14, so the hand fits); segmentation on it is not re-validated yet: the object cluster takes box points (precision < 0.95) and the candidate planes change")
-"""Why the box-scene cases below are known failures (strict xfail: a fix makes them pass and fail)."""
-KNOWN_MASK_FAILURES: dict[tuple[str, str], str] = {(n, "box"): BOX_REGRESSION for n in (
-    "banana", "apple", "spring_clamp", "pasta_pack", "metal_mug", "cracker_box", "chips_can", "plastic_funnel", "box")}
-KNOWN_CANDIDATE_FAILURES: dict[tuple[str, str], str] = {(n, "box"): BOX_REGRESSION for n in (
-    "banana", "apple", "spring_clamp", "metal_mug", "cracker_box", "chips_can", "plastic_funnel", "box")}
+KNOWN_MASK_FAILURES: dict[tuple[str, str], str] = {
+    ("metal_mug", "box"): "open box: recall 0.930 < 0.95 (precision 0.993); not diagnosed yet",
+    ("cracker_box", "box"): "open box: the far inner wall the box leans on is not detected as a plane "
+                            "(the 0.21 m box hides most of the 0.14 m wall); precision 0.968",
+    ("box", "box"): "open box: precision 0.937 < 0.95: 96 points of the far inner wall join the object",
+}
+"""Why these cases are known failures (strict xfail: a fix makes them pass and fail)."""
+KNOWN_CANDIDATE_FAILURES: dict[tuple[str, str], str] = {
+    ("cracker_box", "box"): "open box: the far inner wall is not detected as a plane, so it is no candidate"}
 
 
 def cases(table):
@@ -135,9 +138,7 @@ box floor and its far wall."""
 
 
 @pytest.mark.parametrize(("name", "kind"), [
-    pytest.param(n, k, id=f"{n}-{k}",
-                 marks=[pytest.mark.xfail(strict=True, reason=BOX_REGRESSION)] if (n, k) == ("apple", "box") else [])
-    for n in ("apple", "pasta_pack", "screwdriver") for k in SCENES])
+    pytest.param(n, k, id=f"{n}-{k}") for n in ("apple", "pasta_pack", "screwdriver") for k in SCENES])
 def test_candidate_kinds(name, kind):
     _, _, seg = rendered(name, kind)
     assert sorted(p.kind for p in seg.candidates) == CANDIDATE_KINDS[kind]

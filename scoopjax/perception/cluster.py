@@ -224,8 +224,16 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
                 obj[idx] = True
                 grown = True
                 break
-    # a secondary patch of a plane enclosed by the target (a bowl's inner floor) is the target's
+    # a secondary patch of a plane enclosed by the target (a bowl's inner floor) is the target's:
+    # inside its outline seen along the plane's normal, and within its extent along that normal (a
+    # bowl's floor lies between its rim and its foot). A far surface seen through the outline is
+    # not: the rows of a box's near outer wall, 0.3 m in front of an object at the far wall, which
+    # the grazing view splits into one patch per image row.
     O = P[obj]
+    if len(O):
+        lo_n, hi_n = {}, {}
+        for k, (n, _) in enumerate(models):
+            lo_n[k], hi_n[k] = np.percentile(O @ n, [2, 98])
     for i, (idx, k) in enumerate(nodes):
         if k < 0 or obj[idx[0]] or main_patch.get(k) == i:
             continue
@@ -241,7 +249,8 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
         except Exception:  # degenerate footprint
             continue
         c = P[idx].mean(0)
-        if tri.find_simplex(np.array([[c @ e1, c @ e2]]))[0] >= 0:
+        if tri.find_simplex(np.array([[c @ e1, c @ e2]]))[0] >= 0 and \
+                lo_n[k] - cfg.cluster_tol <= d <= hi_n[k] + cfg.cluster_tol:
             obj[idx] = True
     return obj
 
