@@ -12,7 +12,9 @@
    true planes the object touches — the same view without segmentation errors;
 3. the best plan, when the model found a grasp, is executed in C MuJoCo (``scoopjax.sim``) in the
    true scene: the surface matching the chosen plane is the sliding plane, every other static
-   part a box.
+   part a box. With ``verify=K`` (``--verify K``) the executed plan is instead the most successful
+   of the search's K best distinct candidates on the chosen plane, simulated first on a collision
+   model built from the object cloud the planner saw (``scoopjax.verify``).
 
 Units are grouped into shards of ``shard_size``; each shard is one Parquet file
 (``shard-00000.parquet``, schema :data:`FIELDS` (:func:`arrow_schema`), version :data:`SCHEMA_VERSION`) written
@@ -53,7 +55,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
-SCHEMA_VERSION = 1
+SCHEMA_VERSION = 2
 """Version of :data:`FIELDS`; a change of a field's meaning or type increments it."""
 SCENE_KINDS = ("table", "wall", "object", "box")
 """Scene kinds: Experiments 1, 2, 3a (the cracker box's face) and 3b (the open box) of the paper."""
@@ -99,6 +101,11 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("contact_points_m", "list<float64>", "(C·3,) their world positions, m, row-major"),
     ("T_world_hand", "list<float64>", "(16,) pre-grasp pose of H in the world, row-major, m"),
     ("generations", "int32", "GA generations run"), ("evaluations", "int32", "fitness evaluations"),
+    ("verify_candidates", "int32", "K distinct candidates simulated on the cloud model before execution (0: off)"),
+    ("verify_perturbations", "int32", "M object-pose perturbations per verified candidate"),
+    ("verify_successes", "list<int32>", "each candidate's successes out of M on the cloud model, in the search's rank order"),
+    ("verify_chosen", "int32", "rank of the executed candidate (null without verification)"),
+    ("verified", "bool", "the executed candidate lifted the cloud model at least once (null without verification)"),
     ("sim_executed", "bool", "the plan was executed in C MuJoCo"),
     ("sim_success", "bool", "lifted and held (null when not executed)"),
     ("sim_reason", "string", "simulator's failure reason"),
@@ -106,7 +113,9 @@ FIELDS: tuple[tuple[str, str, str], ...] = (
     ("sim_slip_mm", "float64", "object motion in the hand after the lift, mm (null when not executed)"),
     ("sim_events", "list<string>", "first contact and phase events, in time order"),
     ("render_s", "float64", "seconds: scene and rendered view"), ("segment_s", "float64", "seconds: segmentation"),
-    ("plan_s", "float64", "seconds: planning, all candidate planes"), ("sim_s", "float64", "seconds: execution"),
+    ("plan_s", "float64", "seconds: planning, all candidate planes"),
+    ("verify_s", "float64", "seconds: verification (its search, cloud model and K × M rollouts)"),
+    ("sim_s", "float64", "seconds: execution"),
     ("total_s", "float64", "seconds: the whole unit"),
 )
 """The row schema: (name, Arrow type, meaning). SI fields carry their unit in the text; degree and
@@ -119,7 +128,7 @@ def arrow_schema():
     Example:
       >>> s = arrow_schema()
       >>> s.field("x").type, s.metadata[b"scoopjax.schema_version"]
-      (ListType(list<item: double>), b'1')
+      (ListType(list<item: double>), b'2')
     """
     import pyarrow as pa
 
@@ -331,6 +340,14 @@ class JobConfig:
     """Depth noise σ at 1 m, m (``scene.DepthNoise``: Kinect v2, Khoshelham & Elberink 2012)."""
     simulate: bool = True
     """Execute found grasps in C MuJoCo."""
+    verify: int = 0
+    """Sim-verified planning (``scoopjax.verify``): on the chosen plane, the search's ``verify``
+    best distinct candidates are simulated on the collision model built from the object cloud the
+    planner saw (never the true mesh) under ``verify_perturbations`` start poses each, and the
+    most successful one is executed in the true scene (it is executed even when none lifted the
+    cloud model; the row's ``verified`` says so). 0: off, the plain plan is executed."""
+    verify_perturbations: int = 4
+    """Object-pose perturbations per verified candidate (M)."""
     code_version: str = ""
     """Filled in by :func:`run` (scoopjax version and git commit)."""
 
@@ -342,6 +359,9 @@ class JobConfig:
         parse_objective(self.objective)  # the one check of an objective name (ValueError)
         if self.noise_sigma_1m < 0:
             raise ValueError("noise must be non-negative")
+        if self.verify < 0 or self.verify_perturbations < 1:
+            raise ValueError(f"verify {self.verify}, verify_perturbations {self.verify_perturbations}: give K >= 0 "
+                             "candidates (0: no verification) and M >= 1 perturbations")
 
     def planner_configs(self):
         """``(ModelConfig, SearchConfig)`` of these settings.
@@ -462,7 +482,9 @@ def _empty_row(u: Unit, cfg: JobConfig, shard: int, sha: str) -> dict:
     row.update(schema_version=SCHEMA_VERSION, code_version=cfg.code_version, unit_id=u.id, shard=shard,
                object_id=u.object_id, mesh_sha256=sha, pose=u.pose, scene_kind=u.kind, seed=u.seed,
                perception=cfg.perception, failure_reason="", candidate_kinds=[], candidate_fitness=[],
-               sim_executed=False, sim_events=[], render_s=0.0, segment_s=0.0, plan_s=0.0, sim_s=0.0)
+               sim_executed=False, sim_events=[], render_s=0.0, segment_s=0.0, plan_s=0.0, sim_s=0.0,
+               verify_candidates=cfg.verify, verify_perturbations=cfg.verify_perturbations if cfg.verify else 0,
+               verify_successes=[], verify_s=0.0)
     return row
 
 
@@ -534,7 +556,14 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
             t0 = time.perf_counter()
             try:
                 sc = sim_scene(spec, obj, true.normal, true.offset)
-                r = simulate_batch([choice.plan], sc, nthread=1)[0]
+                executed = choice.plan
+                if cfg.verify:
+                    try:
+                        executed = _verified_plan(row, jax.random.fold_in(key, 3), pts, choice, cfg, plan_kw)
+                    except ValueError as e:
+                        raise ValueError(f"verification: {e}") from e
+                    t0 = time.perf_counter()
+                r = simulate_batch([executed], sc, nthread=1)[0]
             except ValueError as e:
                 row.update(status="sim_rejected", failure_reason=f"simulator rejected the plan: {e}")
             else:
@@ -553,8 +582,28 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
     return row
 
 
-def _fill_plan(row: dict, choice) -> None:
-    d = choice.plan.to_dict()
+def _verified_plan(row: dict, key, pts: np.ndarray, choice, cfg: JobConfig, plan_kw: dict):
+    """Verify on the chosen plane (``JobConfig.verify``); fill the row's verification fields and its
+    plan fields with the executed candidate; return that candidate's plan."""
+    from scoopjax import pipeline
+    from scoopjax.verify import VerifyConfig, plan_verified
+
+    t0 = time.perf_counter()
+    pl = choice.plane
+    kw = {k: v for k, v in plan_kw.items() if k != "pad_obstacles"}
+    vp = plan_verified(pts, np.asarray(pl.normal, float), key=key, plane_offset=float(pl.offset),
+                       obstacles=pipeline.obstacle_rows(choice.planes, choice.best, N_OBSTACLES),
+                       verify=VerifyConfig(candidates=cfg.verify, perturbations=cfg.verify_perturbations, fresh=0),
+                       sim_kwargs={"nthread": 1}, **kw)
+    _fill_plan(row, choice, vp.plan)
+    row.update(verify_successes=[int(c.successes) for c in vp.candidates], verify_chosen=int(vp.chosen),
+               verified=bool(vp.verified), verify_s=time.perf_counter() - t0)
+    return vp.plan
+
+
+def _fill_plan(row: dict, choice, plan=None) -> None:
+    """The row's plan fields from ``plan`` (default the choice's best plan) on the chosen plane."""
+    d = (choice.plan if plan is None else plan).to_dict()
     kinds = [getattr(p, "kind", None) or getattr(p, "name", "") for p in choice.planes]
     found = bool(d["grasp_found"]) if "grasp_found" in d else choice.found
     reason = d.get("no_grasp_reason", "" if found else "no grasp")
@@ -978,6 +1027,10 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--camera", nargs=2, type=int, default=(320, 240), metavar=("W", "H"), help="pixels")
     ap.add_argument("--noise-mm", type=float, default=1.8, help="depth noise σ at 1 m, mm")
     ap.add_argument("--no-sim", action="store_true", help="plan only; do not execute in MuJoCo")
+    ap.add_argument("--verify", type=int, default=0, metavar="K",
+                    help="sim-verified planning: execute the best of K candidates on the cloud model (default 0: off)")
+    ap.add_argument("--verify-perturbations", type=int, default=4, metavar="M",
+                    help="object-pose perturbations per candidate with --verify (default 4)")
     ap.add_argument("--scale", type=float, default=1.0, help="folder meshes: factor to metres (1e-3 for mm)")
     ap.add_argument("--density", type=float, default=DEFAULT_DENSITY, help="folder meshes: kg/m³")
     ap.add_argument("--coacd", action="store_true", help="folder meshes: CoACD convex parts, not the hull")
@@ -1005,7 +1058,8 @@ def main(argv: list[str] | None = None) -> int:
     try:
         cfg = JobConfig(objective=a.objective, n_points=a.points, population=a.population,
                         max_generations=a.generations, min_generations=a.min_generations, perception=a.perception,
-                        camera=tuple(a.camera), noise_sigma_1m=a.noise_mm * 1e-3, simulate=not a.no_sim)
+                        camera=tuple(a.camera), noise_sigma_1m=a.noise_mm * 1e-3, simulate=not a.no_sim,
+                        verify=a.verify, verify_perturbations=a.verify_perturbations)
         cfg.planner_configs()
         m = run(a.source, a.out, cfg=cfg, kinds=a.kinds, seeds=a.seeds, max_poses=a.poses, shard_size=a.shard_size,
                 workers=a.workers, ray=a.ray, scale=a.scale, density=a.density, progress=not a.quiet,

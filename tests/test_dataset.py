@@ -210,3 +210,34 @@ def test_plan_fixed_equals_plan():
     ATOL_X = 1e-6  # float32 programs of different shapes (300-point gather vs 256 points)
     np.testing.assert_allclose(np.asarray(b.x), np.asarray(a.x), atol=ATOL_X)
     assert float(b.fitness) == pytest.approx(float(a.fitness), abs=1e-6)
+
+
+def test_verified_unit_executes_the_most_successful_candidate():
+    """``--verify K``: the row's K candidates' cloud-model successes, the executed one the most
+    successful (ties: the search's rank), its ``verified`` flag, and its recorded x and outcome
+    are what C MuJoCo gives when that x is executed again in the true scene."""
+    import numpy as np
+
+    from scoopjax import sim
+    from scoopjax.data import objects
+
+    K, M = 3, 2
+    cfg = dataclasses.replace(CFG, verify=K, verify_perturbations=M)
+    u = dataset.Unit(SOURCE, "default", "table", 1)  # seed 0's tiny search finds no grasp
+    obj = objects.load(SOURCE)
+    row = dataset.run_unit(u, obj, "-", cfg)
+    assert row["status"] == "ok", row["failure_reason"]
+    assert row["verify_candidates"] == K and row["verify_perturbations"] == M
+    succ = row["verify_successes"]
+    assert len(succ) == K and all(0 <= s <= M for s in succ)
+    c = row["verify_chosen"]
+    assert succ[c] == max(succ) and row["verified"] == (succ[c] > 0)
+    assert row["verify_s"] > 0
+    spec = dataset.scene_spec(u, obj, row["yaw_rad"])
+    true = dataset._match_true_plane(spec, np.asarray(row["plane_normal"]), row["plane_offset_m"])
+    sc = dataset.sim_scene(spec, obj, true.normal, true.offset)
+    plan = {"x": row["x"], "T_world_hand": np.asarray(row["T_world_hand"]).reshape(4, 4).tolist(),
+            "plane_normal": row["plane_normal"]}
+    again = sim.simulate(plan, sc, nthread=1)
+    assert bool(again.success) == row["sim_success"]
+    assert 1e3 * float(again.lift) == pytest.approx(row["sim_lift_mm"], abs=1e-9)
