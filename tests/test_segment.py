@@ -22,15 +22,9 @@ SCENES = {"table": scene.table_scene, "wall": scene.wall_scene, "object": scene.
           "box": scene.box_scene}
 
 # Known limitations at the test seed, kept visible as strict xfails (a fix makes them fail loudly).
-KNOWN_MASK_FAILURES: dict[tuple[str, str], str] = {
-    ("metal_mug", "box"): "open box: recall 0.930 < 0.95 (precision 0.993); not diagnosed yet",
-    ("cracker_box", "box"): "open box: the far inner wall the box leans on is not detected as a plane "
-                            "(the 0.21 m box hides most of the 0.14 m wall); precision 0.968",
-    ("box", "box"): "open box: precision 0.937 < 0.95: 96 points of the far inner wall join the object",
-}
-"""Why these cases are known failures (strict xfail: a fix makes them pass and fail)."""
-KNOWN_CANDIDATE_FAILURES: dict[tuple[str, str], str] = {
-    ("cracker_box", "box"): "open box: the far inner wall is not detected as a plane, so it is no candidate"}
+KNOWN_MASK_FAILURES: dict[tuple[str, str], str] = {}
+"""Why these cases are known failures (strict xfail: a fix makes them pass and fail); none at present."""
+KNOWN_CANDIDATE_FAILURES: dict[tuple[str, str], str] = {}
 
 
 def cases(table):

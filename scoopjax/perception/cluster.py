@@ -336,7 +336,10 @@ def layers(P, obj, group, models, cfg) -> np.ndarray:
         ij = np.floor((q - lo) / cell).astype(int)
         occ = np.zeros(tuple(ij.max(0) + 4), dtype=bool)
         occ[ij[:, 0], ij[:, 1]] = True
-        occ = ndimage.binary_closing(occ, iterations=1)
+        # a thin-walled object's outline (a mug's rim) is a curve one sample wide, broken where a
+        # sample is missing; a 3 × 3 closing bridges such a one-cell gap on a diagonal stretch too,
+        # which the 4-neighbour closing left open (the rim then enclosed nothing)
+        occ = ndimage.binary_closing(occ, structure=np.ones((3, 3), bool), iterations=1)
         occ = ndimage.binary_erosion(ndimage.binary_fill_holes(occ), iterations=2)
         pij = np.floor((P[idx] @ F.T - lo) / cell).astype(int)
         ok = np.all((pij >= 0) & (pij < occ.shape), axis=1)

@@ -92,6 +92,48 @@ def ransac(rng: np.random.Generator, X: np.ndarray, thr: np.ndarray, cfg: Segmen
     return nb, db, np.abs(X @ nb - db) < thr
 
 
+def refit_core(Y: np.ndarray, sig: np.ndarray, n: np.ndarray, d: float, cfg: SegmentConfig,
+               iterations: int = 10) -> tuple[np.ndarray, float]:
+    """Least-squares plane through the core of a plane's band, iterated from (n, d).
+
+    The core is the points within 2 σ(r) (+ ``cfg.min_thr`` / 2) of the current plane: the bulk of
+    a plane's own points, while points of another surface crossing the wider inlier band (an
+    object's edge at a wall, the corner with a neighbouring plane) sit mostly outside it and stop
+    pulling the fit. Each refit takes the core of the previous plane, until the plane moves by
+    less than 1e-4 rad and 1e-5 m (far below the depth noise) or after ``iterations`` refits: from a
+    start tilted by a few degrees the core moves a little each time. The normal keeps the
+    orientation of ``n``.
+
+    Args:
+      Y: (K, 3) candidate points (m); sig: (K,) their depth-noise σ(r) (m);
+      n: (3,) unit normal and d: offset (m) to start from; cfg: the tolerances;
+      iterations: the most refits.
+
+    Returns:
+      ``(n, d)``: the refined unit normal and offset (m); the input when fewer than 3 points are in
+      the core.
+
+    Example:
+      >>> rng = np.random.default_rng(0)
+      >>> Y = np.c_[rng.uniform(-0.2, 0.2, (400, 2)), rng.normal(0, 0.001, 400)]  # z = 0, σ = 1 mm
+      >>> n, d = refit_core(Y, np.full(400, 0.001), np.array([0.0, 0.03, 1.0]) / np.hypot(0.03, 1.0), 0.0,
+      ...                   SegmentConfig())  # from a plane tilted by 1.7°
+      >>> round(float(n[2]), 4), abs(d) < 1e-3
+      (1.0, True)
+    """
+    for _ in range(iterations):
+        core = np.abs(Y @ n - d) < 2.0 * sig + 0.5 * cfg.min_thr
+        if core.sum() < 3:
+            break
+        n2, d2 = fit_plane(Y[core])
+        n2, d2 = (n2, d2) if n2 @ n > 0 else (-n2, -d2)
+        done = np.linalg.norm(n2 - n) < 1e-4 and abs(d2 - d) < 1e-5
+        n, d = n2, d2
+        if done:
+            break
+    return n, d
+
+
 def rng_from(key) -> np.random.Generator:
     """A numpy Generator from an int seed, a jax key or None (seed 0).
 
@@ -186,4 +228,49 @@ def reassign(X: np.ndarray, label: np.ndarray, models, thr: np.ndarray) -> np.nd
     res[np.arange(len(on)), label[on]] = np.minimum(res[np.arange(len(on)), label[on]], thr[on])
     out = label.copy()
     out[on] = np.argmin(res, axis=1)
+    return out
+
+
+def cede_edges(X: np.ndarray, label: np.ndarray, patch: np.ndarray, models, thr: np.ndarray,
+               fraction: float) -> np.ndarray:
+    """(K,) plane of each point after patches lying in another plane's band are given to that plane.
+
+    A patch of plane a of which at least ``fraction`` of the points also lie in plane b's inlier
+    band is the strip where b's surface crosses a's band (within a few σ of both planes, so within
+    a few σ / sin(angle) of their intersection line): depth cannot tell the two surfaces apart
+    there, and the strip is b's surface (e.g. a box wall's plane, extended past the box, meeting the
+    table beyond it). It goes to the plane b holding most of it in its band.
+
+    Args:
+      X: (K, 3) points (m); label: (K,) plane index or −1; patch: (K,) patch id of each plane
+      point or −1 (:func:`scoopjax.perception.cluster.components`); models: [(normal, offset), ...];
+      thr: (K,) inlier band half-widths (m); fraction: the share of a patch that must lie in the
+      other band.
+
+    Returns:
+      (K,) the new plane indices (patch ids are stale where a label changed).
+
+    Example:
+      >>> table, wall = (np.array([0.0, 0, 1]), 0.0), (np.array([0.0, -1, 0]), -0.2)
+      >>> X = np.array([[0.5, 0.2005, 0.001], [0.51, 0.1995, -0.001], [0.0, 0.2, 0.1], [0.0, 0.2, 0.11]])
+      >>> cede_edges(X, np.array([1, 1, 1, 1]), np.array([0, 0, 1, 1]), [table, wall], np.full(4, 0.005),
+      ...            0.9).tolist()  # the strip on the table at the wall's foot line goes to the table
+      [0, 0, 1, 1]
+    """
+    on = np.flatnonzero((label >= 0) & (patch >= 0))
+    if len(models) < 2 or not len(on):
+        return label
+    N = np.stack([m[0] for m in models])
+    D = np.array([m[1] for m in models])
+    inb = np.abs(X[on] @ N.T - D) < thr[on, None]  # (L, M)
+    inb[np.arange(len(on)), label[on]] = False  # only the other planes' bands
+    pid = patch[on]
+    size = np.bincount(pid)
+    share = np.stack([np.bincount(pid, weights=inb[:, m], minlength=len(size)) for m in range(len(models))], 1)
+    share = share / np.maximum(size, 1)[:, None]  # (patches, M)
+    best = np.argmax(share, axis=1)
+    cede = share[np.arange(len(size)), best] >= fraction
+    out = label.copy()
+    move = cede[pid]
+    out[on[move]] = best[pid[move]]
     return out

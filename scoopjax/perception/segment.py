@@ -4,9 +4,13 @@ This plays the role of the paper's ORK Tabletop + PCL step (Sec. II-C), on host-
 
 1. **Planes**: sequential RANSAC (hypotheses scored in a vectorised batch on a subsample),
    refined by least squares on all inliers; inliers are within ``k_sigma`` depth-noise standard
-   deviations (σ(r) = ``sigma_1m`` · r², r the distance from the viewpoint). Each normal is
-   oriented toward the viewpoint. Each plane's inliers are split into connected patches; small
-   patches go back to the pool.
+   deviations (σ(r) = ``sigma_1m`` · r², r the distance from the viewpoint). A band whose
+   residuals fill it (RMS above ``max_rms_sigma``) even after a refit on its 2σ core is a curved
+   surface: RANSAC no longer samples it, but a plane found later still takes its points in its
+   band. Each normal is oriented toward the viewpoint. Each plane's inliers are split into
+   connected patches; small patches go back to the pool, and a patch lying (``edge_share``) in
+   another plane's band is that plane's (the strip where a box wall's plane crosses the table
+   beyond the box). Each plane is refitted on the 2σ core of its patches.
 2. **Clusters**: points on no plane are grouped into Euclidean connected components (neighbours
    on the image grid for an organised cloud, a k-d tree otherwise, joined when closer than
    ``cluster_tol``). The target is the cluster nearest the camera's optical axis, or the one
@@ -54,7 +58,7 @@ import numpy as np
 
 from scoopjax.perception.cluster import components, foot, layers, pick_target
 from scoopjax.perception.plane_evidence import evidence
-from scoopjax.perception.planes import fit_plane, ransac, reassign, rng_from
+from scoopjax.perception.planes import cede_edges, ransac, reassign, refit_core, rng_from
 from scoopjax.perception.types import Plane, SegmentConfig, Segmentation
 
 __all__ = ["Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
@@ -129,7 +133,8 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     # 1. planes by sequential RANSAC
     group = np.full(N, -1)
     models: list[tuple[np.ndarray, float]] = []
-    rem = np.ones(nv, dtype=bool)
+    rem = np.ones(nv, dtype=bool)  # points RANSAC still samples and scores
+    free = np.ones(nv, dtype=bool)  # points on no plane yet
     min_pts = max(cfg.min_plane_points, int(cfg.min_plane_fraction * nv))
     for _ in range(2 * cfg.max_planes):
         if len(models) == cfg.max_planes:
@@ -143,13 +148,26 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
             break
         res = (X[ri[inl]] @ n - d) / sig[ri[inl]]
         if np.sqrt(np.mean(res * res)) > cfg.max_rms_sigma:
-            rem[ri[inl]] = False  # a curved surface inside the band, not a plane: skip it
-            continue
+            # before calling the band curved, refit on its core: points of another surface crossing
+            # the band (a tall box's edge at the box wall it leans on) tilt a least-squares fit
+            # through a real plane and spread its residuals over the band
+            n2, d2 = refit_core(X[ri], sig[ri], n, d, cfg)
+            inl2 = np.abs(X[ri] @ n2 - d2) < thr[ri]
+            res = (X[ri[inl2]] @ n2 - d2) / sig[ri[inl2]]
+            if inl2.sum() < min_pts or np.sqrt(np.mean(res * res)) > cfg.max_rms_sigma:
+                rem[ri[inl]] = False  # a curved surface inside the band, not a plane: skip it
+                continue
+            n, d = n2, d2
         if n @ vp - d < 0:
             n, d = -n, -d
         models.append((n, d))
-        group[idx_valid[ri[inl]]] = k
-        rem[ri[inl]] = False
+        # its inliers among all points on no plane, those of a skipped curved band included: a band
+        # is judged as a whole, and a horizontal band through a box's top also cuts a strip out of
+        # the wall behind it (left out, the strip joins the object's cluster)
+        on = free & (np.abs(X @ n - d) < thr)
+        group[idx_valid[on]] = k
+        rem[on] = False
+        free[on] = False
     if not models:
         raise ValueError(f"no plane found: no plane holds {min_pts} of the {nv} valid points")
 
@@ -163,20 +181,24 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     group[small] = -1
     patch[small] = -1
 
+    # a patch wholly in another plane's band is where that surface crosses this plane's band (a box
+    # wall's plane, extended past the box, meets the table beyond it in a strip a few σ wide): it is
+    # the other surface, and left here its lever arm would tilt this plane's refit
+    ceded = cede_edges(X, group[idx_valid], patch[idx_valid], models, thr, cfg.edge_share)
+    if np.any(ceded != group[idx_valid]):
+        group[idx_valid] = ceded
+        patch = components(P, group, shape, cfg.cluster_tol)
+        counts = np.bincount(patch[patch >= 0]) if np.any(patch >= 0) else np.zeros(0, int)
+        small = (patch >= 0) & (counts[np.maximum(patch, 0)] < cfg.min_cluster_points)
+        group[small] = -1
+        patch[small] = -1
+
     # refit each plane on its own patches, down-weighting points off the core of the band
     for k, (n, d) in enumerate(models):
         idx = np.flatnonzero(group == k)
         if len(idx) < 3:
             continue
-        Y = P[idx]
-        sy = cfg.sigma_1m * np.sum((Y - vp) ** 2, axis=1)
-        for _ in range(2):
-            core = np.abs(Y @ n - d) < 2.0 * sy + 0.5 * cfg.min_thr
-            if core.sum() < 3:
-                break
-            n2, d2 = fit_plane(Y[core])
-            n, d = (n2, d2) if n2 @ n > 0 else (-n2, -d2)
-        models[k] = (n, d)
+        models[k] = refit_core(P[idx], cfg.sigma_1m * np.sum((P[idx] - vp) ** 2, axis=1), n, d, cfg)
 
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)

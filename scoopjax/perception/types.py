@@ -45,6 +45,10 @@ class SegmentConfig:
     ransac_hypotheses: int = 256
     ransac_sample: int = 4096
     """Points of the random subsample the hypotheses are scored on."""
+    edge_share: float = 0.9
+    """A plane patch with at least this share of its points also in another plane's inlier band is
+    the strip where that plane's surface crosses its band, and goes to that plane (the rest: the
+    few points the noise pushes past ``k_sigma``)."""
     cluster_tol: float = 0.012
     """Neighbouring points closer than this belong to the same cluster or patch."""
     min_cluster_points: int = 20
