@@ -10,7 +10,8 @@ This plays the role of the paper's ORK Tabletop + PCL step (Sec. II-C), on host-
    band. Each normal is oriented toward the viewpoint. Each plane's inliers are split into
    connected patches; small patches go back to the pool, and a patch lying (``edge_share``) in
    another plane's band is that plane's (the strip where a box wall's plane crosses the table
-   beyond the box). Each plane is refitted on the 2σ core of its patches.
+   beyond the box). Each plane is refitted on the 2σ core of its patches, and again once the
+   target's points (step 4) have left it.
 2. **Clusters**: points on no plane are grouped into Euclidean connected components (neighbours
    on the image grid for an organised cloud, a k-d tree otherwise, joined when closer than
    ``cluster_tol``). The target is the cluster nearest the camera's optical axis, or the one
@@ -215,6 +216,13 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     lay = layers(P, obj, group, models, cfg)
     obj |= lay
     group[lay] = -1
+
+    # refit each plane without the target's points: an object's edge against a wall lies in the
+    # wall's band and tilted its fit (a tall box at the open box's far wall: 0.4 deg)
+    for k, (n, d) in enumerate(models):
+        idx = np.flatnonzero(group == k)
+        if len(idx) >= 3:
+            models[k] = refit_core(P[idx], cfg.sigma_1m * np.sum((P[idx] - vp) ** 2, axis=1), n, d, cfg)
 
     # 4. planes with contact evidence
     O = P[obj]
