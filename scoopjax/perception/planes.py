@@ -41,8 +41,9 @@ def fit_plane(X: np.ndarray) -> tuple[np.ndarray, float]:
       (1.0, 2.0)
     """
     c = X.mean(0)
-    _, _, vt = np.linalg.svd(X - c, full_matrices=False)
-    n = vt[2]
+    Q = X - c
+    _, vec = np.linalg.eigh(Q.T @ Q)  # the 3 × 3 scatter: its least eigenvector is the SVD's, ~10× cheaper
+    n = vec[:, 0]
     return n, float(n @ c)
 
 

@@ -185,14 +185,12 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     # a patch wholly in another plane's band is where that surface crosses this plane's band (a box
     # wall's plane, extended past the box, meets the table beyond it in a strip a few σ wide): it is
     # the other surface, and left here its lever arm would tilt this plane's refit
+    # (the strip leaves the patch graph: an edge of the other plane is no face of the target, and
+    # re-splitting the whole image into patches would cost as much as a tenth of the segmentation)
     ceded = cede_edges(X, group[idx_valid], patch[idx_valid], models, thr, cfg.edge_share)
-    if np.any(ceded != group[idx_valid]):
-        group[idx_valid] = ceded
-        patch = components(P, group, shape, cfg.cluster_tol)
-        counts = np.bincount(patch[patch >= 0]) if np.any(patch >= 0) else np.zeros(0, int)
-        small = (patch >= 0) & (counts[np.maximum(patch, 0)] < cfg.min_cluster_points)
-        group[small] = -1
-        patch[small] = -1
+    moved = idx_valid[ceded != group[idx_valid]]
+    group[idx_valid] = ceded
+    patch[moved] = -1
 
     # refit each plane on its own patches, down-weighting points off the core of the band
     for k, (n, d) in enumerate(models):
@@ -200,6 +198,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         if len(idx) < 3:
             continue
         models[k] = refit_core(P[idx], cfg.sigma_1m * np.sum((P[idx] - vp) ** 2, axis=1), n, d, cfg)
+    fitted = group.copy()
 
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)
@@ -217,11 +216,12 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     obj |= lay
     group[lay] = -1
 
-    # refit each plane without the target's points: an object's edge against a wall lies in the
-    # wall's band and tilted its fit (a tall box at the open box's far wall: 0.4 deg)
+    # refit each plane that gave points to the target without them: an object's edge against a
+    # wall lies in the wall's band and tilted its fit (a tall box at the open box's far wall: 0.4°)
+    gave = set(np.unique(fitted[(fitted >= 0) & (group != fitted)]).tolist())
     for k, (n, d) in enumerate(models):
         idx = np.flatnonzero(group == k)
-        if len(idx) >= 3:
+        if k in gave and len(idx) >= 3:
             models[k] = refit_core(P[idx], cfg.sigma_1m * np.sum((P[idx] - vp) ** 2, axis=1), n, d, cfg)
 
     # 4. planes with contact evidence
