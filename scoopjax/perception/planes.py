@@ -267,7 +267,8 @@ def cede_edges(X: np.ndarray, label: np.ndarray, patch: np.ndarray, models, thr:
     inb[np.arange(len(on)), label[on]] = False  # only the other planes' bands
     pid = patch[on]
     size = np.bincount(pid)
-    share = np.stack([np.bincount(pid, weights=inb[:, m], minlength=len(size)) for m in range(len(models))], 1)
+    i, m = np.nonzero(inb)  # few: most points lie in their own band only
+    share = np.bincount(pid[i] * len(models) + m, minlength=len(size) * len(models)).reshape(len(size), -1)
     share = share / np.maximum(size, 1)[:, None]  # (patches, M)
     best = np.argmax(share, axis=1)
     cede = share[np.arange(len(size)), best] >= fraction

@@ -158,14 +158,15 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
             if inl2.sum() < min_pts or np.sqrt(np.mean(res * res)) > cfg.max_rms_sigma:
                 rem[ri[inl]] = False  # a curved surface inside the band, not a plane: skip it
                 continue
-            n, d = n2, d2
+            n, d, inl = n2, d2, inl2
         if n @ vp - d < 0:
             n, d = -n, -d
         models.append((n, d))
         # its inliers among all points on no plane, those of a skipped curved band included: a band
         # is judged as a whole, and a horizontal band through a box's top also cuts a strip out of
         # the wall behind it (left out, the strip joins the object's cluster)
-        on = free & (np.abs(X @ n - d) < thr)
+        skipped = np.flatnonzero(free & ~rem)
+        on = np.concatenate([ri[inl], skipped[np.abs(X[skipped] @ n - d) < thr[skipped]]])
         group[idx_valid[on]] = k
         rem[on] = False
         free[on] = False
