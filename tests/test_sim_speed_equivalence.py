@@ -80,10 +80,10 @@ def test_controller_rows_do_not_depend_on_the_batch(scene, monkeypatch):
     calls = []
     real = ctl_mod.ClosedLoop.controls
 
-    def record(self, t, step, m, active, n_steps=None, max_steps=None):
+    def record(self, t, step, m, active, n_steps=None):
         # the measurement's fields may be views of the stepper's last sensor row, which the next chunk overwrites
         frozen = ctl_mod.Measurement(**{f.name: np.array(getattr(m, f.name)) for f in dataclasses.fields(m)})
-        u = real(self, t, step, m, active, n_steps, max_steps)
+        u = real(self, t, step, m, active, n_steps)
         calls.append((t, step, frozen, active.copy(), u))
         return u
 

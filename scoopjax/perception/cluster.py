@@ -230,10 +230,6 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
     # not: the rows of a box's near outer wall, 0.3 m in front of an object at the far wall, which
     # the grazing view splits into one patch per image row.
     O = P[obj]
-    if len(O):
-        lo_n, hi_n = {}, {}
-        for k, (n, _) in enumerate(models):
-            lo_n[k], hi_n[k] = np.percentile(O @ n, [2, 98])
     for i, (idx, k) in enumerate(nodes):
         if k < 0 or obj[idx[0]] or main_patch.get(k) == i:
             continue
@@ -249,8 +245,10 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
         except Exception:  # degenerate footprint
             continue
         c = P[idx].mean(0)
-        if tri.find_simplex(np.array([[c @ e1, c @ e2]]))[0] >= 0 and \
-                lo_n[k] - cfg.cluster_tol <= d <= hi_n[k] + cfg.cluster_tol:
+        if tri.find_simplex(np.array([[c @ e1, c @ e2]]))[0] < 0:
+            continue
+        lo, hi = np.percentile(O @ n, [2, 98])  # the target's extent along the normal
+        if lo - cfg.cluster_tol <= d <= hi + cfg.cluster_tol:
             obj[idx] = True
     return obj
 

@@ -193,12 +193,16 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     group[idx_valid] = ceded
     patch[moved] = -1
 
-    # refit each plane on its own patches, down-weighting points off the core of the band
-    for k, (n, d) in enumerate(models):
-        idx = np.flatnonzero(group == k)
-        if len(idx) < 3:
-            continue
-        models[k] = refit_core(P[idx], cfg.sigma_1m * np.sum((P[idx] - vp) ** 2, axis=1), n, d, cfg)
+    sig_p = cfg.sigma_1m * np.sum((P - vp) ** 2, axis=1)  # σ(r) of every point (NaN where invalid)
+
+    def refit(planes) -> None:
+        """Refit each of ``planes`` on its points now in ``group``, down-weighting points off its band's core."""
+        for k in planes:
+            idx = np.flatnonzero(group == k)
+            if len(idx) >= 3:
+                models[k] = refit_core(P[idx], sig_p[idx], *models[k], cfg)
+
+    refit(range(len(models)))  # each plane on its own patches
     fitted = group.copy()
 
     # 2. clusters of the off-plane points
@@ -219,11 +223,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
 
     # refit each plane that gave points to the target without them: an object's edge against a
     # wall lies in the wall's band and tilted its fit (a tall box at the open box's far wall: 0.4°)
-    gave = set(np.unique(fitted[(fitted >= 0) & (group != fitted)]).tolist())
-    for k, (n, d) in enumerate(models):
-        idx = np.flatnonzero(group == k)
-        if k in gave and len(idx) >= 3:
-            models[k] = refit_core(P[idx], cfg.sigma_1m * np.sum((P[idx] - vp) ** 2, axis=1), n, d, cfg)
+    refit(np.unique(fitted[(fitted >= 0) & (group != fitted)]).tolist())
 
     # 4. planes with contact evidence
     O = P[obj]

@@ -583,36 +583,7 @@ class ClosedLoop:
         self.t0[mask] = t
         self.start_step[mask, phase] = step
 
-    def horizon(self, t: float, active: np.ndarray) -> int:
-        """Steps until the next control instant: one control period, for every rollout and phase.
-
-        Every rollout decides on the same grid (t = 0, T, 2T, … with T = ``control_period``),
-        whatever the other rollouts of its batch are doing, as a real 50 Hz controller does: a timed
-        phase ends at the first control instant at or after its duration. So a rollout's
-        trajectory is the same alone or in any batch, on any backend's chunking. (Rolling a timed
-        phase out as one chunk when no other rollout needed the controller sooner made a rollout's
-        control instants depend on its batch.)
-
-        Args:
-          t: the current simulated time (s); unused, kept for the call signature.
-          active: (B,) rollouts still running; unused, kept for the call signature.
-
-        Returns:
-          The number of steps of the next chunk, ``round(control_period / dt)``.
-
-        Example:
-          >>> from scoopjax.sim.rollout import box_plan
-          >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
-          ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
-          >>> cl.horizon(0.0, np.ones(1, bool))  # 20 ms at 2 ms
-          10
-        """
-        del t, active
-        return self.k
-
-    def controls(self, t: float, step: int, m: Measurement, active: np.ndarray, n_steps: int | None = None,
-                 max_steps: int | None = None) -> np.ndarray:
+    def controls(self, t: float, step: int, m: Measurement, active: np.ndarray, n_steps: int | None = None) -> np.ndarray:
         """Update the phases from the measurement at time ``t`` and return the next chunk's controls.
 
         Args:
@@ -620,8 +591,10 @@ class ClosedLoop:
           step: steps done so far.
           m: the measurement (rows of the active rollouts are used).
           active: (B,) rollouts still running.
-          n_steps: length of the chunk; None: ``horizon`` (one control period).
-          max_steps: cap on the chunk length when ``n_steps`` is None.
+          n_steps: length of the chunk; None: one control period. Every rollout decides on the same
+            grid (t = 0, T, 2T, … with T = ``control_period``) whatever the others of its batch
+            do, as a real 50 Hz controller does; a timed phase ends at the first control instant
+            at or after its duration. So a rollout's trajectory is the same alone or in any batch.
 
         Returns:
           (B, n, nu) actuator targets for the next n steps, in ``ACTUATORS`` order.
@@ -709,8 +682,7 @@ class ClosedLoop:
             self._enter(nxt, p_from + 1, t, step)
 
         # ---- targets for the next chunk (piecewise per step inside the chunk) ----
-        k = self.horizon(t, active) if n_steps is None else int(n_steps)
-        k = k if max_steps is None else max(min(k, int(max_steps)), 1)
+        k = self.k if n_steps is None else int(n_steps)
         dt = self.dt
         tau = t + dt * (np.arange(k) + 1)  # (k,) times at the end of each step
         ctrl = np.zeros((B, k, 10))

@@ -364,21 +364,18 @@ class _MjxChunks:
         self.d, sens0 = self.f_init(jnp.asarray(qpos0, jnp.float32))
         self.sens0 = np.asarray(sens0, dtype=float)
         self.B, self.nu = qpos0.shape[0], m.nu
-        self.fixed_chunk = k
         self.last = np.zeros((self.B, k, m.nu))
 
     def step(self, idx: np.ndarray, ctrl: np.ndarray, want_qpos: bool):
         import jax.numpy as jnp
 
-        n = ctrl.shape[1]
-        if n < self.fixed_chunk:  # the horizon's last, shorter chunk: pad with holds (the rows past n are dropped)
-            ctrl = np.concatenate([ctrl, np.repeat(ctrl[:, -1:], self.fixed_chunk - n, axis=1)], axis=1)
+        # every chunk is one control period, the compiled k steps (the horizon is whole periods)
         full = self.last.copy()
         full[idx] = ctrl
         self.last = full
         self.d, (sens, qpos) = self.f_chunk(self.d, jnp.asarray(full, jnp.float32))
-        sens = np.asarray(sens, dtype=float)[idx, :n]
-        return sens, (np.asarray(qpos, dtype=float)[idx, :n] if want_qpos else None)
+        sens = np.asarray(sens, dtype=float)[idx]
+        return sens, (np.asarray(qpos, dtype=float)[idx] if want_qpos else None)
 
 
 def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool):
@@ -397,8 +394,7 @@ def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: 
     step = 0
     nstep_each = np.array([s.nstep_max(cfg, dt) for s in schs])
     while active.any() and step < nmax:
-        fixed = getattr(stepper, "fixed_chunk", None)
-        ctrl = ctl.controls(step * dt, step, _measure(lay, last), active, fixed, nmax - step)
+        ctrl = ctl.controls(step * dt, step, _measure(lay, last), active)  # one control period
         kk = ctrl.shape[1]
         idx = np.flatnonzero(active)
         s_chunk, q_chunk = stepper.step(idx, ctrl[idx, :kk], want_qpos)
