@@ -429,3 +429,25 @@ def test_mjx_capsule_edge_contact_is_guarded():
     with patched_capsule_convex():
         guarded = mjx_min_dist()
     assert abs(guarded - c_dist) <= ATOL_CONTACT_DIST, (guarded, c_dist)
+
+
+ATOL_CENTROID = 1e-9  # m; two float64 computations of the same hull integrals
+
+
+@pytest.mark.parametrize("name", ["apple", "metal_mug", "plastic_funnel", "screwdriver"])
+def test_object_center_is_the_hulls_volume_centroid(name):
+    """The scene's object centre (the controller's D reference) against trimesh's convex-hull mass
+    properties, combined by volume, after a rotation and a shift of the object."""
+    import trimesh
+
+    from scoopjax.data import objects
+
+    parts = [np.asarray(p.vertices, float) for p in objects.load(name).parts]
+    q = np.array([math.cos(0.3), 0.0, math.sin(0.3), 0.0])  # 0.6 rad about y (w, x, y, z)
+    pos = np.array([0.1, -0.2, 0.05])
+    sc = SimScene(tuple(parts), 0.1, pos, object_quat=q)
+    hulls = [trimesh.Trimesh(vertices=p).convex_hull for p in parts]
+    vol = np.array([h.volume for h in hulls])
+    c_local = (np.array([h.center_mass for h in hulls]) * vol[:, None]).sum(0) / vol.sum()
+    R = np.array([[math.cos(0.6), 0.0, math.sin(0.6)], [0.0, 1.0, 0.0], [-math.sin(0.6), 0.0, math.cos(0.6)]])
+    np.testing.assert_allclose(sc.object_center(), R @ c_local + pos, atol=ATOL_CENTROID)

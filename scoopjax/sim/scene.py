@@ -227,14 +227,11 @@ class SimScene:
             h = ConvexHull(np.asarray(p, dtype=float))
             # centroid of a convex hull via a tetrahedral fan from its mean vertex
             c0 = h.points[h.vertices].mean(axis=0)
-            tet_c, tet_v = [], []
-            for simplex in h.simplices:
-                a, b, c = h.points[simplex]
-                v = abs(np.dot(a - c0, np.cross(b - c0, c - c0))) / 6.0
-                tet_c.append((a + b + c + c0) / 4.0)
-                tet_v.append(v)
-            tet_v = np.asarray(tet_v)
-            cs.append((np.asarray(tet_c) * tet_v[:, None]).sum(0) / tet_v.sum())
+            a, b, c = (h.points[h.simplices[:, i]] for i in range(3))  # (F, 3) each: the facets' corners
+            u, w = a - c0, np.cross(b - c0, c - c0)
+            tet_v = np.abs(u[:, 0] * w[:, 0] + u[:, 1] * w[:, 1] + u[:, 2] * w[:, 2]) / 6.0  # (F,) volumes
+            tet_c = (a + b + c + c0) / 4.0  # (F, 3) centroids
+            cs.append((tet_c * tet_v[:, None]).sum(0) / tet_v.sum())
             vs.append(tet_v.sum())
         c = (np.asarray(cs) * np.asarray(vs)[:, None]).sum(0) / np.sum(vs)
         return c @ R.T + np.asarray(self.object_pos)
