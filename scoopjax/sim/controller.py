@@ -618,68 +618,78 @@ class ClosedLoop:
         D = self.distance(m, cen)
         if self.f_ref is None:
             self.f_ref = m.wrist_force.copy()
+        # Each phase's update runs only when a rollout is in that phase: with none, every masked
+        # update below would change nothing (a batch of one spends most of its control time here).
         # settle -> approach
         e = active & (ph == 0) & (t >= cfg.t_settle - 1e-9)
-        self.f_ref[e] = m.wrist_force[e]
-        self._enter(e, 1, t, step)
+        if e.any():
+            self.f_ref[e] = m.wrist_force[e]
+            self._enter(e, 1, t, step)
         # approach: descend until the wrist force reaches the threshold, then press t_press
         a = active & (ph == 1)
-        touch = a & ~self.touched & (np.linalg.norm(m.wrist_force - self.f_ref, axis=1) >= cfg.force_threshold)
-        self.touched |= touch
-        self.t_touch[touch] = t
-        late = a & ~self.touched & (t - self.t0 >= cfg.t_approach_max - 1e-9)
-        self.touched |= late
-        self.t_touch[late] = t
-        go = a & self.touched & (t - self.t_touch >= cfg.t_press - 1e-9)
-        self.slide_start_c[go] = cen[go]
-        self.D_once[go] = D[go]  # the one measurement of d before the slide (d_estimate "once")
-        self.slide_x0[go] = self.target[go, :2]
-        self._enter(go, 2, t, step)
+        if a.any():
+            touch = a & ~self.touched & (np.linalg.norm(m.wrist_force - self.f_ref, axis=1) >= cfg.force_threshold)
+            self.touched |= touch
+            self.t_touch[touch] = t
+            late = a & ~self.touched & (t - self.t0 >= cfg.t_approach_max - 1e-9)
+            self.touched |= late
+            self.t_touch[late] = t
+            go = a & self.touched & (t - self.t_touch >= cfg.t_press - 1e-9)
+            if go.any():
+                self.slide_start_c[go] = cen[go]
+                self.D_once[go] = D[go]  # the one measurement of d before the slide (d_estimate "once")
+                self.slide_x0[go] = self.target[go, :2]
+                self._enter(go, 2, t, step)
         # slide: ends at the measured D*, or after the travel limit
         sl = active & (ph == 2)
-        travel = np.einsum("bi,bi->b", q[:, :2] - self.slide_x0, self.x_a[:, :2])  # measured hand travel
-        once = cfg.d_estimate == "once"
-        if once:  # d(t) = d0 − travel: the object is assumed to stay where it was seen
-            D = np.where(sl, self.D_once - travel, D)
-        reached = sl & (D <= self.D_star)
-        start = sl & (self.t0 >= t - 1e-9)
-        self.D_ref[start], self.travel_ref[start] = D[start], travel[start]
-        win = sl & ~reached & (travel - self.travel_ref >= cfg.stall_travel - 1e-9)
-        stall = win & (self.D_ref - D < cfg.stall_ratio * (travel - self.travel_ref)) & (not once)
-        self.D_ref[win], self.travel_ref[win] = D[win], travel[win]
-        limit = (t - self.t0) * cfg.slide_speed >= self.s + cfg.slide_overshoot - 1e-9  # the target's travel
-        blocked = np.zeros(B, bool)
-        if cfg.slide_force_limit > 0:
-            blocked = sl & (t > self.t0 + 1e-9) & (np.abs(m.wrist_force[:, 0] - self.f_ref[:, 0]) >= cfg.slide_force_limit)
-        self.slide_blocked[blocked & ~reached] = True
-        over = sl & ~reached & (stall | limit | blocked)
-        self.slide_stalled[stall & sl & ~reached] = True
-        done = reached | over
-        D_real = self.distance(m, cen)  # where the object really is
-        self.slide_reached[(reached & (D_real <= self.D_star + cfg.d_tolerance)) if once else reached] = True
-        self.slide_end_c[done] = cen[done]
-        self.D_end[done] = D_real[done]
-        self.tilt_end[done] = self.tilt[done]
-        self._enter(done, 3, t, step)
+        if sl.any():
+            D_real = D  # where the object really is (D below may be the estimate)
+            travel = np.einsum("bi,bi->b", q[:, :2] - self.slide_x0, self.x_a[:, :2])  # measured hand travel
+            once = cfg.d_estimate == "once"
+            if once:  # d(t) = d0 − travel: the object is assumed to stay where it was seen
+                D = np.where(sl, self.D_once - travel, D)
+            reached = sl & (D <= self.D_star)
+            start = sl & (self.t0 >= t - 1e-9)
+            self.D_ref[start], self.travel_ref[start] = D[start], travel[start]
+            win = sl & ~reached & (travel - self.travel_ref >= cfg.stall_travel - 1e-9)
+            stall = win & (self.D_ref - D < cfg.stall_ratio * (travel - self.travel_ref)) & (not once)
+            self.D_ref[win], self.travel_ref[win] = D[win], travel[win]
+            limit = (t - self.t0) * cfg.slide_speed >= self.s + cfg.slide_overshoot - 1e-9  # the target's travel
+            blocked = np.zeros(B, bool)
+            if cfg.slide_force_limit > 0:
+                blocked = sl & (t > self.t0 + 1e-9) & (np.abs(m.wrist_force[:, 0] - self.f_ref[:, 0]) >= cfg.slide_force_limit)
+            self.slide_blocked[blocked & ~reached] = True
+            over = sl & ~reached & (stall | limit | blocked)
+            self.slide_stalled[stall & sl & ~reached] = True
+            done = reached | over
+            self.slide_reached[(reached & (D_real <= self.D_star + cfg.d_tolerance)) if once else reached] = True
+            self.slide_end_c[done] = cen[done]
+            self.D_end[done] = D_real[done]
+            self.tilt_end[done] = self.tilt[done]
+            self._enter(done, 3, t, step)
         # flex -> scoop
         f = active & (ph == 3) & (t - self.t0 >= cfg.t_flex - 1e-9)
-        self._enter(f, 4, t, step)
-        self.target[f, 2] = q[f, 2]  # the scoop closes with the hand held in place, not pressed
+        if f.any():
+            self._enter(f, 4, t, step)
+            self.target[f, 2] = q[f, 2]  # the scoop closes with the hand held in place, not pressed
         # scoop: stop on torque or palm contact or the closing limit; then hold
         sc = active & (ph == 4)
-        rise = (m.f_scoop - self.f_scoop_prev >= cfg.scoop_contact_rise) if cfg.scoop_contact_rise > 0 else np.zeros(B, bool)
-        moving = self.closing > 0.05  # past the servo's start-up transient
-        stop = sc & ~self.scoop_stopped & ((m.f_scoop >= cfg.scoop_stop_torque) | m.palm_contact | (rise & moving)
-                                           | (self.closing >= cfg.scoop_close - 1e-9))
+        if sc.any():
+            rise = ((m.f_scoop - self.f_scoop_prev >= cfg.scoop_contact_rise) if cfg.scoop_contact_rise > 0
+                    else np.zeros(B, bool))
+            moving = self.closing > 0.05  # past the servo's start-up transient
+            stop = sc & ~self.scoop_stopped & ((m.f_scoop >= cfg.scoop_stop_torque) | m.palm_contact | (rise & moving)
+                                               | (self.closing >= cfg.scoop_close - 1e-9))
+            self.scoop_stopped |= stop
+            self.t_stop[stop] = t
+            lift = sc & self.scoop_stopped & (t - self.t_stop >= cfg.t_scoop_hold - 1e-9)
+            self.lift0[lift] = q[lift, :3]
+            self._enter(lift, 5, t, step)
         self.f_scoop_prev = m.f_scoop.copy()
-        self.scoop_stopped |= stop
-        self.t_stop[stop] = t
-        lift = sc & self.scoop_stopped & (t - self.t_stop >= cfg.t_scoop_hold - 1e-9)
-        self.lift0[lift] = q[lift, :3]
-        self._enter(lift, 5, t, step)
         for p_from, dur in ((5, cfg.t_lift), (6, cfg.t_move), (7, cfg.t_hold)):
             nxt = active & (ph == p_from) & (t - self.t0 >= dur - 1e-9)
-            self._enter(nxt, p_from + 1, t, step)
+            if nxt.any():
+                self._enter(nxt, p_from + 1, t, step)
 
         # ---- targets for the next chunk (piecewise per step inside the chunk) ----
         k = self.k if n_steps is None else int(n_steps)
