@@ -138,7 +138,10 @@ def write_summary(out: pathlib.Path, name: str, summary: dict) -> pathlib.Path:
     summary = {"benchmark": name, "git_commit": git_commit(), "dirty_files": dirty_files(), "machine": machine_info(),
                "written": _dt.datetime.now().isoformat(timespec="seconds"), **summary}
     p = pathlib.Path(out) / f"{name}_summary.json"
-    p.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
+    from scoopjax.io import atomic_path
+
+    with atomic_path(p) as t:  # a reader never sees half a summary
+        t.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
     return p
 
 

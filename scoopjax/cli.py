@@ -185,6 +185,9 @@ def add_planning_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--points", type=int, default=1024, help="points of the planning model (default 1024)")
     p.add_argument("--population", type=int, default=50, help="search population per generation (default 50)")
     p.add_argument("--generations", type=int, default=10, help="most generations of the search (default 10)")
+    p.add_argument("--thorough", action="store_true",
+                   help="a 4x larger search (population 200, all 10 generations; SearchConfig.thorough): "
+                        "0.977 instead of 0.889 of a strong optimum on Table I, ~4x the time")
     p.add_argument("--algorithm", choices=("ga", "cma_es", "de", "pso", "simple_ga"), default="ga",
                    help="search algorithm (default: the paper's GA)")
     p.add_argument("--refine", action="store_true", help="refine the GA's best x by gradient steps on a surrogate")
@@ -241,9 +244,13 @@ def planning_kwargs(args: argparse.Namespace) -> dict[str, Any]:
         raise ValueError(f"--top-k {args.top_k}: give a positive number of candidates")
     if args.robust and (args.top_k or args.refine):
         raise ValueError("--robust cannot be combined with --top-k or --refine")
+    if args.thorough and (args.population != 50 or args.generations != 10):
+        raise ValueError("--thorough sets the population (200) and the generations (10): drop --population/--generations")
     window = min(3, args.generations)
     search = SearchConfig(algorithm=args.algorithm, population_size=args.population, max_generations=args.generations,
                           min_generations=min(3, args.generations), stall_window=window)
+    if args.thorough:
+        search = SearchConfig.thorough(args.algorithm)
     obstacles = None
     if args.obstacle:
         obstacles = []

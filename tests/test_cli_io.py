@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import argparse
 import json
 import warnings
 from importlib import resources
@@ -304,6 +305,7 @@ def test_bad_inputs_exit_1_with_one_line(tmp_path, capsys):
         (["simulate", str(plan), "--object", "box", "--pose", "sideways"], "--pose 'sideways'"),
         (["simulate", str(plan), "--object", "teapot"], "--object 'teapot'"),
         (["simulate", str(plan), "--object", "box", "--video", str(tmp_path / "v.avi")], "--video"),
+        (["plan", str(ball), "--plane-normal", "0", "0", "1", "--thorough", "--population", "8"], "--thorough sets"),
     ]
     for argv, needle in cases:
         assert cli.main(argv) == cli.EXIT_BAD_INPUT, argv
@@ -446,3 +448,14 @@ def test_cli_verify_simulates_the_candidates_and_records_them(tmp_path, capsys):
     assert "verification: " in capsys.readouterr().out
     assert cli.main(["plan", str(p), "--plane-normal", "0", "0", "1", "--verify", "0"]) == cli.EXIT_BAD_INPUT
     assert "--verify 0" in capsys.readouterr().err
+
+
+def test_thorough_flag_is_the_thorough_preset():
+    """``--thorough`` plans with ``SearchConfig.thorough()`` (the algorithm still chosen by ``--algorithm``)."""
+    from scoopjax.planning.search import SearchConfig
+
+    p = argparse.ArgumentParser()
+    cli.add_planning_options(p)
+    kw = cli.planning_kwargs(p.parse_args(["--thorough", "--algorithm", "de"]))
+    assert kw["search"] == SearchConfig.thorough("de")
+    assert cli.planning_kwargs(p.parse_args([]))["search"] == SearchConfig()

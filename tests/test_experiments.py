@@ -116,3 +116,24 @@ def test_fo1_vs_fo2_quick(out, env):
     for r in recs:
         by[(r["object"], r["id"].split("/")[-1])].append((r["pose"], r["yaw_deg"], r["cloud_seed"]))
     assert all(len(set(v)) == 1 for v in by.values())
+
+
+def test_search_quality_quick_and_resume(out, env):
+    """Every setting's quality is its fitness over the strong optimum of the same cloud; a no-stall
+    setting runs every generation; a rerun appends nothing."""
+    _run("search_quality.py", out, env)
+    recs = {r["id"]: r for r in _lines(out / "search_quality.jsonl")}
+    assert len(recs) == 2 * (1 + 5)
+    for dn in ("default", "identified"):
+        strong = recs[f"strong/{dn}/400"]
+        best = dict(zip(strong["objects"], strong["strong_fitness"]))
+        for sn in ("paper", "no_stall", "pop2x", "pop4x", "gens2x"):
+            r = recs[f"ga/{dn}/{sn}"]
+            want = [f / max(best[lbl[0]], f, 1e-12) for lbl, f in zip(r["labels"], r["fitness"])]
+            assert r["ratio"] == pytest.approx(want, rel=1e-12) and 0.0 <= r["ratio_min"] <= r["ratio_mean"] <= 1.0
+            if sn != "paper":
+                assert r["generations_mean"] == r["max_generations"]
+    s = _check_summary(out / "search_quality_summary.json")
+    assert "strong optimum" in s["verdict"] and (out / "search_quality.png").stat().st_size > 0
+    _run("search_quality.py", out, env)
+    assert len(_lines(out / "search_quality.jsonl")) == len(recs)

@@ -58,6 +58,29 @@ class SearchConfig:
     tolerance: float = 0.05
     """δ of the stall test (the paper: 0.05)."""
 
+    @classmethod
+    def thorough(cls, algorithm: str = "ga") -> "SearchConfig":
+        """A 4× larger search than the paper's: population 200, all 10 generations (no stall stop).
+
+        ``benchmarks/results/search_quality.md`` measures it on Table I's 55 fo2 problems against a
+        strong optimum (the best of 2 × 20 000 evaluations per cloud): the default (the paper's GA,
+        ≤ 550 evaluations, most runs stopped by the stall test at generation 3) reaches 0.889 of it
+        with today's hand (0.911 with ``HandParams.identified()``), this one 0.977 (0.982), for
+        about 4× the planning time.
+
+        Args:
+          algorithm: one of :data:`ALGORITHMS`.
+
+        Returns:
+          The configuration.
+
+        Example:
+          >>> c = SearchConfig.thorough()
+          >>> c.population_size, c.max_generations, c.min_generations, c == SearchConfig.thorough()
+          (200, 10, 10, True)
+        """
+        return cls(algorithm=algorithm, population_size=200, max_generations=10, min_generations=10)
+
     def __post_init__(self) -> None:
         if self.algorithm not in ALGORITHMS:
             raise ValueError(f"algorithm must be one of {ALGORITHMS}, got {self.algorithm!r}")
