@@ -16,6 +16,10 @@ fitness over the strong optimum's (a setting that beats it scores 1). Settings c
   evaluations);
 - ``gens2x``: population 50 for 20 generations.
 
+A second phase asks whether a stronger search moves the held-out Fig. 9 statistics (issue 17's
+validation) toward the paper's: Experiment 1's 110 fo2 plans with the paper's GA, the thorough search
+and a strong CMA-ES (20 000 evaluations per problem), for both hands.
+
 Also reported: the generations run, the share of runs whose best improved after generation 1,
 whether different objects get different plans, and the warm wall time of one batched call of the
 55 problems (compile excluded: each setting is called once to compile, then timed; 2 shared
@@ -133,6 +137,27 @@ def run_setting(store: E.Trials, dn: str, g: dict, norm: str, sn: str, srch, pr:
     return rec
 
 
+def fig9_by_search(store: E.Trials, dn: str, g: dict, norm: str, pr9: IH.Problems, sn: str, srch, *, cfg,
+                   chunk: int) -> dict:
+    """Fig. 9's held-out statistics of Experiment 1's 110 plans with the search ``srch``."""
+    rid = f"fig9/{dn}/{sn}"
+    if store.done(rid):
+        return store.records[rid]
+    t0, rows = time.perf_counter(), []
+    for s in range(0, len(pr9.clouds), chunk):  # fixed-size calls: one compile serves all
+        sl = slice(s, s + chunk)
+        sub = IH.Problems(pr9.clouds[sl], pr9.keys[sl], pr9.labels[sl], pr9.heights_mm[sl])
+        rows += IH.plan_design(sub, g, norm, "fo2", cfg=cfg, srch=srch)
+    rec = {"id": rid, "design": dn, "setting": sn, "population": srch.population_size,
+           "algorithm": srch.algorithm, "max_generations": srch.max_generations,
+           "fig9": {rd: IH.fig9_stats(rows, pr9.heights_mm, rd) for rd in IH.READINGS},
+           "fitness_mean": float(np.mean([r["fitness"] for r in rows])),
+           "theta_abs_mean_deg": float(np.mean([abs(r["theta_r_deg"]) + abs(r["theta_l_deg"]) for r in rows]) / 2),
+           "wall_s": time.perf_counter() - t0, "loadavg": os.getloadavg()[0]}
+    store.append(rec)
+    return rec
+
+
 def plot(recs: list[dict], out: pathlib.Path) -> None:
     import matplotlib
 
@@ -179,6 +204,19 @@ def report(summary: dict, recs: list[dict]) -> str:
           "Warm times: one batched call of all problems after a compile call, on a shared 2-core VM "
           f"(load {min(r['loadavg'] for r in recs):.1f}–{max(r['loadavg'] for r in recs):.1f}); compare "
           "settings with each other, not with other benchmarks.", ""]
+    L += ["## Fig. 9 (held out) by search budget", "",
+          "Experiment 1's 110 fo2 plans (`identify_hand.exp1_problems`: Table III's poses, yaws, clouds and GA keys), "
+          "planned with the paper's GA, the thorough search and a strong CMA-ES "
+          f"({summary['config']['strong_evals']} evaluations per problem). The paper: 76/110 with θR ∈ [−21°, 0°] "
+          "and θL ∈ [0°, 21°]; ρ(θR, h) = −0.82, ρ(θL, h) = 0.79; 56.4 % with d ∈ [0, 5] mm.", "",
+          "| hand | search | mean fitness | θ in ±21° | mean |θ| (deg) | ρ(θR, h) | ρ(θL, h) | d ∈ [0, 5] mm (centre / palm gap) |",
+          "|---|---|---|---|---|---|---|---|"]
+    for r in summary["fig9_by_search"]:
+        c, pg = r["fig9"]["centre"], r["fig9"]["palm_gap"]
+        L.append(f"| {r['design']} | {r['setting']} | {r['fitness_mean']:.3f} | {c['theta_within_21deg']}/{c['n']} "
+                 f"| {r['theta_abs_mean_deg']:.0f} | {c['rho_theta_r_h']:.2f} | {c['rho_theta_l_h']:.2f} "
+                 f"| {100 * c['d_in_0_5mm_share']:.0f} % / {100 * pg['d_in_0_5mm_share']:.0f} % |")
+    L.append("")
     v = summary["verdict"]
     L += ["## Reading", "", v, ""]
     return "\n".join(L)
@@ -210,6 +248,18 @@ def main(argv=None) -> None:
                 prog.update(task, description=f"{dn} / {sn}")
                 recs.append(run_setting(store, dn, g, norm, sn, srch, pr, best, cfg=cfg))
                 prog.advance(task)
+        # Does a stronger search move the held-out Fig. 9 statistics toward the paper's?
+        pr9 = IH.exp1_problems(q)
+        f9_settings = {"paper": sts["paper"], "pop4x": sts["pop4x"],
+                       "strong_cma_es": scoopjax.SearchConfig(algorithm="cma_es", population_size=100,
+                                                              max_generations=evals // 100 - 1,
+                                                              min_generations=evals // 100 - 1, stall_window=1)}
+        task9 = prog.add_task("Fig. 9 by search", total=len(des) * len(f9_settings))
+        f9 = []
+        for dn, (g, norm) in des.items():
+            for sn, srch in f9_settings.items():
+                f9.append(fig9_by_search(store, dn, g, norm, pr9, sn, srch, cfg=cfg, chunk=2 if q else 10))
+                prog.advance(task9)
     by = {(r["design"], r["setting"]): r for r in recs}
     meets = [f"{d}/{s}" for (d, s), r in by.items() if r["ratio_mean"] >= TARGET]
     paper = {d: by[(d, "paper")]["ratio_mean"] for d in des}
@@ -226,6 +276,7 @@ def main(argv=None) -> None:
     summary = {"config": {"objects": len(names), "runs": runs, "n_points": cfg.n_points, "strong_evals": evals,
                           "quick": q, "target": TARGET},
                "results": [{k: v for k, v in r.items() if k not in ("labels", "fitness", "ratio")} for r in recs],
+               "fig9_by_search": f9,
                "verdict": verdict, "loadavg_end": os.getloadavg()[0]}
     p = E.write_summary(out, NAME, summary)
     summary = json.loads(p.read_text())

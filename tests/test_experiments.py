@@ -123,7 +123,7 @@ def test_search_quality_quick_and_resume(out, env):
     setting runs every generation; a rerun appends nothing."""
     _run("search_quality.py", out, env)
     recs = {r["id"]: r for r in _lines(out / "search_quality.jsonl")}
-    assert len(recs) == 2 * (1 + 5)
+    assert len(recs) == 2 * (1 + 5) + 2 * 3  # per hand: the strong optimum, 5 settings, 3 Fig. 9 searches
     for dn in ("default", "identified"):
         strong = recs[f"strong/{dn}/400"]
         best = dict(zip(strong["objects"], strong["strong_fitness"]))
@@ -133,6 +133,9 @@ def test_search_quality_quick_and_resume(out, env):
             assert r["ratio"] == pytest.approx(want, rel=1e-12) and 0.0 <= r["ratio_min"] <= r["ratio_mean"] <= 1.0
             if sn != "paper":
                 assert r["generations_mean"] == r["max_generations"]
+    for r in (r for r in recs.values() if r["id"].startswith("fig9/")):
+        st = r["fig9"]["centre"]
+        assert 0 <= st["theta_within_21deg"] <= st["n"] and 0.0 <= st["d_in_0_5mm_share"] <= 1.0
     s = _check_summary(out / "search_quality_summary.json")
     assert "strong optimum" in s["verdict"] and (out / "search_quality.png").stat().st_size > 0
     _run("search_quality.py", out, env)
