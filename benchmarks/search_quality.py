@@ -216,7 +216,21 @@ def report(summary: dict, recs: list[dict]) -> str:
         L.append(f"| {r['design']} | {r['setting']} | {r['fitness_mean']:.3f} | {c['theta_within_21deg']}/{c['n']} "
                  f"| {r['theta_abs_mean_deg']:.0f} | {c['rho_theta_r_h']:.2f} | {c['rho_theta_l_h']:.2f} "
                  f"| {100 * c['d_in_0_5mm_share']:.0f} % / {100 * pg['d_in_0_5mm_share']:.0f} % |")
-    L.append("")
+    f9 = {(r["design"], r["setting"]): r for r in summary["fig9_by_search"]}
+    for dn in ("default", "identified"):
+        a, b, c = (f9.get((dn, k)) for k in ("paper", "pop4x", "strong_cma_es"))
+        if a and b and c:
+            st = lambda r: r["fig9"]["centre"]
+            L.append(f"- {dn} hand: ρ(θR, h), ρ(θL, h) {st(a)['rho_theta_r_h']:.2f} / {st(a)['rho_theta_l_h']:.2f} with the "
+                     f"paper's GA, {st(b)['rho_theta_r_h']:.2f} / {st(b)['rho_theta_l_h']:.2f} with the thorough search, "
+                     f"{st(c)['rho_theta_r_h']:.2f} / {st(c)['rho_theta_l_h']:.2f} with CMA-ES; θ in ±21°: "
+                     f"{st(a)['theta_within_21deg']}, {st(b)['theta_within_21deg']}, {st(c)['theta_within_21deg']} of "
+                     f"{st(a)['n']} (mean |θ| {a['theta_abs_mean_deg']:.0f}°, {b['theta_abs_mean_deg']:.0f}°, "
+                     f"{c['theta_abs_mean_deg']:.0f}°).")
+    th = [r["theta_abs_mean_deg"] for r in summary["fig9_by_search"]]
+    L += ["", f"The finger angles the model's optimum picks stay large (mean |θ| {min(th):.0f}–{max(th):.0f}° whatever "
+          "the search), so the ±21° count is a property of the model, not of the search; the correlations with the "
+          "object's height are noisier (one search's 110 plans) and move with the budget.", ""]
     v = summary["verdict"]
     L += ["## Reading", "", v, ""]
     return "\n".join(L)
