@@ -672,16 +672,23 @@ def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, 
     """
     import resource
 
+    import scipy.linalg  # noqa: F401 - loads scipy's BLAS, so that the limit below reaches it too
+    from threadpoolctl import threadpool_limits
+
     if setup:
         setup_worker(cache_dir)
     t0 = time.perf_counter()
     rows = []
     cache: dict = {}
-    for u in units:
-        if u.object_id not in cache:
-            cache[u.object_id] = _resolve_source(sources[u.object_id])
-        obj, sha = cache[u.object_id]
-        rows.append(run_unit(u, obj, sha, cfg, index))
+    # One BLAS thread in every engine: the workers are one per core, and a second BLAS thread per
+    # worker only oversubscribes the cores (segmentation ran 1.4x slower with two workers); the
+    # in-process engine does the same, so that its rows are the workers' rows. Restored on exit.
+    with threadpool_limits(limits=1, user_api="blas"):
+        for u in units:
+            if u.object_id not in cache:
+                cache[u.object_id] = _resolve_source(sources[u.object_id])
+            obj, sha = cache[u.object_id]
+            rows.append(run_unit(u, obj, sha, cfg, index))
     rss = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     return {"index": index, "rows": rows, "rss_mib": rss, "seconds": time.perf_counter() - t0, "pid": os.getpid()}
 
