@@ -672,8 +672,7 @@ def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, 
     """
     import resource
 
-    import scipy.linalg  # noqa: F401 - loads scipy's BLAS, so that the limit below reaches it too
-    from threadpoolctl import threadpool_limits
+    from scoopjax.threads import one_blas_thread
 
     if setup:
         setup_worker(cache_dir)
@@ -681,9 +680,9 @@ def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, 
     rows = []
     cache: dict = {}
     # One BLAS thread in every engine: the workers are one per core, and a second BLAS thread per
-    # worker only oversubscribes the cores (segmentation ran 1.4x slower with two workers); the
-    # in-process engine does the same, so that its rows are the workers' rows. Restored on exit.
-    with threadpool_limits(limits=1, user_api="blas"):
+    # worker only oversubscribes the cores (scoopjax.threads); the in-process engine does the
+    # same, so that its rows are the workers' rows.
+    with one_blas_thread():
         for u in units:
             if u.object_id not in cache:
                 cache[u.object_id] = _resolve_source(sources[u.object_id])

@@ -38,6 +38,7 @@ MODULES = [
     "scoopjax.perception.segment",
     "scoopjax.viz",
     "scoopjax.io",
+    "scoopjax.threads",
     "scoopjax.cli",
     "scoopjax.planning.parallel",
     "scoopjax.pipeline",
