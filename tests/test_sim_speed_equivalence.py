@@ -80,10 +80,10 @@ def test_controller_rows_do_not_depend_on_the_batch(scene, monkeypatch):
     calls = []
     real = ctl_mod.ClosedLoop.controls
 
-    def record(self, t, step, m, active, n_steps=None):
+    def record(self, t, step, m, active):
         # the measurement's fields may be views of the stepper's last sensor row, which the next chunk overwrites
         frozen = ctl_mod.Measurement(**{f.name: np.array(getattr(m, f.name)) for f in dataclasses.fields(m)})
-        u = real(self, t, step, m, active, n_steps)
+        u = real(self, t, step, m, active)
         calls.append((t, step, frozen, active.copy(), u))
         return u
 
@@ -98,7 +98,7 @@ def test_controller_rows_do_not_depend_on_the_batch(scene, monkeypatch):
             if not active[b]:
                 break
             row = ctl_mod.Measurement(**{f.name: getattr(m, f.name)[b:b + 1] for f in dataclasses.fields(m)})
-            mine = alone.controls(t, step, row, np.ones(1, bool), n_steps=u.shape[1])
+            mine = alone.controls(t, step, row, np.ones(1, bool))
             phases_seen.add(int(alone.phase[0]))
             np.testing.assert_array_equal(mine[0], u[b])
     assert phases_seen >= {0, 1, 2, 3, 4, 5, 6, 7}  # every phase's branch was compared

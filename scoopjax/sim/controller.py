@@ -583,21 +583,23 @@ class ClosedLoop:
         self.t0[mask] = t
         self.start_step[mask, phase] = step
 
-    def controls(self, t: float, step: int, m: Measurement, active: np.ndarray, n_steps: int | None = None) -> np.ndarray:
-        """Update the phases from the measurement at time ``t`` and return the next chunk's controls.
+    def controls(self, t: float, step: int, m: Measurement, active: np.ndarray) -> np.ndarray:
+        """Update the phases from the measurement at time ``t`` and return the next control period's controls.
+
+        Every rollout decides on the same grid (t = 0, T, 2T, … with T = ``control_period``)
+        whatever the others of its batch do, as a real 50 Hz controller does; a timed phase ends at
+        the first control instant at or after its duration. So a rollout's trajectory is the same
+        alone or in any batch.
 
         Args:
           t: simulated time of the measurement (s).
           step: steps done so far.
           m: the measurement (rows of the active rollouts are used).
           active: (B,) rollouts still running.
-          n_steps: length of the chunk; None: one control period. Every rollout decides on the same
-            grid (t = 0, T, 2T, … with T = ``control_period``) whatever the others of its batch
-            do, as a real 50 Hz controller does; a timed phase ends at the first control instant
-            at or after its duration. So a rollout's trajectory is the same alone or in any batch.
 
         Returns:
-          (B, n, nu) actuator targets for the next n steps, in ``ACTUATORS`` order.
+          (B, k, nu) actuator targets for the next k = ``self.k`` steps (one control period), in
+          ``ACTUATORS`` order.
 
         Example:
           >>> from scoopjax.sim.rollout import box_plan
@@ -692,7 +694,7 @@ class ClosedLoop:
                 self._enter(nxt, p_from + 1, t, step)
 
         # ---- targets for the next chunk (piecewise per step inside the chunk) ----
-        k = self.k if n_steps is None else int(n_steps)
+        k = self.k
         dt = self.dt
         tau = t + dt * (np.arange(k) + 1)  # (k,) times at the end of each step
         ctrl = np.zeros((B, k, 10))

@@ -397,7 +397,7 @@ def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: 
         ctrl = ctl.controls(step * dt, step, _measure(lay, last), active)  # one control period
         kk = ctrl.shape[1]
         idx = np.flatnonzero(active)
-        s_chunk, q_chunk = stepper.step(idx, ctrl[idx, :kk], want_qpos)
+        s_chunk, q_chunk = stepper.step(idx, ctrl[idx], want_qpos)
         sens[idx, step:step + kk] = s_chunk
         if want_qpos:
             if qpos is None:
