@@ -10,6 +10,16 @@ taken as metres; ``scale`` converts (e.g. 1e-3 for a file in millimetres).
 Every error is a one-line ``ValueError`` that starts with the file's path and says what is wrong
 (and, where it can, what to do); no reader's warning text reaches the user. Files are written
 atomically (temporary file, rename) with mode 0644 less the umask, like any ordinary file.
+
+Input limits (:func:`check_input_size`, the one size check of every reader, run on the file's
+size before its content is read): a cloud or mesh file at most :data:`MAX_INPUT_MB` ``["cloud"]``
+MiB, a plan JSON ``["plan"]``, an image ``["image"]``; a PCD's header (its point count) and its
+compressed data's unpacked size are held to the same bound before anything is unpacked; a mesh
+at most :data:`MAX_MESH_FACES` faces (counted from the header where the format has one, before
+parsing; so no mesh over the limit reaches CoACD). ``SCOOPJAX_MAX_INPUT_MB=N`` and
+``SCOOPJAX_MAX_FACES=N`` raise (or lower) them for every kind. Values that are not finite (+inf,
+NaN) are refused with their count and first row; only a PCD's NaN rows (the invalid pixels of an
+organised cloud) are dropped.
 """
 
 from __future__ import annotations
@@ -30,6 +40,19 @@ CLOUD_SUFFIXES = (".ply", ".pcd", ".xyz", ".txt", ".csv", ".npy")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
 SUFFIXES = tuple(sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES)))
 """Every suffix :func:`load_points` reads."""
+MAX_INPUT_MB = {"cloud": 256, "mesh": 256, "plan": 16, "image": 64}
+"""Largest input file (MiB) by kind. 256 MiB holds 11 M float64 points or a 5 M-face binary mesh,
+far more than an object needs (the planner resamples to 1024 points); a plan JSON is ~10 kB
+(~100 kB with ``--top-k`` candidates); a 1920 × 1080 16-bit depth image is 4 MiB.
+``$SCOOPJAX_MAX_INPUT_MB`` replaces every limit."""
+MAX_MESH_FACES = 1_000_000
+"""Most faces of a mesh (``$SCOOPJAX_MAX_FACES`` replaces it): the finest YCB scans
+(``google_512k``, 5.1e5 faces) pass; a 10 M-face mesh, which CoACD's manifold preprocessing and
+trimesh hold in several GB, is refused with a hint to simplify it."""
+ENV_MAX_MB = "SCOOPJAX_MAX_INPUT_MB"
+"""Environment variable that replaces :data:`MAX_INPUT_MB` (MiB, every kind)."""
+ENV_MAX_FACES = "SCOOPJAX_MAX_FACES"
+"""Environment variable that replaces :data:`MAX_MESH_FACES`."""
 MAX_EXTENT_M = 0.3
 """Largest object extent (m) :func:`check_extent` accepts: about twice the scoop's 160 mm; larger
 clouds are almost always in the wrong unit (or a whole scene)."""
@@ -99,6 +122,155 @@ def atomic_path(path: str | os.PathLike) -> Iterator[Path]:
             os.remove(tmp)
 
 
+def _env_number(name: str, default: float) -> float:
+    value = os.environ.get(name, "").strip()
+    if not value:
+        return default
+    try:
+        v = float(value)
+    except ValueError:
+        raise ValueError(f"${name}={value!r}: give a positive number") from None
+    if not (np.isfinite(v) and v > 0):
+        raise ValueError(f"${name}={value!r}: give a positive number")
+    return v
+
+
+def max_input_bytes(kind: str = "cloud") -> int:
+    """The size limit (bytes) of an input file of ``kind`` (``cloud``, ``mesh``, ``plan``, ``image``).
+
+    ``$SCOOPJAX_MAX_INPUT_MB`` (MiB) replaces :data:`MAX_INPUT_MB` for every kind.
+
+    Example:
+      >>> max_input_bytes("plan") == MAX_INPUT_MB["plan"] * 2**20 or bool(os.environ.get(ENV_MAX_MB))
+      True
+    """
+    if kind not in MAX_INPUT_MB:
+        raise ValueError(f"unknown input kind {kind!r}; one of {sorted(MAX_INPUT_MB)}")
+    return int(_env_number(ENV_MAX_MB, MAX_INPUT_MB[kind]) * 2**20)
+
+
+def max_mesh_faces() -> int:
+    """The face limit of a mesh: :data:`MAX_MESH_FACES`, or ``$SCOOPJAX_MAX_FACES``.
+
+    Example:
+      >>> max_mesh_faces() == MAX_MESH_FACES or bool(os.environ.get(ENV_MAX_FACES))
+      True
+    """
+    return int(_env_number(ENV_MAX_FACES, MAX_MESH_FACES))
+
+
+def _mib(n: float) -> str:
+    return f"{n / 2**20:.3g} MiB"
+
+
+def check_input_size(path: str | os.PathLike, kind: str = "cloud", max_bytes: int | None = None) -> int:
+    """Refuse an input file larger than its limit, from its size alone (nothing is read).
+
+    The one size check of every file reader (clouds, meshes, plan JSON, images): call it first.
+
+    Args:
+      path: the input file.
+      kind: ``cloud``, ``mesh``, ``plan`` or ``image`` (:data:`MAX_INPUT_MB`).
+      max_bytes: the limit in bytes (default :func:`max_input_bytes` of ``kind``).
+
+    Returns:
+      The file's size in bytes.
+
+    Raises:
+      ValueError: no such file, or larger than the limit; one line naming the file, its size, the
+        limit and how to raise it.
+
+    Example:
+      >>> import tempfile
+      >>> with tempfile.NamedTemporaryFile(suffix=".json") as f:
+      ...     _ = f.write(b"x" * 2048); f.flush()
+      ...     check_input_size(f.name, "plan")
+      ...     check_input_size(f.name, "plan", max_bytes=1024)
+      Traceback (most recent call last):
+      ...
+      ValueError: ...json: the plan file is 0.00195 MiB, more than the limit of 0.000977 MiB (...)
+    """
+    p = Path(path)
+    try:
+        size = p.stat().st_size
+    except FileNotFoundError:
+        raise ValueError(f"{p}: no such file") from None
+    except OSError as e:
+        raise ValueError(f"{p}: cannot read ({e.strerror or e})") from None
+    limit = max_input_bytes(kind) if max_bytes is None else int(max_bytes)
+    if size > limit:
+        raise ValueError(f"{p}: the {kind} file is {_mib(size)}, more than the limit of {_mib(limit)} "
+                         f"(io.MAX_INPUT_MB; if the file is right, raise it with {ENV_MAX_MB}=N)")
+    return size
+
+
+def check_mesh_faces(n_faces: int, path: str | os.PathLike, max_faces: int | None = None) -> None:
+    """Refuse a mesh with more faces than :func:`max_mesh_faces` (before CoACD or sampling).
+
+    Args:
+      n_faces: the mesh's face count (from its header, or after loading).
+      path: the file (for the message).
+      max_faces: the limit (default :func:`max_mesh_faces`).
+
+    Raises:
+      ValueError: one line with the count, the limit and the fix.
+
+    Example:
+      >>> check_mesh_faces(12, "cube.obj")
+      >>> check_mesh_faces(2_000_000, "scan.ply", max_faces=1_000_000)
+      Traceback (most recent call last):
+      ...
+      ValueError: scan.ply: the mesh has 2000000 faces, more than the limit of 1000000 (simplify it, e.g. Blender's Decimate or trimesh's simplify_quadric_decimation, or raise SCOOPJAX_MAX_FACES=N)
+    """
+    limit = max_mesh_faces() if max_faces is None else int(max_faces)
+    if n_faces > limit:
+        raise ValueError(f"{path}: the mesh has {n_faces} faces, more than the limit of {limit} (simplify it, e.g. "
+                         f"Blender's Decimate or trimesh's simplify_quadric_decimation, or raise {ENV_MAX_FACES}=N)")
+
+
+def header_face_count(path: str | os.PathLike) -> int | None:
+    """A mesh file's face count read from its header (binary STL, PLY, OFF) or by counting ``f``
+    lines (OBJ) without parsing the mesh; None when the format does not say (GLB, ASCII STL).
+
+    Example:
+      >>> import tempfile, trimesh
+      >>> with tempfile.TemporaryDirectory() as d:
+      ...     [header_face_count(trimesh.creation.box().export(f"{d}/b.{s}") and f"{d}/b.{s}") for s in ("stl", "ply", "off", "obj")]
+      [12, 12, 12, 12]
+    """
+    p = Path(path)
+    suf = p.suffix.lower()
+    try:
+        with open(p, "rb") as f:
+            if suf == ".stl":
+                head = f.read(84)
+                if len(head) == 84 and not head[:5].lower().startswith(b"solid"):
+                    return struct.unpack("<I", head[80:84])[0]
+                if len(head) == 84:  # "solid" may still start a binary STL: trust the size if it matches
+                    n = struct.unpack("<I", head[80:84])[0]
+                    if 84 + 50 * n == p.stat().st_size:
+                        return n
+                return None
+            if suf == ".ply":
+                head = f.read(65536).split(b"end_header", 1)[0].decode("ascii", "replace")
+                m = re.search(r"^\s*element\s+face\s+(\d+)", head, re.MULTILINE)
+                return int(m.group(1)) if m else 0
+            if suf == ".off":
+                lines = [ln.strip() for ln in f.read(65536).decode("ascii", "replace").splitlines()]
+                lines = [ln for ln in lines if ln and not ln.startswith("#")]
+                if not lines:
+                    return None
+                first = lines[0][3:].split() if lines[0].upper().startswith("OFF") else []
+                counts = first if len(first) >= 2 else (lines[1].split() if len(lines) > 1 else [])
+                return int(counts[1]) if len(counts) >= 2 else None
+            if suf == ".obj":
+                data = f.read()
+                return data.count(b"\nf ") + data.count(b"\nf\t") + int(data.startswith((b"f ", b"f\t")))
+    except (OSError, ValueError, struct.error):
+        return None
+    return None
+
+
 def lzf_decompress(data: bytes, size: int) -> bytes:
     """Decompress LZF (the codec of PCD's ``binary_compressed``) to exactly ``size`` bytes.
 
@@ -166,6 +338,9 @@ def _read_pcd(path: Path) -> np.ndarray:
     except (KeyError, ValueError):
         raise ValueError(f"{path}: PCD header lacks a valid POINTS (or WIDTH/HEIGHT) line") from None
     body = raw[line_end + 1 :]
+    if n < 0 or n * 3 * 4 > max_input_bytes("cloud"):
+        raise ValueError(f"{path}: the PCD header claims {n} points, more than the input limit allows "
+                         f"({_mib(max_input_bytes('cloud'))} of x y z; raise it with {ENV_MAX_MB}=N)")
     if mode == "ascii":
         rows = [r.split() for r in body.decode("ascii", "replace").splitlines() if r.strip()]
         idx = [fields.index(c) for c in "xyz"]
@@ -197,6 +372,9 @@ def _read_pcd(path: Path) -> np.ndarray:
         if len(body) < 8:
             raise ValueError(f"{path}: PCD binary_compressed data is truncated")
         csize, usize = struct.unpack("<II", body[:8])
+        if usize > max_input_bytes("cloud"):
+            raise ValueError(f"{path}: the PCD's compressed data unpacks to {_mib(usize)}, more than the limit of "
+                             f"{_mib(max_input_bytes('cloud'))} (raise it with {ENV_MAX_MB}=N)")
         try:
             flat = lzf_decompress(body[8 : 8 + csize], usize)
         except (ValueError, IndexError) as e:
@@ -285,8 +463,13 @@ def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float 
     suf = p.suffix.lower()
     if suf not in SUFFIXES:
         raise ValueError(f"{p}: unsupported file type {suf or '(no suffix)'!r}; use one of {list(SUFFIXES)}")
-    if p.stat().st_size == 0:
+    is_mesh = suf in MESH_SUFFIXES
+    if check_input_size(p, "mesh" if is_mesh and suf != ".ply" else "cloud") == 0:
         raise ValueError(f"{p}: the file is empty")
+    if is_mesh:
+        n_faces = header_face_count(p)
+        if n_faces is not None:
+            check_mesh_faces(n_faces, p)
     try:
         with warnings.catch_warnings():  # readers' warnings (numpy's empty-file one, trimesh's) stay inside
             warnings.simplefilter("ignore")
@@ -300,10 +483,40 @@ def load_points(path: str | os.PathLike, *, n_samples: int = 4096, scale: float 
     if pts.ndim != 2 or pts.shape[1] != 3:
         raise ValueError(f"{p}: expected (M, 3) points, got an array of shape {pts.shape}")
     if suf == ".pcd":
-        pts = pts[np.isfinite(pts).all(axis=1)]  # organised clouds mark invalid pixels with NaN
+        pts = pts[~np.isnan(pts).any(axis=1)]  # organised clouds mark invalid pixels with NaN
     if len(pts) == 0:
         raise ValueError(f"{p}: holds no points")
+    check_finite(pts, p)
     return pts * scale
+
+
+def check_finite(points: Any, path: str | os.PathLike) -> None:
+    """Refuse points with +inf, -inf or NaN coordinates, naming how many and the first row.
+
+    Args:
+      points: (M, 3) points.
+      path: the file they came from (for the message).
+
+    Raises:
+      ValueError: one line: the count of bad rows, which values, the first bad row.
+
+    Example:
+      >>> check_finite(np.array([[0.0, 0, 0], [np.inf, 0, 0], [0, np.nan, 1]]), "cloud.xyz")
+      Traceback (most recent call last):
+      ...
+      ValueError: cloud.xyz: 2 of 3 points have non-finite coordinates (1 +inf, 1 nan; the first is row 1: [inf, 0.0, 0.0]); remove those rows from the file
+    """
+    pts = np.asarray(points, np.float64)
+    bad = ~np.isfinite(pts).all(axis=1)
+    if not bad.any():
+        return
+    vals = pts[bad]
+    kinds = [(int(np.isposinf(vals).any(axis=1).sum()), "+inf"), (int(np.isneginf(vals).any(axis=1).sum()), "-inf"),
+             (int(np.isnan(vals).any(axis=1).sum()), "nan")]
+    what = ", ".join(f"{k} {name}" for k, name in kinds if k)
+    i = int(np.flatnonzero(bad)[0])
+    raise ValueError(f"{path}: {int(bad.sum())} of {len(pts)} points have non-finite coordinates ({what}; the first is "
+                     f"row {i}: {pts[i].tolist()}); remove those rows from the file")
 
 
 def _read(p: Path, suf: str, n_samples: int, seed: int) -> np.ndarray:
@@ -321,6 +534,9 @@ def _read(p: Path, suf: str, n_samples: int, seed: int) -> np.ndarray:
             raise ValueError(f"{p}: holds no geometry")
         geom = geom.to_geometry() if hasattr(geom, "to_geometry") else geom.dump(concatenate=True)
     if isinstance(geom, trimesh.Trimesh) and len(geom.faces) > 0:
+        check_mesh_faces(len(geom.faces), p)  # formats whose header does not count them (GLB, ASCII STL)
+        if not np.isfinite(geom.vertices).all():
+            check_finite(geom.vertices, p)
         pts, _ = trimesh.sample.sample_surface(geom, n_samples, seed=seed)
         return pts
     return np.asarray(geom.vertices)
