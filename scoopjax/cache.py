@@ -20,8 +20,23 @@ keyed on scoopjax's source, the JAX version, the devices and this CPU's model an
 the static configs and the argument shapes; a later process loads it instead of tracing, lowering
 and hashing the program (lowering an exported StableHLO module alone took 0.7 s of a 4.3 s warm
 ``scoopjax plan``). Results are bit for bit those of the traced call. Any problem on this path
-falls back to the ordinary call. Like JAX's own cache, the folder holds executable code: keep it
-private to the user (it is created with the user's default permissions, files readable).
+falls back to the ordinary call.
+
+Security: like JAX's own cache, these folders hold executable code (loading a stored program runs
+it, and the file format embeds pickled data), so they must be the user's alone, as ssh treats its
+keys. Every folder scoopjax creates here (the cache, ``aot/``, CoACD's ``coacd/``, and missing
+parents) is created mode 0700. A stored program is loaded only when the file, its folder and the
+cache folder are owned by the current user and not writable by group or others
+(:func:`unsafe_reason`); otherwise it is ignored with one warning line on stderr and compiled
+again (and nothing is stored in a folder that fails the check). :func:`enable` turns JAX's cache
+on only for a folder that passes the same check, with every file in it passing too; else it
+warns once and the command runs without a cache. So a shared ``$SCOOPJAX_CACHE_DIR``, a
+group-writable home or a planted file is never executed.
+
+Library users: the API (``scoopjax.plan``, ``evaluate``, ...) never turns the cache on by itself;
+call :func:`enable` once at the start of a program (``import scoopjax.cache;
+scoopjax.cache.enable()``) to get the command line's warm starts (a second process loads the
+planner in ~1–2 s instead of compiling it for 12–75 s).
 """
 
 from __future__ import annotations
@@ -29,6 +44,7 @@ from __future__ import annotations
 import functools
 import hashlib
 import os
+import stat
 import sys
 import time
 from pathlib import Path
@@ -83,15 +99,164 @@ def cache_dir(environ: dict | None = None) -> Path | None:
     return default_dir()
 
 
+def coacd_dir(environ: dict | None = None) -> Path:
+    """The folder of CoACD's cached convex decompositions: ``<cache>/coacd``.
+
+    ``$SCOOPJAX_CACHE_DIR/coacd`` when that variable names a folder, else ``default_dir()/coacd``
+    (also when the compile cache is off: a decomposition takes seconds to minutes).
+
+    Example:
+      >>> str(coacd_dir({"SCOOPJAX_CACHE_DIR": "/tmp/c"}))
+      '/tmp/c/coacd'
+    """
+    return (cache_dir(environ) or default_dir()) / "coacd"
+
+
+_WARNED: set[str] = set()
+
+
+def warn(msg: str) -> None:
+    """Print ``scoopjax: warning: MSG`` on stderr once per process and message.
+
+    Example:
+      >>> import contextlib, io
+      >>> with contextlib.redirect_stderr(io.StringIO()) as e:
+      ...     warn("x"); warn("x")
+      >>> e.getvalue().splitlines()
+      ['scoopjax: warning: x']
+    """
+    if msg not in _WARNED:
+        _WARNED.add(msg)
+        print(f"scoopjax: warning: {msg}", file=sys.stderr, flush=True)
+
+
+def unsafe_reason(path: str | os.PathLike) -> str | None:
+    """Why a cache file or folder must not be trusted, or None when it is the user's alone.
+
+    Trusted: owned by the current user and not writable by group or others (the rule ssh applies
+    to its keys). On Windows (no POSIX owners) only the write bits are checked.
+
+    Args:
+      path: a file or folder.
+
+    Returns:
+      None, or a short reason (``"owned by uid 1001, not by you (uid 1000)"``,
+      ``"writable by group and others (mode 0777)"``, ``"cannot be checked (...)"``).
+
+    Example:
+      >>> import tempfile
+      >>> d = tempfile.mkdtemp(); os.chmod(d, 0o700)
+      >>> unsafe_reason(d) is None
+      True
+      >>> os.chmod(d, 0o770); unsafe_reason(d)
+      'writable by group (mode 0770)'
+      >>> os.rmdir(d)
+    """
+    try:
+        st = os.stat(path)
+    except OSError as e:
+        return f"cannot be checked ({e.strerror or e})"
+    uid = os.getuid() if hasattr(os, "getuid") else None
+    if uid is not None and st.st_uid != uid:
+        return f"owned by uid {st.st_uid}, not by you (uid {uid})"
+    w = st.st_mode & 0o022
+    if w:
+        who = {0o020: "group", 0o002: "others", 0o022: "group and others"}[w]
+        return f"writable by {who} (mode {stat.S_IMODE(st.st_mode):04o})"
+    return None
+
+
+def private_dir(path: str | os.PathLike) -> Path:
+    """Create a folder (and its missing parents) with mode 0700; an existing one is left as it is.
+
+    Args:
+      path: the folder.
+
+    Returns:
+      The folder's path.
+
+    Raises:
+      OSError: it cannot be created.
+
+    Example:
+      >>> import tempfile
+      >>> with tempfile.TemporaryDirectory() as t:
+      ...     d = private_dir(Path(t) / "a" / "b")
+      ...     oct(stat.S_IMODE(d.stat().st_mode)), oct(stat.S_IMODE(d.parent.stat().st_mode))
+      ('0o700', '0o700')
+    """
+    p = Path(path).expanduser()
+    missing = []
+    q = p
+    while not q.exists():
+        missing.append(q)
+        if q.parent == q:
+            break
+        q = q.parent
+    for d in reversed(missing):
+        try:
+            d.mkdir(mode=0o700)
+        except FileExistsError:  # made meanwhile by another process
+            continue
+        os.chmod(d, 0o700)  # whatever the umask
+    if not p.is_dir():
+        raise NotADirectoryError(f"{p}: not a folder")
+    return p
+
+
+def trusted_dir(path: str | os.PathLike, what: str = "compile cache", check_files: bool = True) -> Path | None:
+    """A cache folder created 0700 if missing, or None (with one warning line) when it cannot be trusted.
+
+    Args:
+      path: the folder.
+      what: its name in the warning.
+      check_files: also require every file directly in it to pass :func:`unsafe_reason` (JAX's
+        cache loads them without asking).
+
+    Returns:
+      The folder, or None when it cannot be created, or it or one of its files is another
+      user's or writable by group or others.
+
+    Example:
+      >>> import tempfile
+      >>> with tempfile.TemporaryDirectory() as t:
+      ...     trusted_dir(Path(t) / "c") == Path(t) / "c"
+      True
+    """
+    try:
+        p = private_dir(path)
+    except OSError as e:
+        warn(f"cannot create the {what} {path} ({getattr(e, 'strerror', None) or e}); running without it")
+        return None
+    r = unsafe_reason(p)
+    clause = None if r is None else f"{p} is {r}"
+    if clause is None and check_files:
+        try:
+            for f in p.iterdir():
+                if f.is_file() and (r := unsafe_reason(f)) is not None:
+                    clause = f"{f} is {r}"
+                    break
+        except OSError as e:
+            clause = f"{p} cannot be listed ({e.strerror or e})"
+    if clause is not None:
+        warn(f"not using the {what}: {clause}; it holds programs that are executed, so it must be yours alone "
+             f"(chmod -R go-w {p}, or delete it)")
+        return None
+    return p
+
+
 def enable(environ: dict | None = None) -> Path | None:
     """Turn JAX's persistent compilation cache on in this process (the CLI calls this first).
 
     Args:
       environ: the environment to read (default ``os.environ``).
 
+    The folder (and ``aot/``, ``coacd/``) is created mode 0700; a folder that is another user's,
+    or writable by group or others, or that holds such a file, is not used (one warning line).
+
     Returns:
-      The cache folder, or None when disabled or when the folder cannot be created (the command
-      then runs without a cache; it never fails because of one).
+      The cache folder, or None when disabled or when the folder cannot be created or trusted
+      (the command then runs without a cache; it never fails because of one).
 
     Example:
       >>> enable({"SCOOPJAX_CACHE_DIR": "off"}) is None
@@ -100,10 +265,14 @@ def enable(environ: dict | None = None) -> Path | None:
     path = cache_dir(environ)
     if path is None:
         return None
-    try:
-        path.mkdir(parents=True, exist_ok=True)
-    except OSError:
+    path = trusted_dir(path)
+    if path is None:
         return None
+    for sub in ("aot", "coacd"):
+        try:
+            private_dir(path / sub)
+        except OSError:
+            pass
     import jax
 
     try:
@@ -220,6 +389,31 @@ def _prune(folder: Path, max_bytes: int) -> None:
         pass
 
 
+_MAGIC = b"SJXE1"
+"""First bytes of a stored program; the next byte is its device count (then JAX's serialised bytes)."""
+
+
+def _n_devices(compiled) -> int:
+    """How many devices a compiled call runs on (from its input shardings; 1 without inputs)."""
+    import jax
+
+    devs = {d for sh in jax.tree_util.tree_leaves(compiled.input_shardings) for d in sh.device_set}
+    return max(1, len(devs))
+
+
+def _load_stored(blob: bytes, exec_in, exec_out):
+    """Load a stored program on the devices it was compiled for (a single-device program must not be
+    loaded onto all of them: with several CPU devices it would expect one shard per device)."""
+    import jax
+    from jax.experimental import serialize_executable
+
+    if not blob.startswith(_MAGIC) or len(blob) <= len(_MAGIC) + 1:
+        raise ValueError("not a scoopjax stored program")
+    n = blob[len(_MAGIC)]
+    return serialize_executable.deserialize_and_load(blob[len(_MAGIC) + 1:], exec_in, exec_out,
+                                                     execution_devices=jax.devices()[:n])
+
+
 def _aot_call(name, fn, args, statics, out_treedef):
     import jax
     import numpy as np
@@ -242,9 +436,24 @@ def _aot_call(name, fn, args, statics, out_treedef):
     # The compiled call's argument and result structures: flat(*leaves) -> list of leaves.
     exec_in = jax.tree_util.tree_structure((tuple(range(len(leaves))), {}))
     exec_out = jax.tree_util.tree_structure(list(range(out_treedef.num_leaves)))
-    if call is None and path.exists():
+    if not _AOT_DIR.is_dir():
         try:
-            call = serialize_executable.deserialize_and_load(path.read_bytes(), exec_in, exec_out)
+            private_dir(_AOT_DIR)
+        except OSError:
+            pass
+    folder_reason = None
+    for d in (_AOT_DIR, _AOT_DIR.parent):
+        if folder_reason is None and (r := unsafe_reason(d)) is not None:
+            folder_reason = f"{d} is {r}"
+    reason = None
+    if call is None and path.exists():
+        r = unsafe_reason(path)
+        reason = folder_reason or (None if r is None else f"it is {r}")
+        if reason is not None:
+            warn(f"ignoring the stored program {path}: {reason}; compiling instead (delete it, or chmod go-w)")
+    if call is None and path.exists() and reason is None:
+        try:
+            call = _load_stored(path.read_bytes(), exec_in, exec_out)
             out = jax.block_until_ready(call(*leaves))  # a broken executable fails here, not later
         except Exception:  # noqa: BLE001 - a damaged or foreign file: compile again
             path.unlink(missing_ok=True)
@@ -268,16 +477,17 @@ def _aot_call(name, fn, args, statics, out_treedef):
             call = jax.jit(flat).lower(*leaves).compile()
             try:
                 blob, _, _ = serialize_executable.serialize(call)
+                blob = _MAGIC + bytes([_n_devices(call)]) + blob
             except Exception:  # noqa: BLE001 - not storable: keep the in-process call
                 blob = None
             out = jax.block_until_ready(call(*leaves))
             try:
-                again = serialize_executable.deserialize_and_load(blob, exec_in, exec_out)
+                again = _load_stored(blob, exec_in, exec_out)
                 same = all(np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
                            for a, b in zip(jax.block_until_ready(again(*leaves)), out))
             except Exception:  # noqa: BLE001 - the stored bytes would not load: try once afresh
                 same = False
-            if same:
+            if same and folder_reason is None:  # never store into a folder that others may write
                 _write_atomic(path, blob)
                 _prune(_AOT_DIR, AOT_MAX_BYTES)
             if same or blob is None:  # stored, or this backend cannot store programs at all

@@ -112,3 +112,104 @@ def test_a_pcd_drops_its_nan_pixels_but_refuses_inf(tmp_path):
     p.write_text(head + "\n0.01 0.02 0.03\ninf 0 0\n0.02 0.02 0.03\n")
     with pytest.raises(ValueError, match="1 of 3 points have non-finite coordinates \\(1 \\+inf"):
         io.load_points(p)
+
+
+# ------------------------------------------------------------------------------ caches
+
+from scoopjax import cache  # noqa: E402
+
+_JAX_KEYS = ("jax_compilation_cache_dir", "jax_persistent_cache_min_compile_time_secs",
+             "jax_persistent_cache_min_entry_size_bytes", "jax_compilation_cache_max_size")
+
+
+@pytest.fixture
+def jax_settings():
+    """Restore JAX's cache settings and scoopjax's stored-program state after the test."""
+    import jax
+
+    before = {k: getattr(jax.config, k) for k in _JAX_KEYS}
+    aot, loaded, warned = cache._AOT_DIR, dict(cache._LOADED), set(cache._WARNED)
+    cache._WARNED.clear()
+    yield
+    for k, v in before.items():
+        jax.config.update(k, v)
+    cache._AOT_DIR, cache._LOADED, cache._WARNED = aot, loaded, warned
+
+
+def _mode(p) -> int:
+    return stat.S_IMODE(os.stat(p).st_mode)
+
+
+def test_cache_folders_are_created_private(tmp_path, jax_settings):
+    root = tmp_path / "home" / "cache"  # two missing levels
+    assert cache.enable({cache.ENV: str(root)}) == root
+    for d in (tmp_path / "home", root, root / "aot", root / "coacd"):
+        assert _mode(d) == 0o700, d
+    assert cache.coacd_dir({cache.ENV: str(root)}) == root / "coacd"  # not root/../coacd
+
+
+@pytest.mark.parametrize("how", ["group-writable", "other-uid-file"])
+def test_an_untrusted_jax_cache_folder_is_not_used(tmp_path, jax_settings, capsys, how):
+    import jax
+
+    root = cache.private_dir(tmp_path / "c")
+    if how == "group-writable":
+        os.chmod(root, 0o770)
+    else:
+        if os.getuid() != 0:
+            pytest.skip("chown to another uid needs root")
+        (root / "jit_f-planted-cache").write_bytes(b"planted")
+        os.chown(root / "jit_f-planted-cache", os.getuid() + 4242, -1)
+    before = jax.config.jax_compilation_cache_dir
+    assert cache.enable({cache.ENV: str(root)}) is None
+    assert jax.config.jax_compilation_cache_dir == before and not cache.aot_enabled()
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("scoopjax: warning: not using the compile cache")
+
+
+def _stored(tmp_path, monkeypatch):
+    """A real stored program of a small function in tmp_path/cache/aot; returns (fn, args, treedef, file)."""
+    import jax
+    import jax.numpy as jnp
+
+    def fn(a):
+        return a * 2.0 + 1.0
+
+    x = jnp.arange(5.0, dtype=jnp.float32)
+    treedef = jax.tree_util.tree_structure(fn(x))
+    root = cache.private_dir(tmp_path / "cache")
+    monkeypatch.setattr(cache, "_AOT_DIR", root / "aot")
+    monkeypatch.setattr(cache, "_LOADED", {})
+    cache.aot_call("t", fn, (x,), "", treedef)
+    (f,) = (root / "aot").glob("t-*.jaxexec")
+    return fn, (x,), treedef, f
+
+
+@pytest.mark.parametrize("how", ["trusted", "group-writable folder", "world-writable file", "other uid"])
+def test_a_planted_stored_program_is_loaded_only_from_the_users_own_files(tmp_path, monkeypatch, jax_settings,
+                                                                            capsys, how):
+    fn, args, treedef, f = _stored(tmp_path, monkeypatch)
+    f.write_bytes(b"PLANTED")  # what another user would put there
+    if how == "group-writable folder":
+        os.chmod(f.parent, 0o770)
+    elif how == "world-writable file":
+        os.chmod(f, 0o666)
+    elif how == "other uid":
+        if os.getuid() != 0:
+            pytest.skip("chown to another uid needs root")
+        os.chown(f, os.getuid() + 4242, -1)
+    cache._LOADED.clear()
+    loaded = []
+    real = cache._load_stored  # every load of stored bytes goes through it
+    monkeypatch.setattr(cache, "_load_stored", lambda blob, *a: (loaded.append(bytes(blob)), real(blob, *a))[1])
+    capsys.readouterr()
+    out = cache.aot_call("t", fn, args, "", treedef)
+    np.testing.assert_array_equal(np.asarray(out), np.asarray(fn(*args)))  # recompiled, right answer
+    err = capsys.readouterr().err.strip().splitlines()
+    if how == "trusted":  # the control: the file is read (and, being junk, replaced)
+        assert b"PLANTED" in loaded and not err
+        return
+    assert b"PLANTED" not in loaded
+    assert len(err) == 1 and err[0].startswith(f"scoopjax: warning: ignoring the stored program {f}")
+    if how == "group-writable folder":
+        assert f.read_bytes() == b"PLANTED"  # nothing stored into a folder others may write
