@@ -27,6 +27,15 @@ device, one compiled planner and single-threaded MuJoCo; ``ray=ADDRESS`` (or ``"
 the same shards to a Ray cluster as tasks (``pip install scoopjax[ray]``). Results do not depend
 on the engine: every unit's randomness comes from its own key.
 
+Processes: the local workers die with this process (Linux: ``prctl(PR_SET_PDEATHSIG)``, so also
+when it is killed with SIGKILL) and ignore the terminal's Ctrl-C, which this process handles: on
+SIGINT, SIGTERM or SIGHUP it kills its workers (or cancels its Ray tasks and disconnects, which
+also stops a Ray it started itself), writes nothing half-done and exits 128 + the signal number
+(130, 143, 129); a rerun resumes. JAX's compilation cache of the workers is the user's
+(``scoopjax.cache``: private, checked; never inside the output folder). Ray runs whatever code
+its clients send (cloudpickle), with no authentication by default: a cluster address that is not
+this machine gets :data:`RAY_NOTE` once.
+
 A folder SOURCE holds meshes (``.obj .stl .ply``, ``scale`` to metres); each is one object whose
 collision and rendering shape is its convex hull (concave meshes are filled) or, with ``coacd``,
 its CoACD convex parts; its rest poses are trimesh's most probable stable poses, its mass
@@ -66,6 +75,12 @@ DEFAULT_DENSITY = 500.0
 N_OBSTACLES = 4
 """Obstacle rows of every plan (padded), so all units share one compiled program."""
 SHARD_GLOB = "shard-*.parquet"
+RAY_NOTE = ("Ray runs any code that a client of the cluster sends it, with no authentication by default: "
+            "keep the cluster at {address} reachable only from machines and users you trust (a private network, "
+            "a firewall, or an SSH tunnel); see https://docs.ray.io/en/latest/ray-security/index.html")
+"""The note ``--ray`` prints once for a cluster that is not this machine (Ray's own security model)."""
+EXIT_SIGNAL = 128
+"""``scoopjax dataset`` stopped by signal N exits ``EXIT_SIGNAL + N`` (130 Ctrl-C, 143 SIGTERM)."""
 
 FIELDS: tuple[tuple[str, str, str], ...] = (
     ("schema_version", "int32", "SCHEMA_VERSION of the row"),
@@ -217,6 +232,9 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
         raise ValueError(f"{p.name}: not a readable mesh ({type(e).__name__}: {e})") from None
     if not isinstance(m, trimesh.Trimesh) or len(m.vertices) < 4 or len(m.faces) < 4:
         raise ValueError(f"{p.name}: no mesh with at least 4 vertices and faces")
+    from scoopjax import io as sio
+
+    sio.check_mesh_faces(len(m.faces), p.name)  # before the hull, the rest poses and CoACD
     v = np.asarray(m.vertices, float) * scale
     if not np.isfinite(v).all():
         raise ValueError(f"{p.name}: non-finite vertices")
@@ -626,19 +644,53 @@ def _fill_plan(row: dict, choice, plan=None) -> None:
 _PROCESS_READY = False
 
 
-def setup_worker(cache_dir: str | None = None, single_thread: bool = False) -> None:
+def die_with_parent(parent_pid: int) -> None:
+    """Make this process die when ``parent_pid`` (its parent) ends, however it ends.
+
+    Linux: ``prctl(PR_SET_PDEATHSIG, SIGKILL)`` (the kernel kills the process when the thread
+    that started it exits, also after a SIGKILL of the parent); elsewhere nothing is armed. Then,
+    if the parent has already gone (it died before the call), the process exits at once.
+
+    Args:
+      parent_pid: the pid of the process that started this one.
+
+    Example:
+      >>> die_with_parent(os.getppid())  # armed; this process's parent is alive
+    """
+    if sys.platform.startswith("linux"):
+        import ctypes
+        import signal
+
+        try:
+            libc = ctypes.CDLL(None, use_errno=True)
+            libc.prctl(1, int(signal.SIGKILL), 0, 0, 0)  # 1 = PR_SET_PDEATHSIG
+        except (OSError, AttributeError):  # pragma: no cover - a libc without prctl
+            pass
+    if os.getppid() != parent_pid:
+        os._exit(1)
+
+
+def setup_worker(cache_dir: str | None = None, single_thread: bool = False, parent_pid: int | None = None) -> None:
     """Prepare a worker process (once): one JAX CPU device, a shared compilation cache.
 
     Call before the process's first JAX computation (``ProcessPoolExecutor`` initializer, first
     Ray task); later calls do nothing. ``cache_dir`` is JAX's persistent compilation cache, shared
-    by the workers of one machine so that only the first compiles. ``single_thread`` also turns
-    XLA's intra-op thread pool off; it is off by default because the pool's flags change the
-    compiled program (last-bit differences from an in-process run, and no shared cache entry).
+    by the workers of one machine so that only the first compiles; it is used only when it is the
+    user's alone (``scoopjax.cache.trusted_dir``: created 0700, else one warning and no cache).
+    ``single_thread`` also turns XLA's intra-op thread pool off; it is off by default because the
+    pool's flags change the compiled program (last-bit differences from an in-process run, and no
+    shared cache entry). ``parent_pid`` (local workers) makes the process die with its parent
+    (:func:`die_with_parent`) and ignore Ctrl-C (the parent stops its workers itself).
 
     Example:
       >>> setup_worker(None, single_thread=False)  # in a running process: keeps its devices
     """
     global _PROCESS_READY
+    if parent_pid is not None:
+        import signal
+
+        die_with_parent(parent_pid)
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
     if _PROCESS_READY:
         return
     _PROCESS_READY = True
@@ -652,8 +704,12 @@ def setup_worker(cache_dir: str | None = None, single_thread: bool = False) -> N
     except RuntimeError:  # the backend already runs (in-process engine): keep it
         pass
     if cache_dir and not jax.config.jax_compilation_cache_dir:
-        jax.config.update("jax_compilation_cache_dir", str(cache_dir))
-        jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
+        from scoopjax import cache
+
+        folder = cache.trusted_dir(cache_dir)
+        if folder is not None:
+            jax.config.update("jax_compilation_cache_dir", str(folder))
+            jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.5)
 
 
 def run_shard(index: int, units: Sequence[Unit], sources: dict, cfg: JobConfig, cache_dir: str | None = None,
@@ -784,6 +840,8 @@ def _load_source(source: str, scale: float, density: float, max_poses: int | Non
     """(objects, sources map, skipped list) of a SOURCE: "builtin", names joined by ",", or a folder."""
     from scoopjax.data import objects
 
+    from scoopjax import io as sio
+
     p = pathlib.Path(source)
     if p.is_dir():
         objs, srcs, skipped = [], {}, []
@@ -795,6 +853,10 @@ def _load_source(source: str, scale: float, density: float, max_poses: int | Non
                 skipped.append({"file": f.name, "reason": f"another file already gives the object id {f.stem!r}"})
                 continue
             try:
+                sio.check_input_size(f, "mesh")  # from the size alone, before the file is read
+                n_faces = sio.header_face_count(f)
+                if n_faces is not None:
+                    sio.check_mesh_faces(n_faces, f.name)
                 data = f.read_bytes()
                 obj, _ = load_mesh_object(f, scale, density, max_poses or 4, data=data, coacd=coacd)
             except (ValueError, OSError) as e:
@@ -827,8 +889,9 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
       scale, density: folder meshes' unit factor to metres and density (kg/m³).
       coacd: folder meshes as CoACD convex parts instead of their convex hulls.
       progress: show a progress bar and the summary table (rich).
-      cache_dir: JAX's persistent compilation cache of the worker processes (default
-        ``out/.jax_cache``); the in-process engine leaves this process's JAX settings alone.
+      cache_dir: JAX's persistent compilation cache of the worker processes (default the user's,
+        ``scoopjax.cache.cache_dir()``; none when ``SCOOPJAX_CACHE_DIR=off``); used only when it
+        is the user's alone. The in-process engine leaves this process's JAX settings alone.
 
     Returns:
       The manifest (also in ``out/manifest.json``).
@@ -870,7 +933,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     n_workers = len(os.sched_getaffinity(0)) if workers is None else workers
     engine = f"ray {ray}" if ray else ("in-process" if n_workers == 0 else f"{n_workers} local processes")
     manifest["engine"] = engine
-    cache = str(pathlib.Path(cache_dir or outp / ".jax_cache").resolve())
+    cache = default_cache_dir(cache_dir)
 
     def save():
         manifest["updated"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
@@ -889,7 +952,7 @@ def run(source: str, out: str | os.PathLike, *, cfg: JobConfig = JobConfig(), ki
     t0 = time.perf_counter()
     n_todo = sum(len(shards[i]) for i in todo)
     restarts = 0
-    with _Progress(progress, n_todo, len(units) - n_todo) as bar:
+    with _Progress(progress, n_todo, len(units) - n_todo) as bar, _signals_raise():
         jobs = [(i, shards[i], {u.object_id: sources[u.object_id] for u in shards[i]}) for i in todo]
         if ray:
             if jobs:  # a finished dataset needs no cluster
@@ -924,20 +987,103 @@ def _run_local(n: int, jobs, cfg, cache, done, bar, retries: int = 3) -> int:
     for attempt in range(retries):
         left = {j[0]: j for j in pending}
         ctx = mp.get_context("spawn")
+        pool = cf.ProcessPoolExecutor(max_workers=min(n, len(pending)), mp_context=ctx, initializer=setup_worker,
+                                      initargs=(cache, False, os.getpid()))
         try:
-            with cf.ProcessPoolExecutor(max_workers=min(n, len(pending)), mp_context=ctx, initializer=setup_worker,
-                                        initargs=(cache,)) as pool:
-                futs = {pool.submit(run_shard, i, us, src, cfg, cache): i for i, us, src in pending}
-                for f in cf.as_completed(futs):
-                    res = f.result()
-                    done(res)
-                    bar.advance(len(left.pop(res["index"])[1]))
+            futs = {pool.submit(run_shard, i, us, src, cfg, cache): i for i, us, src in pending}
+            for f in cf.as_completed(futs):
+                res = f.result()
+                done(res)
+                bar.advance(len(left.pop(res["index"])[1]))
         except cf.process.BrokenProcessPool:  # a worker died: restart the pool on what is left
-            pass
+            pool.shutdown(wait=True)
+        except BaseException:  # a signal (_Stopped, KeyboardInterrupt) or an error: no worker outlives it
+            _kill_pool(pool)
+            raise
+        else:
+            pool.shutdown(wait=True)
         pending = list(left.values())
         if not pending:
             return attempt
     raise RuntimeError(f"{len(pending)} shard(s) failed {retries} times (workers died); rerun to resume")
+
+
+def _kill_pool(pool) -> None:
+    """Kill a process pool's workers now (running shards are lost; they rerun on resume)."""
+    procs = list(getattr(pool, "_processes", {}).values())
+    for p in procs:
+        try:
+            p.kill()
+        except Exception:  # noqa: BLE001 - already gone
+            pass
+    pool.shutdown(wait=False, cancel_futures=True)
+    for p in procs:
+        p.join(timeout=5)
+
+
+class _Stopped(BaseException):
+    """SIGTERM or SIGHUP arrived (SIGINT arrives as KeyboardInterrupt); ``signum`` says which."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+class _signals_raise:
+    """While active (main thread only): SIGTERM and SIGHUP raise :class:`_Stopped` in the main thread,
+    so that the engines' cleanup runs; the previous handlers come back on exit."""
+
+    def __enter__(self):
+        import signal
+        import threading
+
+        self.old = {}
+        if threading.current_thread() is threading.main_thread():
+            for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+                if sig is not None:
+                    self.old[sig] = signal.signal(sig, self._raise)
+        return self
+
+    @staticmethod
+    def _raise(signum, _frame):
+        raise _Stopped(signum)
+
+    def __exit__(self, *exc):
+        import signal
+
+        for sig, h in self.old.items():
+            signal.signal(sig, h)
+
+
+def is_local_address(address: str | None) -> bool:
+    """Whether a ``--ray`` address is this machine (``local``, or a loopback host).
+
+    ``auto`` is not: it joins whatever cluster this machine belongs to, which may span others.
+
+    Example:
+      >>> [is_local_address(a) for a in ("local", "127.0.0.1:6379", "localhost:6379", "auto", "10.0.0.5:6379")]
+      [True, True, True, False, False]
+    """
+    import ipaddress
+
+    if address in (None, "", "local"):
+        return True
+    host = address.split("://")[-1].rsplit(":", 1)[0].strip("[]")
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+_RAY_NOTED: set[str] = set()
+
+
+def _ray_note(address: str) -> None:
+    if not is_local_address(address) and address not in _RAY_NOTED:
+        _RAY_NOTED.add(address)
+        print(f"scoopjax dataset: note: {RAY_NOTE.format(address=address)}", file=sys.stderr, flush=True)
 
 
 def _run_ray(address: str, jobs, cfg, cache, done, bar) -> None:
@@ -945,15 +1091,27 @@ def _run_ray(address: str, jobs, cfg, cache, done, bar) -> None:
         import ray
     except ImportError:
         raise ValueError("--ray needs Ray: pip install 'scoopjax[ray]'") from None
-    if not ray.is_initialized():
+    _ray_note(address)
+    started_here = not ray.is_initialized()
+    if started_here:
         ray.init(address=address, log_to_driver=False, include_dashboard=False)
     task = ray.remote(num_cpus=1, max_retries=3)(run_shard)
     refs = {task.remote(i, us, src, cfg, cache): len(us) for i, us, src in jobs}
-    while refs:
-        ready, _ = ray.wait(list(refs), num_returns=1)
-        for r in ready:
-            done(ray.get(r))
-            bar.advance(refs.pop(r))
+    try:
+        while refs:
+            ready, _ = ray.wait(list(refs), num_returns=1)
+            for r in ready:
+                done(ray.get(r))
+                bar.advance(refs.pop(r))
+    except BaseException:  # a signal or an error: cancel what is left, then let go of the cluster
+        for r in refs:
+            try:
+                ray.cancel(r, force=True)
+            except Exception:  # noqa: BLE001 - finished or already gone
+                pass
+        if started_here:
+            ray.shutdown()  # also stops the processes of a Ray that ray.init started here
+        raise
 
 
 class _Progress:
@@ -1009,6 +1167,22 @@ def _summary(out: pathlib.Path, manifest: dict) -> None:
     Console().print(tab)
 
 
+def default_cache_dir(cache_dir: str | os.PathLike | None = None) -> str | None:
+    """The workers' compilation cache: ``cache_dir``, else the user's (``scoopjax.cache.cache_dir()``).
+
+    Never the output folder: a dataset folder is often on a shared disk, and the cache holds
+    programs that are executed. None when ``SCOOPJAX_CACHE_DIR=off`` and no folder is given.
+
+    Example:
+      >>> default_cache_dir("/tmp/c"), default_cache_dir("/tmp/out/.jax_cache") != default_cache_dir()
+      ('/tmp/c', True)
+    """
+    from scoopjax import cache
+
+    folder = pathlib.Path(cache_dir).expanduser() if cache_dir else cache.cache_dir()
+    return None if folder is None else str(folder.resolve())
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The ``scoopjax dataset`` argument parser.
 
@@ -1043,13 +1217,16 @@ def build_parser() -> argparse.ArgumentParser:
     ap.add_argument("--shard-size", type=int, default=8, help="units per Parquet shard")
     ap.add_argument("--workers", type=int, default=None, help="local processes (default one per core; 0: in-process)")
     ap.add_argument("--ray", default=None, metavar="ADDRESS", help="run on a Ray cluster (address or 'auto')")
-    ap.add_argument("--cache-dir", default=None, help="JAX compilation cache (default OUT/.jax_cache)")
+    ap.add_argument("--cache-dir", default=None,
+                    help="JAX compilation cache of the workers (default the user's, as SCOOPJAX_CACHE_DIR; "
+                         "used only when private to you)")
     ap.add_argument("--quiet", action="store_true", help="no progress bar or summary")
     return ap
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m scoopjax.dataset SOURCE --out DIR``: 0 done, 1 bad input, 3 shards left undone.
+    """``python -m scoopjax.dataset SOURCE --out DIR``: 0 done, 1 bad input, 3 shards left undone,
+    128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM; every worker stopped, rerun to resume).
 
     Example:
       >>> import contextlib, sys
@@ -1060,7 +1237,7 @@ def main(argv: list[str] | None = None) -> int:
     """
     a = build_parser().parse_args(argv)
     if a.workers == 0 and not a.ray:  # this process plans: one device and the shared cache, as a worker
-        setup_worker(a.cache_dir or os.path.join(a.out, ".jax_cache"))
+        setup_worker(default_cache_dir(a.cache_dir))
     try:
         cfg = JobConfig(objective=a.objective, n_points=a.points, population=a.population,
                         max_generations=a.generations, min_generations=a.min_generations, perception=a.perception,
@@ -1076,6 +1253,13 @@ def main(argv: list[str] | None = None) -> int:
     except RuntimeError as e:
         print(f"scoopjax dataset: {e}", file=sys.stderr)
         return 3
+    except (_Stopped, KeyboardInterrupt) as e:
+        import signal
+
+        signum = e.signum if isinstance(e, _Stopped) else int(signal.SIGINT)
+        print(f"scoopjax dataset: stopped by {signal.Signals(signum).name}; every worker stopped, the finished "
+              f"shards are in {a.out} (rerun the same command to resume)", file=sys.stderr)
+        return EXIT_SIGNAL + signum
     return 0 if m.get("complete") else 3
 
 
