@@ -767,7 +767,7 @@ def cmd_view(args) -> int:
     """``scoopjax view PLAN.json``: an interactive 3D viewer in the browser (needs ``scoopjax[viewer]``).
 
     Args:
-      args: the parsed ``view`` arguments (``plan``, ``cloud``, ``port``, ``scale``).
+      args: the parsed ``view`` arguments (``plan``, ``cloud``, ``port``, ``host``, ``scale``).
 
     Returns:
       0 when the server was stopped (Ctrl-C).
@@ -777,8 +777,8 @@ def cmd_view(args) -> int:
 
     Example:
       >>> a = build_parser().parse_args(["view", "plan.json", "--cloud", "mug.ply", "--port", "8081"])
-      >>> a.func is cmd_view, a.port
-      (True, 8081)
+      >>> a.func is cmd_view, a.port, a.host  # this machine only, unless --host says otherwise
+      (True, 8081, '127.0.0.1')
     """
     from scoopjax import viewer
 
@@ -874,7 +874,10 @@ def _build_view(sub) -> None:
     v.add_argument("plan", help="plan JSON written by 'scoopjax plan --json'")
     v.add_argument("--cloud", help="the object's cloud or mesh file (default: the plan's source_file)")
     v.add_argument("--scale", type=float, help="coordinate scale of --cloud (default: the plan's)")
-    v.add_argument("--port", type=int, default=8080)
+    v.add_argument("--port", type=int, default=8080, help="HTTP port (default 8080; the next free one if taken)")
+    v.add_argument("--host", default="127.0.0.1", metavar="ADDR",
+                   help="address to listen on (default 127.0.0.1: this machine only; another address, e.g. 0.0.0.0, "
+                        "exposes the page to the network, with a warning; prefer an SSH tunnel, docs/security.md)")
     v.set_defaults(func=cmd_view)
 
 

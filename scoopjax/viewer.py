@@ -4,9 +4,17 @@ The page shows the object cloud, the sliding plane, the obstacle planes, the han
 pre-grasp pose with its closed fingers, and the contacts. Five sliders over x = [θR, θL, d, γ, α]
 (deg, deg, mm, deg, deg) re-evaluate the grasp model at every change (``scoopjax.evaluate``: the
 first change compiles it, later ones take milliseconds) and show the fitness, GII,
-A_scoop/A_tot, feasibility, the contacts and whether the model finds a grasp. With a built-in
-object (``--object``) or a mesh (``--mesh``), a button executes the current x in C MuJoCo and a
-time slider plays the execution back (the hand frame and scoop, and the object, over time).
+A_scoop/A_tot, feasibility, the contacts and whether the model finds a grasp. When the object
+is a mesh file (any mesh, in any frame), a button executes the current x in C MuJoCo (the mesh is
+decomposed by CoACD on the first click, then cached) and a time slider plays the execution back
+(the hand frame and the object, over time), drawn in the plan's frame. The page opens with the
+camera fitted to the object and the hand (seen from the side of the slide, 30° above the plane).
+
+The server listens on 127.0.0.1 only (this machine); ``host`` (``scoopjax view --host ADDR``)
+exposes it on another address, with a warning: anyone who reaches the page can see the object
+and start simulations on this machine. To view it from another computer, forward the port
+through SSH instead: ``ssh -N -L 8080:localhost:8080 USER@THIS_MACHINE``, then open
+http://localhost:8080 there (docs/security.md).
 
 Host-side only; SI units inside, degrees and millimetres on the sliders (labelled).
 
@@ -18,6 +26,7 @@ Example:
 
 from __future__ import annotations
 
+import sys
 import threading
 import time
 from types import SimpleNamespace
@@ -29,6 +38,85 @@ SLIDERS = (("θR (deg)", -180.0, 0.0, 0.5), ("θL (deg)", 0.0, 180.0, 0.5), ("d 
            ("γ (deg)", -180.0, 180.0, 1.0), ("α (deg)", -20.0, 20.0, 0.5))
 """Label, lower and upper bound (the default bounds of x, in degrees and mm) and step of each slider."""
 _TO_SI = np.array([np.pi / 180, np.pi / 180, 1e-3, np.pi / 180, np.pi / 180])
+DEFAULT_HOST = "127.0.0.1"
+"""The viewer's default address: this machine only."""
+VIEW_ELEVATION_DEG = 30.0
+"""Elevation of the initial camera above the sliding plane (deg), beside the slide."""
+VIEW_MARGIN = 1.15
+"""The initial view's distance over the one at which the bounding sphere just fills the field of view."""
+
+
+def is_loopback(host: str) -> bool:
+    """Whether ``host`` reaches this machine only (127.0.0.0/8, ::1, ``localhost``).
+
+    Example:
+      >>> [is_loopback(h) for h in ("127.0.0.1", "127.0.0.2", "::1", "localhost", "0.0.0.0", "192.168.1.5")]
+      [True, True, True, True, False, False]
+    """
+    import ipaddress
+
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def exposure_warning(host: str, port: int) -> str | None:
+    """The warning line for a server on ``host`` (None on a loopback address).
+
+    Example:
+      >>> exposure_warning("127.0.0.1", 8080) is None
+      True
+      >>> exposure_warning("0.0.0.0", 8080)[:68]
+      'scoopjax view: warning: serving on 0.0.0.0:8080 (every interface of '
+    """
+    if is_loopback(host):
+        return None
+    where = "every interface of this machine" if host in ("0.0.0.0", "::", "") else "a network address"
+    return (f"scoopjax view: warning: serving on {host}:{port} ({where}): anyone who can reach it can see the object, "
+            "move the sliders and run simulations on this machine; prefer the default 127.0.0.1 and an SSH tunnel "
+            f"(ssh -N -L {port}:localhost:{port} USER@THIS_MACHINE)")
+
+
+def fit_view(points: Any, up: Any, side: Any = None, fov: float = np.radians(75.0),
+             elevation_deg: float = VIEW_ELEVATION_DEG, margin: float = VIEW_MARGIN) -> tuple[np.ndarray, np.ndarray]:
+    """A camera position and target that frame ``points`` (their bounding sphere fills the view).
+
+    Args:
+      points: (M, 3) what must be seen (m).
+      up: (3,) the up direction (the sliding plane's normal).
+      side: (3,) the direction the camera looks from, projected on the plane (default: any
+        direction in the plane); the viewer passes the side of the slide.
+      fov: the camera's vertical field of view (rad; viser's default 75°).
+      elevation_deg: the camera's elevation above the plane (deg).
+      margin: distance factor over the just-fitting one (> 1 leaves a border).
+
+    Returns:
+      ``(position, look_at)``, (3,) each, in the points' frame (m).
+
+    Example:
+      >>> pos, at = fit_view(np.array([[0.0, 0, 0], [0.1, 0, 0]]), up=[0, 0, 1], side=[0, -1, 0])
+      >>> at.round(3).tolist(), round(float(np.linalg.norm(pos - at)), 3)
+      ([0.05, 0.0, 0.0], 0.094)
+    """
+    P = np.asarray(points, np.float64).reshape(-1, 3)
+    lo, hi = P.min(0), P.max(0)
+    centre = (lo + hi) / 2
+    radius = max(float(np.linalg.norm(P - centre, axis=1).max()), 1e-3)
+    n = np.asarray(up, np.float64)
+    n = n / np.linalg.norm(n)
+    s_ = np.asarray(side if side is not None else np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0]),
+                    np.float64)
+    s_ = s_ - (s_ @ n) * n
+    if np.linalg.norm(s_) < 1e-9:
+        s_ = np.cross(n, [1.0, 0, 0] if abs(n[0]) < 0.9 else [0, 1.0, 0])
+    s_ = s_ / np.linalg.norm(s_)
+    e = np.radians(elevation_deg)
+    direction = np.cos(e) * s_ + np.sin(e) * n
+    dist = margin * radius / np.sin(fov / 2)
+    return centre + dist * direction, centre
 
 
 def _example_plan() -> dict:
@@ -50,9 +138,14 @@ class Viewer:
       obstacles: optional (K, 4) obstacle planes [n, c] in the world.
       plane_offset: the plan's plane offset (m), or None (the lowest point along the normal).
       reference_axis: (3,) the plan's γ = 0 axis, or None.
-      scene: optional ``SimScene`` for the simulate button and playback.
+      scene: optional ``SimScene`` for the simulate button and playback, in the plan's frame; or a
+        function returning ``(SimScene, T_sim_plan)`` (e.g. ``scene_from_mesh`` of the object's
+        mesh), called on the first click, whose (4, 4) rigid motion takes the plan's frame to
+        the simulator's (the playback is drawn back in the plan's frame).
       config: ``ModelConfig`` of the evaluations (default ``ModelConfig()``).
       port: the HTTP port (viser moves on if it is taken).
+      host: the address to listen on (default 127.0.0.1: this machine only; see
+        :func:`exposure_warning`).
       start_server: False builds the state without a server (tests, doctests).
 
     Example:
@@ -63,14 +156,17 @@ class Viewer:
 
     def __init__(self, cloud: Any, plan: dict, *, obstacles: Any = None, plane_offset: float | None = None,
                  reference_axis: Any = None, scene: Any = None, config: Any = None, port: int = 8080,
-                 start_server: bool = True):
+                 host: str = DEFAULT_HOST, start_server: bool = True):
         self.cloud = np.asarray(cloud, np.float64)
         self.plan = dict(plan)
         self.normal = np.asarray(plan["plane_normal"], np.float64)
         self.obstacles = None if obstacles is None else np.atleast_2d(np.asarray(obstacles, np.float64))
         self.plane_offset = plane_offset
         self.reference_axis = reference_axis
-        self.scene = scene
+        self.scene = None if callable(scene) else scene
+        self._scene_factory = scene if callable(scene) else None
+        self.T_sim = np.eye(4)
+        """(4, 4) rigid motion from the plan's frame to the simulator's (identity for a given scene)."""
         self.config = config
         self.x = np.asarray(plan["x"], np.float64)
         self.metrics = self._metrics_from_plan(plan)
@@ -81,7 +177,7 @@ class Viewer:
         self.server = None
         self.result = None
         if start_server:
-            self._start(port)
+            self._start(port, host)
 
     @staticmethod
     def _metrics_from_plan(d: dict) -> dict:
@@ -140,14 +236,38 @@ class Viewer:
 
     # ---------------------------------------------------------------------------- drawing
 
-    def _start(self, port: int) -> None:
+    def view(self) -> tuple[np.ndarray, np.ndarray]:
+        """The initial camera: ``(position, look_at)`` (m, the plan's frame) framing the object and
+        the hand, from the side of the slide, :data:`VIEW_ELEVATION_DEG` above the plane.
+
+        Example:
+          >>> v = Viewer(np.random.default_rng(0).normal(size=(40, 3)) * 0.02, _example_plan(), start_server=False)
+          >>> pos, at = v.view()
+          >>> bool(np.linalg.norm(pos - at) < 0.5)  # a hand's size away, not viser's default 5 m
+          True
+        """
+        from scoopjax import viz
+
+        g = viz.hand_geometry_world(self._geometry)
+        pts = np.concatenate([self.cloud, g["scoop"], g["palm"], np.asarray(g["fingers"]).reshape(-1, 3)])
+        n = self.normal / np.linalg.norm(self.normal)
+        slide = np.asarray(self._geometry.T_world_hand, np.float64)[:3, 0]  # the hand's x axis: the slide
+        side = np.cross(n, slide)
+        return fit_view(pts, n, side if np.linalg.norm(side) > 1e-6 else None)
+
+    def _start(self, port: int, host: str = DEFAULT_HOST) -> None:
         try:
             import viser
         except ImportError:
             raise ValueError('scoopjax view needs viser: pip install "scoopjax[viewer]"') from None
-        self.server = viser.ViserServer(port=port, verbose=False)
+        self.server = viser.ViserServer(host=host, port=port, verbose=False)
         s = self.server
-        s.scene.set_up_direction("+z")
+        n = self.normal / np.linalg.norm(self.normal)
+        s.scene.set_up_direction(tuple(float(c) for c in n))
+        pos, at = self.view()
+        s.initial_camera.look_at = at
+        s.initial_camera.position = pos
+        s.initial_camera.up = n
         s.scene.add_point_cloud("/object", self.cloud.astype(np.float32), (150, 150, 150), point_size=0.002)
         self._draw_planes()
         self._draw_hand()
@@ -160,7 +280,7 @@ class Viewer:
                 self._sliders.append(sl)
             reset = s.gui.add_button("back to the plan")
             reset.on_click(lambda _e: self._reset())
-        if self.scene is not None:
+        if self.scene is not None or self._scene_factory is not None:
             with s.gui.add_folder("simulation (C MuJoCo)"):
                 run = s.gui.add_button("simulate the current x")
                 run.on_click(lambda _e: self._simulate())
@@ -226,13 +346,21 @@ class Viewer:
         from scoopjax.sim.controller import DEFAULT_BOUNDS
 
         plan = dict(self.plan, x=self.x.tolist(), T_world_hand=self._geometry.T_world_hand.tolist())
-        self._sim_md.content = "simulating…"
         lo = np.array([b[0] for b in DEFAULT_BOUNDS])
         hi = np.array([b[1] for b in DEFAULT_BOUNDS])
         if not ((self.x >= lo - 1e-6) & (self.x <= hi + 1e-6)).all():
             self._sim_md.content = "x is outside the simulator's bounds"
             return
-        self.result = sim.simulate(plan, self.scene)
+        if not self._ensure_scene():
+            return
+        self._sim_md.content = "simulating…"
+        from scoopjax.sim import mesh as mesh_lib
+
+        try:
+            self.result = sim.simulate(mesh_lib.transform_plan(plan, self.T_sim), self.scene)
+        except ValueError as e:
+            self._sim_md.content = f"the simulator rejected the plan: {e}"
+            return
         r = self.result
         self._sim_md.content = f"**{'SUCCESS' if r.success else 'FAILURE'}** {r.reason} (lift {r.lift * 1e3:.0f} mm)"
         self._time.max = float(r.times[-1])
@@ -240,18 +368,56 @@ class Viewer:
         self._time.value = 0.0
         self._show_time()
 
+    def _ensure_scene(self) -> bool:
+        """Build the scene on the first click (a mesh's CoACD decomposition); False (the panel says
+        why) when it cannot be built."""
+        if self.scene is not None:
+            return True
+        self._sim_md.content = "decomposing the mesh into convex parts (CoACD; cached after the first time)…"
+        try:
+            self.scene, T = self._scene_factory()
+        except ValueError as e:
+            self._sim_md.content = f"cannot simulate this object: {e}"
+            return False
+        self.T_sim = np.asarray(T, np.float64)
+        return True
+
+    def playback(self, i: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The hand frame and the object cloud at sample ``i`` of the last simulation, in the plan's frame.
+
+        Args:
+          i: index into the result's ``times``.
+
+        Returns:
+          ``(position (3,), wxyz (4,), cloud (M, 3))`` (m): the hand frame's pose and the cloud
+          carried by the object's motion since the start, moved back from the simulator's frame
+          by ``T_sim``'s inverse.
+
+        Example:
+          >>> v = Viewer(np.zeros((4, 3)), _example_plan(), start_server=False)
+          >>> callable(v.playback)  # needs a simulation: see tests/test_viewer.py
+          True
+        """
+        from scoopjax.trajectory import quat_wxyz
+
+        r = self.result
+        R, t = self.T_sim[:3, :3], self.T_sim[:3, 3]
+        hp = np.asarray(r.hand_trajectory[i], np.float64)
+        pos = R.T @ (hp[:3] - t)
+        wxyz = quat_wxyz(R.T @ _quat_R(hp[3:]))
+        op, oq = np.asarray(r.object_trajectory[i], np.float64), np.asarray(r.object_trajectory[0], np.float64)
+        R_t, R_0 = _quat_R(op[3:]), _quat_R(oq[3:])
+        cloud_sim = self.cloud @ R.T + t
+        pts = (cloud_sim - oq[:3]) @ R_0 @ R_t.T + op[:3]  # the cloud carried by the object's motion
+        return pos, wxyz, (pts - t) @ R
+
     def _show_time(self) -> None:
         r = self.result
         if r is None:
             return
         i = int(np.searchsorted(r.times, self._time.value).clip(0, len(r.times) - 1))
-        from scoopjax.trajectory import quat_wxyz  # noqa: F401  (poses already wxyz)
-
-        hp = r.hand_trajectory[i]
-        self.server.scene.add_frame("/playback/hand", axes_length=0.05, axes_radius=0.002, position=hp[:3], wxyz=hp[3:])
-        op, oq = r.object_trajectory[i], r.object_trajectory[0]
-        R_t, R_0 = _quat_R(op[3:]), _quat_R(oq[3:])
-        pts = (self.cloud - oq[:3]) @ R_0 @ R_t.T + op[:3]  # the cloud carried by the object's motion
+        pos, wxyz, pts = self.playback(i)
+        self.server.scene.add_frame("/playback/hand", axes_length=0.05, axes_radius=0.002, position=pos, wxyz=wxyz)
         self.server.scene.add_point_cloud("/playback/object", pts.astype(np.float32), (90, 90, 200), point_size=0.002)
 
     def serve_forever(self) -> None:
@@ -281,7 +447,7 @@ def main(args: Any) -> int:
 
     Args:
       args: ``plan`` (JSON path), ``cloud`` (file, default the plan's ``source_file``), ``scale``
-        (default the plan's), ``port`` (see ``scoopjax.cli``).
+        (default the plan's), ``port``, ``host`` (default 127.0.0.1; see ``scoopjax.cli``).
 
     Returns:
       0.
@@ -291,7 +457,7 @@ def main(args: Any) -> int:
 
     Example:
       >>> import argparse
-      >>> main(argparse.Namespace(plan="missing.json", cloud=None, scale=None, port=8080))
+      >>> main(argparse.Namespace(plan="missing.json", cloud=None, scale=None, port=8080, host="127.0.0.1"))
       Traceback (most recent call last):
       ...
       ValueError: missing.json: cannot read the plan
@@ -302,6 +468,8 @@ def main(args: Any) -> int:
     from scoopjax import io
 
     p = Path(args.plan)
+    if p.is_file():
+        io.check_input_size(p, "plan")  # from its size, before it is read
     try:
         d = json.loads(p.read_text())
     except OSError:
@@ -314,19 +482,21 @@ def main(args: Any) -> int:
     if not src:
         raise ValueError(f"{p}: the plan does not name its cloud; give --cloud FILE")
     scale = args.scale if args.scale is not None else float(d.get("scale", 1.0))
-    cloud = io.load_points(src, scale=scale)
+    cloud = io.load_points(src, scale=scale)  # size, face count and finiteness checked here, before CoACD
     scene = None
-    if Path(src).suffix.lower() in io.MESH_SUFFIXES:
-        try:
+    if Path(src).suffix.lower() in io.MESH_SUFFIXES and io.header_face_count(src) != 0:  # a mesh, not a PLY cloud
+        def scene():  # on the first click of the simulation panel (CoACD can take minutes)
             from scoopjax.sim import mesh as mesh_lib
 
-            m = mesh_lib.load_mesh(src, scale=scale)
-            scene_, T = mesh_lib.scene_from_mesh(m, plane_normal=d["plane_normal"])
-            if np.allclose(T[:3, :3], np.eye(3)) and abs(T[2, 3]) < 1e-9:
-                scene = scene_  # playback in the plan's own frame only
-        except ValueError:
-            scene = None
-    v = Viewer(cloud, d, scene=scene, port=args.port)
-    print(f"scoopjax view: open http://localhost:{v.server.get_port()} (Ctrl-C to stop)", flush=True)
+            return mesh_lib.scene_from_mesh(mesh_lib.load_mesh(src, scale=scale), plane_normal=d["plane_normal"],
+                                            name=Path(src).stem)
+    host = getattr(args, "host", None) or DEFAULT_HOST
+    v = Viewer(cloud, d, scene=scene, port=args.port, host=host)
+    port = v.server.get_port()
+    warning = exposure_warning(host, port)
+    if warning:
+        print(warning, file=sys.stderr, flush=True)
+    shown = "localhost" if is_loopback(host) else ("THIS_MACHINE" if host in ("0.0.0.0", "::") else host)
+    print(f"scoopjax view: open http://{shown}:{port} (Ctrl-C to stop)", flush=True)
     v.serve_forever()
     return 0

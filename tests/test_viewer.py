@@ -59,3 +59,159 @@ def test_slider_change_reevaluates_the_model():
     ref = scoopjax.evaluate(x, cloud, [0, 0, 1], config=cfg)
     assert m["fitness"] == float(ref.fitness) and m["gii"] == float(ref.gii)
     assert m["grasp_found"] == (bool(ref.feasible) and float(ref.fitness) > 0 and bool(np.asarray(ref.contact_mask)[:8].any()))
+
+
+# ------------------------------------------------------------------ issue 30: loopback by default
+
+def _listeners(port: int) -> set[str]:
+    """Local addresses of the sockets listening on ``port``, from the OS's socket table (/proc/net/tcp*)."""
+    import ipaddress
+
+    found = set()
+    for name, width in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 16)):
+        try:
+            lines = open(name).read().splitlines()[1:]
+        except OSError:
+            continue
+        for ln in lines:
+            f = ln.split()
+            addr, p = f[1].split(":")
+            if int(p, 16) != port or f[3] != "0A":  # 0A: LISTEN
+                continue
+            raw = bytes.fromhex(addr)
+            # /proc stores each 32-bit word in host (little-endian) order
+            raw = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+            found.add(str(ipaddress.ip_address(raw)))
+    if not found:
+        psutil = pytest.importorskip("psutil")
+        found = {c.laddr.ip for c in psutil.net_connections("inet") if c.status == "LISTEN" and c.laddr.port == port}
+    return found
+
+
+@pytest.mark.parametrize("host", [None, "127.0.0.2"])
+def test_the_viewer_listens_on_loopback_or_the_given_host_only(host):
+    kw = {} if host is None else {"host": host}
+    v = viewer.Viewer(sphere_cloud(100), viewer._example_plan(), port=_free_port(), **kw)
+    try:
+        got = _listeners(v.server.get_port())
+    finally:
+        v.server.stop()
+    assert got == {host or "127.0.0.1"}, got  # before: {'0.0.0.0'}, every interface
+
+
+def test_view_host_warns_with_the_address(monkeypatch, tmp_path, capsys):
+    import json
+
+    from scoopjax import cli
+
+    np.save(tmp_path / "ball.npy", sphere_cloud(100))
+    plan = dict(viewer._example_plan(), source_file=str(tmp_path / "ball.npy"))
+    (tmp_path / "p.json").write_text(json.dumps(plan))
+    seen = {}
+
+    class Stub:  # no socket: what the command passes and prints is the point here
+        def __init__(self, cloud, d, **kw):
+            seen.update(kw)
+            self.server = type("S", (), {"get_port": staticmethod(lambda: 8123)})()
+
+        def serve_forever(self):
+            pass
+
+    monkeypatch.setattr(viewer, "Viewer", Stub)
+    assert cli.main(["view", str(tmp_path / "p.json")]) == 0
+    out = capsys.readouterr()
+    assert seen["host"] == "127.0.0.1" and out.err == "" and "open http://localhost:8123" in out.out
+    assert cli.main(["view", str(tmp_path / "p.json"), "--host", "0.0.0.0"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert seen["host"] == "0.0.0.0" and len(err) == 1
+    assert err[0].startswith("scoopjax view: warning: serving on 0.0.0.0:8123") and "ssh -N -L 8123:localhost:8123" in err[0]
+
+
+def test_an_oversized_plan_is_refused_before_it_is_read(tmp_path, capsys, monkeypatch):
+    from scoopjax import cli, io
+
+    p = tmp_path / "p.json"
+    p.write_text('{"x": [0, 0, 0, 0, 0]}' + " " * 4096)
+    monkeypatch.setenv(io.ENV_MAX_MB, "0.001")
+    assert cli.main(["view", str(p)]) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "the plan file is" in err[0] and "more than the limit" in err[0]
+
+
+# ------------------------------------------------------------------ issue 28: the view and the sim panel
+
+def test_the_page_opens_framed_on_the_object_and_the_hand():
+    from scoopjax import viz
+
+    cloud = sphere_cloud(200)
+    v = viewer.Viewer(cloud, viewer._example_plan(), port=_free_port())
+    try:
+        cam = v.server.initial_camera
+        pos, at, fov = np.asarray(cam.position), np.asarray(cam.look_at), float(cam.fov)
+    finally:
+        v.server.stop()
+    g = viz.hand_geometry_world(v._geometry)
+    pts = np.concatenate([cloud, g["scoop"], g["palm"], np.asarray(g["fingers"]).reshape(-1, 3)])
+    axis = (at - pos) / np.linalg.norm(at - pos)
+    rays = (pts - pos) / np.linalg.norm(pts - pos, axis=1, keepdims=True)
+    half_angles = np.arccos(np.clip(rays @ axis, -1, 1))
+    assert half_angles.max() <= fov / 2  # everything in view
+    FILL = 0.6  # the farthest point at >= 60 % of the half field of view: a view, not a speck (before: ~2 %)
+    assert half_angles.max() >= FILL * fov / 2
+    n = np.asarray(v.normal) / np.linalg.norm(v.normal)
+    assert float(-axis @ n) == pytest.approx(np.sin(np.radians(viewer.VIEW_ELEVATION_DEG)), abs=1e-6)
+
+
+def test_any_mesh_gets_the_simulation_panel(monkeypatch, tmp_path):
+    import json
+
+    import trimesh
+
+    from scoopjax import cli
+
+    mug = trimesh.creation.cylinder(radius=0.04, height=0.1)  # centred on the origin: T_sim_file is not identity
+    mug.export(tmp_path / "mug.stl")
+    plan = dict(viewer._example_plan(), source_file=str(tmp_path / "mug.stl"))
+    (tmp_path / "p.json").write_text(json.dumps(plan))
+    seen = {}
+
+    class Stub:
+        def __init__(self, cloud, d, **kw):
+            seen.update(kw)
+            self.server = type("S", (), {"get_port": staticmethod(lambda: 8123)})()
+
+        def serve_forever(self):
+            pass
+
+    monkeypatch.setattr(viewer, "Viewer", Stub)
+    assert cli.main(["view", str(tmp_path / "p.json")]) == 0
+    assert callable(seen["scene"])  # before: None (the panel was left out for a mesh not already at z = 0)
+
+
+def test_playback_is_drawn_in_the_plans_frame():
+    from types import SimpleNamespace
+
+    from scoopjax.trajectory import quat_wxyz
+
+    cloud = sphere_cloud(50)
+    v = viewer.Viewer(cloud, viewer._example_plan(), start_server=False)
+    R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # a y-up file: the simulator's z is the file's y
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, [0.01, -0.02, 0.03]
+    v.T_sim = T
+    q0 = quat_wxyz(R)
+    lift = 0.05
+    hand0 = np.r_[T[:3, :3] @ [0.1, 0.2, 0.3] + T[:3, 3], q0]
+    v.result = SimpleNamespace(
+        times=np.array([0.0, 1.0]),
+        hand_trajectory=np.array([hand0, hand0 + np.r_[0, 0, lift, 0, 0, 0, 0]]),
+        object_trajectory=np.array([np.r_[T[:3, 3], q0], np.r_[T[:3, 3] + [0, 0, lift], q0]]))
+    pos0, wxyz0, pts0 = v.playback(0)
+    ATOL = 1e-12  # float64 rigid motions and back
+    np.testing.assert_allclose(pts0, cloud, atol=ATOL)
+    np.testing.assert_allclose(pos0, [0.1, 0.2, 0.3], atol=ATOL)
+    np.testing.assert_allclose(np.abs(wxyz0), [1, 0, 0, 0], atol=ATOL)  # the hand frame is the file's frame
+    pos1, _, pts1 = v.playback(1)
+    up_file = R.T @ [0, 0, 1]  # lifted along the simulator's +z = the file's +y
+    np.testing.assert_allclose(pts1, cloud + lift * up_file, atol=ATOL)
+    np.testing.assert_allclose(pos1, np.array([0.1, 0.2, 0.3]) + lift * up_file, atol=ATOL)
