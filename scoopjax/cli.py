@@ -354,8 +354,8 @@ def cmd_demo(args) -> int:
     """``scoopjax demo``: plan for a built-in object on a table, print the plan, write JSON and PNG.
 
     Plans twice (to report the compile and the warm time) with the default settings, writes
-    ``demo_plan.json`` and ``demo_plan.png`` into ``args.out`` and, with ``--simulate``, executes
-    the plan in C MuJoCo.
+    ``demo_plan.json`` and ``demo_plan.png`` into ``args.out`` (it says where, as an absolute
+    path, before it plans) and, with ``--simulate``, executes the plan in C MuJoCo.
 
     Args:
       args: the parsed ``demo`` arguments (``object``, ``points``, ``objective``, ``seed``,
@@ -383,7 +383,9 @@ def cmd_demo(args) -> int:
 
     obj = args.object
     cloud = scene.sample_cloud(jax.random.key(args.seed), obj, args.points)
+    out = Path(args.out)
     print(f"demo: planning a scoop grasp of the built-in '{obj}' ({objects.load(obj).mass_kg * 1e3:.0f} g) on a table")
+    print(f"demo: writes demo_plan.json and demo_plan.png into {out.resolve()} (another folder: --out DIR)", flush=True)
     t0 = time.perf_counter()
     p = scoopjax.plan(cloud, [0.0, 0.0, 1.0], key=jax.random.key(args.seed), objective=args.objective)
     jax.block_until_ready(p)
@@ -393,7 +395,6 @@ def cmd_demo(args) -> int:
     t2 = time.perf_counter()
     print(_summary(p, obj))
     print(f"  first call (with compile or cache load) {t1 - t0:.1f} s, warm call {1e3 * (t2 - t1):.0f} ms")
-    out = Path(args.out)
     _write_outputs(cloud, p, out / "demo_plan.json", out / "demo_plan.png")
     code = EXIT_OK if bool(p.grasp_found) else EXIT_NO_GRASP
     if args.simulate:
@@ -801,7 +802,8 @@ def _build_demo(sub) -> None:
     d.add_argument("--points", type=int, default=2048, help="surface samples of the object")
     d.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
     d.add_argument("--seed", type=int, default=0)
-    d.add_argument("--out", default="scoopjax_demo", help="folder for demo_plan.json and demo_plan.png")
+    d.add_argument("--out", default="scoopjax_demo",
+                   help="folder for demo_plan.json and demo_plan.png (default ./scoopjax_demo; the demo prints it)")
     d.add_argument("--simulate", action="store_true", help="also execute the plan in MuJoCo")
     d.set_defaults(func=cmd_demo)
 

@@ -459,3 +459,32 @@ def test_thorough_flag_is_the_thorough_preset():
     kw = cli.planning_kwargs(p.parse_args(["--thorough", "--algorithm", "de"]))
     assert kw["search"] == SearchConfig.thorough("de")
     assert cli.planning_kwargs(p.parse_args([]))["search"] == SearchConfig()
+
+
+def test_demo_says_where_it_writes(tmp_path, capsys, monkeypatch):
+    """Issue 28: the demo names its output folder (absolute) before it plans (no compile: the
+    planner is replaced by one that returns an infeasible plan)."""
+    import scoopjax
+
+    monkeypatch.setattr(scoopjax, "plan", lambda *a, **k: _zero_plan())
+    monkeypatch.chdir(tmp_path)
+    rc = cli.main(["demo", "--points", "256"])
+    out = capsys.readouterr().out.splitlines()
+    where = tmp_path / "scoopjax_demo"
+    assert rc == cli.EXIT_NO_GRASP
+    assert f"demo: writes demo_plan.json and demo_plan.png into {where} (another folder: --out DIR)" in out
+    assert out.index(next(ln for ln in out if ln.startswith("demo: writes"))) < out.index(
+        next(ln for ln in out if ln.startswith("plan for ")))  # said before the plan, not after
+    assert (where / "demo_plan.json").exists()
+
+
+def test_plan_names_the_non_finite_values_of_a_cloud(tmp_path, capsys):
+    """Issue 28: a cloud with +inf gets one line naming the file and the values (it was 'the object
+    is inf m across ... --scale 0 would make it nan m')."""
+    pts = PTS.copy()
+    pts[7] = [np.inf, 0.0, 0.0]
+    np.save(tmp_path / "inf.npy", pts)
+    assert cli.main(["plan", str(tmp_path / "inf.npy"), "--plane-normal", "0", "0", "1"]) == cli.EXIT_BAD_INPUT
+    err = capsys.readouterr().err.strip().splitlines()
+    assert err == [f"scoopjax plan: error: {tmp_path / 'inf.npy'}: 1 of 300 points have non-finite coordinates "
+                   "(1 +inf; the first is row 7: [inf, 0.0, 0.0]); remove those rows from the file"]
