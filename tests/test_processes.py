@@ -23,6 +23,8 @@ from scoopjax import dataset  # noqa: E402
 
 START_TIMEOUT_S = 300  # two spawned workers import JAX and scoopjax on a loaded 2-core machine
 GONE_TIMEOUT_S = 30  # the kernel's parent-death signal is immediate; the pool's shutdown joins for 5 s
+RAY_GONE_TIMEOUT_S = 150  # after a SIGKILL, Ray's dashboard and runtime-env agents notice their raylet is gone
+# and exit by themselves (47-60 s measured on the 2-core VM); raylet and GCS share the driver's fate at once
 TINY = ["--points", "64", "--population", "8", "--generations", "1", "--min-generations", "1",
         "--perception", "none", "--no-sim", "--quiet"]
 
@@ -59,8 +61,8 @@ def _cmdline(p) -> list[str]:
         return []
 
 
-def _wait_gone(procs) -> list:
-    deadline = time.monotonic() + GONE_TIMEOUT_S
+def _wait_gone(procs, timeout_s: float = GONE_TIMEOUT_S) -> list:
+    deadline = time.monotonic() + timeout_s
     while time.monotonic() < deadline:
         left = [p for p in procs if _alive(p)]
         if not left:
@@ -127,3 +129,32 @@ def test_the_workers_cache_is_the_users_not_the_output_folder(tmp_path, monkeypa
     monkeypatch.setenv("SCOOPJAX_CACHE_DIR", "off")
     assert dataset.default_cache_dir() is None
     assert dataset.default_cache_dir(tmp_path / "given") == str(tmp_path / "given")
+
+
+@pytest.mark.slow  # a local Ray starts in ~10-30 s on 2 cores
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM"])
+def test_no_ray_helper_survives_the_parent(tmp_path, how):
+    pytest.importorskip("ray")
+    cmd = [sys.executable, "-m", "scoopjax.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
+           "--seeds", "8", "--shard-size", "1", "--ray", "local", "--cache-dir", str(tmp_path / "cache"), *TINY]
+    env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
+                            env=env)
+    kids: list = []
+    try:
+        deadline = time.monotonic() + START_TIMEOUT_S
+        while time.monotonic() < deadline and proc.poll() is None:  # Ray's own processes and a task worker
+            kids = [c for c in psutil.Process(proc.pid).children(recursive=True) if _alive(c)]
+            if any("raylet" in " ".join(_cmdline(c)) for c in kids) and \
+                    any("default_worker" in " ".join(_cmdline(c)) for c in kids):
+                break
+            time.sleep(0.5)
+        assert kids and proc.poll() is None, f"Ray did not start (rc {proc.poll()})"
+        time.sleep(2.0)
+        kids = [c for c in psutil.Process(proc.pid).children(recursive=True) if _alive(c)]
+        proc.send_signal(signal.SIGKILL if how == "SIGKILL" else signal.SIGTERM)
+        proc.wait(timeout=120)
+        left = _wait_gone(kids, RAY_GONE_TIMEOUT_S)
+        assert not left, f"survived {how}: {[(p.pid, ' '.join(_cmdline(p))[:80]) for p in left]}"
+    finally:
+        _cleanup(proc, kids)
