@@ -290,10 +290,14 @@ class Viewer:
 
     def _markdown(self) -> str:
         m = self.metrics
-        verdict = "**GRASP FOUND**" if m["grasp_found"] else f"**NO GRASP FOUND** ({m['no_grasp_reason']})"
+
+        def num(k: str, fmt: str) -> str:  # a plan JSON without the model's scores (a hand-made plan) shows "–"
+            return "–" if m.get(k) is None else format(float(m[k]), fmt)
+
+        verdict = "**GRASP FOUND**" if m["grasp_found"] else f"**NO GRASP FOUND** ({m['no_grasp_reason'] or 'not scored'})"
         kinds = ", ".join(m.get("contact_kinds") or []) or "none"
-        return (f"{verdict}\n\nfitness {m['fitness']:.4f} · GII {m['gii']:.5f} · A_scoop/A_tot {m['area_ratio']:.3f}"
-                f" · feasible {m['feasible']}\n\ncontacts: {kinds}")
+        return (f"{verdict}\n\nfitness {num('fitness', '.4f')} · GII {num('gii', '.5f')} · A_scoop/A_tot "
+                f"{num('area_ratio', '.3f')} · feasible {m['feasible']}\n\ncontacts: {kinds}")
 
     def _draw_planes(self) -> None:
         from scoopjax import viz

@@ -215,3 +215,39 @@ def test_playback_is_drawn_in_the_plans_frame():
     up_file = R.T @ [0, 0, 1]  # lifted along the simulator's +z = the file's +y
     np.testing.assert_allclose(pts1, cloud + lift * up_file, atol=ATOL)
     np.testing.assert_allclose(pos1, np.array([0.1, 0.2, 0.3]) + lift * up_file, atol=ATOL)
+
+
+def test_the_simulation_panel_runs_a_mesh_that_is_not_at_the_origin(tmp_path, monkeypatch):
+    """The button builds the mesh's scene on the first click and simulates the plan moved into the
+    simulator's frame: the same outcome as simulating there directly (before: no panel at all for
+    a mesh whose frame is not the simulator's)."""
+    import trimesh
+
+    from scoopjax import sim
+    from scoopjax.sim import mesh as mesh_lib
+
+    monkeypatch.setenv("SCOOPJAX_CACHE_DIR", str(tmp_path / "cache"))
+    box = sim.SimScene.box()
+    hull = trimesh.Trimesh(box.world_vertices()).convex_hull
+    shift = np.eye(4)
+    shift[:3, 3] = [0.03, -0.02, -0.05]  # the file's frame: the box 5 cm below its origin, off-centre
+    hull.apply_transform(shift)
+    sc, T = mesh_lib.scene_from_mesh(hull, mass=box.mass, plane_normal=[0, 0, 1], cache=False)
+    assert not np.allclose(T, np.eye(4))
+    plan_sim = sim.box_plan(sc)
+    direct = sim.simulate(plan_sim, sc)
+    plan_file = mesh_lib.transform_plan(plan_sim, np.linalg.inv(T))
+    cloud = trimesh.sample.sample_surface(hull, 300, seed=0)[0]
+    v = viewer.Viewer(cloud, plan_file, scene=lambda: (sc, T), port=_free_port())
+    try:
+        v._simulate()
+        assert v.result is not None and bool(v.result.success) == bool(direct.success)
+        assert float(v.result.lift) == pytest.approx(float(direct.lift), abs=1e-9)
+        assert ("SUCCESS" if direct.success else "FAILURE") in v._sim_md.content
+        pos, _, pts = v.playback(0)
+        ATOL = 1e-9  # float64 round trip through T
+        np.testing.assert_allclose(pts, cloud, atol=ATOL)  # the object at rest, in the plan's frame
+        np.testing.assert_allclose(pos, np.linalg.inv(T)[:3, :3] @ v.result.hand_trajectory[0][:3]
+                                   + np.linalg.inv(T)[:3, 3], atol=ATOL)
+    finally:
+        v.server.stop()
