@@ -27,20 +27,20 @@
         <site name="r_j0" pos="0 0 0" size="0.002"/>
         <body name="r1" pos="0 0 0" gravcomp="1">
           <joint name="flex_r1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-          <geom name="r1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
-          <body name="r2" pos="0.035 0 0" gravcomp="1">
+          <geom name="r1" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+          <body name="r2" pos="0.045 0 0" gravcomp="1">
             <joint name="flex_r2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-            <geom name="r2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+            <geom name="r2" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
             <site name="r_j1" pos="0 0 0" size="0.002"/>
-            <body name="r3" pos="0.035 0 0" gravcomp="1">
+            <body name="r3" pos="0.045 0 0" gravcomp="1">
               <joint name="flex_r3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-              <geom name="r3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+              <geom name="r3" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
               <site name="r_j2" pos="0 0 0" size="0.002"/>
-              <body name="r4" pos="0.035 0 0" gravcomp="1">
+              <body name="r4" pos="0.045 0 0" gravcomp="1">
                 <joint name="flex_r4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-                <geom name="r4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+                <geom name="r4" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="20" conaffinity="107" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
                 <site name="r_j3" pos="0 0 0" size="0.002"/>
-                <site name="r_j4" pos="0.035 0 0" size="0.002"/>
+                <site name="r_j4" pos="0.045 0 0" size="0.002"/>
               </body>
             </body>
           </body>
@@ -52,20 +52,20 @@
         <site name="l_j0" pos="0 0 0" size="0.002"/>
         <body name="l1" pos="0 0 0" gravcomp="1">
           <joint name="flex_l1" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-          <geom name="l1" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
-          <body name="l2" pos="0.035 0 0" gravcomp="1">
+          <geom name="l1" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+          <body name="l2" pos="0.045 0 0" gravcomp="1">
             <joint name="flex_l2" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-            <geom name="l2" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+            <geom name="l2" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
             <site name="l_j1" pos="0 0 0" size="0.002"/>
-            <body name="l3" pos="0.035 0 0" gravcomp="1">
+            <body name="l3" pos="0.045 0 0" gravcomp="1">
               <joint name="flex_l3" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-              <geom name="l3" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+              <geom name="l3" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
               <site name="l_j2" pos="0 0 0" size="0.002"/>
-              <body name="l4" pos="0.035 0 0" gravcomp="1">
+              <body name="l4" pos="0.045 0 0" gravcomp="1">
                 <joint name="flex_l4" type="hinge" axis="0 1 0" range="0 1.047197551" limited="true" stiffness="0.04" damping="0.01" armature="0.0005"/>
-                <geom name="l4" type="capsule" fromto="0 0 0 0.035 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
+                <geom name="l4" type="capsule" fromto="0 0 0 0.045 0 0" size="0.008" mass="0.015" contype="36" conaffinity="91" friction="0.8 0.005 0.0001" rgba="0.2 0.5 0.8 1"/>
                 <site name="l_j3" pos="0 0 0" size="0.002"/>
-                <site name="l_j4" pos="0.035 0 0" size="0.002"/>
+                <site name="l_j4" pos="0.045 0 0" size="0.002"/>
               </body>
             </body>
           </body>

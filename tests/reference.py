@@ -51,7 +51,7 @@ class Dims:
     palm_height: float = 0.100
     finger_base_y: float = 0.050
     finger_base_z: float = 0.085
-    phalanx_length: float = 0.035
+    phalanx_length: float = 0.045  # 4 x 45 mm = 180 mm fingers, longer than the scoop (issue 26)
     finger_radius: float = 0.008
     flex_max: float = math.radians(60.0)
     n_phalanges: int = 4

@@ -40,7 +40,7 @@ def test_nothing_in_reach_closes_every_joint_to_its_limit():
     assert not bool(np.asarray(c.finger_touch).any())
 
 
-@pytest.mark.parametrize("k", [2, 3, 4])  # the tip stays above the plane (z > r) up to k = 4
+@pytest.mark.parametrize("k", [1, 2, 3])  # the 180 mm fingers' tip stays above the plane (z > r) up to k = 3
 def test_a_point_on_the_fingertip_path_stops_the_finger_at_that_sweep(k):
     """A small cluster placed at the right fingertip's centre at sweep k freezes all its joints at kΔ."""
     h = HandParams()

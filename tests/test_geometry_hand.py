@@ -100,7 +100,7 @@ def test_flexion_direction_follows_the_dovetail_angle():
 
 
 def test_single_joint_rotation_is_a_circle():
-    """With only the first joint flexed by φ (θ = 0) the tip is the base + 140 mm (cos φ, 0, −sin φ)."""
+    """With only the first joint flexed by φ (θ = 0) the tip is the base + 180 mm (cos φ, 0, −sin φ)."""
     h = HandParams()
     phi = 0.7
     q = jnp.zeros((2, 4)).at[:, 0].set(phi)

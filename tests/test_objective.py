@@ -103,7 +103,7 @@ def test_fitness_rules_infeasible_and_no_finger_give_zero():
 def test_fo2_is_fo1_plus_area_where_a_finger_touches():
     ball = sphere_cloud(512)
     X = np.radians([[-30, 30, 0, 0, 0], [-40, 20, 10, 30, 5], [-10, 60, 20, -50, -5]]).astype(np.float32)
-    X[:, 2] = [0.0, 0.01, 0.02]
+    X[:, 2] = [0.03, 0.04, 0.05]  # the 180 mm fingers reach past a ball at d ≤ 0.02 m (their tips meet the scoop)
     r1 = scoopjax.evaluate(X, ball, [0, 0, 1], objective="fo1")
     r2 = scoopjax.evaluate(X, ball, [0, 0, 1], objective="fo2")
     g = np.asarray(r1.fitness)

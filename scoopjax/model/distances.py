@@ -247,8 +247,8 @@ def finger_chains(q: Array, hand: HandParams) -> Array:
     Example:
       >>> import jax.numpy as jnp
       >>> from scoopjax.model.hand import HandParams
-      >>> finger_chains(jnp.zeros((2, 4)), HandParams())[:, -1].tolist()  # straight tips 140 mm out
-      [[0.14..., 0.0], [0.14..., 0.0]]
+      >>> finger_chains(jnp.zeros((2, 4)), HandParams())[:, -1].tolist()  # straight tips 180 mm out
+      [[0.18..., 0.0], [0.18..., 0.0]]
     """
     return jax.vmap(hand_lib.finger_chain_2d, in_axes=(0, None))(q, hand)  # (2, n+1, 2)
 

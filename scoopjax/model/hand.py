@@ -62,8 +62,15 @@ class HandParams:
     """|y| of the dovetail joints in U (right finger at −y, left at +y) (m)."""
     finger_base_z: float = 0.085
     """Height of the dovetail joints above the scoop in U (m)."""
-    phalanx_length: float = 0.035
-    """Length of each phalanx (capsule segment) (m)."""
+    phalanx_length: float = 0.045
+    """Length of each phalanx (capsule segment) (m). 4 × 45 mm = 180 mm from dovetail to tip
+    (188 mm reach with the 8 mm radius), longer than the 160 mm scoop. No published dimension
+    exists; the paper's statements decide it: the SSG fingers are "rather long", on wall slides
+    they "collapse over the table" (a straight finger reaches past the scoop tip, down to the
+    perpendicular surface) and "a longer scoop (or shorter fingers) would avoid this problem", so
+    the real fingers reach beyond the scoop tip (the hand identified from Table I also has
+    fingers slightly longer than its scoop). The first release's 35 mm (140 mm fingers) stopped
+    20 mm short of the scoop tip, which contradicts all three statements (issue 26)."""
     finger_radius: float = 0.008
     """Capsule radius of the phalanges (m)."""
     d_offset: float = 0.0
@@ -214,12 +221,12 @@ def finger_chain_2d(q: Array, hand: HandParams) -> Array:
 
     Example:
       >>> import jax.numpy as jnp
-      >>> print(finger_chain_2d(jnp.zeros(4), HandParams()))  # straight: 4 phalanges of 35 mm
+      >>> print(finger_chain_2d(jnp.zeros(4), HandParams()))  # straight: 4 phalanges of 45 mm
       [[0.    0.   ]
-       [0.035 0.   ]
-       [0.07  0.   ]
-       [0.105 0.   ]
-       [0.14  0.   ]]
+       [0.045 0.   ]
+       [0.09  0.   ]
+       [0.135 0.   ]
+       [0.18  0.   ]]
     """
     # Prefix sums written out over the few phalanges (XLA:CPU runs a cumsum as a slow reduce-window).
     phi = [q[..., 0]]
@@ -248,9 +255,9 @@ def finger_points_u(theta: Array, q: Array, hand: HandParams) -> Array:
       >>> p = finger_points_u(jnp.zeros(2), jnp.zeros((2, 4)), HandParams())
       >>> p.shape
       (2, 5, 3)
-      >>> print(p[:, -1])  # straight fingertips, 140 mm ahead of the dovetails
-      [[ 0.14  -0.05   0.085]
-       [ 0.14   0.05   0.085]]
+      >>> print(p[:, -1])  # straight fingertips, 180 mm ahead of the dovetails
+      [[ 0.18  -0.05   0.085]
+       [ 0.18   0.05   0.085]]
     """
     e_axis, e_flex, _ = finger_axes_u(theta)
     chain = jnp.stack([finger_chain_2d(q[0], hand), finger_chain_2d(q[1], hand)])
@@ -293,12 +300,13 @@ def finger_points_h(theta: Array, q: Array, alpha: Array, hand: HandParams) -> A
 
     Example:
       >>> import jax.numpy as jnp
+      >>> import numpy as np
       >>> p = finger_points_h(jnp.zeros(2), jnp.zeros((2, 4)), jnp.pi / 2, HandParams())
       >>> p.shape
       (2, 5, 3)
-      >>> print(jnp.round(p[:, -1], 4))  # α = 90°: U's +x (the straight fingers) is H's −z
-      [[ 0.085 -0.05  -0.14 ]
-       [ 0.085  0.05  -0.14 ]]
+      >>> print(np.round(np.asarray(p[:, -1], np.float64), 4) + 0.0)  # α = 90°: U's +x (the straight fingers) is H's −z
+      [[ 0.085 -0.05  -0.18 ]
+       [ 0.085  0.05  -0.18 ]]
     """
     return finger_points_u(theta, q, hand) @ R_hand_upper(alpha).T
 
@@ -364,3 +372,4 @@ def T_plane_hand(x: Array, hand: HandParams) -> Array:
     R = geometry.rot_z(gamma)
     t = -(hand.d_origin_x + d) * R[:, 0]
     return geometry.make_transform(R, t)
+

@@ -374,7 +374,7 @@ def evaluate_one(
       >>> m, cfg = jnp.ones(64, bool), ModelConfig(n_points=64, area_grid=32)
       >>> one = jax.jit(lambda x: evaluate_one(x, ball, m, jnp.array([0.0, 0.0, 0.03]), jnp.asarray(0.03),
       ...                                      footprint(ball, m, cfg), HandParams(), cfg))
-      >>> ev = one(jnp.radians(jnp.array([-30.0, 30.0, 0.0, 0.0, 0.0])))
+      >>> ev = one(jnp.array([-0.5236, 0.5236, 0.04, 0.0, 0.0]))  # θ ∓30°, d = 40 mm
       >>> bool(ev.feasible), int(ev.closure.contacts.mask.sum()), bool(ev.fitness > ev.gii > 0)
       (True, 4, True)
     """

@@ -299,7 +299,7 @@ def soft_close(
       >>> import jax, jax.numpy as jnp, numpy as np
       >>> g = np.linspace(-0.02, 0.02, 4)  # a 40 mm cube of 64 points at P's origin
       >>> box = jnp.asarray(np.stack(np.meshgrid(g, g, g + 0.02), -1).reshape(-1, 3), jnp.float32)
-      >>> cfg, x = ModelConfig(n_points=64), jnp.radians(jnp.array([-30.0, 30.0, 0.0, 0.0, 0.0]))
+      >>> cfg, x = ModelConfig(n_points=64), jnp.array([-0.5236, 0.5236, 0.04, 0.0, 0.0])  # θ ∓30°, d 40 mm
       >>> c = jax.jit(lambda x: soft_close(x, box, jnp.ones(64, bool), HandParams(), cfg, 2e-3))(x)
       >>> (c.weights > 0.5).tolist()  # links 3-4 of both fingers and the scoop touch, not the palm
       [False, False, True, True, False, False, True, True, True, False]

@@ -96,7 +96,7 @@ def evaluate(
       >>> v = rng.normal(size=(512, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
       >>> ball = 0.0375 * v + [0.0, 0.0, 0.0375]
       >>> problem = Problem.build(ball, [0, 0, 1])  # once; then evaluate as often as needed
-      >>> r = evaluate(np.radians([-30, 30, 0, 0, 0]), problem)
+      >>> r = evaluate([np.radians(-30), np.radians(30), 0.04, 0.0, 0.0], problem)  # d = 40 mm
       >>> bool(r.fitness > 0), r.contact_points.shape
       (True, (10, 3))
     """
