@@ -800,8 +800,8 @@ def _build_demo(sub) -> None:
     d = sub.add_parser("demo", help="plan for a built-in object on a table, print it and draw it")
     d.add_argument("--object", default=DEMO_OBJECT, help=f"built-in object (default {DEMO_OBJECT}; see 'scoopjax objects')")
     d.add_argument("--points", type=int, default=2048, help="surface samples of the object")
-    d.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
-    d.add_argument("--seed", type=int, default=0)
+    d.add_argument("--objective", choices=("fo1", "fo2"), default="fo2", help="planning objective (default fo2, the paper's)")
+    d.add_argument("--seed", type=int, default=0, help="seed of the object's samples and of the search (default 0)")
     d.add_argument("--out", default="scoopjax_demo",
                    help="folder for demo_plan.json and demo_plan.png (default ./scoopjax_demo; the demo prints it)")
     d.add_argument("--simulate", action="store_true", help="also execute the plan in MuJoCo")
