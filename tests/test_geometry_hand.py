@@ -6,7 +6,7 @@ import math
 
 import jax.numpy as jnp
 import numpy as np
-from hypothesis import given, strategies as st
+from hypothesis import given, settings, strategies as st
 
 from scoopjax.model import geometry, hand as hand_lib
 from scoopjax.model.hand import HandParams
@@ -124,3 +124,109 @@ def test_T_plane_hand_puts_the_object_centre_at_scoop_centre_plus_d():
     origin_h = T[:3, :3].T @ (np.zeros(3) - T[:3, 3])
     np.testing.assert_allclose(origin_h, [h.scoop_center_x + 0.025, 0.0, 0.0], atol=ATOL_F32)
     np.testing.assert_allclose(T[:3, 0], [math.cos(0.6), math.sin(0.6), 0.0], atol=ATOL_F32)
+
+
+# --- The pre-closed posture (issue 26): analytic cases and the reference's kinematics ---------
+
+import pytest  # noqa: E402
+
+try:
+    import reference as ref  # noqa: E402
+except ImportError:  # run from the repository root
+    from tests import reference as ref  # noqa: E402
+
+ATOL_Q_PRECLOSE = 1e-4
+"""rad: the grid + bisection's resolution is 0.3 µrad; float32 kinematics of 0.2 m lengths give
+~1e-7 m, i.e. ~1e-6 rad at a 0.1 m lever; 1e-4 rad (≤ 20 µm at the tip) leaves margin."""
+ATOL_CLEAR_M = 2e-6
+"""m: the clearance at the returned flexion is ≥ 0 up to float32 rounding of 0.2 m lengths."""
+
+
+def _ref_clearance(theta, q, alpha, n_h, c_h, dims):
+    """(2,) NumPy: each finger's min over joints of n·p − c − r at uniform flexion q (2,)."""
+    j_u = ref.fingers_u(np.asarray(theta, float), np.repeat(np.asarray(q, float)[:, None], dims.n_phalanges, 1), dims)
+    j_h = j_u @ ref.rot_y(float(alpha)).T
+    return (j_h @ np.asarray(n_h, float) - c_h).min(axis=1) - dims.finger_radius
+
+
+def _ref_preclose(theta, alpha, reach, dims, n_grid=241, n_bisect=50):
+    """(2,) NumPy, float64: the first flexion on a 0.25° grid whose clearance is ≥ 0, refined by
+    bisection against the previous grid point (the limit where none clears)."""
+    n_h, c_h = np.array([-1.0, 0.0, 0.0]), -reach
+    grid = np.linspace(0.0, dims.flex_max, n_grid)
+    out = []
+    for f in range(2):
+        clear = lambda q: _ref_clearance(theta, np.full(2, q), alpha, n_h, c_h, dims)[f]
+        ok = np.nonzero([clear(q) >= 0.0 for q in grid])[0]
+        if len(ok) == 0:
+            out.append(dims.flex_max)
+            continue
+        if ok[0] == 0:
+            out.append(0.0)
+            continue
+        lo, hi = grid[ok[0] - 1], grid[ok[0]]
+        for _ in range(n_bisect):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if clear(mid) >= 0.0 else (mid, hi)
+        out.append(hi)
+    return np.array(out)
+
+
+def test_preclose_matches_the_analytic_tip_at_zero_theta_and_alpha():
+    """θ = α = 0, reach in (tip leads): L Σ_k cos(kq) + r = reach, solved by bisection in float64."""
+    h = HandParams()
+    L, r, n = h.phalanx_length, h.finger_radius, h.n_phalanges
+    k = np.arange(1, n + 1)
+    for reach in (0.186, 0.17, 0.15, 0.13):
+        lo, hi = 0.0, math.radians(22.5)  # the tip is the farthest joint while cos(4q) > 0
+        for _ in range(80):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (mid, hi) if L * np.cos(k * mid).sum() + r > reach else (lo, mid)
+        q = np.asarray(hand_lib.preclose_flexion(np.zeros(2), 0.0, reach, h))
+        np.testing.assert_allclose(q, [hi, hi], atol=ATOL_Q_PRECLOSE)
+        tip = np.asarray(hand_lib.finger_chain_2d(jnp.full(4, q[0]), h))[-1, 0]  # the tip's x from the chain
+        assert abs(tip + r - reach) < 1e-5
+
+
+def test_preclose_is_zero_short_of_the_plane_and_the_limit_when_nothing_clears():
+    h = HandParams()
+    reach_tip = h.n_phalanges * h.phalanx_length + h.finger_radius  # 188 mm
+    assert np.all(np.asarray(hand_lib.preclose_flexion(np.zeros(2), 0.0, reach_tip + 1e-3, h)) == 0.0)
+    assert np.all(np.asarray(hand_lib.preclose_flexion(np.zeros(2), 0.0, reach_tip - 1e-3, h)) > 0.0)
+    # 5 mm ahead of the hinge: no flexion keeps a finger whose base is 0 mm ahead and 8 mm thick short of it
+    np.testing.assert_allclose(np.asarray(hand_lib.preclose_flexion(np.zeros(2), 0.0, 0.005, h)), h.flex_max, atol=1e-6)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.floats(-math.pi, math.pi), st.floats(-math.pi, math.pi), st.floats(-0.35, 0.35), st.floats(0.06, 0.2))
+def test_preclose_is_the_smallest_flexion_that_clears_the_plane(tr, tl, alpha, reach):
+    """Against the reference's kinematics (NumPy, float64), any θ, α, reach."""
+    h, dims = HandParams(), ref.Dims()
+    q = np.asarray(hand_lib.preclose_flexion(np.array([tr, tl]), alpha, reach, h), float)
+    q_ref = _ref_preclose([tr, tl], alpha, reach, dims)
+    n_h, c_h = np.array([-1.0, 0.0, 0.0]), -reach
+    cl = _ref_clearance([tr, tl], q, alpha, n_h, c_h, dims)
+    for f in range(2):
+        if q_ref[f] >= dims.flex_max and _ref_clearance([tr, tl], np.full(2, dims.flex_max), alpha, n_h, c_h, dims)[f] < 0:
+            assert q[f] == pytest.approx(dims.flex_max, abs=1e-6)  # nothing clears: the limit
+            continue
+        assert cl[f] >= -ATOL_CLEAR_M
+        assert abs(q[f] - q_ref[f]) <= ATOL_Q_PRECLOSE
+
+
+def test_constraint_reach_finds_the_plane_ahead_from_obstacle_rows():
+    """A wall slide's table (P: free where x_P ≤ room) seen from H at yaw γ: ahead, at the hinge's distance."""
+    from scoopjax.model import distances
+
+    h = HandParams()
+    room = 0.04
+    obstacles = jnp.array([[-1.0, 0.0, 0.0, -room], [0.0, 0.0, 1.0, -10.0], [0.0, 0.0, 0.0, 0.0]])  # table, far floor, padding
+    for d, gamma in ((0.0, 0.0), (0.03, 0.3), (0.06, -0.5)):
+        x = jnp.array([0.0, 0.0, d, gamma, 0.0])
+        n_h, c_h, on = distances.obstacles_in_hand(x, obstacles, h)
+        ahead, reach = hand_lib.constraint_reach(n_h, c_h, on)
+        assert bool(ahead)
+        # along H's +x from the hinge: d_origin + d to the object centre, then room / cos γ to the plane
+        assert float(reach) == pytest.approx(h.d_origin_x + d + room / math.cos(gamma), abs=1e-6)
+    ahead, reach = hand_lib.constraint_reach(jnp.zeros((0, 3)), jnp.zeros(0))
+    assert not bool(ahead) and math.isinf(float(reach))

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import jax
 import jax.numpy as jnp
 
 from scoopjax.model import geometry
@@ -373,3 +374,179 @@ def T_plane_hand(x: Array, hand: HandParams) -> Array:
     t = -(hand.d_origin_x + d) * R[:, 0]
     return geometry.make_transform(R, t)
 
+
+# ----------------------------------------------------------------------------------------------
+# Pre-closed fingers for slides with a constraint ahead of them (issue 26; docs/model.md)
+# ----------------------------------------------------------------------------------------------
+
+AHEAD_COS = math.sqrt(0.5)
+"""A plane is *ahead* of the fingers when its free-side normal, in H, points back at the hand
+within 45° of H's −x (``n · x̂_H < −AHEAD_COS``): a wall the slide heads into. Side walls (normal
+across the slide, |n · x̂_H| ≤ sin 30° for the ±30° yaw range of constrained slides) and the
+sliding plane itself (n = +z_H) are not."""
+
+PRECLOSE_GRID_STEP = math.radians(1.0)
+"""Grid step (rad) of the search for the smallest pre-closing flexion (refined by bisection)."""
+
+PRECLOSE_BISECTIONS = 16
+"""Bisection steps after the grid: the flexion is found to 1° / 2¹⁶ ≈ 0.3 µrad (< 0.1 µm at the tip)."""
+
+
+def planes_ahead(normals_h: Array, active: Array | None = None) -> Array:
+    """(K,) bool: which planes are ahead of the fingers (see :data:`AHEAD_COS`).
+
+    Args:
+      normals_h: (K, 3) unit free-side normals of planes in H (free where n·p ≥ c).
+      active: optional (K,) bool, False for padding rows (default: rows with a non-zero normal).
+
+    Returns:
+      (K,) bool.
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> n = jnp.array([[-1.0, 0, 0], [0, 1.0, 0], [0, 0, 1.0], [0, 0, 0]])  # ahead, side, floor, padding
+      >>> planes_ahead(n).tolist()
+      [True, False, False, False]
+    """
+    normals_h = jnp.asarray(normals_h)
+    on = jnp.sum(normals_h * normals_h, axis=-1) > 0.5 if active is None else jnp.asarray(active)
+    return on & (normals_h[..., 0] < -AHEAD_COS)
+
+
+def constraint_reach(normals_h: Array, offsets_h: Array, active: Array | None = None) -> tuple[Array, Array]:
+    """Is there a constraint ahead of the fingers, and how far ahead of the hinge is it?
+
+    Args:
+      normals_h: (K, 3) unit free-side normals of obstacle planes in H (free where n·p ≥ c);
+        from a :class:`~scoopjax.model.problem.Problem` at pose x:
+        ``distances.obstacles_in_hand(x, problem.obstacles_plane, hand)``.
+      offsets_h: (K,) their offsets c in H (m).
+      active: optional (K,) bool, False for padding rows.
+
+    Returns:
+      ``(ahead, reach)``: () bool, some plane is ahead (:func:`planes_ahead`); () the smallest
+      distance (m) along H's +x from the hinge line (H's origin) to a plane ahead (∞ if none).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> ahead, reach = constraint_reach(jnp.array([[-1.0, 0, 0], [0, 0, 1.0]]), jnp.array([-0.15, -10.0]))
+      >>> bool(ahead), round(float(reach), 6)  # the wall x_H ≤ 150 mm; the far floor is not ahead
+      (True, 0.15)
+    """
+    normals_h, offsets_h = jnp.asarray(normals_h), jnp.asarray(offsets_h)
+    ahead = planes_ahead(normals_h, active)
+    nx = jnp.where(ahead, normals_h[..., 0], -1.0)
+    reach = jnp.where(ahead, offsets_h / nx, jnp.inf)  # the point (s, 0, 0) on n·p = c
+    return jnp.any(ahead), jnp.min(reach, initial=jnp.inf)
+
+
+def _clearance(theta: Array, q: Array, alpha: Array, normals_h: Array, offsets_h: Array, use: Array,
+               hand: HandParams) -> Array:
+    """(..., 2) each finger's smallest signed distance minus the radius to the planes ``use``
+    (m), at uniform flexion ``q`` (..., 2) of all its joints; ∞ with no plane."""
+    qq = jnp.broadcast_to(q[..., None], q.shape + (hand.n_phalanges,)).reshape((-1, 2, hand.n_phalanges))
+    pts = jax.vmap(finger_points_h, in_axes=(None, 0, None, None))(theta, qq, alpha, hand)  # (G, 2, n+1, 3)
+    s = geometry.dot(pts[..., None, :], normals_h) - offsets_h  # (G, 2, n+1, K)
+    s = jnp.where(use, s, jnp.inf)
+    s = jnp.min(s, axis=(-1, -2), initial=jnp.inf) - hand.finger_radius  # K may be 0
+    return s.reshape(q.shape)
+
+
+def preclose_flexion_planes(theta: Array, alpha: Array, normals_h: Array, offsets_h: Array, hand: HandParams,
+                            active: Array | None = None, gap: float | Array = 0.0) -> Array:
+    """The pre-closed posture: per finger, the smallest uniform flexion that keeps it short of the
+    planes ahead of it.
+
+    Slides into a second constraint (a wall slide heading for the table, a table slide toward a
+    wall, the Exp. 3 box): the paper closes the fingers "before reaching the object with the scoop
+    to avoid their collapse over the table", and then "the fingers slide on the table". So each
+    finger is flexed, all its joints by the same angle (the one tendon pulls them together), just
+    enough that every point of it, capsule radius included, stays on the free side of every plane
+    ahead (:func:`planes_ahead`) with ``gap`` to spare: its tip then rests on the constraint. The
+    angle is the smallest on a :data:`PRECLOSE_GRID_STEP` grid over [0, flex_max], refined by
+    bisection. 0 where the straight finger already stops short; ``flex_max`` where no flexion
+    clears the planes (the caller must reject that posture, as the planning model does). Planes
+    not ahead (side walls, the sliding plane) are not considered here: whether the pre-closed
+    finger then meets the scoop, a side wall or the other finger is the caller's test.
+
+    Pure JAX on one pose (NumPy inputs work too, e.g. on the simulator's host side); ``vmap`` it.
+
+    Args:
+      theta: (2,) dovetail angles [θR, θL] (rad).
+      alpha: () inclination α of the upper hand (rad).
+      normals_h: (K, 3) unit free-side normals of the obstacle planes in H (free where n·p ≥ c).
+      offsets_h: (K,) their offsets c in H (m).
+      hand: the hand.
+      active: optional (K,) bool, False for padding rows (default: rows with a non-zero normal).
+      gap: () clearance (m) left between the finger's surface and the planes (default 0: touching).
+
+    Returns:
+      (2,) flexion (rad) of every joint of the right and the left finger, in [0, flex_max].
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> table = (jnp.array([[-1.0, 0.0, 0.0]]), jnp.array([-0.15]))  # free where x_H ≤ 150 mm
+      >>> q = preclose_flexion_planes(jnp.zeros(2), 0.0, *table, HandParams())
+      >>> tip_x = float(finger_points_h(jnp.zeros(2), jnp.repeat(q[:, None], 4, 1), 0.0, HandParams())[0, -1, 0])
+      >>> round(tip_x + HandParams().finger_radius, 5)  # the tip's capsule end rests on the plane
+      0.15
+    """
+    normals_h = jnp.asarray(normals_h, jnp.float32).reshape(-1, 3)
+    if active is None:
+        active = jnp.sum(normals_h * normals_h, axis=-1) > 0.5
+    return _preclose_jit(jnp.asarray(theta, jnp.float32), jnp.asarray(alpha, jnp.float32), normals_h,
+                         jnp.asarray(offsets_h, jnp.float32).reshape(-1), jnp.asarray(active, bool),
+                         jnp.asarray(gap, jnp.float32), hand)
+
+
+def _preclose(theta, alpha, normals_h, offsets_h, active, gap, hand: HandParams) -> Array:
+    """The search of :func:`preclose_flexion_planes` (compiled once per shape when called eagerly)."""
+    use = planes_ahead(normals_h, active)
+    qmax = float(hand.flex_max)
+    n_grid = int(math.ceil(qmax / PRECLOSE_GRID_STEP - 1e-6)) + 1
+    grid = jnp.linspace(0.0, qmax, n_grid, dtype=jnp.float32)
+    ok = _clearance(theta, jnp.broadcast_to(grid[:, None], (n_grid, 2)), alpha, normals_h, offsets_h, use,
+                    hand) >= gap  # (G, 2)
+    first = jnp.argmax(ok, axis=0)  # (2,) first grid flexion that clears (0 if none does)
+    hi = grid[first]
+    lo = grid[jnp.maximum(first - 1, 0)]
+    for _ in range(PRECLOSE_BISECTIONS):  # lo fails, hi clears
+        mid = 0.5 * (lo + hi)
+        m_ok = _clearance(theta, mid[None], alpha, normals_h, offsets_h, use, hand)[0] >= gap
+        hi, lo = jnp.where(m_ok, mid, hi), jnp.where(m_ok, lo, mid)
+    q = jnp.where(first == 0, 0.0, hi)
+    return jnp.where(jnp.any(ok, axis=0), q, qmax)
+
+
+_preclose_jit = jax.jit(_preclose)
+
+
+def preclose_flexion(theta: Array, alpha: Array, reach: Array, hand: HandParams, gap: float | Array = 0.0) -> Array:
+    """Pre-closed flexion for a constraint plane ``reach`` ahead of the hinge, perpendicular to the
+    sliding plane and to H's x axis (the plane x_H = reach; see :func:`preclose_flexion_planes`).
+
+    Args:
+      theta: (2,) dovetail angles [θR, θL] (rad).
+      alpha: () inclination α of the upper hand (rad).
+      reach: () distance (m) along H's +x from the scoop hinge to the constraint (the wall slide's
+        table, the table slide's wall).
+      hand: the hand.
+      gap: () clearance (m) left between the fingers and the plane (default 0).
+
+    Returns:
+      (2,) uniform flexion of every joint of the right and left finger (rad), in [0, flex_max]:
+      0 when the straight finger (tip reach n·L + r = 188 mm by default) is already short of it.
+
+    Example:
+      >>> import numpy as np
+      >>> h = HandParams()
+      >>> [round(float(v), 4) for v in preclose_flexion(np.zeros(2), 0.0, 0.20, h)]  # 200 mm: beyond the tips
+      [0.0, 0.0]
+      >>> q = float(preclose_flexion(np.zeros(2), 0.0, 0.15, h)[0])
+      >>> x_tip = float(finger_chain_2d(jnp.full(4, q), h)[-1, 0])  # θ = α = 0: the tip leads
+      >>> round(x_tip + h.finger_radius, 5)
+      0.15
+    """
+    reach = jnp.asarray(reach, jnp.float32)
+    return preclose_flexion_planes(theta, alpha, jnp.array([[-1.0, 0.0, 0.0]], jnp.float32), -reach[None], hand,
+                                   gap=gap)
