@@ -134,14 +134,19 @@ class GraspChoice:
       >>> c = GraspChoice(planes=(), plans=(), best=-1)
       >>> c.plan is None, c.plane is None, c.found
       (True, True, False)
+      >>> GraspChoice(("floor",), (None,), -1, ("too flat",)).no_grasp_reason
+      'too flat'
     """
 
     planes: tuple
     """The candidate planes, in the order planned."""
     plans: tuple
-    """One ``Plan`` per plane."""
+    """One ``Plan`` per plane (None where the target was rejected on it, see ``reasons``)."""
     best: int
-    """Index of the plan of highest fitness (first on ties); −1 without planes."""
+    """Index of the plan of highest fitness (first on ties); −1 without a plan."""
+    reasons: tuple = ()
+    """Per plane, why the target is not a graspable object on it
+    (``scoopjax.perception.plausibility``), or None; empty when not checked."""
 
     @property
     def plan(self):
@@ -173,9 +178,25 @@ class GraspChoice:
         """
         return self.best >= 0 and grasp_found(self.plan)
 
+    @property
+    def no_grasp_reason(self) -> str:
+        """Why there is no grasp ("" when there is): the plausibility reasons when no plane was
+        planned, else the chosen plan's reason.
+
+        Example:
+          >>> GraspChoice((), (), -1).no_grasp_reason
+          'no candidate plane'
+        """
+        if self.found:
+            return ""
+        if self.best < 0:
+            return "; ".join(r for r in self.reasons if r) or "no candidate plane"
+        return str(self.plan.no_grasp_reason)
+
 
 def plan_on_planes(key, cloud: Any, planes: Sequence[Any], *, pad_obstacles: int | None = None,
-                   use_plane_offset: bool = True, **plan_kw: Any) -> GraspChoice:
+                   use_plane_offset: bool = True, reasons: Sequence[str | None] | None = None,
+                   **plan_kw: Any) -> GraspChoice:
     """Plan on each candidate plane (the others as obstacles) and keep the plan of highest fitness.
 
     Every plane's search uses the same ``key`` (as ``scoopjax grasp`` does).
@@ -187,6 +208,8 @@ def plan_on_planes(key, cloud: Any, planes: Sequence[Any], *, pad_obstacles: int
       pad_obstacles: pad each plane's obstacle rows to a multiple of this (fixed shapes); None:
         exactly the other planes.
       use_plane_offset: pass each plane's ``offset`` to the planner (else the lowest cloud point).
+      reasons: optional per-plane plausibility verdicts (:func:`check_planes`): a plane with a
+        reason is not planned on.
       **plan_kw: ``objective``, ``hand``, ``bounds``, ``config``, ``search``, ``split_population``
         (see :func:`plan_fixed`).
 
@@ -205,17 +228,68 @@ def plan_on_planes(key, cloud: Any, planes: Sequence[Any], *, pad_obstacles: int
     planes = tuple(planes)
     if not planes:
         raise ValueError("no candidate sliding plane touches the object")
+    reasons = tuple(reasons) if reasons is not None else (None,) * len(planes)
     plans = []
     for i, pl in enumerate(planes):
+        if reasons[i] is not None:
+            plans.append(None)
+            continue
         obs = obstacle_rows(planes, i, pad_obstacles)
         off = float(pl.offset) if use_plane_offset else None
         plans.append(plan_fixed(key, cloud, pl.normal, obs if len(obs) else None, plane_offset=off, **plan_kw))
-    fit = [float(p.fitness) for p in plans]
-    return GraspChoice(planes, tuple(plans), int(np.argmax(fit)))
+    fit = [float(p.fitness) if p is not None else -np.inf for p in plans]
+    best = int(np.argmax(fit)) if any(p is not None for p in plans) else -1
+    return GraspChoice(planes, tuple(plans), best, reasons if any(r is not None for r in reasons) else ())
+
+
+def check_planes(seg, planes: Sequence[Any], hand=None) -> tuple[str | None, ...]:
+    """The plausibility verdict of the segmentation's target on each plane (None: plausible).
+
+    ``scoopjax.perception.plausibility.check_target`` per plane: too few points, too small, too
+    flat, larger than the hand, not touching or cut by the plane.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax.data import synthetic as scene
+      >>> from scoopjax.perception import segment
+      >>> spec = scene.table_scene("apple")
+      >>> seg = segment.segment_scene(scene.render(jax.random.key(0), spec, spec.camera(160, 120)))
+      >>> check_planes(seg, seg.candidates)
+      (None,)
+    """
+    from scoopjax.perception import plausibility
+
+    return tuple(plausibility.check_target(seg, pl, hand) for pl in planes)
+
+
+def grasp_segmentation(key, seg, *, planes: Sequence[Any] | None = None, **plan_kw: Any) -> GraspChoice:
+    """Plan on a segmentation's candidate planes (or the given ones) where its target is plausible.
+
+    Args:
+      key: PRNG key of the searches.
+      seg: a ``scoopjax.perception.types.Segmentation``.
+      planes: the planes to plan on (default ``seg.candidates``).
+      **plan_kw: see :func:`plan_on_planes` (``hand`` also sets the plausibility thresholds).
+
+    Returns:
+      A :class:`GraspChoice`; ``found`` is False with ``no_grasp_reason`` saying why when the
+      target is implausible on every plane.
+
+    Raises:
+      ValueError: no candidate plane.
+    """
+    planes = tuple(seg.candidates if planes is None else planes)
+    if not planes:
+        raise ValueError("no candidate sliding plane touches the object")
+    return plan_on_planes(key, seg.object_cloud, planes, reasons=check_planes(seg, planes, plan_kw.get("hand")),
+                          **plan_kw)
 
 
 def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan_kw: Any):
     """Segment a rendered scene and plan on its candidate planes: ``(Scene, GraspChoice)``.
+
+    The target is checked on each plane first (:func:`check_planes`): an implausible one gets no
+    plan, and the choice says why.
 
     Args:
       key: PRNG key of the searches.
@@ -244,4 +318,37 @@ def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan
 
     cfg = segment.SegmentConfig() if segment_config is None else segment_config
     seg = segment.segment_scene(cloud, key=segment_key, config=cfg)
-    return seg, plan_on_planes(key, seg.object_cloud, seg.candidates, **plan_kw)
+    return seg, grasp_segmentation(key, seg, **plan_kw)
+
+
+def segment_capture(capture, *, up=None, target_pixel=None, target_id: int | None = None, target=None,
+                    key: Any = 0, config=None):
+    """Segment a real RGB-D :class:`scoopjax.perception.sensors.Capture` (organised, its optical axis).
+
+    Args:
+      capture: from ``scoopjax.perception.sensors.load_capture`` (or ``read_rosbag``).
+      up: optional (3,) anti-gravity direction in the world frame (with a camera pose: usually
+        +z; default: the normal of the largest plane the target touches).
+      target_pixel: optional (u, v) pixel of the object; target_id: optional object id;
+        target: optional (3,) world point on the object.
+      key: RANSAC seed; config: a ``SegmentConfig``.
+
+    Returns:
+      The ``Segmentation`` (masks over the image's pixels, row-major).
+
+    Example:
+      >>> import numpy as np
+      >>> from scoopjax.perception import sensors
+      >>> K = sensors.Intrinsics(200.0, 200.0, 79.5, 59.5)
+      >>> v, u = np.mgrid[:120, :160]
+      >>> z = 0.8 / (1 + 0.6 * (v - 59.5) / 200.0)  # a floor 0.8 m along the axis, tilted 31 deg
+      >>> z = np.where((abs(u - 80) < 12) & (abs(v - 60) < 12), z - 0.05, z)  # a 5 cm box on it
+      >>> seg = segment_capture(sensors.load_capture(z, K), target_pixel=(80, 60))
+      >>> seg.candidates[0].kind, seg.objects[seg.target_id].n_points > 100
+      ('table', True)
+    """
+    from scoopjax.perception import segment
+
+    cfg = segment.SegmentConfig() if config is None else config
+    return segment.segment(capture.points, capture.viewpoint, axis=capture.axis, up=up, key=key, config=cfg,
+                           target_pixel=target_pixel, target_id=target_id, target=target)

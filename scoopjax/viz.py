@@ -339,6 +339,113 @@ def plot_convergence(plans: Any, *, ax=None, labels: list[str] | None = None):
     return fig
 
 
+_PLANE_COLOURS = {"table": (0.2, 0.6, 1.0), "floor": (0.55, 0.45, 0.3), "wall": (0.6, 0.3, 0.9),
+                  "box_floor": (0.1, 0.8, 0.7), "box_wall": (0.9, 0.6, 0.1), "object_face": (0.9, 0.9, 0.2),
+                  "other": (0.6, 0.6, 0.6)}
+"""Overlay colour of each plane kind (RGB in [0, 1])."""
+
+
+def project(points: np.ndarray, capture: Any) -> np.ndarray:
+    """(K, 2) pixel (u, v) of world points in a capture's image (NaN behind the camera).
+
+    Args:
+      points: (K, 3) world points (m).
+      capture: a ``scoopjax.perception.sensors.Capture`` (intrinsics, camera pose).
+
+    Example:
+      >>> from types import SimpleNamespace
+      >>> cap = SimpleNamespace(T_world_camera=np.eye(4), intrinsics=SimpleNamespace(fx=100.0, fy=100.0, cx=5.0, cy=5.0))
+      >>> project(np.array([[0.01, 0.0, 1.0]]), cap).tolist()
+      [[6.0, 5.0]]
+    """
+    T = np.asarray(capture.T_world_camera, float)
+    Pc = (np.asarray(points, float) - T[:3, 3]) @ T[:3, :3]
+    K = capture.intrinsics
+    with np.errstate(divide="ignore", invalid="ignore"):
+        uv = np.c_[K.fx * Pc[:, 0] / Pc[:, 2] + K.cx, K.fy * Pc[:, 1] / Pc[:, 2] + K.cy]
+    uv[Pc[:, 2] <= 0] = np.nan
+    return uv
+
+
+def plot_segmentation(seg: Any, capture: Any, *, plan: Any = None, plane: Any = None, hand: HandParams | None = None,
+                      ax=None, title: str | None = None):
+    """The segmentation drawn on the capture's image: planes coloured by kind, object clusters
+    outlined with their ids, the target in red, and the plan's scoop and fingers projected.
+
+    Args:
+      seg: a ``Segmentation`` of the capture's pixels (``scoopjax.pipeline.segment_capture``).
+      capture: the ``scoopjax.perception.sensors.Capture`` (RGB if it has one, else the depth).
+      plan: optional ``Plan`` to draw (its scoop quad and finger chains, projected).
+      plane: optional sliding plane of the plan (named in the title).
+      hand: the hand used to plan (default ``HandParams()``).
+      ax: optional matplotlib axes.
+      title: optional title.
+
+    Returns:
+      The matplotlib figure.
+
+    Example:
+      >>> import numpy as np
+      >>> from scoopjax import pipeline
+      >>> from scoopjax.perception import sensors
+      >>> v, u = np.mgrid[:120, :160]
+      >>> z = 0.8 / (1 + 0.6 * (v - 59.5) / 200.0)
+      >>> z = np.where((abs(u - 80) < 12) & (abs(v - 60) < 12), z - 0.05, z)
+      >>> cap = sensors.load_capture(z, sensors.Intrinsics(200.0, 200.0, 79.5, 59.5))
+      >>> fig = plot_segmentation(pipeline.segment_capture(cap), cap)
+      >>> len(fig.axes)
+      1
+    """
+    plt = _mpl()
+    H, W = capture.depth.shape
+    if ax is None:
+        fig, ax = plt.subplots(figsize=(8, 8 * H / W))
+    else:
+        fig = ax.figure
+    if capture.rgb is not None:
+        ax.imshow(capture.rgb)
+    else:
+        ax.imshow(capture.depth, cmap="gray_r")
+    pi = np.asarray(seg.plane_index).reshape(H, W)
+    over = np.zeros((H, W, 4))
+    handles = []
+    for i, pl in enumerate(seg.planes):
+        col = _PLANE_COLOURS.get(pl.kind, (0.6, 0.6, 0.6))
+        over[pi == i] = (*col, 0.35)
+        handles.append(plt.Rectangle((0, 0), 1, 1, color=col, alpha=0.6,
+                                     label=f"plane {i}: {pl.kind}" + (" (touched)" if pl.touches else "")))
+    ax.imshow(over)
+    oi = np.asarray(seg.object_index if seg.object_index is not None else -np.ones(H * W)).reshape(H, W)
+    for o in seg.objects:
+        m = oi == o.id
+        if not m.any():
+            continue
+        tgt = o.id == seg.target_id
+        ax.contour(m.astype(float), levels=[0.5], colors=["red" if tgt else "white"], linewidths=2.0 if tgt else 0.8)
+        v, u = np.nonzero(m)
+        ax.text(float(np.median(u)), float(np.median(v)), f"{o.id}", color="red" if tgt else "white",
+                fontsize=9 if tgt else 7, ha="center", va="center", weight="bold")
+    if plan is not None:
+        geo = hand_geometry_world(plan, hand)
+        sq = project(geo["scoop"][[0, 1, 2, 3, 0]], capture)
+        ax.plot(sq[:, 0], sq[:, 1], "-", color="lime", lw=2, label="scoop")
+        for f in geo["fingers"]:
+            uv = project(f, capture)
+            ax.plot(uv[:, 0], uv[:, 1], "-o", color="magenta", lw=1.5, ms=2)
+        banner = _no_grasp(plan)
+        if banner:
+            ax.text(0.5, 0.02, banner, transform=ax.transAxes, color="white", ha="center",
+                    bbox=dict(facecolor="red", alpha=0.8))
+    ax.set_xlim(-0.5, W - 0.5)
+    ax.set_ylim(H - 0.5, -0.5)
+    ax.set_axis_off()
+    if handles:
+        ax.legend(handles=handles, loc="upper right", fontsize=7, framealpha=0.7)
+    name = f"target: object {seg.target_id}" + (f", plan on the {plane.kind}" if plane is not None else "")
+    ax.set_title(title or name)
+    return fig
+
+
 def save(fig, path: str) -> None:
     """Write ``fig`` to ``path`` atomically (temporary file, then rename).
 

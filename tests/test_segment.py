@@ -94,7 +94,8 @@ def test_unorganised_cloud_gives_the_same_object():
     spec, c, seg = rendered("banana", "table", res=(160, 120))
     pts = c.points.reshape(-1, 3)
     ok = np.all(np.isfinite(pts), axis=1)
-    seg2 = segment.segment(pts[ok], c.viewpoint, axis=c.camera.T_world_camera[:3, 2], key=SEED)
+    seg2 = segment.segment(pts[ok], c.viewpoint, axis=c.camera.T_world_camera[:3, 2], key=SEED,
+                           config=segment.SegmentConfig(sigma_1m=segment.SYNTHETIC_SIGMA_1M))
     truth = (c.labels.ravel()[ok] == scene.Label.TARGET) & ~c.outlier.ravel()[ok]
     tp = np.sum(seg2.object_mask & truth)
     assert tp / truth.sum() >= MIN_RECALL and tp / seg2.object_mask.sum() >= MIN_PRECISION
@@ -117,7 +118,9 @@ def test_segmentation_invariant_to_a_rigid_motion(yaw, pitch, shift):
     t = np.array([shift, -shift, 0.5 * shift])
     moved = c.points @ R.T + t
     axis = R @ c.camera.T_world_camera[:3, 2]
-    seg2 = segment.segment(moved, R @ c.viewpoint + t, axis=axis, key=SEED)
+    # the same noise figure segment_scene used (the estimate is tested on real captures)
+    cfg = segment.SegmentConfig(sigma_1m=segment.SYNTHETIC_SIGMA_1M)
+    seg2 = segment.segment(moved, R @ c.viewpoint + t, axis=axis, key=SEED, config=cfg)
     agree = np.mean(seg2.object_mask == seg.object_mask)
     assert agree > 0.999
     assert len(seg2.candidates) == len(seg.candidates)

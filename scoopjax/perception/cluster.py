@@ -89,23 +89,31 @@ def components(P: np.ndarray, group: np.ndarray, shape: tuple[int, int] | None, 
     return out
 
 
-def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg) -> np.ndarray:
+def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg, target_index=None, target_id=None):
     """(N,) mask of the target: a group of clusters and plane patches joined by convex edges.
 
     Nodes are the off-plane clusters and the plane patches. A patch A and a node B are joined
     when they touch and B's points near A lie behind A's plane (for two patches, each behind the
     other): the faces of one convex-edged object. Support surfaces (the object in front of them)
     and concave corners (table–wall, box floor–walls) are never joined. The target is the
-    group of at most ``max_object_extent`` nearest the optical axis (or the caller's point).
+    group of at most ``max_object_extent`` nearest the optical axis with at least
+    ``min_object_fraction`` of the valid points and ``min_object_extent`` extent, or the group holding the
+    caller's point (``target_index``), or the group of id ``target_id`` (ids by decreasing size).
 
     Args:
       rng: the seeded generator; P: (N, 3) points (m); X: (K, 3) the valid ones; vp: (3,)
       viewpoint; group: (N,) plane index or −1; patch, cluster: (N,) plane-patch and off-plane
       component ids (:func:`components`); models: [(normal, offset), ...]; axis: optional (3,)
-      optical axis; target: optional (3,) point to pick the nearest group to; cfg: tolerances.
+      optical axis; target: unused (kept for callers; a point is given as ``target_index``);
+      cfg: tolerances; target_index: optional index into P of a point of the target;
+      target_id: optional id of the target group.
 
     Returns:
-      (N,) bool mask of the target's points.
+      ``(obj, index, groups, target_id)``: (N,) bool mask of the target's points, (N,) group id of
+      every point (−1 none), [(size, centroid, extent)] per group id, the target's id.
+
+    Raises:
+      ValueError: no group qualifies, the point is on no object, or no such id.
 
     Example:
       >>> from scoopjax.perception.planes import rng_from
@@ -118,7 +126,7 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
       >>> models, vp = [(np.array([0.0, 0, 1]), 0.0)], np.array([0.0, -0.4, 0.4])
       >>> patch = components(P, group, None, cfg.cluster_tol)
       >>> cluster = components(P, np.where(group < 0, 0, -1), None, cfg.cluster_tol)
-      >>> obj = pick_target(rng_from(0), P, P, vp, group, patch, cluster, models, None, None, cfg)
+      >>> obj = pick_target(rng_from(0), P, P, vp, group, patch, cluster, models, None, None, cfg)[0]
       >>> int(obj.sum()), bool(obj[len(table):].all())
       (49, True)
     """
@@ -137,6 +145,8 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
         k = int(group[idx[0]])
         main_patch.setdefault(k, len(nodes))
         nodes.append((idx, k))
+    if not nodes:
+        raise ValueError("no object cluster: no points off the planes (a scene of planes only)")
     subs = [P[subsample(rng, idx, 1500)] for idx, _ in nodes]
     lo = np.stack([s.min(0) for s in subs])
     hi = np.stack([s.max(0) for s in subs])
@@ -171,9 +181,7 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
             if behind(a, b) < -cfg.behind_tol and (nodes[b][1] < 0 or behind(b, a) < -cfg.behind_tol):
                 parent[find(a)] = find(b)
     roots = np.array([find(i) for i in range(len(nodes))])
-    best, best_score = None, np.inf
-    ax = np.asarray(axis, dtype=float) if axis is not None else X.mean(0) - vp
-    ax = ax / np.linalg.norm(ax)
+    groups = []  # (members, extent, centroid, size) of every group small enough to be an object
     for r in np.unique(roots):
         members = np.flatnonzero(roots == r)
         pts = np.concatenate([subs[i] for i in members])
@@ -185,17 +193,48 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
         if all(nodes[i][1] >= 0 and main_patch.get(nodes[i][1]) == i for i in members) and len(members) == 1:
             if len(nodes[members[0]][0]) > 0.25 * len(X):
                 continue
-        c = pts.mean(0)
-        if target is not None:
-            score = np.linalg.norm(c - np.asarray(target, dtype=float))
-        else:
-            w = c - vp
-            along = w @ ax
-            score = np.linalg.norm(w - along * ax) if along > 0 else np.inf
-        if score < best_score:
-            best, best_score = members, score
+        size = int(sum(len(nodes[i][0]) for i in members))
+        groups.append((members, float(ext), pts.mean(0), size))
+    groups.sort(key=lambda g: -g[3])  # ids by decreasing size
+    best = None
+    if target_id is not None:
+        if not 0 <= int(target_id) < len(groups):
+            raise ValueError(f"--target-id {target_id}: no object cluster {target_id}; the scene has {len(groups)} "
+                             f"(ids 0..{len(groups) - 1})")
+        best = int(target_id)
+    elif target_index is not None:
+        for gi, g in enumerate(groups):
+            if any(np.any(nodes[i][0] == target_index) for i in g[0]):
+                best = gi
+                break
+        if best is None:
+            k = int(group[target_index])
+            where = f"plane {k}" if k >= 0 else "no object cluster (a fragment, or a piece larger than max_object_extent)"
+            raise ValueError(f"the target point is on {where}, not on an object: pick a pixel or point on the object")
+    else:
+        ax = np.asarray(axis, dtype=float) if axis is not None else X.mean(0) - vp
+        ax = ax / np.linalg.norm(ax)
+        for strict in (True, False):  # objects of a plausible size first, else any piece (the check rejects it)
+            best_score = np.inf
+            for gi, (members, ext, c, size) in enumerate(groups):
+                if strict and (size < cfg.min_object_fraction * len(X) or ext < cfg.min_object_extent):
+                    continue
+                w = c - vp
+                along = w @ ax
+                score = np.linalg.norm(w - along * ax) if along > 0 else np.inf
+                if score < best_score:
+                    best, best_score = gi, score
+            if best is not None:
+                break
     if best is None:
-        raise ValueError("no object cluster: nothing small enough off the planes")
+        raise ValueError("no object cluster: nothing off the planes is large enough (min_object_fraction, "
+                         "min_object_extent) and small enough (max_object_extent)")
+    index = np.full(len(P), -1)
+    for gi, g in enumerate(groups):
+        for i in g[0]:
+            index[nodes[i][0]] = gi
+    target_gi = best
+    best = groups[best][0]
     obj = np.zeros(len(P), dtype=bool)
     for i in best:
         obj[nodes[i][0]] = True
@@ -250,7 +289,8 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
         lo, hi = np.percentile(O @ n, [2, 98])  # the target's extent along the normal
         if lo - cfg.cluster_tol <= d <= hi + cfg.cluster_tol:
             obj[idx] = True
-    return obj
+    index[obj] = target_gi
+    return obj, index, [(g[3], g[2], g[1]) for g in groups], target_gi
 
 
 def foot(P, obj, group, models, vp, cfg) -> np.ndarray:

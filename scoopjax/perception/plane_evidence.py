@@ -161,7 +161,12 @@ def evidence(rng, P, O, group, models, up, cfg):
             if near.any():
                 r["hcp"] = int(_hull_contains(r["ext2"], V[near] @ r["F"].T).sum())
 
-    _kinds(rows, up, support, cfg)
+    if len(O) > 1:
+        q = Osub - Osub.mean(0)
+        t_ext = float(np.ptp(q @ np.linalg.svd(q, full_matrices=False)[2][0]))
+    else:
+        t_ext = 0.0
+    _kinds(rows, up, support, cfg, t_ext)
     out = []
     for r in rows:
         shadowed = support is not None and r is not support and r["orient"] == "up" \
@@ -181,21 +186,25 @@ def evidence(rng, P, O, group, models, up, cfg):
     return out, up
 
 
-def _kinds(rows, up, support, cfg) -> None:
+def _kinds(rows, up, support, cfg, target_extent: float = 0.0) -> None:
     """Set each row's "kind" from its orientation against ``up`` and its role among the planes.
 
-    The lowest up-facing plane is the table. When the target's support is another up-facing plane
-    (it rests inside a container), that plane is the box floor and the vertical planes that face
-    another one, stand on the floor, end at a rim (another up-facing plane) or back onto a box wall
-    are box walls. Other vertical planes are walls when their visible extent reaches
+    The target's support (the nearest up-facing plane under it) is the table, and up-facing planes
+    below it are floors: a floor in view does not make the real table a box floor (issue 27).
+    The support is a box floor only when it is enclosed: vertical planes that face another one,
+    stand on it, end at a rim (an up-facing plane above it) or back onto a box wall are box walls,
+    and at least two of them face each other or one ends at a rim; the table is then the lowest
+    up-facing plane above the floors' level under the box. A box wall is wider than the target
+    (``target_extent``, m): a narrower vertical plane standing on the support is an object's face. Without a support the lowest up-facing
+    plane is the table. Other vertical planes are walls when their visible extent reaches
     ``wall_min_extent`` and object faces when not; everything else is "other".
     """
     height = {i: r["d"] / (r["n"] @ up) for i, r in enumerate(rows) if r["orient"] == "up"}
-    table = min(height, key=height.get) if height else None
-    inside = support is not None and rows.index(support) != table
+    s_i = rows.index(support) if support is not None else None
     box = set()
-    if inside:
-        h_floor = height[rows.index(support)]
+    enclosed = False
+    if s_i is not None and any(h < height[s_i] - cfg.layer_tol for h in height.values()):
+        h_floor = height[s_i]
         rims = [h for i, h in height.items() if h > h_floor + cfg.contact_tol]
         vert = [i for i, r in enumerate(rows) if r["orient"] == "vertical"]
 
@@ -203,15 +212,30 @@ def _kinds(rows, up, support, cfg) -> None:
             """Median signed distance of plane a's points to plane b."""
             return float(np.median(rows[a]["sub"] @ rows[b]["n"] - rows[b]["d"]))
 
+        strong = 0
         for i in vert:
             h = rows[i]["sub"] @ up
             lo, hi = np.percentile(h, 1), np.percentile(h, 99)
             faces = any(rows[i]["n"] @ rows[j]["n"] < -0.9 and side(i, j) > 0 and side(j, i) > 0 for j in vert)
-            if faces or abs(lo - h_floor) < cfg.contact_tol or any(abs(hi - h) < cfg.contact_tol for h in rims):
+            rim = any(abs(hi - h) < cfg.contact_tol for h in rims)
+            e = np.percentile(rows[i]["ext2"], 99, axis=0) - np.percentile(rows[i]["ext2"], 1, axis=0)
+            if e.max() <= target_extent:
+                continue  # a container's wall is wider than what it holds: this is an object's face
+            if faces or abs(lo - h_floor) < cfg.contact_tol or rim:
                 box.add(i)
+                strong += bool(faces or rim)
         for i in vert:  # the outer face of a box wall, back to back with its inner face
             if i not in box and any(rows[i]["n"] @ rows[j]["n"] < -0.9 and -0.03 < side(i, j) < 0 for j in box):
                 box.add(i)
+        enclosed = strong >= 1 and len(box) >= 2
+        if not enclosed:
+            box = set()
+    if s_i is not None and not enclosed:
+        table = s_i
+    else:
+        table = min(height, key=height.get) if height else None
+    inside = enclosed
+    h_table = height.get(table) if table is not None else None
     for i, r in enumerate(rows):
         if i == table:
             r["kind"] = "table"
@@ -219,6 +243,8 @@ def _kinds(rows, up, support, cfg) -> None:
             r["kind"] = "box_floor"
         elif i in box:
             r["kind"] = "box_wall"
+        elif r["orient"] == "up" and h_table is not None and height[i] < h_table - cfg.contact_tol:
+            r["kind"] = "floor"
         elif r["orient"] == "vertical":
             e = np.percentile(r["ext2"], 99, axis=0) - np.percentile(r["ext2"], 1, axis=0)
             r["kind"] = "wall" if e.max() >= cfg.wall_min_extent else "object_face"

@@ -55,19 +55,22 @@ Layout: this module holds the entry points (``segment``, ``segment_scene``, ``ca
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
+from scipy.spatial import cKDTree
 
 from scoopjax.perception.cluster import components, foot, layers, pick_target
 from scoopjax.perception.plane_evidence import evidence
 from scoopjax.perception.planes import cede_edges, ransac, reassign, refit_core, rng_from
-from scoopjax.perception.types import Plane, SegmentConfig, Segmentation
+from scoopjax.perception.types import ObjectCluster, Plane, SegmentConfig, Segmentation
 
-__all__ = ["Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
+__all__ = ["ObjectCluster", "Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
            "segment_scene"]
 
 
 def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, key=None,
-            config: SegmentConfig = SegmentConfig()) -> Segmentation:
+            config: SegmentConfig = SegmentConfig(), target_pixel=None, target_id: int | None = None) -> Segmentation:
     """Find the planes, the target object's cluster and the planes it touches.
 
     Args:
@@ -77,7 +80,12 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
       axis: optional (3,) optical-axis direction; the target is the cluster whose centroid is
         nearest the axis through the viewpoint (default: the direction to the centroid of all
         valid points).
-      target: optional (3,) point: pick the cluster nearest to it instead.
+      target: optional (3,) point: pick the object cluster holding the valid point nearest to it
+        (within ``cluster_tol``) instead.
+      target_pixel: optional (u, v) pixel (column, row) of an organised cloud: the object
+        cluster holding that pixel's point.
+      target_id: optional id of the object cluster to pick (``Segmentation.objects``; ids by
+        decreasing size, as a first call without it lists them).
       up: optional (3,) anti-gravity direction (default: the normal of the largest plane the
         target visibly touches). It decides which planes are supports (the nearest up-facing plane
         under the target is touched even where the resting contact is hidden), the slices in which
@@ -90,7 +98,8 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
       surface toward the object.
 
     Raises:
-      ValueError: for an empty cloud, no finite point, no plane, or no object cluster.
+      ValueError: for an empty cloud, no finite point, no plane, no object cluster, a target on
+        no object, or an unknown noise preset.
 
     Example:
       >>> import jax
@@ -124,6 +133,104 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
             raise ValueError(f"up must be a finite non-zero (3,) direction, got {up.tolist()}")
     rng = rng_from(key)
     cfg = config
+    if sum(t is not None for t in (target, target_pixel, target_id)) > 1:
+        raise ValueError("give at most one of target (a point), target_pixel and target_id")
+    if cfg.sigma_1m is None:
+        from scoopjax.perception import noise
+
+        if cfg.noise is not None:
+            s1 = noise.preset(cfg.noise)
+        else:
+            s1 = noise.estimate_sigma_1m(rng_from(key), P[valid], vp)
+            if s1 >= noise.MAX_SIGMA_1M:
+                raise ValueError(f"no plane found: the dominant plane's residuals exceed the depth-noise ceiling "
+                                 f"({noise.MAX_SIGMA_1M * 1e3:g} mm at 1 m), so the capture shows no flat support; if "
+                                 "it does, name the sensor (SegmentConfig.noise / --noise) or set SegmentConfig.sigma_1m")
+        cfg = dataclasses.replace(cfg, sigma_1m=float(s1))
+    elif not (np.isfinite(cfg.sigma_1m) and cfg.sigma_1m > 0):
+        raise ValueError(f"SegmentConfig.sigma_1m must be a positive number of metres at 1 m, got {cfg.sigma_1m}")
+    target_index = None
+    if target_pixel is not None:
+        if shape is None:
+            raise ValueError("target_pixel needs an organised (H, W, 3) cloud; give a target point instead")
+        u, v = (int(round(float(c))) for c in target_pixel)
+        if not (0 <= u < shape[1] and 0 <= v < shape[0]):
+            raise ValueError(f"--target {u} {v}: the pixel is outside the {shape[1]} x {shape[0]} image")
+        target_index = v * shape[1] + u
+        if not valid[target_index]:
+            raise ValueError(f"--target {u} {v}: the pixel has no depth; pick a pixel on the object")
+    elif target is not None:
+        t = np.asarray(target, dtype=float).reshape(3)
+        dist, j = cKDTree(P[valid]).query(t)
+        if dist > cfg.cluster_tol + cfg.contact_tol:
+            raise ValueError(f"target point {t.round(3).tolist()} is {dist:.3f} m from the nearest point of the cloud: "
+                             "give a point on the object (m, the cloud's frame)")
+        target_index = int(np.flatnonzero(valid)[j])
+    if shape is not None and shape[0] * shape[1] > cfg.max_pixels:
+        s_ = int(np.ceil(np.sqrt(shape[0] * shape[1] / cfg.max_pixels)))
+        Pg = P.reshape(*shape, 3)
+        sub = Pg[::s_, ::s_]
+        ti = None
+        if target_index is not None:
+            tv, tu = divmod(target_index, shape[1])
+            ti = (tv // s_) * sub.shape[1] + tu // s_
+            if not np.all(np.isfinite(sub.reshape(-1, 3)[ti])):
+                ti = None
+                sv = np.all(np.isfinite(sub.reshape(-1, 3)), axis=1)
+                dist, j = cKDTree(sub.reshape(-1, 3)[sv]).query(P[target_index])
+                ti = int(np.flatnonzero(sv)[j])
+        small = _segment(rng, sub, vp, axis, up, cfg, ti, target_id)
+        return _expand(small, Pg, s_, cfg)
+    return _segment(rng, P.reshape(*shape, 3) if shape is not None else P, vp, axis, up, cfg, target_index, target_id)
+
+
+def _expand(seg: Segmentation, Pg: np.ndarray, s: int, cfg: SegmentConfig) -> Segmentation:
+    """Carry a segmentation of ``Pg[::s, ::s]`` back to every pixel of ``Pg`` (H, W, 3): a pixel takes
+    the labels of the nearest (in 3D) of the samples of its block and the 8 blocks around it, when
+    that sample lies within ``cluster_tol`` of its point (else it is on nothing)."""
+    H, W, _ = Pg.shape
+    h, w = seg.shape
+    Ps = Pg[::s, ::s].reshape(-1, 3)
+    P = Pg.reshape(-1, 3)
+    bv = (np.arange(H) // s)[:, None]
+    bu = (np.arange(W) // s)[None, :]
+    best = np.full(H * W, -1)
+    best_d = np.full(H * W, np.inf)
+    with np.errstate(invalid="ignore"):
+        for dv in (-1, 0, 1):
+            for du in (-1, 0, 1):
+                cv, cu = bv + dv, bu + du
+                ok = ((cv >= 0) & (cv < h) & (cu >= 0) & (cu < w)).reshape(-1)
+                rep = (np.clip(cv, 0, h - 1) * w + np.clip(cu, 0, w - 1)).reshape(-1)
+                d2 = np.sum((P - Ps[rep]) ** 2, axis=1)
+                take = ok & (d2 < best_d)  # NaN compares False: invalid pixels and samples never win
+                best[take] = rep[take]
+                best_d[take] = d2[take]
+    near = best_d < cfg.cluster_tol ** 2
+    rep = np.maximum(best, 0)
+
+    def carry(a, empty):
+        out = a[rep].copy()
+        out[~near] = empty
+        return out
+
+    obj = carry(seg.object_mask, False)
+    oi = carry(seg.object_index, -1) if seg.object_index is not None else None
+    return dataclasses.replace(seg, plane_index=carry(seg.plane_index, -1), object_mask=obj,
+                               cluster_index=carry(seg.cluster_index, -1), object_cloud=P[obj],
+                               object_index=oi, shape=(H, W))
+
+
+def _segment(rng, P, vp, axis, up, cfg, target_index, target_id) -> Segmentation:
+    """``segment`` at the working resolution, with ``cfg.sigma_1m`` set."""
+    if P.ndim == 3:
+        shape = P.shape[:2]
+        P = P.reshape(-1, 3)
+    else:
+        shape = None
+    valid = np.all(np.isfinite(P), axis=1)
+    nv = int(valid.sum())
+    target = None
     N = len(P)
     idx_valid = np.flatnonzero(valid)
     X = P[valid]
@@ -208,7 +315,8 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)
     cluster = components(P, off, shape, cfg.cluster_tol)
-    obj = pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg)
+    obj, object_index, groups, target_gi = pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target,
+                                                       cfg, target_index, target_id)
     group[obj] = -1
     patch[obj] = -1
 
@@ -232,11 +340,26 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     for i, (k, _) in enumerate(planes):
         plane_index[group == k] = i
     cluster = np.where(obj, -1, cluster)
-    return Segmentation(tuple(p for _, p in planes), plane_index, obj, cluster, O, vp, up)
+    object_index = np.where(obj, target_gi, np.where(object_index == target_gi, -1, object_index))
+    objs = []
+    for gi, (size, c, ext) in enumerate(groups):
+        if gi == target_gi:
+            size, c = int(obj.sum()), O.mean(0)
+        objs.append(ObjectCluster(gi, int(size), np.asarray(c), float(ext)))
+    return Segmentation(tuple(p for _, p in planes), plane_index, obj, cluster, O, vp, up,
+                        object_index=object_index, objects=tuple(objs), target_id=int(target_gi),
+                        sigma_1m=float(cfg.sigma_1m), shape=shape)
+
+
+SYNTHETIC_SIGMA_1M = 0.002
+"""``sigma_1m`` of :func:`segment_scene` when the config names none: the Kinect-like figure the
+synthetic renders' test noise uses and at which the synthetic suites, the dataset and the sim
+fingerprints were validated (a render names its sensor; a real capture's noise is measured)."""
 
 
 def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Segmentation:
-    """``segment`` of a ``scoopjax.data.synthetic.SceneCloud`` (organised points, its camera's axis).
+    """``segment`` of a ``scoopjax.data.synthetic.SceneCloud`` (organised points, its camera's axis),
+    with σ = :data:`SYNTHETIC_SIGMA_1M` unless ``config`` sets ``sigma_1m`` or ``noise``.
 
     Args:
       cloud: a ``SceneCloud`` from ``scoopjax.data.synthetic.render``.
@@ -257,6 +380,8 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
       (2, [0.0, 0.0, 1.0])
     """
     axis = np.asarray(cloud.camera.T_world_camera)[:3, 2]
+    if config.sigma_1m is None and config.noise is None:
+        config = dataclasses.replace(config, sigma_1m=SYNTHETIC_SIGMA_1M)
     return segment(cloud.points, cloud.viewpoint, axis=axis, target=target, up=(0.0, 0.0, 1.0), key=key,
                    config=config)
 

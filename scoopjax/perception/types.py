@@ -30,8 +30,25 @@ class SegmentConfig:
       (0.02, 0.03)
     """
 
-    sigma_1m: float = 0.002
-    """Assumed depth noise at 1 m; inlier thresholds scale with σ(r) = sigma_1m · r²."""
+    sigma_1m: float | None = None
+    """Depth noise at 1 m (m); inlier thresholds scale with σ(r) = sigma_1m · r². None (the default):
+    the named ``noise`` preset's, else measured on the capture
+    (``scoopjax.perception.noise.estimate_sigma_1m``)."""
+    noise: str | None = None
+    """A named sensor (``scoopjax.perception.noise.PRESETS``: kinect_v1, kinect_v2, azure_kinect,
+    realsense_d435, realsense_d415) whose published figures set ``sigma_1m`` when it is None."""
+    max_pixels: int = 80_000
+    """An organised cloud with more pixels is segmented on every s-th row and column (s the
+    smallest integer that brings it under this), and the labels carried back to every pixel whose
+    point lies within ``cluster_tol`` of its block's sample: a 640 × 480 image at 320 × 240, the
+    resolution the synthetic tests hold the recall and precision at."""
+    min_object_fraction: float = 0.005
+    """The default target (no point, pixel or id given) is the object cluster nearest the optical
+    axis among those with at least this fraction of the valid points (at the working resolution;
+    350 of a 320 × 240 working image's ~70 000: a 66 mm can 0.8 m away covers ~950)..."""
+    min_object_extent: float = 0.02
+    """...and at least this largest extent (m): smaller pieces are fragments (a dark object's
+    returns, a rim), not objects."""
     k_sigma: float = 3.0
     """Plane inliers lie within k_sigma · σ(r) (+ ``min_thr``) of the plane."""
     min_thr: float = 0.001
@@ -147,7 +164,7 @@ class Plane:
     touches: bool
     """Whether the target touches the plane (a candidate sliding plane)."""
     kind: str = "other"
-    """What the plane is: "table", "wall", "box_wall", "box_floor", "object_face" or "other"
+    """What the plane is: "table", "floor", "wall", "box_wall", "box_floor", "object_face" or "other"
     (from its normal against ``up`` and its role in the scene; see ``scoopjax.perception.segment``)."""
     evidence: str = ""
     """Why it touches: "visible" (target points near the plane's own points), "support" (the
@@ -156,6 +173,25 @@ class Plane:
     hidden_contact_points: int = 0
     """Points of the target's completed hidden side within ``contact_tol`` of the plane, inside
     the plane's visible extent."""
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class ObjectCluster:
+    """One object cluster of a segmentation (a group of off-plane clusters and object faces).
+
+    Example:
+      >>> ObjectCluster(0, 120, np.zeros(3), 0.08).n_points
+      120
+    """
+
+    id: int
+    """Its id (0 the largest)."""
+    n_points: int
+    """Its number of input points."""
+    centroid: np.ndarray
+    """(3,) mean of its points (m, input frame)."""
+    extent: float
+    """Its largest principal extent, 1st to 99th percentile (m)."""
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -188,6 +224,36 @@ class Segmentation:
     """(3,) camera centre used to orient the normals."""
     up: np.ndarray = dataclasses.field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
     """(3,) unit anti-gravity direction used for supports, slices and plane kinds (input frame)."""
+    object_index: np.ndarray | None = None
+    """(N,) int: the object cluster (:attr:`objects` id) of each point, −1 for none; the target's
+    points carry the target's id."""
+    objects: tuple = ()
+    """Every object cluster found, as :class:`ObjectCluster` (id, size, centroid, extent), ids
+    numbered by decreasing size; the target is the one with id :attr:`target_id`."""
+    target_id: int = -1
+    """Id of the target among :attr:`objects` (−1 when unknown)."""
+    sigma_1m: float = float("nan")
+    """The depth noise at 1 m the segmentation used (m): given, a preset's or measured."""
+    shape: tuple | None = None
+    """(H, W) of an organised input, None for an (N, 3) one."""
+
+    def mask_of(self, object_id: int) -> np.ndarray:
+        """(N,) bool mask of object cluster ``object_id``.
+
+        Raises:
+          ValueError: no such id.
+
+        Example:
+          >>> seg = Segmentation((), np.full(3, -1), np.array([True, False, False]), np.full(3, -1),
+          ...                    np.zeros((1, 3)), np.zeros(3), object_index=np.array([0, 1, -1]),
+          ...                    objects=(ObjectCluster(0, 1, np.zeros(3), 0.0), ObjectCluster(1, 1, np.zeros(3), 0.0)))
+          >>> seg.mask_of(1).tolist()
+          [False, True, False]
+        """
+        if self.object_index is None or not 0 <= int(object_id) < len(self.objects):
+            raise ValueError(f"--target-id {object_id}: no object cluster {object_id}; the scene has "
+                             f"{len(self.objects)} (ids 0..{len(self.objects) - 1})")
+        return self.object_index == int(object_id)
 
     @property
     def candidates(self) -> tuple[Plane, ...]:

@@ -1,0 +1,144 @@
+"""Plausibility of a grasp target: is it an object the SSG could hold, on the plane it slides on?
+
+The one home of the rule every front door applies before planning (``scoopjax.pipeline``, the
+``grasp`` command, and ``scoopjax.plan`` when the caller gives the plane's offset): a target
+that is not an object on the chosen plane gets an honest "no grasp" with the reason instead of a
+plan of junk (issue 27: floor blobs, 34-point fragments and a 0.4 m two-object blob came back
+GRASP FOUND; a bowl was "grasped" against a wall that does not touch it).
+
+The thresholds come from the hand's dimensions (``scoopjax.model.hand.HandParams``), not from
+the scenes:
+
+* **too few points**: fewer than ``scoopjax.model.cloud.MIN_POINTS`` (the planner's own floor);
+* **too small**: largest extent below a finger's diameter (2 · ``finger_radius``): nothing for
+  two fingers to close on;
+* **too flat**: height above the plane below ``finger_radius``: a finger capsule resting on the
+  scoop passes over it (a blob of the floor or table, not an object);
+* **larger than the hand**: longest extent along the plane above ``scoop_length`` + the fingers'
+  reach past the scoop (``n_phalanges`` · ``phalanx_length``), or the other in-plane extent above
+  ``scoop_length`` (the object must fit across the scoop between the fingers);
+* **not touching the plane**: the target's robust lowest point (2nd percentile) along the normal
+  lies more than ``finger_base_z`` above the plane (nothing of it between the scoop and the
+  finger joints), or the segmentation found no contact with it (``Plane.touches`` False);
+* **cut by the plane**: the 2nd percentile lies more than ``finger_radius`` behind the plane (the
+  plane passes through the target: a box rim below a tall object's top).
+
+Frames and units: world frame, metres.
+
+Example:
+  >>> import numpy as np
+  >>> rng = np.random.default_rng(0)
+  >>> box = rng.uniform([-0.03, -0.03, 0.0], [0.03, 0.03, 0.06], (500, 3))  # 6 cm on z = 0
+  >>> check_points(box, [0, 0, 1], 0.0) is None
+  True
+  >>> check_points(box * [8, 8, 1], [0, 0, 1], 0.0)  # 0.48 m square: 0.55 m along its diagonal
+  'larger than the hand: 0.55 m along the plane (the scoop and fingers reach 0.34 m)'
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["NoGrasp", "check_points", "check_target"]
+
+
+class NoGrasp(ValueError):
+    """The target is not an object the hand could grasp on this plane; ``reason`` says why.
+
+    A ``ValueError`` so that callers that treat bad input as such keep working; the ``grasp``
+    command reports it as "no grasp found" (exit 3).
+
+    Example:
+      >>> str(NoGrasp("too flat"))
+      'no grasp: too flat'
+    """
+
+    def __init__(self, reason: str):
+        super().__init__(f"no grasp: {reason}")
+        self.reason = reason
+
+
+def check_points(points, normal, offset: float, hand=None, *, min_points: int | None = None) -> str | None:
+    """Why these object points cannot be grasped sliding on the plane n·p = offset, or None.
+
+    Args:
+      points: (M, 3) the target's points (m, world).
+      normal: (3,) the plane's normal, out of the surface toward the object.
+      offset: the plane's offset c of n·p = c (m).
+      hand: ``HandParams`` (default ``HandParams()``).
+      min_points: the fewest points (default ``scoopjax.model.cloud.MIN_POINTS``).
+
+    Returns:
+      A one-line reason, or None when the target is plausible.
+
+    Example:
+      >>> import numpy as np
+      >>> blob = np.c_[np.random.default_rng(1).uniform(-0.05, 0.05, (400, 2)), np.full(400, 0.002)]
+      >>> check_points(blob, [0, 0, 1], 0.0)
+      'too flat: 2 mm above the plane (a finger of radius 8 mm passes over it): not an object'
+    """
+    from scoopjax.model import cloud as cloud_lib
+    from scoopjax.model.hand import HandParams
+
+    h = HandParams() if hand is None else hand
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    P = P[np.all(np.isfinite(P), axis=1)]
+    need = cloud_lib.MIN_POINTS if min_points is None else max(int(min_points), cloud_lib.MIN_POINTS)
+    if len(P) < need:
+        return f"too few points: {len(P)} (at least {need}): a fragment, not an object"
+    n = np.asarray(normal, dtype=float).reshape(3)
+    n = n / np.linalg.norm(n)
+    s = P @ n - float(offset)
+    lo, hi = np.percentile(s, [2, 98])
+    r = float(h.finger_radius)
+    if lo > float(h.finger_base_z):
+        return (f"not touching the plane: its lowest point is {lo * 1e3:.0f} mm above it (above the finger joints, "
+                f"{float(h.finger_base_z) * 1e3:.0f} mm)")
+    if lo < -r:
+        return f"cut by the plane: {-lo * 1e3:.0f} mm of it lies behind the plane (a plane through the object)"
+    if hi - max(lo, 0.0) < r:
+        return (f"too flat: {max(hi, 0.0) * 1e3:.0f} mm above the plane (a finger of radius {r * 1e3:.0f} mm passes "
+                "over it): not an object")
+    q = P - P.mean(0)
+    q_in = q - np.outer(q @ n, n)  # the footprint on the plane
+    _, _, vt = np.linalg.svd(q_in, full_matrices=False)
+    e = [float(np.percentile(q_in @ v, 99) - np.percentile(q_in @ v, 1)) for v in vt[:2]]
+    reach = float(h.scoop_length) + int(h.n_phalanges) * float(h.phalanx_length)
+    if e[0] > reach:
+        return f"larger than the hand: {e[0]:.2f} m along the plane (the scoop and fingers reach {reach:.2f} m)"
+    if e[1] > float(h.scoop_length):
+        return (f"larger than the hand: {e[1]:.2f} m across (more than the {float(h.scoop_length):.2f} m scoop "
+                "between the fingers)")
+    size = max(e[0], float(hi - min(lo, 0.0)))
+    if size < 2 * r:
+        return f"too small: {size * 1e3:.0f} mm (less than a finger's {2 * r * 1e3:.0f} mm diameter)"
+    return None
+
+
+def check_target(seg, plane, hand=None) -> str | None:
+    """Why the segmentation's target cannot be grasped on ``plane``, or None (see the module docstring).
+
+    Args:
+      seg: a ``scoopjax.perception.types.Segmentation``.
+      plane: one of ``seg.planes`` (its ``normal``, ``offset``, ``touches``, ``gap``, ``kind``).
+      hand: ``HandParams`` (default).
+
+    Returns:
+      A one-line reason, or None.
+
+    Example:
+      >>> import jax
+      >>> from scoopjax.data import synthetic as scene
+      >>> from scoopjax.perception import segment
+      >>> spec = scene.table_scene("apple")
+      >>> seg = segment.segment_scene(scene.render(jax.random.key(0), spec, spec.camera(160, 120)))
+      >>> check_target(seg, seg.candidates[0]) is None
+      True
+    """
+    why = check_points(seg.object_cloud, plane.normal, plane.offset, hand)
+    if why is not None:
+        return why
+    if not plane.touches:
+        return (f"the {plane.kind} plane does not touch the target (robust gap {plane.gap * 1e3:.0f} mm, no contact "
+                "evidence): pick a plane it rests on or leans against")
+    return None
