@@ -1022,7 +1022,7 @@ def _kill_pool(pool) -> None:
 
 
 class _Stopped(BaseException):
-    """SIGTERM or SIGHUP arrived (SIGINT arrives as KeyboardInterrupt); ``signum`` says which."""
+    """SIGINT, SIGTERM or SIGHUP arrived while a dataset ran; ``signum`` says which."""
 
     def __init__(self, signum: int):
         super().__init__(signum)
@@ -1030,23 +1030,42 @@ class _Stopped(BaseException):
 
 
 class _signals_raise:
-    """While active (main thread only): SIGTERM and SIGHUP raise :class:`_Stopped` in the main thread,
-    so that the engines' cleanup runs; the previous handlers come back on exit."""
+    """While active (main thread only): SIGINT, SIGTERM and SIGHUP raise :class:`_Stopped` in the main
+    thread, so that the engines' cleanup runs; the previous handlers come back on exit."""
 
     def __enter__(self):
+        self.old = self.install()
+        return self
+
+    @classmethod
+    def install(cls) -> dict:
+        """Set the handlers (again: ``ray.init`` replaces SIGTERM's); returns the ones replaced."""
         import signal
         import threading
 
-        self.old = {}
+        old = {}
         if threading.current_thread() is threading.main_thread():
-            for sig in (signal.SIGTERM, getattr(signal, "SIGHUP", None)):
+            for sig in (signal.SIGTERM, signal.SIGINT, getattr(signal, "SIGHUP", None)):
                 if sig is not None:
-                    self.old[sig] = signal.signal(sig, self._raise)
-        return self
+                    old[sig] = signal.signal(sig, cls._raise)
+        return old
 
-    @staticmethod
-    def _raise(signum, _frame):
+    deferred: list[int] | None = None
+    """While a list (inside Ray's waits, which are C code: an exception raised there comes out as a
+    SystemError), a signal is only recorded here and :meth:`check` raises it at the next chance."""
+
+    @classmethod
+    def _raise(cls, signum, _frame):
+        if cls.deferred is not None:
+            cls.deferred.append(signum)
+            return
         raise _Stopped(signum)
+
+    @classmethod
+    def check(cls) -> None:
+        """Raise a recorded signal (see :attr:`deferred`)."""
+        if cls.deferred:
+            raise _Stopped(cls.deferred[0])
 
     def __exit__(self, *exc):
         import signal
@@ -1094,16 +1113,24 @@ def _run_ray(address: str, jobs, cfg, cache, done, bar) -> None:
     _ray_note(address)
     started_here = not ray.is_initialized()
     if started_here:
-        ray.init(address=address, log_to_driver=False, include_dashboard=False)
+        try:
+            ray.init(address=address, log_to_driver=False, include_dashboard=False)
+        except BaseException:  # Ctrl-C (or an error) half-way: stop whatever it started
+            ray.shutdown()
+            raise
+        _signals_raise.install()  # ray.init put its own SIGTERM handler (a bare exit) in place of ours
     task = ray.remote(num_cpus=1, max_retries=3)(run_shard)
     refs = {task.remote(i, us, src, cfg, cache): len(us) for i, us, src in jobs}
+    _signals_raise.deferred = []
     try:
         while refs:
-            ready, _ = ray.wait(list(refs), num_returns=1)
+            ready, _ = ray.wait(list(refs), num_returns=1, timeout=0.5)  # wakes up for signals
+            _signals_raise.check()
             for r in ready:
                 done(ray.get(r))
                 bar.advance(refs.pop(r))
     except BaseException:  # a signal or an error: cancel what is left, then let go of the cluster
+        _signals_raise.deferred = None
         for r in refs:
             try:
                 ray.cancel(r, force=True)
@@ -1112,6 +1139,8 @@ def _run_ray(address: str, jobs, cfg, cache, done, bar) -> None:
         if started_here:
             ray.shutdown()  # also stops the processes of a Ray that ray.init started here
         raise
+    finally:
+        _signals_raise.deferred = None
 
 
 class _Progress:
@@ -1194,16 +1223,19 @@ def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="scoopjax dataset", description="Make (or resume) a scoop-grasp dataset.")
     ap.add_argument("source", help="'builtin', built-in names joined by commas, or a folder of .obj/.stl/.ply meshes")
     ap.add_argument("--out", required=True, help="dataset folder (Parquet shards + manifest.json)")
-    ap.add_argument("--kinds", nargs="+", default=list(SCENE_KINDS), choices=SCENE_KINDS)
+    ap.add_argument("--kinds", nargs="+", default=list(SCENE_KINDS), choices=SCENE_KINDS,
+                    help="scene kinds (default all: table, wall, object = against the cracker box, box = in the open box)")
     ap.add_argument("--seeds", type=int, default=1, help="seeds per object, pose and scene kind")
     ap.add_argument("--poses", type=int, default=None, help="at most this many rest poses per object")
     ap.add_argument("--max-units", type=int, default=None, help="only the first N units")
-    ap.add_argument("--perception", choices=("segment", "none"), default="segment")
-    ap.add_argument("--objective", choices=("fo1", "fo2"), default="fo2")
+    ap.add_argument("--perception", choices=("segment", "none"), default="segment",
+                    help="segment the rendered view (default), or give the planner the view's object points and "
+                         "the true planes (none)")
+    ap.add_argument("--objective", choices=("fo1", "fo2"), default="fo2", help="planning objective (default fo2, the paper's)")
     ap.add_argument("--points", type=int, default=1024, help="planner points")
-    ap.add_argument("--population", type=int, default=50)
+    ap.add_argument("--population", type=int, default=50, help="GA population (default 50)")
     ap.add_argument("--generations", type=int, default=10, help="GA generation cap")
-    ap.add_argument("--min-generations", type=int, default=3)
+    ap.add_argument("--min-generations", type=int, default=3, help="generations before the stall test (default 3)")
     ap.add_argument("--camera", nargs=2, type=int, default=(320, 240), metavar=("W", "H"), help="pixels")
     ap.add_argument("--noise-mm", type=float, default=1.8, help="depth noise σ at 1 m, mm")
     ap.add_argument("--no-sim", action="store_true", help="plan only; do not execute in MuJoCo")

@@ -132,7 +132,7 @@ def test_the_workers_cache_is_the_users_not_the_output_folder(tmp_path, monkeypa
 
 
 @pytest.mark.slow  # a local Ray starts in ~10-30 s on 2 cores
-@pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM"])
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM", "SIGINT"])
 def test_no_ray_helper_survives_the_parent(tmp_path, how):
     pytest.importorskip("ray")
     cmd = [sys.executable, "-m", "scoopjax.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
@@ -143,18 +143,23 @@ def test_no_ray_helper_survives_the_parent(tmp_path, how):
     kids: list = []
     try:
         deadline = time.monotonic() + START_TIMEOUT_S
-        while time.monotonic() < deadline and proc.poll() is None:  # Ray's own processes and a task worker
+        while time.monotonic() < deadline and proc.poll() is None:  # Ray's own processes and a running task
             kids = [c for c in psutil.Process(proc.pid).children(recursive=True) if _alive(c)]
             if any("raylet" in " ".join(_cmdline(c)) for c in kids) and \
-                    any("default_worker" in " ".join(_cmdline(c)) for c in kids):
+                    any("run_shard" in " ".join(_cmdline(c)) for c in kids):  # Ray names a busy worker ray::run_shard
                 break
             time.sleep(0.5)
         assert kids and proc.poll() is None, f"Ray did not start (rc {proc.poll()})"
         time.sleep(2.0)
         kids = [c for c in psutil.Process(proc.pid).children(recursive=True) if _alive(c)]
-        proc.send_signal(signal.SIGKILL if how == "SIGKILL" else signal.SIGTERM)
-        proc.wait(timeout=120)
+        sig = getattr(signal, how)
+        proc.send_signal(sig)
+        rc = proc.wait(timeout=120)
+        if how != "SIGKILL":  # handled: Ray's tasks cancelled and the Ray started here shut down
+            assert rc == dataset.EXIT_SIGNAL + int(sig), proc.stderr.read()[-1000:]
+        t0 = time.monotonic()
         left = _wait_gone(kids, RAY_GONE_TIMEOUT_S)
+        print(f"Ray's {len(kids)} processes gone {time.monotonic() - t0:.1f} s after the parent's {how}")
         assert not left, f"survived {how}: {[(p.pid, ' '.join(_cmdline(p))[:80]) for p in left]}"
     finally:
         _cleanup(proc, kids)
