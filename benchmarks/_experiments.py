@@ -515,13 +515,19 @@ class TrialSpec:
 
 
 def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, batch: int, simulate: bool = True,
-               desc: str = "trials", sim_threads: int | None = None, hand=None, d_max: float | None = None) -> None:
+               desc: str = "trials", sim_threads: int | None = None, hand=None, d_max: float | None = None,
+               success=None, jitter_seed: int | None = None) -> None:
     """Run every spec not yet in ``store``; each record is appended as soon as its batch is done.
 
     ``hand`` (default ``HandParams()``) is planned with and simulated (the MJCF is built from the
     same object); ``d_max`` (default ``D_MAX``) is the upper d bound, and the constrained scenes'
     lower d bound follows from ``hand`` (``d_bounds``). Both None: today's trials, bit for bit.
+    ``success`` (a ``sim.SuccessConfig``; default: the disturbance phase runs) sets the rules;
+    ``jitter_seed`` perturbs every object's start pose by ``JITTER`` (label noise), one key per trial.
     """
+    from scoopjax.sim.success import SuccessConfig
+
+    success = SuccessConfig(disturbance=True) if success is None else success
     hand_kw = {k: v for k, v in (("hand", hand), ("d_max", d_max)) if v is not None}
     todo = [s for s in specs if not store.done(s.id)]
     if not todo:
@@ -557,8 +563,8 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                 run = [i for i, p in enumerate(plans) if grasp_found(p)]  # no plan executed that cannot grasp
                 if simulate and run:
                     t0 = time.perf_counter()
-                    res = simulate_batch([plans[i] for i in run], [setups[i].sim_scene for i in run], backend="mujoco",
-                                         nthread=sim_threads, hand=hand)
+                    res = _simulate_trials([plans[i] for i in run], [setups[i].sim_scene for i in run],
+                                           [chunk[i] for i in run], sim_threads, hand, success, jitter_seed)
                     sim_s = time.perf_counter() - t0
                     for i, r in zip(run, res):
                         sims[i] = r
@@ -582,6 +588,23 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                         rec["sim_s_per_trial"] = sim_s / max(len(run), 1)
                     store.append(rec)
                 prog.advance(task, len(chunk))
+
+
+JITTER = (0.0005, math.radians(0.5))
+"""Start-pose jitter of the label-noise runs (``--jitter-seed``): 0.5 mm in the plane, 0.5° of yaw (std)."""
+
+
+def _simulate_trials(plans, scenes, specs, nthread, hand, success, jitter_seed):
+    """``simulate_batch``; with ``jitter_seed`` each trial's start pose is jittered by its own key
+    (seeded by the jitter seed and the trial's seed, so a resumed run draws the same)."""
+    if jitter_seed is None:
+        return simulate_batch(plans, scenes, backend="mujoco", nthread=nthread, hand=hand, success=success)
+    out = []
+    for p, sc, s in zip(plans, scenes, specs):
+        key = jax.random.fold_in(jax.random.key(int(jitter_seed)), int(s.seed))
+        out += simulate_batch([p], [sc], backend="mujoco", nthread=nthread, hand=hand, success=success, key=key,
+                              pose_noise=JITTER)
+    return out
 
 
 def grasp_found(plan: dict) -> bool:
@@ -616,7 +639,11 @@ def _finite_or_none(v: float) -> float | None:
 def sim_record(r) -> dict:
     """The fields of a trial record that come from its ``SimResult`` (mm, N; null where undefined)."""
     mm = lambda v: _finite_or_none(1e3 * v)
-    return {"success": bool(r.success), "failure": r.failure, "reason": r.reason, "lift_mm": mm(r.lift),
+    return {"success": bool(r.success), "with_finger": bool(r.with_finger),
+            "disturbance": None if r.disturbance is None else bool(r.disturbance),
+            "disturbance_mm": mm(r.disturbance_translation),
+            "disturbance_deg": _finite_or_none(math.degrees(r.disturbance_rotation)),
+            "held_at_end": bool(r.held_at_end), "failure": r.failure, "reason": r.reason, "lift_mm": mm(r.lift),
             "slip_mm": mm(r.slip), "finger_at_lift": bool(r.finger_at_lift), "push_mm": mm(r.push),
             "slide_reached": bool(r.slide_reached), "d_error_mm": mm(r.d_error),
             "peak_finger_force_n": _finite_or_none(r.peak_finger_force),
@@ -624,8 +651,27 @@ def sim_record(r) -> dict:
             "start_collisions": list(r.start_collisions), "events": [[e.name, e.time] for e in r.contact_events]}
 
 
-FAILURE_KINDS = ("planner", "pushed_off", "thrown", "slipped", "caught_without_fingers", "not_lifted", "diverged")
-"""The failure taxonomy of the result tables (``SimResult.failure`` plus ``planner``)."""
+FAILURE_KINDS = ("planner", "pushed_off", "thrown", "dropped", "not_lifted", "diverged")
+"""The failure taxonomy of the result tables under the paper's rule (``SimResult.failure`` plus
+``planner``); ``dropped`` = picked up, then lost before the end of the hold."""
+RULES = ("paper", "with_finger", "disturbance")
+"""The success rules reported side by side (``scoopjax.sim.success``)."""
+
+
+def rule_ok(rec: dict, rule: str) -> bool:
+    """A record's outcome under ``rule`` (a planner failure, or a rule not measured, is False)."""
+    return bool(rec.get("success" if rule == "paper" else rule))
+
+
+def rule_counts(recs: Sequence[dict]) -> dict:
+    """``{"paper": "k/n", "with_finger": "k/n", "disturbance": "k/n" or "not run"}`` of records."""
+    out = {}
+    for rule in RULES:
+        if rule == "disturbance" and not any(r.get("disturbance") is not None for r in recs):
+            out[rule] = "not run"
+        else:
+            out[rule] = f"{sum(rule_ok(r, rule) for r in recs)}/{len(recs)}"
+    return out
 
 
 def failure_kind(rec: dict) -> str:
@@ -634,7 +680,7 @@ def failure_kind(rec: dict) -> str:
         return ""
     if "failure" in rec:
         return rec["failure"]
-    return "not_lifted" if "lifted" in rec.get("reason", "") or "touched" in rec.get("reason", "") else "slipped"
+    return "not_lifted" if "lifted" in rec.get("reason", "") or "touched" in rec.get("reason", "") else "dropped"
 
 
 def add_common_args(ap) -> None:
@@ -645,6 +691,11 @@ def add_common_args(ap) -> None:
     ap.add_argument("--batch", type=int, default=None, help="problems per compiled call (default 10; quick 2)")
     ap.add_argument("--min-generations", type=int, default=None,
                     help="GA generations always run before the stall test (default 3, the library's; quick 1)")
+    ap.add_argument("--no-disturbance", action="store_true",
+                    help="skip the disturbance phase (the disturbance rule then reads 'not run')")
+    ap.add_argument("--jitter-seed", type=int, default=None,
+                    help="label noise: jitter every object's start pose by 0.5 mm / 0.5 deg with this seed "
+                         "(write to another --out)")
 
 
 def configs(args) -> tuple[Any, Any, int]:
@@ -656,6 +707,13 @@ def configs(args) -> tuple[Any, Any, int]:
     srch = scoopjax.SearchConfig(population_size=pop, max_generations=max(ming, 3 if args.quick else 10),
                                  min_generations=ming, stall_window=1 if args.quick else 3)
     return cfg, srch, batch
+
+
+def success_config(args):
+    """The ``sim.SuccessConfig`` of a script's arguments (the disturbance phase unless ``--no-disturbance``)."""
+    from scoopjax.sim.success import SuccessConfig
+
+    return SuccessConfig(disturbance=not getattr(args, "no_disturbance", False))
 
 
 def config_dict(cfg, srch, batch) -> dict:
@@ -679,7 +737,8 @@ def taxonomy(recs: Sequence[dict]) -> dict:
     ff = [r["peak_finger_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if (r.get("peak_finger_force_n") or 0) > 0]
     fs = [r["peak_scoop_force_n"] / (9.81e-3 * r["weight_g"]) for r in sim if (r.get("peak_scoop_force_n") or 0) > 0]
     med = lambda v: float(np.median(v)) if v else float("nan")
-    return {"trials": len(recs), "success": sum(bool(r.get("success")) for r in recs), "failures": kinds,
+    return {"trials": len(recs), "success": sum(bool(r.get("success")) for r in recs), "rules": rule_counts(recs),
+            "failures": kinds,
             "start_collisions": sum(bool(r.get("start_collisions")) for r in sim), "simulated": len(sim),
             "replanned": sum(bool(r.get("replanned")) for r in recs),
             "median_push_mm": med(push), "median_peak_finger_per_weight": med(ff), "median_peak_scoop_per_weight": med(fs)}
@@ -687,15 +746,17 @@ def taxonomy(recs: Sequence[dict]) -> dict:
 
 def taxonomy_markdown(rows: Sequence[tuple[str, Sequence[dict]]]) -> list[str]:
     """Markdown table: one row per (label, records) with successes and the failure taxonomy."""
-    L = ["| condition | success | planner (no grasp) | pushed off | thrown | slipped | caught without fingers | not lifted "
+    L = ["| condition | paper rule | with finger | disturbance | planner (no grasp) | pushed off | thrown | dropped | not lifted "
          "| start collisions | re-planned | median push (mm) | median peak finger / weight | median peak scoop / weight |",
-         "|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
+         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for label, recs in rows:
         t = taxonomy(recs)
         f = t["failures"]
         n = t["trials"]
-        L.append(f"| {label} | **{t['success']}/{n}** | {f['planner']} | {f['pushed_off']} | {f['thrown']} | {f['slipped']} | "
-                 f"{f['caught_without_fingers']} | {f['not_lifted'] + f['diverged']} | {t['start_collisions']}/{t['simulated']} | "
+        rc = t["rules"]
+        L.append(f"| {label} | **{t['success']}/{n}** | {rc['with_finger']} | {rc['disturbance']} | {f['planner']} | "
+                 f"{f['pushed_off']} | {f['thrown']} | {f['dropped']} | "
+                 f"{f['not_lifted'] + f['diverged']} | {t['start_collisions']}/{t['simulated']} | "
                  f"{t['replanned']} | {t['median_push_mm']:.1f} | {t['median_peak_finger_per_weight']:.1f} | "
                  f"{t['median_peak_scoop_per_weight']:.1f} |")
     return L

@@ -42,23 +42,30 @@ def _git_commit() -> str:
         return "unknown"
 
 
-def reference_simulate_batch(ref: str):
-    """``simulate_batch`` of the C backend as it was at git revision ``ref`` (its rollout and controller modules)."""
+def reference_simulate_batch(ref: str, with_mjcf: bool = False):
+    """``simulate_batch`` of the C backend as it was at git revision ``ref`` (its rollout and controller
+    modules; with ``with_mjcf`` its MJCF generator and ``PhysicsConfig`` too, so that the reference is
+    that revision's whole default rollout). Returns ``(simulate_batch, PhysicsConfig)``."""
     import sys
     import types
 
     root = Path(__file__).resolve().parent.parent
     mods = {}
-    for part in ("controller", "rollout"):
+    parts = ("mjcf", "controller", "rollout") if with_mjcf else ("controller", "rollout")
+    for part in parts:
         src = subprocess.check_output(["git", "show", f"{ref}:scoopjax/sim/{part}.py"], cwd=root, text=True)
         name = f"scoopjax.sim._ref_{part}"
         mod = types.ModuleType(name)
         mod.__file__ = f"<{ref}:scoopjax/sim/{part}.py>"
         sys.modules[name] = mod  # dataclasses look their module up while the class is made
-        exec(compile(src.replace("scoopjax.sim.controller", "scoopjax.sim._ref_controller"), mod.__file__, "exec"),
-             mod.__dict__)
+        src = src.replace("scoopjax.sim.controller", "scoopjax.sim._ref_controller")
+        if with_mjcf:
+            src = src.replace("scoopjax.sim.mjcf", "scoopjax.sim._ref_mjcf")
+        exec(compile(src, mod.__file__, "exec"), mod.__dict__)
         mods[part] = mod
-    return mods["rollout"].simulate_batch
+    from scoopjax.sim import PhysicsConfig
+
+    return mods["rollout"].simulate_batch, (mods["mjcf"].PhysicsConfig if with_mjcf else PhysicsConfig)
 
 
 def _outcomes(res) -> str:
@@ -80,18 +87,23 @@ def workload(plans, scene, B: int, n_scenes: int):
 
 
 def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scene, n_scenes: int = 1,
-       changed_ok: bool = False) -> list[dict]:
+       changed_ok: bool = False, ref_mjcf: bool = False, ref_hand: dict | None = None) -> list[dict]:
     """Interleaved A/B of the C backend at ``ref`` against the working tree (see the module docstring).
 
     With ``changed_ok`` (a change meant to alter the physics) the outcomes may differ: the row then
     records each variant's successes and how many success labels agree instead of stopping.
     """
+    from scoopjax.model.hand import HandParams
     from scoopjax.sim import PhysicsConfig, simulate_batch
 
-    variants = {"ref": reference_simulate_batch(ref), "new": simulate_batch}
+    ref_sb, ref_pc = reference_simulate_batch(ref, ref_mjcf)
+    hands = {"ref": HandParams(**(ref_hand or {})), "new": HandParams()}
     rows = []
     for dt in dts:
-        mc = PhysicsConfig(timestep=dt)
+        pcs = {"ref": ref_pc(timestep=dt), "new": PhysicsConfig(timestep=dt)}
+        sbs = {"ref": ref_sb, "new": simulate_batch}
+        variants = {k: (lambda ps, scs, physics=None, k=k: sbs[k](ps, scs, physics=pcs[k], hand=hands[k])) for k in sbs}
+        mc = None
         for B in batches:
             ps, scs = workload(plans, scene, B, n_scenes)
             first = {name: f(ps, scs, physics=mc) for name, f in variants.items()}  # warm-up
@@ -123,7 +135,9 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
                    "walls_s": {k: [round(x, 3) for x in v] for k, v in wall.items()},
                    "load_1min": [round(x, 2) for x in loads], "outcomes_identical": identical,
                    "successes": {k: int(sum(r.success for r in v)) for k, v in first.items()},
-                   "labels_equal": int(sum(a.success == b.success for a, b in zip(first["ref"], first["new"])))}
+                   "labels_equal": int(sum(a.success == b.success for a, b in zip(first["ref"], first["new"]))),
+                   "ref_mjcf": ref_mjcf, "ref_hand": ref_hand or {},
+                   "steps_total": {k: int(sum(r.steps for r in v)) for k, v in first.items()}}
             rows.append(row)
             print(json.dumps(row), flush=True)
     return rows
@@ -143,6 +157,9 @@ def main() -> None:
                     help="with --ab: time the variants even if their outcomes differ (a change meant to alter the physics)")
     ap.add_argument("--scenes", type=int, default=1,
                     help="with --ab: spread each batch over this many perturbed copies of the scene, as verify does")
+    ap.add_argument("--ref-mjcf", action="store_true",
+                    help="with --ab: the reference also uses REF's MJCF generator and PhysicsConfig (REF's whole default rollout)")
+    ap.add_argument("--ref-hand", default=None, help='with --ab: HandParams fields of the reference as JSON, e.g. \'{"phalanx_length": 0.035}\'')
     ap.add_argument("--keep-other-backends", action="store_true",
                     help="keep the rows of backends not run now from the existing --out file (marked with their commit)")
     args = ap.parse_args()
@@ -158,12 +175,15 @@ def main() -> None:
                       theta=(rng.uniform(-1.5, 0), rng.uniform(0, 1.5))) for _ in range(max(args.batches))]
     cfg = ControllerConfig()
     if args.ab:
-        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene, args.scenes, args.changed_ok)
+        rows = ab(args.ab, args.batches, args.dt, args.repeats, plans, scene, args.scenes, args.changed_ok, args.ref_mjcf,
+                  json.loads(args.ref_hand) if args.ref_hand else None)
         if args.out:  # kept under "ab" (one entry per REF and scene count), the file's other keys stay
             out = Path(args.out)
             doc = json.loads(out.read_text()) if out.exists() else {"benchmark": "bench_sim"}
-            key = f"{args.ab} scenes={args.scenes}"
+            key = f"{args.ab} scenes={args.scenes}" + (" ref_mjcf" if args.ref_mjcf else "")
             doc.setdefault("ab", {})[key] = {"git_commit": _git_commit(), "dirty": _dirty(),
+                                             "machine": {"platform": platform.platform(), "processor": platform.processor(),
+                                                         "cpu_count": os.cpu_count(), "mujoco": mujoco.__version__},
                                              "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "results": rows}
             out.write_text(json.dumps(doc, indent=2))
             print(f"wrote {out} (ab[{key!r}])")

@@ -73,19 +73,23 @@ def main(argv=None) -> None:
     store = E.Trials(out / f"{NAME}.jsonl")
     sp = specs(args.quick, trials)
     t0 = time.perf_counter()
-    E.run_trials(sp, store, config=cfg, search=srch, batch=batch, desc="fo1 vs fo2")
+    E.run_trials(sp, store, config=cfg, search=srch, batch=batch, desc="fo1 vs fo2", success=E.success_config(args),
+                 jitter_seed=args.jitter_seed)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     mi = E.machine_info()
     note = (f"Produced by `benchmarks/fo1_vs_fo2_success.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). {trials} trials per object and objective, random rest pose and "
             f"yaw on the open table, paired scenes; GA population {srch.population_size}, {cfg.n_points} model points; "
-            f"C MuJoCo execution. 'box' is the gelatin box.")
+            f"C MuJoCo execution. 'box' is the gelatin box. Success = the paper's rule (picked up ≥ 5 cm, held at the "
+            f"final position, never dropped); the finger and disturbance rules are in the taxonomy table"
+            + (f"; start poses jittered by 0.5 mm / 0.5° (jitter seed {args.jitter_seed})." if args.jitter_seed is not None else "."))
     md = markdown(recs, note)
     (out / f"{NAME}.md").write_text(md)
-    counts = {obj: f"{sum(r['success'] for r in recs if r['objective'] == obj)}/{sum(r['objective'] == obj for r in recs)}"
-              for obj in ("fo1", "fo2")}
-    E.write_summary(out, NAME, {"config": {**E.config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick},
+    counts = {obj: {"total": f"{sum(r['success'] for r in recs if r['objective'] == obj)}/{sum(r['objective'] == obj for r in recs)}",
+                    **E.rule_counts([r for r in recs if r["objective"] == obj])} for obj in ("fo1", "fo2")}
+    E.write_summary(out, NAME, {"config": {**E.config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick,
+                                           "jitter_seed": args.jitter_seed},
                                 "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs, "counts": counts,
                                 "taxonomy": {o: E.taxonomy([r for r in recs if r["objective"] == o]) for o in ("fo1", "fo2")},
                                 "previous": {"fo1": "3/15", "fo2": "7/15"},

@@ -25,6 +25,7 @@ import subprocess
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -36,6 +37,12 @@ RESULTS = ROOT / "benchmarks" / "results"
 VARIANTS: dict[str, tuple[dict, dict, dict]] = {
     # name: (PhysicsConfig kwargs, ControllerConfig kwargs, HandParams kwargs)
     "baseline": ({}, {}, {}),
+    "old_joints": ({"finger_gravcomp": True, "flex_backstop": 0.0, "flex_stiffness": 0.04, "phalanx_mass": 0.015,
+                    "tendon_max": 0.3}, {"tendon_force": 0.12}, {}),
+    "k25": ({"flex_stiffness": 0.25, "phalanx_mass": 0.008, "tendon_max": 0.5}, {"tendon_force": 0.3}, {}),
+    "k25_bs60": ({"flex_stiffness": 0.25, "phalanx_mass": 0.008, "tendon_max": 0.5, "flex_backstop": 1.0472},
+                 {"tendon_force": 0.3}, {}),
+    "k15": ({"flex_stiffness": 0.15, "phalanx_mass": 0.008, "tendon_max": 0.5}, {"tendon_force": 0.2}, {}),
 }
 """Variants, each one change from the defaults; extend on the command line with ``--variant NAME:JSON``."""
 
@@ -89,12 +96,15 @@ def build_trials(recs: list[dict]) -> list[dict]:
     return out
 
 
-def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict) -> list[dict]:
+def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict, disturbance: bool = False,
+                key: Any = None, pose_noise: tuple[float, float] = (0.0005, math.radians(0.5))) -> list[dict]:
     from scoopjax.model.hand import HandParams
     from scoopjax.sim import ControllerConfig, PhysicsConfig, simulate_batch
+    from scoopjax.sim.success import SuccessConfig
 
     res = simulate_batch([t["plan"] for t in trials], [t["sim_scene"] for t in trials], physics=PhysicsConfig(**mkw),
-                         cfg=ControllerConfig(**ckw), hand=HandParams(**hkw), nthread=1)
+                         cfg=ControllerConfig(**ckw), hand=HandParams(**hkw), nthread=1,
+                         success=SuccessConfig(disturbance=disturbance), key=key, pose_noise=pose_noise)
     rows = []
     for t, r in zip(trials, res):
         w = 9.81 * t["sim_scene"].mass
@@ -102,7 +112,9 @@ def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict) -> list[dic
                      "failure": r.failure, "push_mm": 1e3 * r.push if np.isfinite(r.push) else None,
                      "slide_reached": bool(r.slide_reached),
                      "d_error_mm": 1e3 * r.d_error if np.isfinite(r.d_error) else None,
-                     "finger_per_weight": r.peak_finger_force / w, "finger_at_lift": bool(r.finger_at_lift)})
+                     "finger_per_weight": r.peak_finger_force / w, "finger_at_lift": bool(r.finger_at_lift),
+                     "with_finger": bool(r.with_finger), "disturbance": r.disturbance,
+                     "slip_mm": 1e3 * r.slip if np.isfinite(r.slip) else None})
     return rows
 
 
@@ -112,7 +124,10 @@ def summarise(rows: list[dict]) -> dict:
     for r in rows:
         if not r["success"]:
             kinds[r["failure"]] = kinds.get(r["failure"], 0) + 1
+    dist = [r.get("disturbance") for r in rows]
     return {"success": sum(r["success"] for r in rows), "n": len(rows), "failures": kinds,
+            "with_finger": sum(bool(r.get("with_finger")) for r in rows),
+            "disturbance": "not run" if all(v is None for v in dist) else sum(bool(v) for v in dist),
             "reached": sum(r["slide_reached"] for r in rows),
             "median_push_mm": med([r["push_mm"] for r in rows if r["push_mm"] is not None]),
             "median_finger_per_weight": med([r["finger_per_weight"] for r in rows if r["finger_per_weight"] > 0])}
@@ -130,6 +145,9 @@ def main(argv=None) -> None:
                     help='an extra variant, e.g. \'flat:{"model": {"scoop_friction": 0.2}}\' (keys model, controller, hand)')
     ap.add_argument("--out", default=str(RESULTS / "sim_study.jsonl"))
     ap.add_argument("--per-trial", action="store_true", help="also print every trial's outcome")
+    ap.add_argument("--disturbance", action="store_true", help="run the disturbance phase (SuccessConfig.disturbance)")
+    ap.add_argument("--jitter-seed", type=int, default=None,
+                    help="perturb every object's start pose by 0.5 mm / 0.5 deg normal noise with this seed (label noise)")
     args = ap.parse_args(argv)
     variants = dict(VARIANTS)
     for v in args.variant:
@@ -154,15 +172,20 @@ def main(argv=None) -> None:
     for name in args.variants.split(","):
         mkw, ckw, hkw = variants[name]
         t0 = time.time()
-        rows = run_variant(trials, mkw, ckw, hkw)
+        import jax
+
+        key = None if args.jitter_seed is None else jax.random.key(args.jitter_seed)
+        rows = run_variant(trials, mkw, ckw, hkw, args.disturbance, key)
         wall = time.time() - t0
         per_group = {g: summarise([r for r in rows if r["group"] == g]) for g in groups}
         load = Path("/proc/loadavg").read_text().split()[:3] if Path("/proc/loadavg").exists() else []
         line = {"variant": name, "model": mkw, "controller": ckw, "hand": hkw, "rev": args.rev, "every": args.every,
+                "jitter_seed": args.jitter_seed, "disturbance": args.disturbance,
                 "groups": per_group, "wall_s": wall, "loadavg": load, "rows": rows}
         with open(args.out, "a") as f:
             f.write(json.dumps(line) + "\n")
-        print(f"{name}: " + "; ".join(f"{g} {s['success']}/{s['n']} reached {s['reached']} push {s['median_push_mm']:.1f} "
+        print(f"{name}: " + "; ".join(f"{g} {s['success']}/{s['n']} finger {s['with_finger']} dist {s['disturbance']} "
+                                      f"reached {s['reached']} push {s['median_push_mm']:.1f} "
                                       f"F/w {s['median_finger_per_weight']:.1f} {s['failures']}" for g, s in per_group.items())
               + f"  ({wall:.0f} s, load {' '.join(load)})", flush=True)
         if args.per_trial:

@@ -141,11 +141,14 @@ def markdown(recs: list[dict], note: str) -> str:
         L.append(f"| {CONDITIONS[g]} | {PAPER_TOTAL[g][0]}/{PAPER_TOTAL[g][1]} | {PREVIOUS_TOTAL[g][0]}/{PREVIOUS_TOTAL[g][1]} | "
                  f"**{k}/{n}** |")
     L += ["", "## Failure taxonomy", "",
-          "Success = lifted ≥ 5 cm, held through the transport (≤ 3 cm slip in the hand) and a finger on the object at "
-          "the end of the lift. *planner*: the plan's own model found no grasp even after the one re-plan (not executed); "
+          "Three rules (`scoopjax.sim.success`): *paper* (the headline, the paper's own rule) = picked up ≥ 5 cm and still "
+          "held at the final position after the transport and hold, never dropped; *with finger* = paper and a finger on "
+          "the object at the end of the lift; *disturbance* = paper and the object moved < 5 cm and < 15° while its weight "
+          "pushed it along ±x, ±y, ±z of the world in turn (0.5 s each, DexGraspBench's test). Failure kinds (paper rule): "
+          "*planner*: the plan's own model found no grasp even after the one re-plan (not executed); "
           "*pushed off*: the slide ended without reaching d* after pushing the object and it was not lifted; *thrown*: the "
-          "object flew free before the lift (thrown, or rolled off the closing scoop); *slipped*: lifted, then lost or slipped > 3 cm during the transport; *caught "
-          "without fingers*: lifted and held by the scoop (and palm) alone; *not lifted*: anything else. Push = in-plane "
+          "object was airborne (touching nothing, every support surface sensed) before the lift; *dropped*: picked up, then "
+          "lost before the end of the hold; *not lifted*: anything else. Push = in-plane "
           "motion of the object centre during the slide; peak forces = largest normal force of one contact pair.", ""]
     L += E.taxonomy_markdown([(CONDITIONS[g], [r for r in recs if r["group"] == g]) for g in t])
     L += ["", "## Why trials failed (simulator's reason, first clause)", "", "| condition | reason | trials |", "|---|---|---|"]
@@ -160,6 +163,8 @@ def summary_counts(recs):
     t = tally(recs)
     return {g: {"per_object": {o: f"{v[0]}/{v[1]}" for o, v in by.items()},
                 "total": f"{sum(v[0] for v in by.values())}/{sum(v[1] for v in by.values())}",
+                **E.rule_counts([r for r in recs if r["group"] == g]),
+                "per_object_rules": {o: E.rule_counts([r for r in recs if r["group"] == g and r["object"] == o]) for o in by},
                 "paper_total": "{}/{}".format(*PAPER_TOTAL[g]), "previous_total": "{}/{}".format(*PREVIOUS_TOTAL[g]),
                 "taxonomy": E.taxonomy([r for r in recs if r["group"] == g])} for g, by in t.items()}
 
@@ -210,7 +215,8 @@ def main(argv=None) -> None:
     sp = specs(exps, args.quick, trials1, per_or)
     t0 = time.perf_counter()
     for g in ("exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"):
-        E.run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch, desc=CONDITIONS[g])
+        E.run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch, desc=CONDITIONS[g],
+                     success=E.success_config(args), jitter_seed=args.jitter_seed)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     reduced = trials1 != 10 or per_or != 3 or args.quick
@@ -219,7 +225,10 @@ def main(argv=None) -> None:
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). Planner: fo2, GA population {srch.population_size}, "
             f"{cfg.n_points} model points, a fresh partial view cloud per trial; execution: C MuJoCo "
             f"(`mujoco.rollout` in 20 ms closed-loop chunks), default `PhysicsConfig` and `ControllerConfig`; success = "
-            f"lifted ≥ 5 cm, ≤ 3 cm slip during the transport and a finger on the object at the end of the lift; a plan "
+            f"the paper's rule (picked up ≥ 5 cm, held at the final position, never dropped), with the finger and "
+            f"disturbance rules beside it"
+            + (f"; start poses jittered by 0.5 mm / 0.5° (jitter seed {args.jitter_seed})" if args.jitter_seed is not None else "")
+            + f"; a plan "
             f"whose model found no grasp is re-planned once (d bounded by the fingers) and never executed. Exp. 1: {trials1} trials per object; Exp. 2: {per_or} per orientation."
             + (" **Reduced trial counts** (not the paper's)." if reduced else " Trial counts as in the paper."))
     md = markdown(recs, note)
@@ -228,6 +237,7 @@ def main(argv=None) -> None:
     E.write_summary(out, NAME, {
         "config": {**E.config_dict(cfg, srch, batch), "experiments": sorted(exps), "exp1_trials": trials1,
                    "exp2_per_orientation": per_or, "quick": args.quick, "reduced_counts": reduced,
+                   "jitter_seed": args.jitter_seed, "success_rules": __import__("dataclasses").asdict(E.success_config(args)),
                    "exp2_orientations": ORIENTATIONS, "exp3_orientations": EXP3},
         "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs, "counts": summary_counts(recs),
         "plan_s_per_trial_mean": E.mean_std(r["plan_s_per_trial"] for r in recs)[0],

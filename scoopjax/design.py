@@ -13,9 +13,10 @@ Two scores:
   a ``sim.SimScene``). Every design × scenario is planned by one compiled planner program with the
   design as data (per-problem hands), re-planned once where its own model finds no grasp (d
   bounded by the fingers), and executed in C MuJoCo with the MJCF built from the *same*
-  ``HandParams`` values the planner used. Success is the simulator's honest rule (lifted, held,
-  and a finger on the object; "caught without fingers" is a failure); a plan whose model finds
-  no grasp is not executed and counts as a failure. :func:`simulated_success` returns the
+  ``HandParams`` values the planner used. Success is the simulator's headline rule, the paper's
+  (``scoopjax.sim.success``: picked up, still held at the final position, never dropped); the
+  records also carry the ``with_finger`` rule. A plan whose model finds no grasp is not executed
+  and counts as a failure. :func:`simulated_success` returns the
   per-scenario outcomes behind the score.
 * :func:`planner_score`: the mean planned fitness over a set of problems (every design × problem
   in one ``plan_batch`` call), a planning-only stand-in that rewards what the planning model
@@ -578,6 +579,7 @@ def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: 
             if r is not None:
                 mm = lambda v: float(1e3 * v) if np.isfinite(v) else None
                 rec.update({"lift_mm": mm(r.lift), "push_mm": mm(r.push), "finger_at_lift": bool(r.finger_at_lift),
+                            "with_finger": bool(r.with_finger),
                             "start_collisions": len(r.start_collisions), "reason": r.reason})
             recs.append(rec)
         records.append(recs)

@@ -139,6 +139,7 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
     """
     from scoopjax.model.hand import HandParams
     from scoopjax.sim.controller import ControllerConfig
+    from scoopjax.sim.success import SuccessConfig
 
     cfg = ControllerConfig() if controller is None else controller
     hand = HandParams() if hand is None else hand
@@ -263,6 +264,6 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
             {"t_s": round(t_caged, 6), "event": "scoop_caged",
              "condition": f"scoop motor torque >= {cfg.scoop_stop_torque:g} N m"},
             {"t_s": round(t_lifted, 6), "event": "lifted",
-             "condition": f"object centre >= {cfg.success_lift:g} m higher than at the start"},
+             "condition": f"object centre >= {SuccessConfig().pickup_height:g} m higher than at the start"},
         ],
     }

@@ -68,7 +68,7 @@ def test_evaluate_vmaps_over_designs():
     m = jnp.ones(64, bool)
     center = jnp.mean(pts, 0)
     fp = obj_lib.footprint(pts, m, CFG)
-    x = jnp.radians(jnp.array([-30.0, 30.0, 0.0, 0.0, 0.0]))
+    x = jnp.array([-0.5236, 0.5236, 0.04, 0.0, 0.0])  # θ ∓30°, d = 40 mm: the 180 mm fingers reach the ball
     hands = _designs()
     f = lambda h: obj_lib.evaluate_one(x, pts - center * jnp.array([1, 1, 0]), m, center - center * jnp.array([1, 1, 0]),
                                        jnp.asarray(0.0375), fp, h, CFG).fitness

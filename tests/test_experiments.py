@@ -72,13 +72,15 @@ def test_table3_fig9_quick_and_resume(out, env):
     groups = {r["group"] for r in recs}
     assert groups == {"exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"}
     assert len(recs) == 2 + 2 + 2 + 2 + 2
-    kinds = ("planner", "pushed_off", "thrown", "slipped", "caught_without_fingers", "not_lifted", "diverged")
+    kinds = ("planner", "pushed_off", "thrown", "dropped", "not_lifted", "diverged")
     for r in recs:
         assert isinstance(r["success"], bool) and (r["success"] or r["reason"])  # failures keep the reason
         assert r["height_mm"] > 0 and r["weight_g"] > 0
         assert r["success"] or r["failure"] in kinds
-        if r["success"]:
-            assert r["finger_at_lift"] and r["grasp_found"]  # honest success: a finger on the object
+        if r["success"]:  # the paper's rule: picked up and still held at the end
+            assert r["grasp_found"] and r["lift_mm"] >= 50.0 and r["held_at_end"]
+        assert r.get("with_finger", False) == (r["success"] and r.get("finger_at_lift", False))
+        assert not r.get("disturbance") or r["success"]  # the disturbance rule needs the paper's first
         if r.get("failure") == "planner":  # no plan executed that cannot grasp
             assert not r["grasp_found"] and "lift_mm" not in r
         else:
@@ -87,11 +89,14 @@ def test_table3_fig9_quick_and_resume(out, env):
     assert s["config"]["reduced_counts"] is True
     assert s["counts"]["exp1"]["paper_total"] == "94/110"
     n_ok = sum(r["success"] for r in recs if r["group"] == "exp1")
-    assert s["counts"]["exp1"]["total"] == f"{n_ok}/2"
+    assert s["counts"]["exp1"]["total"] == s["counts"]["exp1"]["paper"] == f"{n_ok}/2"
+    for g in groups:  # the three rules side by side (the quick run pays for the disturbance phase too)
+        c = s["counts"][g]
+        assert c["with_finger"].endswith("/2") and (c["disturbance"].endswith("/2") or c["disturbance"] == "not run")
     md = (out / "table3_success.md").read_text()
     for paper in ("94/110", "56/99", "85/99", "8/9", "7/9"):
         assert paper in md
-    assert "caught without fingers" in md and "Failure taxonomy" in md
+    assert "with finger" in md and "disturbance" in md and "Failure taxonomy" in md
     # resume: drop the last record as if the run had been interrupted; only that one is redone
     lines = p.read_text().splitlines()
     p.write_text("\n".join(lines[:-1]) + "\n")

@@ -92,4 +92,5 @@ def test_model_structure():
     # The one tendon spans all 2 × n_phalanges flexion joints.
     assert m.tendon_num[0] == 2 * hand.n_phalanges
     lo, hi = m.jnt_range[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "flex_r1")]
-    assert lo == 0.0 and hi == pytest.approx(float(hand.flex_max))
+    # elastic both ways about straight: the back-stop below 0, the flexion limit above
+    assert lo == pytest.approx(-mjcf.PhysicsConfig().flex_backstop) and hi == pytest.approx(float(hand.flex_max))

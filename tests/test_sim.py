@@ -21,6 +21,7 @@ from scoopjax.sim import (
     simulate_batch,
 )
 from scoopjax.sim.controller import PHASES, ClosedLoop, Measurement, as_plan, schedule
+from scoopjax.sim.success import SuccessConfig
 
 ATOL_TILT_REL = 0.03  # relative; the tilt is integrated once per control period from the D measured at its start
 ATOL_LIFT_LAG = 0.005  # m; the stiff in-plane wrist servos lag their targets a little under load
@@ -28,6 +29,7 @@ ATOL_DIRECTION = 1e-9  # m; the targets are evaluated in closed form from the (i
 MAX_FINGER_FORCE_PER_WEIGHT = 10.0  # the issue's bound on the peak finger force (× object weight)
 REL_EQUILIBRIUM = 0.05  # relative; the wrist and dovetail servos are compliant, the joints settle to ≈ 3 %
 MIN_AGREEMENT = 0.9  # the issue's requirement for C vs MJX success labels
+ATOL_SOFT_LIMIT = 3e-3  # rad; MuJoCo's joint limits are soft constraints: a pressed limit gives a little
 
 
 @pytest.fixture(scope="module")
@@ -202,17 +204,19 @@ def test_lift_is_against_gravity_and_transport_horizontal(normal):
 
 
 def test_box_scooped_down_a_wall_is_lifted_upward():
-    """Sliding down a wall onto a box standing against it: the hand lifts it against gravity."""
+    """Sliding down a wall onto a box standing against it (its tip down to the table, d = 60 mm): the
+    hand lifts it against gravity (the fingers straight until the flex)."""
     from scoopjax.sim.scene import box_vertices
 
     floor = (np.array([0.0, 0.0, -0.02]), np.array([0.5, 0.5, 0.02]))  # the table, as a box
-    sc = SimScene((box_vertices((0.06, 0.06, 0.04)),), 0.1, object_pos=np.array([0.0, 0.0, 0.02]),
+    sc = SimScene((box_vertices((0.06, 0.045, 0.04)),), 0.1, object_pos=np.array([0.0, 0.0075, 0.02]),
                   plane_normal=np.array([0.0, -1.0, 0.0]), plane_origin=np.array([0.0, 0.032, 0.0]), boxes=(floor,))
-    res = simulate(plan_for(sc, [-0.5, 0.5, 0.02, -math.pi / 2, 0.0]), sc)  # γ = −90°: slide down, world −z
+    plan = plan_for(sc, [-0.3, 0.3, 0.06, -math.pi / 2, 0.0])  # γ = −90°: slide down, world −z
+    res = simulate(plan, sc, cfg=ControllerConfig(preclose=False))
     cfg = ControllerConfig()
     i_move = np.searchsorted(res.times, _events(res)["phase_move"])
     rose = res.object_trajectory[i_move, 2] - res.object_trajectory[0, 2]
-    assert rose >= cfg.success_lift, res.reason  # the box went up with the hand (its transport is not asserted)
+    assert rose >= SuccessConfig().pickup_height, res.reason  # the box went up with the hand (its transport is not asserted)
     i_caged = np.searchsorted(res.times, _events(res)["phase_lift"])
     moved = res.hand_trajectory[-1, :3] - res.hand_trajectory[i_caged, :3]
     assert moved[2] > 0.0  # up (the scoop tip had been stopped by the floor)
@@ -222,22 +226,24 @@ def test_box_scooped_down_a_wall_is_lifted_upward():
 
 def test_tendon_finger_is_underactuated():
     """One tendon, soft joints: with the proximal joint blocked the distal ones still flex, each to
-    the static equilibrium τ/k of its tendon torque τ against its stiffness k (gravity compensated)."""
+    the static equilibrium τ/k of its tendon torque τ against its stiffness k (gravity off here: the
+    fingers' own weight is ``test_success.test_a_horizontal_finger_carries_its_own_weight``)."""
     import mujoco
 
     from scoopjax.sim import hand_mjcf
 
     mc = PhysicsConfig()
     m = mujoco.MjModel.from_xml_string(hand_mjcf(HandParams(), mc))
+    m.opt.gravity[:] = 0.0
     j1 = m.joint("flex_r1").id
     m.jnt_range[j1] = (0.0, 0.05)  # the proximal link blocked after 0.05 rad (an obstacle)
     d = mujoco.MjData(m)
-    tau = 0.01  # N m per joint: an interior equilibrium (0.25 rad), the fingertips clear of the scoop
+    tau = 0.045  # N m per joint: an interior equilibrium (0.15 rad), the fingertips clear of the scoop
     d.ctrl[m.actuator("tendon").id] = tau
     for _ in range(3000):
         mujoco.mj_step(m, d)
     q = lambda nm: float(d.qpos[m.jnt_qposadr[m.joint(nm).id]])
-    assert q("flex_r1") <= 0.05 + 1e-3
+    assert q("flex_r1") <= 0.05 + ATOL_SOFT_LIMIT
     for j in (2, 3, 4):
         assert q(f"flex_r{j}") == pytest.approx(tau / mc.flex_stiffness, rel=REL_EQUILIBRIUM)
         assert q(f"flex_l{j}") == pytest.approx(tau / mc.flex_stiffness, rel=REL_EQUILIBRIUM)
@@ -260,7 +266,7 @@ def test_free_finger_curls_onto_the_scoop_not_through_the_palm():
         if contact:
             assert min(x) >= 0.0, x  # every joint and the tip in front of the palm's face x = 0
         else:
-            assert min(x) < -HandParams().palm_depth, x  # behind the palm: through it
+            assert min(x) < 0.0, x  # behind the palm's face: into it
 
 
 def test_start_collisions_are_reported(scene):

@@ -40,10 +40,8 @@ Phases (``PHASES``), each ended by an event or a duration:
    move follow minimum-jerk profiles, as an arm carrying a load does.
 
 A rollout whose object was not lifted at the end of the lift is stopped there: its outcome
-(failure) is decided. **Success** (``rollout``): at the end the object centre is ≥
-``success_lift`` above its start (world +z), it moved ≤ ``success_slip`` in H from the end of the
-lift to the end, and at least one finger touched it at the end of the lift (an object caught by
-the scoop alone is reported as "caught without fingers", not a success).
+(failure) is decided. Success is judged by ``scoopjax.sim.success`` (the one home of the rules and
+their thresholds); the optional disturbance test runs after the hold (``scoopjax.sim.rollout``).
 """
 
 from __future__ import annotations
@@ -107,7 +105,9 @@ class ControllerConfig:
     """Normal force held on the sliding plane (N): it keeps the scoop flat under the reaction of
     an object riding onto its edge (≤ 5 N for the 510 g pasta pack)."""
     start_gap: float = 0.015
-    """Gap between the scoop tip and the object's nearest point at the start of the slide (m)."""
+    """Gap between the hand's leading point and the object's nearest point at the start of the slide
+    (m): the scoop tip, or the straight fingertips when the object reaches their height (fingers
+    longer than the scoop would otherwise start inside a tall object)."""
     min_slide: float = 0.03
     """Minimum slide length (m)."""
     slide_speed: float = 0.2
@@ -147,9 +147,11 @@ class ControllerConfig:
     scoop or is pushed, and sliding on would only push it further."""
     t_flex: float = 0.3
     """Finger flexion ramp (s)."""
-    tendon_force: float = 0.12
-    """Final tendon motor force (N m of joint torque on each flexion joint); see
-    ``PhysicsConfig.flex_stiffness`` for the contact forces it gives."""
+    tendon_force: float = 0.38
+    """Final tendon motor force (N m of joint torque on each flexion joint): 1.2 × the torque that
+    holds a free joint at its 60° limit (``PhysicsConfig.flex_stiffness`` 0.3 × 1.05 rad), so a
+    finger that closes on nothing curls fully, as the planning model's closing rule assumes, and a
+    link blocked early presses with the remainder (0.38 − 0.3 q N m at 22–45 mm: 3–15 N)."""
     scoop_speed: float = 1.5
     """Closing speed of the scoop servo's target (rad/s)."""
     scoop_close: float = 1.0
@@ -173,10 +175,13 @@ class ControllerConfig:
     """Transport move in the hand frame's (x, y) after the lift (m)."""
     t_hold: float = 0.15
     """Final hold (s)."""
-    success_lift: float = 0.05
-    """Minimum rise of the object centre at the end (m)."""
-    success_slip: float = 0.03
-    """Maximum motion of the object in the hand frame from end of lift to end (m)."""
+    preclose: bool = False
+    """Close the fingers before the slide when a constraint lies ahead of them (a wall slide heading
+    for the table, a table slide toward a wall, the Exp. 3 box): the paper's fingers "need to be
+    closed before reaching the object with the scoop to avoid their collapse over the table", and
+    then "the fingers slide on the table". The posture is the planning model's
+    (``scoopjax.model.hand.preclose_flexion_planes``, ``schedule``); the tendon holds it from the
+    settle on, and the flex ramps from there."""
     early_stop: bool = True
     """Stop a rollout at the end of the lift when its object was not lifted (its failure is
     decided; the outcome does not change)."""
@@ -354,6 +359,9 @@ class Schedule:
     """(3,) the object centre (the planner's) in the object's body frame (m)."""
     z_touch: float
     """Normal coordinate of H when the scoop lies on the plane (m): the plate's thickness."""
+    preclose_q: float = 0.0
+    """Pre-closed flexion of every finger joint (rad) held from the settle to the flex; 0 when no
+    constraint lies ahead of the fingers (``ControllerConfig.preclose``)."""
 
     def nstep_max(self, cfg: ControllerConfig, dt: float) -> int:
         """Most steps the rollout may take (every phase at its limit).
@@ -423,15 +431,104 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, physics: Ph
     c = (c_w - o) @ R_wp
     x_min = float(((verts - p_pre) @ x_a).min())
     L = float(hand.scoop_length)
-    s = max(L - x_min + cfg.start_gap, cfg.min_slide)
+    # The hand's leading point: the scoop tip, or the straight fingertips (188 mm ahead of the hinge
+    # by default) when the object is tall enough to reach the fingers' height above the plane.
+    r = float(hand.finger_radius)
+    tall = float(verts[:, 2].max()) >= float(hand.finger_base_z) - r
+    lead = max(L, int(hand.n_phalanges) * float(hand.phalanx_length) + r) if tall else L
+    s = max(lead - x_min + cfg.start_gap, cfg.min_slide)
     D_star = max(float((c - p_pre) @ x_a), 0.03)
     p_start = p_pre - s * x_a
     up, move = lift_and_transport(R_wp, x_a, y_a, cfg)
     R_wo = _quat_R(scene.object_quat)
     center_local = R_wo.T @ (c_w - np.asarray(scene.object_pos, dtype=float))
     wrist0 = np.array([p_start[0], p_start[1], t_sc + cfg.approach_height, yaw, 0.0, 0.0])
+    q_pre = preclose_angle(plan, scene, hand) if cfg.preclose else 0.0
     return Schedule(wrist0=wrist0, theta=plan.x[:2].copy(), x_a=x_a, up=up, move=move, alpha=float(plan.x[4]),
-                    slide_length=s, D_star=D_star, D0=D_star + s, center_local=center_local, z_touch=t_sc)
+                    slide_length=s, D_star=D_star, D0=D_star + s, center_local=center_local, z_touch=t_sc,
+                    preclose_q=q_pre)
+
+
+PLANE_ROWS = 8
+"""Obstacle planes passed to the pre-closing posture, padded to a multiple of this (one compiled shape)."""
+
+
+def scene_planes(scene: SimScene) -> tuple[np.ndarray, np.ndarray]:
+    """The scene's constraint planes in the world: per static box, its face that faces the object.
+
+    A box is the intersection of its six face half-spaces; the face whose plane the object centre is
+    farthest outside of is the one the object rests against or stands in front of (the table's top
+    in a wall scene, a wall's front face, an open box's inner faces). Free side: n · p ≥ c.
+
+    Args:
+      scene: the scene.
+
+    Returns:
+      ``(normals, offsets)``: (K, 3) unit free-side normals and (K,) offsets (m), K = boxes.
+
+    Example:
+      >>> sc = SimScene.box(wall=0.0)  # a wall 1 cm thick just beyond the box's +x face
+      >>> n, c = scene_planes(sc)
+      >>> (n.round(6) + 0.0).tolist(), c.round(6).tolist()
+      ([[-1.0, 0.0, 0.0]], [-0.03])
+    """
+    c_obj = scene.object_center()
+    normals, offsets = [], []
+    for b in scene.boxes:
+        c, hs = np.asarray(b[0], float), np.asarray(b[1], float)
+        R = _quat_R(np.asarray(b[2], float)) if len(b) > 2 else np.eye(3)
+        best = None
+        for i in range(3):
+            for sign in (1.0, -1.0):
+                n = sign * R[:, i]
+                off = float(n @ c + hs[i])
+                dist = float(n @ c_obj - off)
+                if best is None or dist > best[0]:
+                    best = (dist, n, off)
+        normals.append(best[1])
+        offsets.append(best[2])
+    return np.asarray(normals, float).reshape(-1, 3), np.asarray(offsets, float)
+
+
+def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams) -> float:
+    """Flexion (rad) of every finger joint before the slide: the planning model's pre-closed posture.
+
+    ``scoopjax.model.hand.preclose_flexion_planes`` (the one definition, shared with the planning
+    model) on the scene's constraint planes (``scene_planes``) in the plan's pre-grasp H, at the
+    two tilts the hand passes through during the slide (0 at its start, α at d*); the larger, and
+    of the two fingers the larger: one tendon pulls both fingers, so they flex together. 0 when no
+    plane lies ahead of the fingers or the straight fingers stop short of it.
+
+    Args:
+      plan: the validated plan (its ``T_world_hand`` is the pre-grasp H).
+      scene: the scene (its boxes are the constraints).
+      hand: the hand.
+
+    Returns:
+      The flexion in [0, ``hand.flex_max``] (rad).
+
+    Example:
+      >>> from scoopjax.sim.rollout import box_plan
+      >>> sc = SimScene.box()
+      >>> preclose_angle(as_plan(box_plan(sc)), sc, HandParams())  # the open table: nothing ahead
+      0.0
+    """
+    normals, offsets = scene_planes(scene)
+    if not len(normals):
+        return 0.0
+    from scoopjax.model.hand import preclose_flexion_planes
+
+    T = plan.T_world_hand
+    R, t = T[:3, :3], T[:3, 3]
+    n_h = normals @ R  # rows: R^T n
+    c_h = offsets - normals @ t
+    K = PLANE_ROWS * int(math.ceil(len(n_h) / PLANE_ROWS))
+    N = np.zeros((K, 3), np.float32)
+    C = np.zeros(K, np.float32)
+    N[:len(n_h)], C[:len(n_h)] = n_h, c_h
+    active = np.arange(K) < len(n_h)
+    q = [np.asarray(preclose_flexion_planes(plan.x[:2], a, N, C, hand, active)) for a in (0.0, float(plan.x[4]))]
+    return float(np.clip(np.max(q), 0.0, float(hand.flex_max)))
 
 
 def _quat_R(q: np.ndarray) -> np.ndarray:
@@ -514,6 +611,7 @@ class ClosedLoop:
         self.up, self.move = st("up"), st("move")
         self.alpha, self.s, self.D_star, self.D0 = st("alpha"), st("slide_length"), st("D_star"), st("D0")
         self.c_local, self.z_touch = st("center_local"), st("z_touch")
+        self.tendon_pre = physics.flex_stiffness * st("preclose_q")  # holds the pre-closed posture (free joints)
         self.k_tilt = 1.0 / np.log(self.D0 / self.D_star)
         self.phase = np.zeros(B, int)
         self.t0 = np.zeros(B)  # start time of the current phase
@@ -720,12 +818,13 @@ class ClosedLoop:
         tilt = np.where(self.alpha[:, None] >= 0, np.minimum(tilt, self.alpha[:, None]), np.maximum(tilt, self.alpha[:, None]))
         # flex: tendon ramps up; the tilt completes to α
         fl = ph == 3
-        tendon = np.zeros((B, k))
+        tendon = np.repeat(self.tendon_pre[:, None], k, axis=1)  # pre-closed (or 0) until the flex
         tendon[ph >= 4] = cfg.tendon_force
         if fl.any():
             r_flex = np.clip((tau[None] - self.t0[fl, None]) / cfg.t_flex, 0.0, 1.0)
             tilt[fl] = self.tilt_end[fl, None] + (self.alpha[fl] - self.tilt_end[fl])[:, None] * r_flex
-            tendon[fl] = cfg.tendon_force * r_flex
+            pre = self.tendon_pre[fl, None]
+            tendon[fl] = pre + (cfg.tendon_force - pre) * r_flex
         self.tilt = tilt[:, -1].copy()
         # scoop: the target closes at scoop_speed until stopped
         grow = (ph == 4) & ~self.scoop_stopped

@@ -19,12 +19,15 @@ The model (one body tree, everything inside MJX's supported subset):
   ``scoop_wedge_length`` whose top slopes from z = 0 down to the bottom face at the tip.
 * ``finger_r`` / ``finger_l`` — dovetail hinges at (0, ∓finger_base_y, finger_base_z) of U, axis
   −x, position servos; then ``n_phalanges`` capsule links on flexion hinges (axis +y of the
-  dovetail-rotated frame, range [0, flex_max], stiffness and damping: the soft joints). One fixed
+  dovetail-rotated frame, range [−flex_backstop, flex_max], elastic both ways about straight:
+  the soft joints; the links carry their own weight). One fixed
   tendon ``flex`` sums the 8 flexion angles and one tendon motor pulls it (the underactuated,
   adaptive differential). Sites ``r_j0 … r_j4`` / ``l_j0 … l_j4`` mark joints and tips for the FK
   test.
 
-The hand's bodies use ``gravcomp`` (the arm carries them). Scenes add the sliding plane (a
+The palm and the scoop use ``gravcomp`` (the arm carries the palm; the scoop motor's position loop
+holds the 80 g scoop, whose weight would bend its 30 N m/rad servo by 2 mrad); the fingers do not
+(``PhysicsConfig.finger_gravcomp``). Scenes add the sliding plane (a
 plane geom whose frame is P), optional boxes (walls, obstacles) and the object as a free body
 made of its convex parts (inline meshes) with its total mass split over the parts by volume.
 
@@ -90,17 +93,27 @@ class PhysicsConfig:
     """Dovetail servo stiffness (N m/rad)."""
     dove_kv: float = 0.3
     """Dovetail servo damping (N m s/rad)."""
-    flex_stiffness: float = 0.04
-    """Stiffness of each soft flexion joint (N m/rad). Sized with ``ControllerConfig.tendon_force``
-    so that a free finger still curls to its 60° limit (0.04 × 1.05 = 0.042 N m < 0.12 N m) and a
-    blocked link presses with a few newtons: the net joint torque 0.12 − 0.04 q ≈ 0.08–0.12 N m
-    acting at 17–35 mm (half to one phalanx) gives 2.5–7 N, i.e. 2–7 × the weight of the 66–200 g
-    objects that make up most of Table II. The first release's 0.15 N m/rad against 0.6 N m gave
-    17–60 N on 68–147 g objects (SIMULATION.md)."""
+    flex_stiffness: float = 0.3
+    """Stiffness of each soft flexion joint, both ways about straight (N m/rad). The SSG's fingers are
+    rigid modules joined by flexible TPU joints (Turco et al., Sec. II-A; Achilli et al., Robotics
+    2020, 9(4):105): a TPU flexure (Shore 95A, E ≈ 26–50 MPa) about 16 mm wide, 3 mm thick and 5 mm
+    long bends with E·I/l ≈ 0.19–0.36 N m/rad; 0.3 is inside that range. It carries the finger's own
+    weight without ``gravcomp``: a horizontal finger of four 8 g links loads its proximal joint with
+    0.008 × 9.81 × (22.5 + 67.5 + 112.5 + 157.5 mm) ≈ 0.028 N m, a 5° bend (the first releases'
+    0.04 N m/rad would bend it by ≈ 1 rad, hence their gravcomp). ``docs/simulation.md``, "Fingers";
+    ``benchmarks/results/sim_fidelity.md`` has the fixed-plan counts with 0.15, 0.25 and 0.4."""
     flex_damping: float = 0.01
     """Damping of each flexion joint (N m s/rad)."""
-    tendon_max: float = 0.3
-    """Upper bound of the tendon motor's control (N m of joint torque per unit coefficient)."""
+    flex_backstop: float = math.radians(20.0)
+    """How far each flexion joint may bend backward, past straight (rad): the joint is elastic both
+    ways about straight (``flex_stiffness``) and stops where the rigid modules' back faces meet
+    (``docs/simulation.md``, "Fingers": a ≈ 3 mm gap 8 mm from the flexure closes at ≈ 20°)."""
+    finger_gravcomp: bool = False
+    """Compensate the fingers' weight (the first releases did, with joints too soft to carry it).
+    Off: the fingers carry their own weight on their joints (``docs/simulation.md``)."""
+    tendon_max: float = 0.5
+    """Upper bound of the tendon motor's control (N m of joint torque per unit coefficient); above
+    ``ControllerConfig.tendon_force``."""
     scoop_kp: float = 30.0
     """Scoop hinge servo stiffness (N m/rad)."""
     scoop_kv: float = 1.0
@@ -122,7 +135,8 @@ class PhysicsConfig:
     object_solref: tuple[float, float] = (0.02, 1.0)
     """Contact ``solref`` (time constant s, damping ratio) of the object's geoms; larger = softer."""
     palm_mass: float = 0.3
-    """Palm mass (kg), gravity-compensated."""
+    """Palm mass (kg), gravity-compensated: the arm carries the palm (the wrist servos stand in for
+    an arm's position control, which compensates its payload)."""
     palm_bevel: float = 0.0
     """Largest backward pitch (α = −palm_bevel, rad) at which the palm must clear the table; 0 (the
     default) is the single palm box of ``HandParams``, which dips 5.3 mm into the table at
@@ -132,8 +146,10 @@ class PhysicsConfig:
     the flipped labels are borderline slips, see ``benchmarks/results/sim_fidelity.md``)."""
     scoop_mass: float = 0.08
     """Scoop mass (kg), gravity-compensated."""
-    phalanx_mass: float = 0.015
-    """Mass of each phalanx (kg), gravity-compensated."""
+    phalanx_mass: float = 0.008
+    """Mass of each phalanx (kg): a 45 mm printed module of 16 mm diameter (1.1e-5 m³ as a capsule)
+    at ≈ 0.6 of solid PLA's 1240 kg/m³ (shell, infill and the tendon channel), with its TPU joint.
+    Carried by the finger joints (``finger_gravcomp`` off)."""
     finger_palm_contact: bool = True
     """The distal phalanges collide with the palm (the first, mounted on it, is excluded). A real
     finger cannot curl through the palm it is mounted on; the planning model stops a link at the
@@ -170,6 +186,7 @@ def _hand_body(hand: HandParams, cfg: PhysicsConfig, indent: str) -> str:
     i1, i2 = indent + "  ", indent + "    "
     palm_bits = _HAND | (_PALM if cfg.finger_palm_contact else 0)
     finger_aff = _ENV | _OBJ | _SCOOP | (_PALM if cfg.finger_palm_contact else 0)
+    fgc = ' gravcomp="1"' if cfg.finger_gravcomp else ""  # the fingers carry their own weight (PhysicsConfig)
     s = [
         f'{indent}<body name="palm" pos="0 0 0" gravcomp="1">',
         f'{i1}<joint name="wrist_x" type="slide" axis="1 0 0" armature="0.05"/>',
@@ -195,17 +212,17 @@ def _hand_body(hand: HandParams, cfg: PhysicsConfig, indent: str) -> str:
         f'{i1}</body>',
     ]
     for side, sign, lo, hi, bits, other in (("r", -1.0, -math.pi, 0.0, _FR, _FL), ("l", 1.0, 0.0, math.pi, _FL, _FR)):
-        s.append(f'{i1}<body name="finger_{side}" pos="{_v([0, sign * p["finger_base_y"], p["finger_base_z"]])}" gravcomp="1">')
+        s.append(f'{i1}<body name="finger_{side}" pos="{_v([0, sign * p["finger_base_y"], p["finger_base_z"]])}"{fgc}>')
         s.append(f'{i2}<inertial pos="0 0 0" mass="0.005" diaginertia="1e-7 1e-7 1e-7"/>')
         s.append(f'{i2}<joint name="dove_{side}" type="hinge" axis="-1 0 0" range="{_v([lo, hi])}" limited="true" armature="0.002"/>')
         s.append(f'{i2}<site name="{side}_j0" pos="0 0 0" size="0.002"/>')
         ind = i2
         for j in range(1, n + 1):
             pos = "0 0 0" if j == 1 else _v([lp, 0, 0])
-            s.append(f'{ind}<body name="{side}{j}" pos="{pos}" gravcomp="1">')
+            s.append(f'{ind}<body name="{side}{j}" pos="{pos}"{fgc}>')
             ind2 = ind + "  "
             s.append(
-                f'{ind2}<joint name="flex_{side}{j}" type="hinge" axis="0 1 0" range="0 {_f(p["flex_max"])}" limited="true"'
+                f'{ind2}<joint name="flex_{side}{j}" type="hinge" axis="0 1 0" range="{_f(-cfg.flex_backstop)} {_f(p["flex_max"])}" limited="true"'
                 f' stiffness="{_f(cfg.flex_stiffness)}" damping="{_f(cfg.flex_damping)}" armature="0.0005"/>'
             )
             s.append(
@@ -415,7 +432,7 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: PhysicsConfig | None 
     pairs = ["scoop_plate", "scoop_wedge"] + [g[0] for g in _palm_geoms(hand, cfg)] + [f"{s}{j}" for s in "rl" for j in range(1, int(hand.n_phalanges) + 1)]
     sens = []
     for i in range(ncontact):
-        for g in pairs + ["table"]:
+        for g in pairs + ["table"] + [f"box{j}" for j in range(len(scene.boxes))]:  # every support surface is sensed
             sens.append(f'    <contact name="c_obj{i}_{g}" geom1="obj{i}" geom2="{g}" num="1" data="found force"'
                         ' reduce="maxforce"/>')
     extra = (

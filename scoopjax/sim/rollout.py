@@ -23,15 +23,18 @@ import mujoco
 import numpy as np
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, schedule
-from scoopjax.sim.mjcf import WRIST_JOINTS, PhysicsConfig, scene_mjcf
+from scoopjax.sim.controller import PHASES, ClosedLoop, _quat_R, ControllerConfig, Measurement, Schedule, as_plan, schedule
+from scoopjax.sim.mjcf import ACTUATORS, WRIST_JOINTS, PhysicsConfig, scene_mjcf
+from scoopjax.sim import success as rules
 from scoopjax.sim.scene import SimScene
+from scoopjax.sim.success import DISTURBANCE_DIRECTIONS, SuccessConfig
 
 BACKENDS = ("mujoco", "mjx")
 """Names accepted by ``simulate(backend=...)``."""
 
-FAILURES = ("diverged", "thrown", "pushed_off", "not_lifted", "slipped", "caught_without_fingers")
-"""Failure kinds of ``SimResult.failure`` ("" on success), see ``_score``."""
+FAILURES = ("diverged", "thrown", "pushed_off", "not_lifted", "dropped")
+"""Failure kinds of ``SimResult.failure`` under the paper's rule ("" on success), see ``_score``:
+``dropped`` = picked up, then lost before the end of the hold."""
 
 
 @dataclasses.dataclass(frozen=True)
@@ -61,8 +64,8 @@ class SimResult:
     """
 
     success: bool
-    """Lifted ≥ ``success_lift``, held (slip ≤ ``success_slip``) through the transport, and at least
-    one finger on the object at the end of the lift."""
+    """The paper's rule (``scoopjax.sim.success.paper``): picked up ≥ ``SuccessConfig.pickup_height``,
+    still held at the final position after the transport and hold, never dropped."""
     reason: str
     """Why it failed ("" on success)."""
     times: np.ndarray
@@ -78,7 +81,8 @@ class SimResult:
     lift: float
     """Rise of the object centre against gravity (world +z) at the end (m)."""
     slip: float
-    """Motion of the object in H from the end of the lift to the end (m); NaN when stopped early."""
+    """Motion of the object in H from the end of the lift to the end (m); NaN when stopped early.
+    Measured, not judged (caging pushes an object toward the palm)."""
     timings: dict
     """``build_s``, ``compile_s`` (MJX only), ``run_s`` (per batch, wall clock), ``batch``."""
     backend: str
@@ -103,7 +107,19 @@ class SimResult:
     """Geom pairs in contact (penetrating) at the rollout's initial state that involve the hand; a
     valid start has none."""
     steps: int = 0
-    """Steps simulated (fewer than the maximum when stopped early)."""
+    """Steps simulated (fewer than the maximum when stopped early), the disturbance phase excluded."""
+    with_finger: bool = False
+    """``success`` and a finger on the object at the end of the lift (``success.with_finger``)."""
+    disturbance: bool | None = None
+    """``success`` and the object moved < 5 cm and < 15° under the six disturbance forces
+    (``success.disturbance``); None when the disturbance phase did not run (``SuccessConfig.disturbance``)."""
+    disturbance_translation: float = float("nan")
+    """Largest displacement of the object centre during the disturbance phase (m); NaN when not run."""
+    disturbance_rotation: float = float("nan")
+    """Largest rotation of the object during the disturbance phase (rad); NaN when not run."""
+    held_at_end: bool = False
+    """A hand geom (scoop, palm, finger) touched the object in the last ``SuccessConfig.hold_window``
+    of the hold."""
 
 
 @functools.lru_cache(maxsize=32)
@@ -180,9 +196,15 @@ _CONTACT_GROUPS = {
     "finger_r_object": tuple(h for h in _HAND_LINKS if h.startswith("r")),
     "finger_l_object": tuple(h for h in _HAND_LINKS if h.startswith("l")),
     "palm_object": ("palm", "palm_back"),
-    "table": ("table",),
+    "support": ("table",),
 }
-"""Contact-sensor groups scored by ``_score``: event name → the geoms whose contact with the object counts."""
+"""Contact-sensor groups scored by ``_score``: event name → the geoms whose contact with the object
+counts. ``support`` is every support surface: the sliding plane (the geom named ``table``, a wall
+in wall scenes) and every static box of the scene (``box0``, ``box1``, …: the real table, walls)."""
+
+
+def _in_group(group: str, geom: str) -> bool:
+    return geom in _CONTACT_GROUPS[group] or (group == "support" and geom.startswith("box") and geom[3:].isdigit())
 
 _LAYOUTS: dict = {}
 MODEL_CACHE_SIZE = 32
@@ -208,9 +230,9 @@ def _layout(m: mujoco.MjModel) -> dict:
     lay = {nm: _sens(m, nm) for nm in ("obj_pos", "obj_quat", "hand_pos", "hand_quat", "wrist_force",
                                       "f_scoop", "f_wrist_z")}
     lay["q"] = np.array([int(m.sensor(f"q_{j}").adr[0]) for j in (*WRIST_JOINTS, "scoop_hinge")])
-    for group, geoms in _CONTACT_GROUPS.items():
+    for group in _CONTACT_GROUPS:
         lay[group] = np.array([int(m.sensor(nm).adr[0]) for nm in names
-                               if nm.startswith("c_obj") and nm.split("_", 2)[2] in geoms], dtype=int)
+                               if nm.startswith("c_obj") and _in_group(group, nm.split("_", 2)[2])], dtype=int)
     _remember(_LAYOUTS, key, (m, lay))  # keep m alive so id(m) stays unique while cached
     return lay
 
@@ -315,6 +337,26 @@ class _CChunks:
         self.state[idx] = state[:, -1]
         return sens, (state[:, :, 1:1 + m.nq] if want_qpos else None)
 
+    def disturb(self, idx: np.ndarray, ctrl: np.ndarray, xfrc: np.ndarray, nstep: int) -> np.ndarray:
+        """Advance rollouts ``idx`` by ``nstep`` steps with constant (len(idx), nu) controls and
+        (len(idx), nbody, 6) applied body wrenches (world frame, at each body's centre of mass)
+        → (len(idx), nstep, ns) sensors."""
+        m = self.m
+        n = len(idx)
+        u = np.concatenate([ctrl, xfrc.reshape(n, -1)], axis=1)
+        u = np.ascontiguousarray(np.repeat(u[:, None, :], nstep, axis=1), dtype=np.float64)
+        sens = np.empty((n, nstep, m.nsensordata))
+        state = np.empty((n, nstep, self.state.shape[1]))
+        spec = int(mujoco.mjtState.mjSTATE_CTRL) | int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+        args = ([m] * n, self.datas, np.ascontiguousarray(self.state[idx]), u)
+        kw = dict(control_spec=spec, skip_checks=True, nstep=nstep, state=state, sensordata=sens, chunk_size=1)
+        if self.pool is None:
+            self.rollout.rollout(*args, **kw, persistent_pool=self.nthread > 1)
+        else:
+            self.pool.rollout(*args, **kw)
+        self.state[idx] = state[:, -1]
+        return sens
+
 
 _MJX_CACHE: dict = {}
 
@@ -354,6 +396,32 @@ def _mjx_fns(m: mujoco.MjModel, B: int, k: int, guard: bool = True):
     return (f_init, f_chunk), time.perf_counter() - t0
 
 
+def _mjx_disturb_fn(m: mujoco.MjModel, d: Any, u: Any, xf: Any, nstep: int, guard: bool):
+    """Compiled MJX ``data, (B, nu) ctrl, (B, nbody, 6) xfrc → data, (B, nstep, ns) sensors`` (constant inputs)."""
+    key = (id(m), u.shape[0], nstep, guard, "disturb")
+    entry = _MJX_CACHE.get(key)
+    if entry is not None:
+        return entry[1]
+    import jax
+    from mujoco import mjx
+
+    from scoopjax.sim.mjx_collision import patched_capsule_convex
+
+    mx = mjx.put_model(m)
+
+    def run(d, u, xf):
+        def step(d, _):
+            d = mjx.step(mx, d.replace(ctrl=u, xfrc_applied=xf))
+            return d, d.sensordata
+
+        return jax.lax.scan(step, d, None, length=nstep)
+
+    with patched_capsule_convex() if guard else contextlib.nullcontext():  # see mjx_collision
+        f = jax.jit(jax.vmap(run)).lower(d, u, xf).compile()
+    _remember(_MJX_CACHE, key, (m, f))
+    return f
+
+
 class _MjxChunks:
     """MJX chunk stepper: the whole batch every chunk (one compiled shape); finished rows are ignored."""
 
@@ -361,6 +429,7 @@ class _MjxChunks:
         import jax.numpy as jnp
 
         (self.f_init, self.f_chunk), self.compile_s = _mjx_fns(m, qpos0.shape[0], k, guard)
+        self.m, self.guard = m, guard
         self.d, sens0 = self.f_init(jnp.asarray(qpos0, jnp.float32))
         self.sens0 = np.asarray(sens0, dtype=float)
         self.B, self.nu = qpos0.shape[0], m.nu
@@ -377,9 +446,24 @@ class _MjxChunks:
         sens = np.asarray(sens, dtype=float)[idx]
         return sens, (np.asarray(qpos, dtype=float)[idx] if want_qpos else None)
 
+    def disturb(self, idx: np.ndarray, ctrl: np.ndarray, xfrc: np.ndarray, nstep: int) -> np.ndarray:
+        """As ``_CChunks.disturb``; the other rows hold their last controls with no applied force."""
+        import jax.numpy as jnp
 
-def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool):
-    """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (unset after a rollout stopped), qpos, controller, steps."""
+        u = self.last[:, -1].copy()
+        u[idx] = ctrl
+        xf = np.zeros((self.B,) + xfrc.shape[1:])
+        xf[idx] = xfrc
+        u, xf = jnp.asarray(u, jnp.float32), jnp.asarray(xf, jnp.float32)
+        f = _mjx_disturb_fn(self.m, self.d, u, xf, nstep, self.guard)
+        self.d, sens = f(self.d, u, xf)
+        return np.asarray(sens, dtype=float)[idx]
+
+
+def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig, want_qpos: bool,
+         success: SuccessConfig, m: mujoco.MjModel):
+    """Closed-loop rollouts chunk by chunk: (B, nmax, ns) sensors (unset after a rollout stopped), qpos, controller,
+    steps, and the disturbance phase's sensors (B rows, None for a rollout that did not run it)."""
     B = len(schs)
     dt = physics.timestep
     ctl = ClosedLoop(schs, physics, cfg)
@@ -393,6 +477,7 @@ def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: 
     z0 = last[:, lay["obj_pos"]][:, 2].copy()
     step = 0
     nstep_each = np.array([s.nstep_max(cfg, dt) for s in schs])
+    last_ctrl = np.zeros((B, len(ACTUATORS)))
     while active.any() and step < nmax:
         ctrl = ctl.controls(step * dt, step, _measure(lay, last), active)  # one control period
         kk = ctrl.shape[1]
@@ -404,6 +489,7 @@ def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: 
                 qpos = np.empty((B, nmax, q_chunk.shape[2]))
             qpos[idx, step:step + kk] = q_chunk
         last[idx] = s_chunk[:, -1]
+        last_ctrl[idx] = ctrl[idx, -1]
         step += kk
         steps[idx] = step
         bad = ~np.isfinite(s_chunk).all(axis=(1, 2))
@@ -411,13 +497,31 @@ def _run(stepper, lay: dict, schs: list[Schedule], physics: PhysicsConfig, cfg: 
         done = (ctl.phase[idx] >= len(PHASES)) | bad | (step >= nstep_each[idx])
         if cfg.early_stop:
             rise = s_chunk[:, -1, lay["obj_pos"]][:, 2] - z0[idx]
-            done |= (ctl.phase[idx] >= PHASES.index("move")) & (rise < cfg.success_lift)
+            done |= (ctl.phase[idx] >= PHASES.index("move")) & (rise < success.pickup_height)
         active[idx[done]] = False
-    return sens, qpos, ctl, steps
+    dist: list[np.ndarray | None] = [None] * B
+    if success.disturbance:
+        # The hand holds its final targets; the object's weight is applied along each world axis in turn.
+        ok = (ctl.phase >= len(PHASES)) & np.isfinite(last).all(axis=1) & (last[:, lay["obj_pos"]][:, 2] - z0 >= success.pickup_height)
+        idx = np.flatnonzero(ok)
+        if idx.size:
+            nd = max(int(round(success.disturbance_duration / dt)), 1)
+            obj = m.body("object").id
+            weight = 9.81 * np.array([float(m.body_subtreemass[obj])])  # the object's weight (N)
+            rows = [last[idx][:, None, :]]
+            for direction in DISTURBANCE_DIRECTIONS:
+                xf = np.zeros((idx.size, m.nbody, 6))
+                xf[:, obj, :3] = weight[0] * direction
+                rows.append(stepper.disturb(idx, last_ctrl[idx], xf, nd))
+            allrows = np.concatenate(rows, axis=1)  # (n, 1 + 6 nd, ns): the held pose first
+            for j, b in enumerate(idx):
+                dist[b] = allrows[j]
+    return sens, qpos, ctl, steps, dist
 
 
 def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int, n: int, cfg: ControllerConfig,
-           physics: PhysicsConfig, record_every: int, timings: dict, backend: str, start_coll: tuple) -> SimResult:
+           physics: PhysicsConfig, record_every: int, timings: dict, backend: str, start_coll: tuple,
+           success: SuccessConfig, dist: np.ndarray | None) -> SimResult:
     """Success, failure kind, events, forces and trajectories of rollout ``b`` from its first ``n`` sensor rows."""
     lay = _layout(m)
     sens = sens[:n]
@@ -447,10 +551,13 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
         slip = float(np.linalg.norm(p_h[1] - p_h[0])) if finite else float("nan")
     else:
         slip = float("nan")
-    w = max(int(round(0.02 / dt)), 1)
+    w = max(int(round(success.hold_window / dt)), 1)
     fingers = touch["finger_r_object"] | touch["finger_l_object"]
+    hand = fingers | touch["scoop_object"] | touch["palm_object"]
     finger_at_lift = bool(fingers[max(i_lift - w + 1, 0):i_lift + 1].any())
+    held_at_end = bool(full and hand[max(n - w, 0):].any())
     lift_at_end_of_lift = float(op[i_lift, 2] - c0[2]) if finite else float("nan")
+    min_after_lift = float((op[i_lift:, 2] - c0[2]).min()) if finite else float("nan")
 
     events = []
 
@@ -465,9 +572,9 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
     for group in ("scoop_object", "finger_r_object", "finger_l_object", "palm_object"):
         first(group, touch[group])
     i_scoop = phase_at("scoop")
-    i_off = first("lift_off", ~touch["table"], max(i_scoop - 1, 0)) if i_scoop > 0 else None
+    i_off = first("lift_off", ~touch["support"], max(i_scoop - 1, 0)) if i_scoop > 0 else None
     if i_off is not None:
-        first("dropped", touch["table"], i_off)
+        first("dropped", touch["support"], i_off)
     for j, name in enumerate(PHASES[1:], start=1):
         if 0 < st[j] <= n:
             events.append(ContactEvent(f"phase_{name}", float(st[j] * dt)))
@@ -484,25 +591,22 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
     d_err = float(ctl.D_end[b] - ctl.D_star[b]) if np.isfinite(ctl.D_end[b]) else float("nan")
     # airborne before the lift (no contact with anything for 20 ms): thrown
     i_lift0 = phase_at("lift") if phase_at("lift") > 0 else n
-    anyc = touch["table"] | touch["scoop_object"] | fingers | touch["palm_object"]
-    env_cols = [c for nm in ("obj_pos",) for c in ()]  # boxes are not sensed; a wall contact counts as airborne
-    del env_cols
+    anyc = touch["support"] | hand  # every support surface is sensed: free = airborne
     free = ~anyc[:i_lift0]
     run = np.convolve(free.astype(int), np.ones(w, int), mode="valid") >= w if free.size >= w else np.zeros(0, bool)
     rose = (op[:i_lift0, 2] - c0[2]).max() if i_lift0 > 0 and finite else 0.0
     thrown = bool(run.any()) and rose > 0.01
 
+    paper_ok = rules.paper(lift_at_end_of_lift, min_after_lift, full, held_at_end, success)
     if not finite:
         failure, reason = "diverged", "simulation diverged (non-finite state)"
-    elif lift >= cfg.success_lift and full and slip <= cfg.success_slip and finger_at_lift:
+    elif paper_ok:
         failure, reason = "", ""
-    elif lift >= cfg.success_lift and full and slip <= cfg.success_slip:
-        failure, reason = "caught_without_fingers", "caught without fingers: lifted and held by the scoop alone"
-    elif lift_at_end_of_lift >= cfg.success_lift:
-        failure = "slipped"
-        reason = (f"the object slipped {100 * slip:.1f} cm in the hand during the transport (> {100 * cfg.success_slip:.1f} cm)"
-                  if np.isfinite(slip) and slip > cfg.success_slip else
-                  f"the object fell during the transport: object rose {100 * lift:.1f} cm < {100 * cfg.success_lift:.1f} cm")
+    elif lift_at_end_of_lift >= success.pickup_height:
+        failure = "dropped"
+        reason = (f"the object fell during the transport or hold: its rise went down to {100 * min_after_lift:.1f} cm "
+                  f"< {100 * success.pickup_height:.1f} cm" if min_after_lift < success.pickup_height else
+                  "the object was not held at the end: no hand contact in the last control period")
     elif thrown:
         failure, reason = "thrown", (f"the object left the hand before the lift (thrown, or rolled off the scoop): free for "
                                      f"≥ 20 ms after rising {100 * rose:.1f} cm")
@@ -512,7 +616,13 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
     else:
         touched = touch["scoop_object"].any()
         why = "the scoop never touched the object" if not touched else "the object was not lifted with the hand"
-        failure, reason = "not_lifted", f"{why}: object rose {100 * lift_at_end_of_lift:.1f} cm < {100 * cfg.success_lift:.1f} cm"
+        failure, reason = "not_lifted", f"{why}: object rose {100 * lift_at_end_of_lift:.1f} cm < {100 * success.pickup_height:.1f} cm"
+    dist_ok, d_tr, d_rot = None, float("nan"), float("nan")
+    if success.disturbance:
+        if dist is not None:
+            c = dist[:, lay["obj_pos"]] + np.einsum("tij,j->ti", _quat_R(dist[:, lay["obj_quat"]]), ctl.c_local[b])
+            d_tr, d_rot = rules.disturbance_motion(c, dist[:, lay["obj_quat"]])
+        dist_ok = rules.disturbance(paper_ok, d_tr, d_rot, success)
     sl = slice(record_every - 1, None, record_every)
     return SimResult(
         success=failure == "", reason=reason, times=t[sl], object_trajectory=np.concatenate([op[sl], oq[sl]], axis=1),
@@ -521,6 +631,8 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
         qpos=None if qpos is None else qpos[:n][sl].copy(), failure=failure, finger_at_lift=finger_at_lift,
         push=push, slide_reached=bool(ctl.slide_reached[b]), d_error=d_err, peak_finger_force=peak_f,
         peak_scoop_force=peak_s, start_collisions=tuple(start_coll), steps=int(n),
+        with_finger=rules.with_finger(paper_ok, finger_at_lift), disturbance=dist_ok, disturbance_translation=d_tr,
+        disturbance_rotation=d_rot, held_at_end=held_at_end,
     )
 
 
@@ -558,6 +670,7 @@ def simulate_batch(
     record_every: int = 10,
     return_qpos: bool = False,
     pose_noise: tuple[float, float] = (0.002, math.radians(2.0)),
+    success: SuccessConfig | None = None,
 ) -> list[SimResult]:
     """Simulate many plans (one scene for all, or one per plan); plans sharing a scene are batched.
 
@@ -578,6 +691,8 @@ def simulate_batch(
       record_every: keep every k-th step in the returned trajectories.
       return_qpos: also return the recorded qpos (for ``render``).
       pose_noise: see ``key``.
+      success: the success rules' thresholds and whether the disturbance phase runs (default
+        ``SuccessConfig()``: it does not).
 
     Returns:
       B ``SimResult`` in the order of ``plans``.
@@ -596,6 +711,7 @@ def simulate_batch(
     hand = HandParams() if hand is None else hand
     physics = PhysicsConfig() if physics is None else physics
     cfg = ControllerConfig() if cfg is None else cfg
+    success = SuccessConfig() if success is None else success
     pa = [as_plan(p, bounds) for p in plans]
     if isinstance(scenes, SimScene):
         scenes = [scenes] * len(pa)
@@ -632,11 +748,11 @@ def simulate_batch(
             stepper = _MjxChunks(m, qpos0, k, physics.mjx_capsule_guard)
             compile_s = stepper.compile_s
             t0 = time.perf_counter()
-        sens, qpos, ctl, steps = _run(stepper, lay, schs, physics, cfg, return_qpos)
+        sens, qpos, ctl, steps, dist = _run(stepper, lay, schs, physics, cfg, return_qpos, success, m)
         timings = {"build_s": build_s, "compile_s": compile_s, "run_s": time.perf_counter() - t0, "batch": len(idx)}
         for b, i in enumerate(idx):
             out[i] = _score(m, sens[b], None if qpos is None else qpos[b], ctl, b, int(steps[b]), cfg, physics,
-                            record_every, timings, backend, coll[b])
+                            record_every, timings, backend, coll[b], success, dist[b])
 
     if backend == "mujoco" and len(prepared) > 1 and nthread > 1:
         _run_concurrently(prepared, run_group, nthread)
