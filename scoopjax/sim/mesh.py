@@ -3,8 +3,8 @@
 MuJoCo collides convex shapes only, so a mesh is split into convex parts by CoACD (Wei et al.,
 *Approximate convex decomposition for 3D meshes with collision-aware concavity and tree search*,
 SIGGRAPH 2022; ``pip install "scoopjax[mesh]"``). The parts are cached per mesh content, scale and
-settings in ``<user cache dir>/scoopjax/coacd`` (``$SCOOPJAX_CACHE_DIR/../coacd`` when that
-variable names a folder), so a mesh is decomposed once; a decomposition takes ~5–60 s.
+settings in ``scoopjax.cache.coacd_dir()`` (``$SCOOPJAX_CACHE_DIR/coacd`` when that variable names
+a folder), so a mesh is decomposed once; a decomposition takes ~5–60 s.
 
 Frames: the plan was made in the mesh file's frame with some sliding-plane normal n. The simulator
 needs gravity along −z, so :func:`scene_from_mesh` returns the scene together with ``T_sim_file``,
@@ -34,8 +34,7 @@ MAX_PART_VERTICES = 64
 def _cache_root() -> Path:
     from scoopjax import cache
 
-    d = cache.cache_dir()
-    return (d.parent if d is not None else cache.default_dir().parent) / "coacd"
+    return cache.coacd_dir()  # the one home of the cache locations (inside $SCOOPJAX_CACHE_DIR when set)
 
 
 def rotation_to_z(n: Any) -> np.ndarray:
