@@ -516,7 +516,7 @@ class TrialSpec:
 
 def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, batch: int, simulate: bool = True,
                desc: str = "trials", sim_threads: int | None = None, hand=None, d_max: float | None = None,
-               success=None, jitter_seed: int | None = None) -> None:
+               success=None, jitter_seed: int | None = None, plans_from: "Trials | None" = None) -> None:
     """Run every spec not yet in ``store``; each record is appended as soon as its batch is done.
 
     ``hand`` (default ``HandParams()``) is planned with and simulated (the MJCF is built from the
@@ -524,6 +524,9 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
     lower d bound follows from ``hand`` (``d_bounds``). Both None: today's trials, bit for bit.
     ``success`` (a ``sim.SuccessConfig``; default: the disturbance phase runs) sets the rules;
     ``jitter_seed`` perturbs every object's start pose by ``JITTER`` (label noise), one key per trial.
+    ``plans_from``: an earlier run's records; a batch whose trials are all there (with their pre-grasp
+    pose) is executed on those plans instead of planning again (the planner is deterministic given
+    the seeds, so this only saves its time).
     """
     from scoopjax.sim.success import SuccessConfig
 
@@ -545,10 +548,15 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                                                   **hand_kw))
                 t0 = time.perf_counter()
                 keys = [jax.random.fold_in(jax.random.key(s.seed), 2) for s in chunk]
-                plans = plan_many(keys, [st.problem for st in setups],
-                                  objective=objective, config=config, search=search, batch=batch, hand=hand)
-                # One re-plan for a plan whose own model found no grasp (see replan_problem).
-                redo = [i for i, p in enumerate(plans) if not grasp_found(p)]
+                reuse = [_plan_of_record(plans_from.records.get(s.id)) if plans_from is not None else None for s in chunk]
+                reused = all(p is not None for p in reuse)
+                if reused:  # the same trials' plans from an earlier run (label noise)
+                    plans, redo = reuse, []
+                else:
+                    plans = plan_many(keys, [st.problem for st in setups],
+                                      objective=objective, config=config, search=search, batch=batch, hand=hand)
+                    # One re-plan for a plan whose own model found no grasp (see replan_problem).
+                    redo = [i for i, p in enumerate(plans) if not grasp_found(p)]
                 if redo:
                     keys2 = [jax.random.fold_in(jax.random.key(chunk[i].seed), 3) for i in redo]
                     again = plan_many(keys2, [replan_problem(setups[i].problem) for i in redo],
@@ -576,6 +584,9 @@ def run_trials(specs: Sequence[TrialSpec], store: Trials, *, config, search, bat
                         **{k: p[k] for k in ("theta_r_deg", "theta_l_deg", "d_mm", "gamma_deg", "alpha_deg",
                                              "fitness", "gii", "area_ratio", "feasible", "generations", "x")},
                         "contact_kinds": p["contact_kinds"], "grasp_found": grasp_found(p),
+                        "T_world_hand": np.asarray(p["T_world_hand"], float).tolist(),
+                        "plane_normal": np.asarray(p["plane_normal"], float).tolist(),
+                        "plans_from": str(plans_from.path) if reused else None,
                         "no_grasp_reason": p.get("no_grasp_reason", ""), "replanned": bool(p.get("replanned", False)),
                         "plan_batch_s": plan_s, "plan_s_per_trial": plan_s / len(chunk),
                     }
@@ -605,6 +616,21 @@ def _simulate_trials(plans, scenes, specs, nthread, hand, success, jitter_seed):
         out += simulate_batch([p], [sc], backend="mujoco", nthread=nthread, hand=hand, success=success, key=key,
                               pose_noise=JITTER)
     return out
+
+
+_PLAN_FIELDS = ("theta_r_deg", "theta_l_deg", "d_mm", "gamma_deg", "alpha_deg", "fitness", "gii", "area_ratio",
+                "feasible", "generations", "x", "contact_kinds", "T_world_hand", "plane_normal", "no_grasp_reason")
+
+
+def _plan_of_record(rec: dict | None) -> dict | None:
+    """The plan dict of an earlier trial record (None if it lacks the pre-grasp pose)."""
+    if rec is None or "T_world_hand" not in rec:
+        return None
+    p = {k: rec[k] for k in _PLAN_FIELDS if k in rec}
+    p["grasp_found"] = bool(rec["grasp_found"])
+    p["replanned"] = bool(rec.get("replanned", False))
+    p["plan_s"] = 0.0
+    return p
 
 
 def grasp_found(plan: dict) -> bool:
@@ -696,6 +722,8 @@ def add_common_args(ap) -> None:
     ap.add_argument("--jitter-seed", type=int, default=None,
                     help="label noise: jitter every object's start pose by 0.5 mm / 0.5 deg with this seed "
                          "(write to another --out)")
+    ap.add_argument("--plans-from", default=None, metavar="DIR",
+                    help="execute the plans recorded in DIR/<name>.jsonl instead of planning again (with --jitter-seed)")
 
 
 def configs(args) -> tuple[Any, Any, int]:

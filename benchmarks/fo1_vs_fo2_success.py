@@ -74,7 +74,8 @@ def main(argv=None) -> None:
     sp = specs(args.quick, trials)
     t0 = time.perf_counter()
     E.run_trials(sp, store, config=cfg, search=srch, batch=batch, desc="fo1 vs fo2", success=E.success_config(args),
-                 jitter_seed=args.jitter_seed)
+                 jitter_seed=args.jitter_seed,
+                     plans_from=E.Trials(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     mi = E.machine_info()

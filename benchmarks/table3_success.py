@@ -216,7 +216,8 @@ def main(argv=None) -> None:
     t0 = time.perf_counter()
     for g in ("exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"):
         E.run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch, desc=CONDITIONS[g],
-                     success=E.success_config(args), jitter_seed=args.jitter_seed)
+                     success=E.success_config(args), jitter_seed=args.jitter_seed,
+                     plans_from=E.Trials(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     reduced = trials1 != 10 or per_or != 3 or args.quick
