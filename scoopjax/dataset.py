@@ -34,7 +34,8 @@ also stops a Ray it started itself), writes nothing half-done and exits 128 + th
 (130, 143, 129); a rerun resumes. JAX's compilation cache of the workers is the user's
 (``scoopjax.cache``: private, checked; never inside the output folder). Ray runs whatever code
 its clients send (cloudpickle), with no authentication by default: a cluster address that is not
-this machine gets :data:`RAY_NOTE` once.
+this machine gets :data:`RAY_NOTE` once; ``--ray local`` gets :data:`RAY_LOCAL_NOTE` (the Ray it
+starts listens on every interface: Ray's choice, not changed by ``_node_ip_address``).
 
 A folder SOURCE holds meshes (``.obj .stl .ply``, ``scale`` to metres); each is one object whose
 collision and rendering shape is its convex hull (concave meshes are filled) or, with ``coacd``,
@@ -79,6 +80,11 @@ RAY_NOTE = ("Ray runs any code that a client of the cluster sends it, with no au
             "keep the cluster at {address} reachable only from machines and users you trust (a private network, "
             "a firewall, or an SSH tunnel); see https://docs.ray.io/en/latest/ray-security/index.html")
 """The note ``--ray`` prints once for a cluster that is not this machine (Ray's own security model)."""
+RAY_LOCAL_NOTE = ("the Ray that --ray {address} starts listens on every network interface of this machine "
+                  "(measured: its GCS, raylet and agents on 0.0.0.0 / ::), and Ray runs any code that a client "
+                  "sends it, with no authentication by default: run it only where the network is trusted or "
+                  "firewalled; see https://docs.ray.io/en/latest/ray-security/index.html")
+"""The note ``--ray local`` (a Ray started by this command) prints once."""
 EXIT_SIGNAL = 128
 """``scoopjax dataset`` stopped by signal N exits ``EXIT_SIGNAL + N`` (130 Ctrl-C, 143 SIGTERM)."""
 
@@ -1100,9 +1106,18 @@ _RAY_NOTED: set[str] = set()
 
 
 def _ray_note(address: str) -> None:
-    if not is_local_address(address) and address not in _RAY_NOTED:
-        _RAY_NOTED.add(address)
-        print(f"scoopjax dataset: note: {RAY_NOTE.format(address=address)}", file=sys.stderr, flush=True)
+    """Print Ray's security note once per address: :data:`RAY_NOTE` for a cluster elsewhere,
+    :data:`RAY_LOCAL_NOTE` for the Ray ``--ray local`` starts (it too listens on every interface)."""
+    if address in _RAY_NOTED:
+        return
+    _RAY_NOTED.add(address)
+    if not is_local_address(address):
+        note = RAY_NOTE.format(address=address)
+    elif address == "local":
+        note = RAY_LOCAL_NOTE.format(address=address)
+    else:
+        return  # a cluster already running on this machine's loopback: its owner chose its ports
+    print(f"scoopjax dataset: note: {note}", file=sys.stderr, flush=True)
 
 
 def _run_ray(address: str, jobs, cfg, cache, done, bar) -> None:

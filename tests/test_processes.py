@@ -114,8 +114,10 @@ def test_sigterm_and_sigint_stop_every_child(tmp_path, sig):
 def test_ray_note_for_a_cluster_beyond_this_machine(capsys):
     dataset._RAY_NOTED.clear()
     dataset._ray_note("127.0.0.1:6379")
-    dataset._ray_note("local")
     assert capsys.readouterr().err == ""
+    dataset._ray_note("local")  # the Ray it starts listens on every interface: said once too
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "listens on every network interface" in err[0]
     dataset._ray_note("10.1.2.3:6379")
     dataset._ray_note("10.1.2.3:6379")  # once
     err = capsys.readouterr().err.strip().splitlines()
