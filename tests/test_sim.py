@@ -457,3 +457,37 @@ def test_object_center_is_the_hulls_volume_centroid(name):
     c_local = (np.array([h.center_mass for h in hulls]) * vol[:, None]).sum(0) / vol.sum()
     R = np.array([[math.cos(0.6), 0.0, math.sin(0.6)], [0.0, 1.0, 0.0], [-math.sin(0.6), 0.0, math.cos(0.6)]])
     np.testing.assert_allclose(sc.object_center(), R @ c_local + pos, atol=ATOL_CENTROID)
+
+
+ATOL_PRECLOSE = 0.03  # rad; the tendon holds k·q_pre against the spring joints, gravity and the soft dovetail servo
+ATOL_SLIDE_END = 0.005  # m; the slide ends on the estimated D (d_estimate "once"), the hand lags its target
+
+
+def test_preclosed_fingers_slide_on_the_table_down_a_wall():
+    """A wall slide heading for the table with fingers longer than the scoop (the object far to the
+    side, so only the table is in the way): straight fingers meet the table and block the slide short
+    of d*; pre-closed to the planning model's posture (``model.hand.preclose_flexion_planes``), every
+    joint at q_pre when the slide starts, the fingertips reach the table as the hand reaches d*."""
+    import dataclasses
+
+    import mujoco
+
+    from scoopjax.sim import build_model
+    from scoopjax.sim.scene import box_vertices
+
+    floor = (np.array([0.0, 0.0, -0.02]), np.array([0.5, 0.5, 0.02]))
+    sc = SimScene((box_vertices((0.06, 0.045, 0.04)),), 0.1, object_pos=np.array([0.0, 0.0075, 0.02]),
+                  plane_normal=np.array([0.0, -1.0, 0.0]), plane_origin=np.array([0.0, 0.032, 0.0]), boxes=(floor,))
+    plan = plan_for(sc, [-0.3, 0.3, 0.06, -math.pi / 2, 0.0])  # at d* the hinge is 140 mm above the table
+    far = dataclasses.replace(sc, object_pos=sc.object_pos + [0.3, 0.0, 0.0])  # beside the slide: D unchanged
+    sch = schedule(as_plan(plan), far, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
+    assert 0.1 < sch.preclose_q < HandParams().flex_max  # 188 mm fingers, 140 mm to the table
+    straight = simulate(plan, far, cfg=ControllerConfig(preclose=False))
+    assert straight.d_error > 3 * ATOL_SLIDE_END, straight.d_error  # stopped by the fingers on the table
+    res = simulate(plan, far, return_qpos=True)
+    assert abs(res.d_error) <= ATOL_SLIDE_END, res.d_error
+    m = build_model(far)
+    d = mujoco.MjData(m)
+    d.qpos[:] = res.qpos[np.searchsorted(res.times, _events(res)["phase_slide"])]
+    q = [float(d.qpos[m.jnt_qposadr[m.joint(f"flex_{s}{j}").id]]) for s in "rl" for j in range(1, 5)]
+    assert np.allclose(q, sch.preclose_q, atol=ATOL_PRECLOSE), (q, sch.preclose_q)

@@ -175,13 +175,15 @@ class ControllerConfig:
     """Transport move in the hand frame's (x, y) after the lift (m)."""
     t_hold: float = 0.15
     """Final hold (s)."""
-    preclose: bool = False
+    preclose: bool = True
     """Close the fingers before the slide when a constraint lies ahead of them (a wall slide heading
     for the table, a table slide toward a wall, the Exp. 3 box): the paper's fingers "need to be
     closed before reaching the object with the scoop to avoid their collapse over the table", and
     then "the fingers slide on the table". The posture is the planning model's
     (``scoopjax.model.hand.preclose_flexion_planes``, ``schedule``); the tendon holds it from the
-    settle on, and the flex ramps from there."""
+    settle on, and the flex ramps from there (``docs/simulation.md``, "The wall grasp"). On plans
+    made without pre-closed fingers (the first releases' Table III plans) it costs wall and table
+    slides, whose pre-closed fingers then land on the object (``sim_fidelity.md``)."""
     early_stop: bool = True
     """Stop a rollout at the end of the lift when its object was not lifted (its failure is
     decided; the outcome does not change)."""
