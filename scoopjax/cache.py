@@ -99,17 +99,29 @@ def cache_dir(environ: dict | None = None) -> Path | None:
     return default_dir()
 
 
-def coacd_dir(environ: dict | None = None) -> Path:
-    """The folder of CoACD's cached convex decompositions: ``<cache>/coacd``.
+def coacd_dir(environ: dict | None = None, create: bool = True) -> Path:
+    """The folder of CoACD's cached convex decompositions: ``<cache>/coacd``, created 0700 if missing.
 
     ``$SCOOPJAX_CACHE_DIR/coacd`` when that variable names a folder, else ``default_dir()/coacd``
-    (also when the compile cache is off: a decomposition takes seconds to minutes).
+    (also when the compile cache is off: a decomposition takes seconds to minutes). Its files are
+    NumPy arrays read without pickle (data, not code), but the folder is private like the others.
+
+    Args:
+      environ: the environment to read (default ``os.environ``).
+      create: create the folder (and missing parents) with mode 0700 when it does not exist; a
+        failure is left to the writer (``scoopjax.sim.mesh`` then decomposes without caching).
 
     Example:
-      >>> str(coacd_dir({"SCOOPJAX_CACHE_DIR": "/tmp/c"}))
+      >>> str(coacd_dir({"SCOOPJAX_CACHE_DIR": "/tmp/c"}, create=False))
       '/tmp/c/coacd'
     """
-    return (cache_dir(environ) or default_dir()) / "coacd"
+    path = (cache_dir(environ) or default_dir()) / "coacd"
+    if create and not path.is_dir():
+        try:
+            private_dir(path)
+        except OSError:
+            pass
+    return path
 
 
 _WARNED: set[str] = set()

@@ -215,10 +215,11 @@ def test_a_planted_stored_program_is_loaded_only_from_the_users_own_files(tmp_pa
         assert f.read_bytes() == b"PLANTED"  # nothing stored into a folder others may write
 
 
-@pytest.mark.xfail(reason="needs scoopjax/sim/mesh.py (SIM's) _cache_root() to return cache.coacd_dir(): today it "
-                          "is cache_dir().parent / 'coacd', i.e. $SCOOPJAX_CACHE_DIR/../coacd", strict=False)
 def test_coacd_cache_lands_in_the_cache_folder(tmp_path, monkeypatch):
+    """Issue 28: in $SCOOPJAX_CACHE_DIR/coacd (it was $SCOOPJAX_CACHE_DIR/../coacd), a private folder
+    even when nothing turned the compile cache on (API use)."""
     from scoopjax.sim import mesh
 
     monkeypatch.setenv(cache.ENV, str(tmp_path / "c"))
     assert mesh._cache_root() == tmp_path / "c" / "coacd"
+    assert _mode(tmp_path / "c" / "coacd") == 0o700 and _mode(tmp_path / "c") == 0o700
