@@ -745,8 +745,16 @@ def cmd_grasp(args) -> int:
     for o in seg.objects:
         print(f"object {o.id}: {o.n_points} points, {o.extent * 1e3:.0f} mm" + ("  <- target" if o.id == seg.target_id else ""))
     planes = list(seg.candidates)
-    if not planes:
-        raise ValueError(f"no candidate sliding plane touches the object{hint}")
+    if not planes:  # the target touches no plane: not an object resting or leaning on anything seen
+        why = "no plane touches the target (no contact evidence with any plane)"
+        print(f"NO GRASP FOUND ({why}): the target is not an object the hand can grasp on these planes{hint}")
+        if args.json:
+            from scoopjax import io
+
+            io.write_json(args.json, {"grasp_found": False, "no_grasp_reason": why, "target_id": seg.target_id,
+                                      "target_points": int(len(seg.object_cloud))})
+            print(f"wrote {args.json}")
+        return EXIT_NO_GRASP
     if args.plane != "auto":
         if args.plane.isdigit():
             if int(args.plane) >= len(planes):

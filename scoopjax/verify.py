@@ -527,6 +527,9 @@ def plan(
       ValueError: a bad cloud, normal, offset, reference axis, obstacle, bound, objective or
         config (the message names the input and the fix); a ``verify`` that is not a
         VerifyConfig; ``verify`` with ``top_k`` or ``refine``; plane arguments with a Problem.
+      scoopjax.perception.plausibility.NoGrasp: (a ValueError) with a cloud and ``plane_offset``,
+        a target that is no object the hand could grasp on that plane (too few points, too small
+        or flat, larger than the hand, not touching or cut by the plane), with the reason.
 
     Example:
       >>> import numpy as np, scoopjax
@@ -544,6 +547,10 @@ def plan(
       ...
       ValueError: plan: verify= cannot be combined with top_k= (verification plans with top_k=verify.candidates itself)
     """
+    if plane_offset is not None and plane_normal is not None and not isinstance(cloud, Problem):
+        from scoopjax.perception import plausibility  # the one home of the rule (issue 27)
+
+        plausibility.check_front_door(cloud, plane_normal, plane_offset, hand)
     vc = _verify_option(verify)
     if vc is None:
         return _planner.plan(cloud, plane_normal, key=key, objective=objective, hand=hand, bounds=bounds,

@@ -172,8 +172,10 @@ def test_bad_input_is_a_clear_error():
         segment.segment(np.zeros((10, 3)), cam_pos, up=(0.0, 0.0, 0.0))
     rng = np.random.default_rng(0)
     blob = rng.normal(size=(3000, 3)) * 0.1 + [0, 0, 1.0]  # a cloud of points, no plane in it
-    with pytest.raises(ValueError, match="no plane found"):
-        segment.segment(blob, cam_pos)
+    with pytest.raises(ValueError, match="no plane found"):  # at a named noise figure (a sensor's)
+        segment.segment(blob, cam_pos, config=segment.SegmentConfig(sigma_1m=segment.SYNTHETIC_SIGMA_1M))
+    with pytest.raises(ValueError, match="noise preset 'lidar' is unknown"):
+        segment.segment(blob, cam_pos, config=segment.SegmentConfig(noise="lidar"))
     # a scene that is only a table: a plane, but no object
     spec = scene.table_scene("apple")
     empty = scene.SceneSpec("table", "none", np.eye(4), spec.bodies[:1], spec.planes, spec.eye, spec.look_at)

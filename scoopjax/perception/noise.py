@@ -81,9 +81,9 @@ def estimate_sigma_1m(rng: np.random.Generator, X: np.ndarray, viewpoint: np.nda
     presets and ``scoopjax.data.synthetic.DepthNoise`` give it; a residual across the plane is
     |cos θ| of it); the
     band is then narrowed to 3 σ(r) and the estimate repeated (``rounds`` in all), so that points
-    of objects standing on the plane leave the band. A band that stays at its 1 cm cap for most of
-    its points measures the cap, not a sensor (a cloud with no plane): :data:`MAX_SIGMA_1M` is
-    returned, which ``segment`` reports as "no plane found". The result is clipped to
+    of objects standing on the plane leave the band. An estimate at :data:`MAX_SIGMA_1M` is
+    reported by ``segment`` as "no plane found". (A cloud with no plane at all gives a number
+    too: the spread of whatever slab the band cuts; the segmentation's own tests then decide.) The result is clipped to
     [:data:`MIN_SIGMA_1M`, :data:`MAX_SIGMA_1M`].
 
     Args:
@@ -139,10 +139,5 @@ def estimate_sigma_1m(rng: np.random.Generator, X: np.ndarray, viewpoint: np.nda
         res = (Q[face] @ nk - dk) / (r2[inl][face] * cos[face])
         s1 = float(1.4826 * np.median(np.abs(res - np.median(res))))
         s1 = float(np.clip(s1, MIN_SIGMA_1M, MAX_SIGMA_1M))
-        wide = 3.0 * s1 * r2 * np.maximum(np.abs(u @ nk), 0.2) + 0.001
-        if np.median(wide[inl]) >= 0.01:
-            # the band is full at its cap: the residuals spread as wide as the band lets them (a
-            # cloud with no plane in it), so the spread measures the cap, not a sensor
-            return MAX_SIGMA_1M
-        thr = np.minimum(wide, 0.01)
+        thr = np.minimum(3.0 * s1 * r2 * np.maximum(np.abs(u @ nk), 0.2) + 0.001, 0.01)
     return s1

@@ -15,8 +15,11 @@ the scenes:
 * **too flat**: height above the plane below ``finger_radius``: a finger capsule resting on the
   scoop passes over it (a blob of the floor or table, not an object);
 * **larger than the hand**: longest extent along the plane above ``scoop_length`` + the fingers'
-  reach past the scoop (``n_phalanges`` · ``phalanx_length``), or the other in-plane extent above
-  ``scoop_length`` (the object must fit across the scoop between the fingers);
+  reach past the scoop (``n_phalanges`` · ``phalanx_length``: 0.34 m), or the other in-plane
+  extent above the finger span, the distance between the open fingertips
+  (2 · (``finger_base_y`` + reach), reach = ``n_phalanges`` · ``phalanx_length`` +
+  ``finger_radius``: 0.48 m). The paper's largest objects (the 159 mm metal bowl, the 182 mm
+  pasta pack, the 250 mm chips can) pass;
 * **not touching the plane**: the target's robust lowest point (2nd percentile) along the normal
   lies more than ``finger_base_z`` above the plane (nothing of it between the scoop and the
   finger joints), or the segmentation found no contact with it (``Plane.touches`` False);
@@ -39,7 +42,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NoGrasp", "check_points", "check_target"]
+__all__ = ["NoGrasp", "check_front_door", "check_points", "check_target"]
 
 
 class NoGrasp(ValueError):
@@ -106,9 +109,9 @@ def check_points(points, normal, offset: float, hand=None, *, min_points: int | 
     reach = float(h.scoop_length) + int(h.n_phalanges) * float(h.phalanx_length)
     if e[0] > reach:
         return f"larger than the hand: {e[0]:.2f} m along the plane (the scoop and fingers reach {reach:.2f} m)"
-    if e[1] > float(h.scoop_length):
-        return (f"larger than the hand: {e[1]:.2f} m across (more than the {float(h.scoop_length):.2f} m scoop "
-                "between the fingers)")
+    span = 2.0 * (float(h.finger_base_y) + int(h.n_phalanges) * float(h.phalanx_length) + r)
+    if e[1] > span:
+        return f"larger than the hand: {e[1]:.2f} m across (more than the {span:.2f} m between the open fingertips)"
     size = max(e[0], float(hi - min(lo, 0.0)))
     if size < 2 * r:
         return f"too small: {size * 1e3:.0f} mm (less than a finger's {2 * r * 1e3:.0f} mm diameter)"
@@ -142,3 +145,32 @@ def check_target(seg, plane, hand=None) -> str | None:
         return (f"the {plane.kind} plane does not touch the target (robust gap {plane.gap * 1e3:.0f} mm, no contact "
                 "evidence): pick a plane it rests on or leans against")
     return None
+
+
+def check_front_door(cloud, normal, offset, hand=None) -> None:
+    """The hook of ``scoopjax.plan`` (a cloud with a plane offset): raise :class:`NoGrasp` for a
+    target larger than the hand, too small or flat, or not touching the plane.
+
+    Inputs the planner validates itself (not an (M, 3) finite array, too few points, points below
+    the plane) pass through untouched, so that its own messages stay the ones users see.
+
+    Example:
+      >>> import numpy as np
+      >>> check_front_door("not an array", [0, 0, 1], 0.0)  # left to the planner's own checks
+      >>> check_front_door(np.random.default_rng(0).uniform(0, 0.05, (100, 3)) + [0, 0, 0.3], [0, 0, 1], 0.0)
+      Traceback (most recent call last):
+      ...
+      scoopjax.perception.plausibility.NoGrasp: no grasp: not touching the plane: its lowest point is 301 mm above it (above the finger joints, 85 mm)
+    """
+    try:
+        P = np.asarray(cloud, dtype=float)
+        n = np.asarray(normal, dtype=float).reshape(3)
+        c = float(offset)
+    except (TypeError, ValueError):
+        return
+    if P.ndim != 2 or P.shape[1:] != (3,) or not np.all(np.isfinite(P)) or not np.isfinite(c) \
+            or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+        return
+    why = check_points(P, n, c, hand)
+    if why is not None and not why.startswith(("too few points", "cut by the plane")):
+        raise NoGrasp(why)

@@ -143,9 +143,9 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         else:
             s1 = noise.estimate_sigma_1m(rng_from(key), P[valid], vp)
             if s1 >= noise.MAX_SIGMA_1M:
-                raise ValueError(f"no plane found: the dominant plane's residuals exceed the depth-noise ceiling "
-                                 f"({noise.MAX_SIGMA_1M * 1e3:g} mm at 1 m), so the capture shows no flat support; if "
-                                 "it does, name the sensor (SegmentConfig.noise / --noise) or set SegmentConfig.sigma_1m")
+                raise ValueError("no plane found: no flat surface in the capture (the dominant plane's residuals fill "
+                                 f"its band, or exceed {noise.MAX_SIGMA_1M * 1e3:g} mm at 1 m); if there is one, name the "
+                                 "sensor (SegmentConfig.noise / --noise) or set SegmentConfig.sigma_1m")
         cfg = dataclasses.replace(cfg, sigma_1m=float(s1))
     elif not (np.isfinite(cfg.sigma_1m) and cfg.sigma_1m > 0):
         raise ValueError(f"SegmentConfig.sigma_1m must be a positive number of metres at 1 m, got {cfg.sigma_1m}")
