@@ -68,15 +68,17 @@ def main(argv=None) -> None:
                 fails = Counter(r.failure for r in res if not r.success)
                 fails["planner"] = len(rollouts) - len(run)
                 row[kind] = {"successes": int(sum(ok)), "trials": len(rollouts), "nominal_fitness_mean": float(np.mean(fits)),
+                             "with_finger": int(sum(bool(r.with_finger) for r in res)),
                              "failures": dict(fails), "reasons": sorted({ex.reason_kind(r.reason) for r in res if not r.success})}
             rows[name] = row
             prog.advance(task)
-    tot = {k: (sum(r[k]["successes"] for r in rows.values()), sum(r[k]["trials"] for r in rows.values()))
-           for k in ("nominal", "robust")}
+    tot = {k: (sum(r[k]["successes"] for r in rows.values()), sum(r[k]["trials"] for r in rows.values()),
+               sum(r[k]["with_finger"] for r in rows.values())) for k in ("nominal", "robust")}
     summary = {"benchmark": "bench_robust_sim", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
                "config": {"objects": list(names), "seeds": seeds, "reps_per_plan": reps,
                           "pose_noise_m_rad": POSE_NOISE, "quick": a.quick},
-               "per_object": rows, "total": {k: {"successes": v[0], "trials": v[1]} for k, v in tot.items()},
+               "per_object": rows, "total": {k: {"successes": v[0], "trials": v[1], "with_finger": v[2]} for k, v in tot.items()},
+               "success_rule": "paper (scoopjax.sim.success; with_finger beside it)",
                "wall_s": time.perf_counter() - t0}
     io.write_json(a.out, summary)
     md = ["| object | nominal fo2 plans | robust plans | nominal failures | robust failures |", "|---|---|---|---|---|"]
@@ -85,10 +87,12 @@ def main(argv=None) -> None:
         md.append(f"| {n} | {r['nominal']['successes']}/{r['nominal']['trials']} | {r['robust']['successes']}/{r['robust']['trials']} "
                   f"| {fk(r['nominal']['failures'])} | {fk(r['robust']['failures'])} |")
     md.append(f"| **total** | **{tot['nominal'][0]}/{tot['nominal'][1]}** | **{tot['robust'][0]}/{tot['robust'][1]}** | | |")
+    md.append(f"| with a finger at the end of the lift | {tot['nominal'][2]}/{tot['nominal'][1]} | {tot['robust'][2]}/{tot['robust'][1]} | | |")
     md.append("")
     md.append("Previous release (open-loop execution, success without the finger rule): nominal 64/144, robust 68/144.")
     pathlib.Path(a.out).with_suffix(".md").write_text(
-        f"Simulated success (C MuJoCo) under object-pose noise σ = 5 mm, 5°; {seeds} seeds × {reps} "
+        f"Simulated success (C MuJoCo, the paper's rule: picked up and held at the final position) under object-pose "
+        f"noise σ = 5 mm, 5°; {seeds} seeds × {reps} "
         f"perturbed executions per object and planner. Commit {summary['git_commit']}.\n\n" + "\n".join(md) + "\n")
     print("\n".join(md))
     print(f"wrote {a.out}")
