@@ -446,13 +446,18 @@ def plot_segmentation(seg: Any, capture: Any, *, plan: Any = None, plane: Any = 
     return fig
 
 
-def save(fig, path: str) -> None:
-    """Write ``fig`` to ``path`` atomically (temporary file, then rename).
+def save(fig, path: str, *, close: bool = True) -> None:
+    """Write ``fig`` to ``path`` atomically (temporary file, then rename), then close it.
+
+    Closing frees the figure (pyplot keeps every open figure alive: a loop that saves one per
+    object would grow without bound and warn after 20).
 
     Args:
       fig: a matplotlib ``Figure``.
       path: the image file; its suffix picks the format (``.png`` when it has none); missing
         folders are created.
+      close: close ``fig`` afterwards, also when writing failed (False: keep it open, e.g. to
+        show it in a notebook).
 
     Example:
       >>> import matplotlib; matplotlib.use("Agg")  # no display needed
@@ -460,14 +465,20 @@ def save(fig, path: str) -> None:
       >>> fig, _ = plt.subplots()
       >>> tmp = tempfile.TemporaryDirectory()
       >>> save(fig, os.path.join(tmp.name, "figs", "empty.png"))
-      >>> os.listdir(os.path.join(tmp.name, "figs"))  # no temporary file left
-      ['empty.png']
-      >>> plt.close(fig); tmp.cleanup()
+      >>> os.listdir(os.path.join(tmp.name, "figs")), plt.fignum_exists(fig.number)  # no temporary file left; closed
+      (['empty.png'], False)
+      >>> tmp.cleanup()
     """
     import os
 
     from scoopjax import io
 
     ext = os.path.splitext(path)[1] or ".png"
-    with io.atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=120, bbox_inches="tight", format=ext[1:])
+    try:
+        with io.atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120, bbox_inches="tight", format=ext[1:])
+    finally:
+        if close:
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
