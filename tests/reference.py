@@ -1,6 +1,6 @@
 """A slow, readable, independent NumPy (float64) reference of the scoopjax grasp model.
 
-Written from the words of ``SSG.md``, ``SYNGRASP.md`` and the module docstring of
+Written from the words of ``docs/model.md`` and the module docstring of
 ``scoopjax/model/contact.py`` only; it imports nothing from scoopjax except (optionally) the
 ``HandParams`` instance the caller passes, from which it reads the dimensions as plain floats.
 Everything here is float64, metres and radians; the grasp matrix is built in ``length_unit``
@@ -42,7 +42,7 @@ the test objects by < 0.2 %, so this is the converged closing for the tolerances
 
 @dataclasses.dataclass(frozen=True)
 class Dims:
-    """The SSG's dimensions as float64 numbers (m, rad); see the table in ``SSG.md``."""
+    """The SSG's dimensions as float64 numbers (m, rad); see the table in ``docs/model.md``."""
 
     scoop_length: float = 0.160
     scoop_half_width: float = 0.055
@@ -53,6 +53,7 @@ class Dims:
     finger_base_z: float = 0.085
     phalanx_length: float = 0.045  # 4 x 45 mm = 180 mm fingers, longer than the scoop (issue 26)
     finger_radius: float = 0.008
+    finger_yield_depth: float = 0.003  # the soft-finger feasibility rule (docs/model.md)
     flex_max: float = math.radians(60.0)
     n_phalanges: int = 4
 
@@ -113,7 +114,7 @@ def invert(T: np.ndarray) -> np.ndarray:
 
 
 def plane_frame(normal: Any) -> np.ndarray:
-    """(3, 3) R_world_plane from ``SSG.md``: z = n; x = world x projected on the plane (world y
+    """(3, 3) R_world_plane from ``docs/model.md``: z = n; x = world x projected on the plane (world y
     when world x is nearly parallel to n); y = z × x. Columns are P's axes in the world."""
     z = np.asarray(normal, float)
     z = z / np.linalg.norm(z)
@@ -125,7 +126,7 @@ def plane_frame(normal: Any) -> np.ndarray:
 
 @dataclasses.dataclass
 class PlaneCloud:
-    """An object cloud in the plane frame P (SSG.md: origin = centre projected on the plane)."""
+    """An object cloud in the plane frame P (docs/model.md: origin = centre projected on the plane)."""
 
     points: np.ndarray
     """(N, 3) object points in P (m)."""
@@ -275,11 +276,57 @@ def palm_box(dims: Dims) -> tuple[np.ndarray, np.ndarray]:
     return lo, hi
 
 
-def feasible(x: np.ndarray, points_h: np.ndarray, dims: Dims, planes_h=()) -> bool:
-    """The open hand reaches the pose: no point strictly inside the palm, none within the finger
-    radius of a straight finger's approach half-strip (its axis swept along H's −x), and no corner
-    of the scoop rectangle or of the palm box strictly on the blocked side of an obstacle plane
-    (``planes_h``: (n, c) pairs in H, free where n·p ≥ c)."""
+AHEAD_COS = math.sqrt(0.5)
+"""A plane is ahead of the fingers when its free-side normal n (in H) has n_x < −AHEAD_COS."""
+PRECLOSE_GAP = 1e-3
+"""Clearance (m) a pre-closed finger keeps from the planes ahead (the model's ``PRECLOSE_GAP``)."""
+
+
+def _finger_h(f: int, theta: float, q: float, alpha: float, dims: Dims) -> np.ndarray:
+    """(n + 1, 3) joints of finger f in H with every joint at flexion q."""
+    return apply(T_hand_upper(alpha), finger_joints_u(f, theta, np.full(dims.n_phalanges, q), dims))
+
+
+def preclose_q(x: np.ndarray, planes_h, dims: Dims, gap: float = PRECLOSE_GAP) -> np.ndarray:
+    """(2,) each finger's pre-closed flexion: the smallest uniform flexion at which every joint
+    lies at least r + gap on the free side of every plane ahead (n_x < −AHEAD_COS), found on a
+    0.25° grid (scanning up from 0) and refined by 60 bisections; 0 when the straight finger
+    clears them, flex_max when no flexion does."""
+    ahead = [(np.asarray(n, float), float(c)) for n, c in planes_h if n[0] < -AHEAD_COS]
+    out = np.zeros(2)
+    if not ahead:
+        return out
+    r = dims.finger_radius
+
+    def clear(f, q):
+        j = _finger_h(f, float(x[f]), q, float(x[4]), dims)
+        return min(float(np.min(j @ n - c)) for n, c in ahead) - r >= gap
+
+    grid = np.linspace(0.0, dims.flex_max, int(round(math.degrees(dims.flex_max) * 4)) + 1)
+    for f in range(2):
+        ok = [clear(f, q) for q in grid]
+        if ok[0]:
+            continue
+        if not any(ok):
+            out[f] = dims.flex_max
+            continue
+        k = ok.index(True)
+        lo, hi = grid[k - 1], grid[k]
+        for _ in range(60):
+            mid = 0.5 * (lo + hi)
+            lo, hi = (lo, mid) if clear(f, mid) else (mid, hi)
+        out[f] = hi
+    return out
+
+
+def feasible(x: np.ndarray, points_h: np.ndarray, dims: Dims, planes_h=(), q0: np.ndarray | None = None) -> bool:
+    """The open hand reaches the pose: no point strictly inside the palm; none deeper than the
+    yield depth inside a finger's approach sweep, i.e. within r − finger_yield_depth of the
+    half-strip each link's axis sweeps along H's −x, the fingers held at their pre-closed flexion
+    ``q0`` (2,) (default straight); and no corner of the scoop rectangle or of the palm box
+    strictly on the blocked side of an obstacle plane (``planes_h``: (n, c) pairs in H, free
+    where n·p ≥ c). The pre-closed posture's own collisions are :func:`close_hand`'s
+    ``posture_ok``."""
     T_hu0 = T_hand_upper(float(x[4]))
     lo0, hi0 = palm_box(dims)
     palm_corners = [apply(T_hu0, np.array([a, b, c])) for a in (lo0[0], hi0[0])
@@ -296,12 +343,14 @@ def feasible(x: np.ndarray, points_h: np.ndarray, dims: Dims, planes_h=()) -> bo
     in_palm = np.all((p_u > lo) & (p_u < hi), axis=1)
     if in_palm.any():
         return False
-    straight = fingers_u(np.asarray(x[:2], float), np.zeros((2, dims.n_phalanges)), dims)
+    q0 = np.zeros(2) if q0 is None else np.asarray(q0, float)
+    core = max(dims.finger_radius - dims.finger_yield_depth, 0.0)
     for f in range(2):
-        a, b = apply(T_hu, straight[f, 0]), apply(T_hu, straight[f, -1])
-        dist = point_half_strip_dist(points_h, a, b, np.array([1.0, 0.0, 0.0]))
-        if np.any(dist < dims.finger_radius):
-            return False
+        j = _finger_h(f, float(x[f]), float(q0[f]), float(x[4]), dims)
+        for k in range(dims.n_phalanges):
+            dist = point_half_strip_dist(points_h, j[k], j[k + 1], np.array([1.0, 0.0, 0.0]))
+            if np.any(dist < core):
+                return False
     return True
 
 
@@ -319,6 +368,10 @@ class Closed:
     """(2, n) bool: links ever stopped by the plane, an obstacle, the palm or the other finger."""
     first_touch_sweep: np.ndarray
     """(2, n) int: the sweep (1-based) of each link's first touch (0 if none)."""
+    q0: np.ndarray = None
+    """(2, n) the pre-closed angles the closing started from (rad)."""
+    posture_ok: bool = True
+    """The starting posture (pre-closed or straight) meets no plane, obstacle, palm or other finger."""
 
 
 def _link_blocked(
@@ -366,7 +419,14 @@ def close_hand(
     theta = np.asarray(x[:2], float)
     T_hu = T_hand_upper(float(x[4]))
     p_u = apply(invert(T_hu), points_h)
-    q = np.zeros((2, n))
+    q = np.repeat(preclose_q(x, planes_h, dims)[:, None], n, axis=1)  # the pre-closed start (0: straight)
+    q0 = q.copy()
+    joints0 = [finger_joints_u(f, theta[f], q0[f], dims) for f in range(2)]
+    posture_ok = not any(_link_blocked(joints0[f], T_hu, planes_h, dims).any() for f in range(2))
+    for i in range(n):
+        for k in range(n):
+            if segment_segment_dist(joints0[0][i], joints0[0][i + 1], joints0[1][k], joints0[1][k + 1]) < 2.0 * r:
+                posture_ok = False
     frozen = np.zeros((2, n), bool)
     touch = np.zeros((2, n), bool)
     blocked_ever = np.zeros((2, n), bool)
@@ -410,7 +470,8 @@ def close_hand(
                         first[f, j] = sweep
             if highest >= 0:
                 frozen[f, : highest + 1] = True
-    return Closed(q=q, touch=touch, contact_index=cidx, blocked=blocked_ever, first_touch_sweep=first)
+    return Closed(q=q, touch=touch, contact_index=cidx, blocked=blocked_ever, first_touch_sweep=first, q0=q0,
+                  posture_ok=posture_ok)
 
 
 def support_contact(points_h: np.ndarray, dims: Dims, margin: float = 0.003) -> np.ndarray | None:
@@ -608,7 +669,7 @@ def evaluate(
     length_unit: float = 1e-3,
     obstacles_plane: np.ndarray | None = None,
 ) -> Evaluation:
-    """The model of ``SSG.md`` at one x.
+    """The model of ``docs/model.md`` at one x.
 
     Args:
       x: (5,) [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
@@ -620,7 +681,7 @@ def evaluate(
 
     Returns:
       The :class:`Evaluation`. GII is 0 unless feasible and a finger touches; fo1 = GII and
-      fo2 = GII + A_scoop/A_tot, both 0 when GII is 0 (SSG.md, point 5).
+      fo2 = GII + A_scoop/A_tot, both 0 when GII is 0 (docs/model.md, point 5).
     """
     x = np.asarray(x, float)
     T_ph = T_plane_hand(x, dims)
@@ -632,8 +693,8 @@ def evaluate(
         n_p, c_p = row[:3], row[3]
         # n·p_P ≥ c with p_P = R p_H + t  ⇔  (Rᵀ n)·p_H ≥ c − n·t
         planes_h.append((T_ph[:3, :3].T @ n_p, c_p - n_p @ T_ph[:3, 3]))
-    ok = feasible(x, p_h, dims, planes_h)
     closed = close_hand(x, p_h, dims, step, planes_h)
+    ok = feasible(x, p_h, dims, planes_h, closed.q0[:, 0]) and closed.posture_ok
     fc = np.full((2, dims.n_phalanges, 3), np.nan)
     fc[closed.touch] = p_h[closed.contact_index[closed.touch]]
     contacts = [fc[f, j] for f in range(2) for j in range(dims.n_phalanges) if closed.touch[f, j]]

@@ -168,3 +168,126 @@ def test_scoop_or_palm_through_an_obstacle_is_infeasible():
     free, _ = _close(x, pts, h)
     assert bool(free.feasible) and bool(ok.feasible)
     assert not bool(cut.feasible) and not bool(palm.feasible)
+
+
+# --- The soft-finger feasibility rule and the pre-closed fingers (issue 26) -------------------
+
+from hypothesis import assume, given, settings, strategies as st  # noqa: E402
+
+try:
+    import reference as ref  # noqa: E402
+except ImportError:  # run from the repository root
+    from tests import reference as ref  # noqa: E402
+
+ATOL_DIST_M = 2e-5
+"""m: float32 distances of 0.2 m coordinates (~1e-7) with margin; cases this close to the
+yield threshold are skipped, not judged."""
+_HAND = HandParams()
+_DIMS = ref.Dims.from_hand(_HAND)
+_CORE = _HAND.finger_radius - _HAND.finger_yield_depth
+
+
+def _sweep_dist_ref(x, p_h):
+    """(N,) NumPy: distance of each point to the nearer straight finger's approach half-strip."""
+    T_hu = ref.T_hand_upper(float(x[4]))
+    j = ref.fingers_u(np.asarray(x[:2], float), np.zeros((2, 4)), _DIMS)
+    return np.min([ref.point_half_strip_dist(p_h, ref.apply(T_hu, j[f, 0]), ref.apply(T_hu, j[f, -1]),
+                                             np.array([1.0, 0.0, 0.0])) for f in range(2)], axis=0)
+
+
+def _in_palm_ref(x, p_h):
+    lo, hi = ref.palm_box(_DIMS)
+    p_u = ref.apply(ref.invert(ref.T_hand_upper(float(x[4]))), p_h)
+    return np.all((p_u > lo) & (p_u < hi), axis=1)
+
+
+def _feasible_one(x, p):
+    return bool(contact.feasible(jnp.asarray(x, jnp.float32), jnp.asarray(p[None], jnp.float32), jnp.ones(1, bool), _HAND))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(-math.pi, 0.0), st.floats(0.0, math.pi), st.floats(-0.35, 0.35), st.integers(0, 1),
+       st.floats(0.0, 1.0), st.floats(0.0, 0.15), st.floats(0.0, 0.02),
+       st.lists(st.floats(-1, 1), min_size=3, max_size=3))
+def test_soft_rule_a_point_blocks_exactly_when_deeper_than_the_yield_depth(tr, tl, alpha, f, t, s, rho, u):
+    """Any point near a straight finger's sweep: infeasible iff its distance to the swept axis is
+    below r − yield depth (outside the sweep never; brushed by less than the yield depth never;
+    deeper always), against the NumPy reference's half-strip distance."""
+    x = np.array([tr, tl, 0.0, 0.0, alpha])
+    u = np.asarray(u, float)
+    assume(np.linalg.norm(u) > 1e-3)
+    T_hu = ref.T_hand_upper(alpha)
+    j = ref.fingers_u(x[:2], np.zeros((2, 4)), _DIMS)
+    a, b = ref.apply(T_hu, j[f, 0]), ref.apply(T_hu, j[f, -1])
+    p = a + t * (b - a) - s * np.array([1.0, 0.0, 0.0]) + rho * u / np.linalg.norm(u)
+    dist = _sweep_dist_ref(x, p[None])[0]
+    assume(abs(dist - _CORE) > ATOL_DIST_M and not _in_palm_ref(x, p[None])[0])
+    assert _feasible_one(x, p) == (dist > _CORE), (dist, _CORE)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(-math.pi, 0.0), st.floats(0.0, math.pi), st.floats(-0.35, 0.35), st.floats(0.02, 0.17))
+def test_soft_rule_is_monotone_in_depth(tr, tl, alpha, along):
+    """Moving a point straight toward the right finger's axis, feasibility flips once, at r − yield depth."""
+    x = np.array([tr, tl, 0.0, 0.0, alpha])
+    T_hu = ref.T_hand_upper(alpha)
+    j = ref.fingers_u(x[:2], np.zeros((2, 4)), _DIMS)
+    a, b = ref.apply(T_hu, j[0, 0]), ref.apply(T_hu, j[0, -1])
+    axis_pt = a + along / 0.18 * (b - a)
+    offsets = np.linspace(0.0, 0.012, 49)
+    pts = axis_pt + offsets[:, None] * np.array([0.0, 1.0, 0.0])  # toward +y, across the strip
+    ok = [_feasible_one(x, p) for p in pts]
+    dist = _sweep_dist_ref(x, pts)
+    flips = int(np.sum(np.diff(np.asarray(ok, int)) != 0))
+    assert flips <= 1 and all(o == (dd > _CORE) for o, dd in zip(ok, dist) if abs(dd - _CORE) > ATOL_DIST_M)
+
+
+def test_rigid_rule_is_the_zero_yield_depth():
+    """finger_yield_depth = 0 gives back the rigid rule: a point 6 mm off the axis blocks."""
+    p = np.array([0.10, -0.05 + 0.006, 0.085])
+    assert _feasible_one(np.zeros(5), p)
+    rigid = HandParams(finger_yield_depth=0.0)
+    assert not bool(contact.feasible(jnp.zeros(5), jnp.asarray(p[None], jnp.float32), jnp.ones(1, bool), rigid))
+
+
+def _wall_case(reach):
+    """A plane x_H ≤ reach ahead (in P at x = 0, d = 0, γ = 0 the hand's H is P shifted by 80 mm)."""
+    c_p = reach - _HAND.d_origin_x  # P coordinates: x_P = x_H − d_origin
+    return jnp.array([[-1.0, 0.0, 0.0, -c_p]], jnp.float32)
+
+
+def test_closing_starts_from_the_preclosed_posture_ahead_of_a_wall():
+    """A wall 150 mm ahead of the hinge: the closing starts at hand.preclose_flexion's angles (and
+    keeps them or flexes further), no link ends beyond the wall; with the wall 1 m away, straight."""
+    pts = sphere_cloud(256, 0.02)  # a small ball on the scoop, well inside the fingers' reach
+    for theta in ((0.0, 0.0), (-math.pi / 2, math.pi / 2), (-2.5, 0.7)):
+        x = jnp.array([theta[0], theta[1], 0.0, 0.0, 0.0], jnp.float32)
+        c, _ = _close(x, pts, _HAND, _wall_case(0.15))
+        q0 = np.asarray(hand_lib.preclose_flexion(np.asarray(theta), 0.0, 0.15, _HAND, gap=contact.PRECLOSE_GAP))
+        q = np.asarray(c.q)
+        assert np.all(q >= q0[:, None] - ATOL_F32), (q, q0)
+        tips = np.asarray(hand_lib.finger_points_h(x[0:2], c.q, 0.0, _HAND))
+        assert tips[..., 0].max() + _HAND.finger_radius <= 0.15 + ATOL_F32
+    far, _ = _close(jnp.zeros(5), pts, _HAND, _wall_case(1.0))
+    near, _ = _close(jnp.zeros(5), pts, _HAND, None)
+    np.testing.assert_array_equal(np.asarray(far.q), np.asarray(near.q))
+
+
+def test_preclosed_fingers_sweep_differently_and_an_impossible_posture_is_infeasible():
+    """Fingers flexing away from the scoop (θ = ∓180°), pre-closed for a wall 175 mm ahead: a point
+    on the straight right finger's axis near its tip (x_H = 170 mm) lies in the straight sweep
+    (infeasible without the wall) but far from the pre-closed, upward-curled fingers' sweep
+    (feasible with it). θ = 0 fingers pre-closed for a wall 150 mm ahead must flex by 14° and then
+    reach below the scoop's surface: that posture is infeasible."""
+    h = _HAND
+    p = np.array([0.17, -0.05, 0.085])
+    ball = np.concatenate([sphere_cloud(255, 0.02), p[None] - [h.d_origin_x, 0, 0]])  # P coordinates at d = 0
+    x = jnp.array([-math.pi, math.pi, 0.0, 0.0, 0.0])
+    straight, _ = _close(x, ball, h, None)
+    pre, _ = _close(x, ball, h, _wall_case(0.175))
+    assert not bool(straight.feasible) and bool(pre.feasible)
+    q0 = np.asarray(hand_lib.preclose_flexion(np.zeros(2), 0.0, 0.15, h, gap=contact.PRECLOSE_GAP))
+    tips_z = np.asarray(hand_lib.finger_points_h(jnp.zeros(2), jnp.repeat(jnp.asarray(q0)[:, None], 4, 1), 0.0, h))[:, -1, 2]
+    assert np.all(tips_z < h.finger_radius)  # the pre-closed θ = 0 tips are below the scoop's surface
+    into_scoop, _ = _close(jnp.zeros(5), sphere_cloud(256, 0.02), h, _wall_case(0.15))
+    assert not bool(into_scoop.feasible)

@@ -61,18 +61,21 @@ def test_palm_face_sqdist_against_a_sampled_rectangle():
     np.testing.assert_allclose(got, ref, atol=TOL_M2)
 
 
-def test_finger_sweep_sqdist_is_the_distance_to_the_swept_half_strip():
-    base = np.array([[0.02, -0.05, 0.09], [0.02, 0.05, 0.09]])
-    tip = np.array([[0.1, -0.05, 0.01], [0.1, 0.05, 0.01]])
+def test_link_sweep_sqdist_is_the_distance_to_the_swept_half_strips():
+    """Two links per finger, one leaving the x–z plane (a pre-closed finger flexed sideways)."""
+    a = np.array([[[0.02, -0.05, 0.09], [0.1, -0.05, 0.01]], [[0.02, 0.05, 0.09], [0.06, 0.03, 0.09]]])
+    b = np.array([[[0.1, -0.05, 0.01], [0.14, -0.02, 0.03]], [[0.06, 0.03, 0.09], [0.08, -0.01, 0.07]]])
     rng = np.random.default_rng(3)
     p = rng.uniform([-0.1, -0.1, -0.02], [0.2, 0.1, 0.15], (150, 3))
-    got = np.asarray(distances.finger_sweep_sqdist(tuple(jnp.asarray(p.T, jnp.float32)), jnp.asarray(base),
-                                                   jnp.asarray(tip), 0))
-    # The strip {a + t (b − a) − s x̂ : t ∈ [0, 1], s ≥ 0} sampled up to 0.3 m behind the segment.
+    got = np.asarray(distances.link_sweep_sqdist(tuple(jnp.asarray(p.T, jnp.float32)), jnp.asarray(a, jnp.float32),
+                                                 jnp.asarray(b, jnp.float32)))
+    # Each strip {a + t (b − a) − s x̂ : t ∈ [0, 1], s ≥ 0} sampled up to 0.3 m behind its segment.
     t, s = np.meshgrid(np.linspace(0, 1, 161), np.linspace(0, 0.3, 601))
-    strip = base[0] + t.ravel()[:, None] * (tip[0] - base[0]) - s.ravel()[:, None] * np.array([1.0, 0, 0])
-    ref = np.array([np.min(np.sum((q - strip) ** 2, axis=1)) for q in p])
-    np.testing.assert_allclose(got, ref, atol=TOL_M2)
+    for f in range(2):
+        strips = np.concatenate([a[f, j] + t.ravel()[:, None] * (b[f, j] - a[f, j]) - s.ravel()[:, None] * np.array([1.0, 0, 0])
+                                 for j in range(2)])
+        ref = np.array([np.min(np.sum((q - strips) ** 2, axis=1)) for q in p])
+        np.testing.assert_allclose(got[f], ref, atol=TOL_M2)
 
 
 def test_flexion_plane_coords_rebuild_the_points():

@@ -95,7 +95,9 @@ def test_fitness_rules_infeasible_and_no_finger_give_zero():
     assert not bool(np.any(np.asarray(far.contact_mask)[:8]))
     assert float(far.fitness) == 0.0 and float(far.area_ratio) > 0.0
     # A tall cylinder reaching through the finger sweep: infeasible → 0 even though the area is large.
-    tall = cylinder_cloud(512, 0.045, 0.2)
+    # Radius 47 mm: 3 mm from the straight fingers' axes (y = ±50 mm), deeper than the 3 mm yield
+    # depth (a 45 mm one is only brushed, 5 mm from the axes, and is feasible under the soft rule).
+    tall = cylinder_cloud(512, 0.047, 0.2)
     r = scoopjax.evaluate(np.zeros(5), tall, [0, 0, 1])
     assert not bool(r.feasible) and float(r.fitness) == 0.0
 

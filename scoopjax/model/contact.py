@@ -1,22 +1,33 @@
 """Closing the SSG over an object cloud and collecting the grasp's contacts (pure JAX).
 
-The quasi-static model of ``SSG.md`` / ``SYNGRASP.md``, for ONE decision vector ``x``; ``vmap``
-it over a population. The rule, stated exactly (the NumPy reference in ``tests/reference.py``
-implements the same words independently). This module is the model's exact decision layer: the
-distances it compares with the finger radius, the palm and the margins are computed by
+The quasi-static model of ``docs/model.md``, for ONE decision vector ``x``; ``vmap`` it over a
+population. The rule, stated exactly (the NumPy reference in ``tests/reference.py`` implements the
+same words independently). This module is the model's exact decision layer: the distances it
+compares with the finger radius, the palm and the margins are computed by
 ``scoopjax.model.distances``, which the smooth layer (``scoopjax.model.surrogate``) shares.
 
 **Frames.** Object points come in the plane frame P. For ``x = [θR, θL, d, γ, α]`` the hand frame
 H sits at ``T_plane_hand(x)``; the upper hand U (palm, fingers) is H pitched by α about y.
 
-**Feasibility.** ``x`` is infeasible when a valid point lies strictly inside the palm box (in U),
-or within ``finger_radius`` of the region a straight finger sweeps while the hand slides along
-H's +x to the pose: the half-strip ``{a + t (b − a) − s x̂_H : t ∈ [0, 1], s ≥ 0}`` spanned by the
-straight finger's axis segment ``[a, b]`` (in H) and H's −x direction. The scoop is exempt from that rule, but neither the scoop rectangle nor the palm
-box may cross an extra obstacle plane: any of their corners strictly on the obstacle's blocked
-side makes ``x`` infeasible too (the fingers are handled by the closing rule below).
+**Pre-closed fingers.** When an extra obstacle plane lies ahead of the fingers (its free-side
+normal within 45° of H's −x: a wall slide's table, a table slide's wall, a box wall) and within
+their reach, each finger approaches pre-closed: all its joints at the smallest uniform flexion
+that keeps it :data:`PRECLOSE_GAP` short of every such plane (``hand.preclose_flexion_planes``;
+:func:`preclosed_q`), as the paper closes the fingers before the scoop reaches the object so that
+they slide on the perpendicular surface. Otherwise the fingers approach straight (q₀ = 0).
 
-**Closing.** Flexion angles ``q`` (2 fingers × n joints) start at 0. For ``K = ceil(flex_max /
+**Feasibility.** ``x`` is infeasible when a valid point lies strictly inside the palm box (in U),
+or lies deeper than the yield depth ``hand.finger_yield_depth`` inside the region a finger sweeps
+while the hand slides along H's +x to the pose: within ``finger_radius − finger_yield_depth`` of
+the union of the half-strips ``{a + t (b − a) − s x̂_H : t ∈ [0, 1], s ≥ 0}`` swept by the axis
+segments [a, b] (in H) of its links at q₀ (the soft-finger rule: a compliant finger only brushing
+a point slides past it and yields; see ``HandParams.finger_yield_depth``). The scoop is exempt
+from that rule, but neither the scoop rectangle nor the palm box may cross an extra obstacle
+plane: any of their corners strictly on the obstacle's blocked side makes ``x`` infeasible too.
+And the starting posture q₀ must be free: a link of it blocked by the obstacle rule of step 2
+below (sliding plane, obstacle planes, palm, other finger) makes ``x`` infeasible.
+
+**Closing.** Flexion angles ``q`` (2 fingers × n joints) start at q₀. For ``K = ceil(flex_max /
 step)`` sweeps:
 
 1. ``q_try = min(q + step, flex_max)`` for every joint not frozen.
@@ -109,21 +120,58 @@ class Closure:
     """(2, n) bool: which links were stopped by the plane, an obstacle, the palm or the other finger."""
 
 
-def _feasible(x, p_h, p_u, mask, hand: HandParams, obs_n_h=None, obs_c_h=None) -> Array:
-    xh, yh, zh = p_h
+PRECLOSE_GAP = 1e-3
+"""Clearance (m) the planning model leaves between a pre-closed finger and the plane ahead
+(``hand.preclose_flexion_planes``' ``gap``): the fingertips rest on the constraint, 1 mm short of
+it so that float32 rounding of the same pose in two formulations never reads as a crossing."""
+
+
+def preclosed_q(x: Array, obs_n_h: Array, obs_c_h: Array, obs_on: Array, hand: HandParams) -> Array:
+    """(2, n) the joint angles the closing starts from: each finger's pre-closed flexion.
+
+    0 (straight fingers) unless an obstacle plane lies ahead of the fingers within their reach
+    (``hand.preclose_flexion_planes``, with :data:`PRECLOSE_GAP`).
+
+    Args:
+      x: (5,) decision vector (rad, m).
+      obs_n_h, obs_c_h, obs_on: obstacle planes in H (``distances.obstacles_in_hand``).
+      hand: the hand.
+
+    Returns:
+      (2, n) uniform flexion per finger (rad).
+
+    Example:
+      >>> import jax.numpy as jnp
+      >>> from scoopjax.model.hand import HandParams
+      >>> wall = (jnp.array([[-1.0, 0.0, 0.0]]), jnp.array([-0.15]), jnp.array([True]))  # x_H ≤ 150 mm
+      >>> q = preclosed_q(jnp.zeros(5), *wall, HandParams())
+      >>> q.shape, bool(q[0, 0] > 0), bool(jnp.all(q == q[0, 0]))
+      ((2, 4), True, True)
+    """
+    q0 = hand_lib.preclose_flexion_planes(x[0:2], x[4], obs_n_h, obs_c_h, hand, active=obs_on, gap=PRECLOSE_GAP)
+    return jnp.broadcast_to(q0[:, None], (2, hand.n_phalanges)).astype(jnp.float32)
+
+
+def _sweep_bad(p_h, q0, x, hand: HandParams) -> Array:
+    """(N,) bool: points deeper than the yield depth in a (pre-closed) finger's approach sweep."""
+    j_h = hand_lib.finger_points_h(x[0:2], q0, x[4], hand)  # (2, n+1, 3)
+    d2 = distances.link_sweep_sqdist(p_h, j_h[:, :-1], j_h[:, 1:])  # (2, N)
+    core = jnp.maximum(hand.finger_radius - hand.finger_yield_depth, 0.0)
+    return (d2[0] < core * core) | (d2[1] < core * core)
+
+
+def _feasible(x, p_h, p_u, mask, hand: HandParams, obs_n_h=None, obs_c_h=None, q0=None, posture_ok=None) -> Array:
     xu, yu, zu = p_u
     lo, hi = hand_lib.palm_box_u(hand)
     in_palm = (xu > lo[0]) & (xu < hi[0]) & (yu > lo[1]) & (yu < hi[1]) & (zu > lo[2]) & (zu < hi[2])
-    R = hand_lib.R_hand_upper(x[4])
-    base_h = geometry.rotate(R, hand_lib.finger_base_u(hand))  # (2, 3)
-    tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
-    r2 = hand.finger_radius**2
-    bad = in_palm
-    for f in range(2):
-        bad = bad | (distances.finger_sweep_sqdist(p_h, base_h, tip_h, f) < r2)
+    if q0 is None:
+        q0 = jnp.zeros((2, hand.n_phalanges), jnp.float32)
+    bad = in_palm | _sweep_bad(p_h, q0, x, hand)
     ok = ~jnp.any(mask & bad)
     if obs_n_h is not None:
         ok = ok & ~_hand_crosses(x, hand, obs_n_h, obs_c_h)
+    if posture_ok is not None:
+        ok = ok & posture_ok
     return ok
 
 
@@ -138,9 +186,11 @@ def _hand_crosses(x, hand: HandParams, obs_n_h: Array, obs_c_h: Array) -> Array:
 
 
 def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
-    """() bool: no valid point in the palm or in the straight fingers' approach sweep.
+    """() bool: no valid point in the palm, none deeper than the yield depth in the straight
+    fingers' approach sweep.
 
-    Obstacle planes are not checked here (:func:`close_hand` checks them too).
+    Obstacle planes, the pre-closed fingers and their posture are not checked here
+    (:func:`close_hand` checks them).
 
     Args:
       x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
@@ -158,6 +208,10 @@ def feasible(x: Array, p_h: Array, mask: Array, hand: HandParams) -> Array:
       >>> in_palm = jnp.array([[-0.01, 0.0, 0.02]])  # inside the palm box
       >>> ok = lambda p: bool(feasible(jnp.zeros(5), p, jnp.ones(1, bool), HandParams()))
       >>> ok(on_scoop), ok(in_palm)
+      (True, False)
+      >>> brushed = jnp.array([[0.10, -0.05 + 0.006, 0.085]])  # 6 mm off the right finger's axis: brushed
+      >>> deep = jnp.array([[0.10, -0.05 + 0.004, 0.085]])  # 4 mm off: deeper than 3 mm, blocks
+      >>> ok(brushed), ok(deep)
       (True, False)
     """
     R = hand_lib.R_hand_upper(x[4])
@@ -374,8 +428,10 @@ def close_hand(
         frozen = frozen | stop | upto(touch)
         return (q_new, frozen, found | touch, seg, blocked | blk), None
 
+    q0 = preclosed_q(x, obs_n_h, obs_c_h, obs_on, hand)
+    posture_ok = ~jnp.any(blocked_links(chains(q0)))  # the pre-closed (or straight) fingers collide with nothing
     zb = jnp.zeros((2, n), bool)
-    init = (jnp.zeros((2, n), jnp.float32), zb, zb, jnp.zeros((2, n, 4), jnp.float32), zb)
+    init = (q0, zb, zb, jnp.zeros((2, n, 4), jnp.float32), zb)
     (q, _, found, seg, blocked), _ = jax.lax.scan(sweep, init, None, length=config.n_sweeps(qmax))
 
     # Each link's contact: the point closest to its axis at the sweep where it first touched.
@@ -428,7 +484,7 @@ def close_hand(
     contacts = Contacts(points_h=points_h, normals_h=normals_h, mask=cmask, kind=kind, point_index=pidx)
     return Closure(
         q=q,
-        feasible=_feasible(x, p_h, p_u, mask, hand, obs_n_h, obs_c_h),
+        feasible=_feasible(x, p_h, p_u, mask, hand, obs_n_h, obs_c_h, q0, posture_ok),
         contacts=contacts,
         finger_touch=found,
         blocked=blocked,

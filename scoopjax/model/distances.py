@@ -12,7 +12,7 @@ module computes those distances; the two decision layers turn them into decision
 
 So a change to what is measured (a link's geometry, the palm samples, the flexion-plane
 coordinates) is made once, here. Everything is pure JAX for one decision vector x (``vmap`` it),
-in the frames of ``SSG.md``: P (plane), H (hand, scoop on z_H = 0), U (upper hand, H pitched by
+in the frames of ``docs/model.md``: P (plane), H (hand, scoop on z_H = 0), U (upper hand, H pitched by
 α about y), and each finger's flexion plane (coordinates along the straight finger from its
 base, across it toward flexion, and the offset from the plane). Lengths in m.
 
@@ -176,62 +176,56 @@ def seg_sqdist_2d(a: Array, b: Array, pa: Array, pc: Array) -> Array:
     return beyond * beyond + across * across
 
 
-def half_strip_sqdist(px: Array, pz: Array, a: Array, b: Array) -> Array:
-    """Squared 2D (x, z) distance from points to the half-strip swept by segment [a, b] along −x.
+def link_sweep_sqdist(p_h: tuple[Array, Array, Array], a: Array, b: Array) -> Array:
+    """Squared distance from points to the region a finger's links sweep on the approach.
 
-    Args:
-      px, pz: (...) point coordinates (m); a, b: (2,) the segment's ends (x, z) (m).
-
-    Returns:
-      (...) squared distances (m²), 0 inside the half-strip.
-
-    Example:
-      >>> import jax.numpy as jnp
-      >>> a, b = jnp.array([0.0, 0.0]), jnp.array([0.0, 1.0])
-      >>> half_strip_sqdist(jnp.array([-5.0, 2.0]), jnp.array([0.5, 0.5]), a, b).tolist()  # behind, in front
-      [0.0, 4.0]
-    """
-    abx, abz = b[0] - a[0], b[1] - a[1]
-    inv = 1.0 / jnp.where(jnp.abs(abz) > 1e-9, abz, 1.0)
-    t = (pz - a[1]) * inv
-    inside = (jnp.abs(abz) > 1e-9) & (t >= 0.0) & (t <= 1.0) & (px <= a[0] + t * abx)
-    wx, wz = px - a[0], pz - a[1]
-    inv_den = 1.0 / jnp.maximum(abx * abx + abz * abz, 1e-12)
-    ts = jnp.clip((wx * abx + wz * abz) * inv_den, 0.0, 1.0)
-    d_seg = (wx - ts * abx) ** 2 + (wz - ts * abz) ** 2
-
-    def ray(c: Array) -> Array:
-        dx = jnp.maximum(px - c[0], 0.0)
-        return dx * dx + (pz - c[1]) ** 2
-
-    return jnp.where(inside, 0.0, jnp.minimum(d_seg, jnp.minimum(ray(a), ray(b))))
-
-
-def finger_sweep_sqdist(p_h: tuple[Array, Array, Array], base_h: Array, tip_h: Array, f: int) -> Array:
-    """Squared distance from points to the region straight finger ``f`` sweeps on the approach.
-
-    The hand slides along H's +x to the pose, so the straight finger's axis segment
-    [base, tip] sweeps the half-strip ``{a + t (b − a) − s x̂_H : t ∈ [0, 1], s ≥ 0}``
-    (:func:`half_strip_sqdist` in (x, z)) at the finger's y. A point within a finger radius of it
-    makes the pose infeasible.
+    The hand slides along H's +x to the pose, so each link's axis segment [a, b] (in H) sweeps
+    the half-strip ``{a + t (b − a) − s x̂_H : t ∈ [0, 1], s ≥ 0}``. For fixed t, with
+    u = p − a − t (b − a), the best s ≥ 0 leaves d²(t) = u_y² + u_z² + max(u_x, 0)², convex and
+    piecewise quadratic in t; its minimum over [0, 1] is at 0, 1, the break u_x = 0 or a
+    stationary point of one of the two pieces, so the smallest of d² at those five candidates
+    (clipped to [0, 1]) is exact. A straight finger's links are collinear and give the
+    half-strip of the whole finger; a pre-closed finger's links each sweep their own.
 
     Args:
       p_h: the points' H coordinates (xh, yh, zh), (N,) each (m).
-      base_h, tip_h: (2, 3) straight fingers' base and tip in H, rows right, left (m).
-      f: static finger index (0 right, 1 left).
+      a, b: (2, n, 3) each finger's link ends in H, proximal end first (m).
 
     Returns:
-      (N,) squared distances (m²).
+      (2, N) each finger's squared distance to the union of its links' half-strips (m²).
 
     Example:
       >>> import jax.numpy as jnp
-      >>> base, tip = jnp.array([[0.0, -0.05, 0.1]] * 2), jnp.array([[0.0, -0.05, 0.0]] * 2)
-      >>> pts = (jnp.array([-1.0, 0.01]), jnp.array([-0.05, -0.05]), jnp.array([0.05, 0.05]))
-      >>> [round(float(v), 6) for v in finger_sweep_sqdist(pts, base, tip, 0)]  # behind: 0; 10 mm ahead
+      >>> a = jnp.array([[[0.0, 0.0, 0.1]], [[0.0, 0.0, 0.1]]])  # one vertical link per finger
+      >>> b = jnp.array([[[0.0, 0.0, 0.0]], [[0.0, 0.0, 0.0]]])
+      >>> pts = (jnp.array([-1.0, 0.01]), jnp.array([0.0, 0.0]), jnp.array([0.05, 0.05]))
+      >>> [round(float(v), 6) for v in link_sweep_sqdist(pts, a, b)[0]]  # behind: 0; 10 mm ahead
       [0.0, 0.0001]
     """
-    xh, yh, zh = p_h
-    return half_strip_sqdist(xh, zh, base_h[f, (0, 2)], tip_h[f, (0, 2)]) + (yh - base_h[f, 1]) ** 2
+    px, py, pz = (c[None, None, :] for c in p_h)  # (1, 1, N)
+    a, b = a[..., None, :], b[..., None, :]  # (2, n, 1, 3)
+    dx, dy, dz = b[..., 0] - a[..., 0], b[..., 1] - a[..., 1], b[..., 2] - a[..., 2]
+    wx, wy, wz = px - a[..., 0], py - a[..., 1], pz - a[..., 2]
+    safe = lambda v: jnp.where(jnp.abs(v) > 1e-12, v, 1.0)
+    dd, dd_yz = dx * dx + dy * dy + dz * dz, dy * dy + dz * dz
+    cands = (
+        jnp.zeros_like(wx),
+        jnp.ones_like(wx),
+        jnp.where(jnp.abs(dx) > 1e-12, wx / safe(dx), 0.0),  # the break u_x = 0
+        jnp.where(dd > 1e-12, (wx * dx + wy * dy + wz * dz) / safe(dd), 0.0),  # stationary |u|²
+        jnp.where(dd_yz > 1e-12, (wy * dy + wz * dz) / safe(dd_yz), 0.0),  # stationary |u_yz|²
+    )
+    best = None
+    for t in cands:
+        t = jnp.clip(t, 0.0, 1.0)
+        ux, uy, uz = wx - t * dx, wy - t * dy, wz - t * dz
+        ux = jnp.maximum(ux, 0.0)
+        d2 = ux * ux + uy * uy + uz * uz
+        best = d2 if best is None else jnp.minimum(best, d2)
+    out = best[:, 0]
+    for j in range(1, best.shape[1]):  # the min over the few links, written out (no tiny reduce)
+        out = jnp.minimum(out, best[:, j])
+    return out
 
 
 def finger_chains(q: Array, hand: HandParams) -> Array:

@@ -157,7 +157,7 @@ def rot_z(a: Array) -> Array:
 
 
 def plane_frame(normal: Array, reference_axis: Array | None = None) -> Array:
-    """Rotation ``R_world_plane`` of the sliding-plane frame P (``SSG.md``).
+    """Rotation ``R_world_plane`` of the sliding-plane frame P (``docs/model.md``).
 
     P's z axis is the unit plane normal; its x axis is the normalised projection of the reference
     axis onto the plane (world x by default, world y when world x is within ~25 deg of the

@@ -1,6 +1,6 @@
 """The Soft ScoopGripper: ``HandParams`` (the one home of its dimensions) and forward kinematics.
 
-Frames (``SSG.md``):
+Frames (``docs/model.md``):
 
 * **H**, the hand frame: origin on the scoop hinge line at the scoop's top surface, +x forward
   (palm → scoop tip, the sliding direction), +z the scoop normal (toward the fingers), +y = z × x.
@@ -29,7 +29,7 @@ RIGHT, LEFT = 0, 1
 
 @pytree_dataclass
 class HandParams:
-    """Dimensions of the SSG (metres, radians); defaults are the project's assumptions (SSG.md).
+    """Dimensions of the SSG (metres, radians); defaults are the project's assumptions (docs/model.md).
 
     Every length is a traced pytree leaf, so hand-design studies can ``vmap`` over them; the
     phalanx count and the flexion limit are static (they set array shapes and loop lengths).
@@ -37,8 +37,8 @@ class HandParams:
     Example:
       >>> import jax
       >>> h = HandParams(finger_radius=0.01)
-      >>> h.finger_radius, h.n_phalanges, len(jax.tree_util.tree_leaves(h))  # 12 traced lengths
-      (0.01, 4, 12)
+      >>> h.finger_radius, h.n_phalanges, len(jax.tree_util.tree_leaves(h))  # 13 traced lengths
+      (0.01, 4, 13)
     """
 
     scoop_length: float = 0.160
@@ -48,7 +48,7 @@ class HandParams:
     scoop_thickness: float = 0.0015
     """Scoop plate thickness (m); the plate's top surface is z = 0 of H. 1.5 mm: a thin sheet
     (the simulator only; the planning model's scoop has no thickness). With 3 mm the edge met
-    objects high enough to push them in 85–96 % of the Exp. 1 slides (SIMULATION.md)."""
+    objects high enough to push them in 85–96 % of the Exp. 1 slides (docs/simulation.md)."""
     scoop_wedge_length: float = 0.040
     """Length of the knife-edge bevel at the scoop tip (m): 1.5 mm over 40 mm is a 2.1° ramp, so
     the contact force on an object riding onto the edge leans ≈ 2° + atan(μ) from the normal
@@ -74,6 +74,16 @@ class HandParams:
     20 mm short of the scoop tip, which contradicts all three statements (issue 26)."""
     finger_radius: float = 0.008
     """Capsule radius of the phalanges (m)."""
+    finger_yield_depth: float = 0.003
+    """How deep (m) an object point may lie inside a finger's approach sweep before it blocks the
+    approach: the soft-finger feasibility rule (docs/model.md). A point met by the finger's rounded
+    leading surface at depth δ (radius r) sees a contact normal inclined by φ, sin φ = 1 − δ/r,
+    from the approach direction; while φ exceeds the friction angle atan μ the contact cannot hold
+    the finger back, so the compliant finger (elastic flexion joints with a back-stop) slides past
+    and yields instead of pushing the object. That gives δ_y = r (1 − μ/√(1 + μ²)): 3.0 mm for
+    r = 8 mm and μ = 0.8 (rubber-like finger pads on plastic, cardboard or fruit skin, the
+    simulator's finger friction). Exact for the fingertip, which leads the approach; conservative
+    for the sides of an inclined finger (they meet points at larger φ). 0 is the rigid rule."""
     d_offset: float = 0.0
     """Where the decision variable d is measured from (m): the object centre sits at
     x = scoop_center_x + d_offset + d in H. 0 is Fig. 2's reading (d from the scoop centre);
@@ -126,7 +136,7 @@ class HandParams:
         scoop (≈ 83 mm) and fingers only a little longer than it; d measured from 16 mm behind
         the scoop centre. Plan with ``bounds=Bounds.default().narrowed(d=IDENTIFIED_FIT
         ["d_bounds_m"])``. The default ``HandParams()`` stays the project's assumption
-        (``SSG.md``) until the physics experiments are re-run with this one.
+        (``docs/model.md``) until the physics experiments are re-run with this one.
 
         Example:
           >>> h = HandParams.identified()
@@ -510,10 +520,13 @@ def _preclose(theta, alpha, normals_h, offsets_h, active, gap, hand: HandParams)
     first = jnp.argmax(ok, axis=0)  # (2,) first grid flexion that clears (0 if none does)
     hi = grid[first]
     lo = grid[jnp.maximum(first - 1, 0)]
-    for _ in range(PRECLOSE_BISECTIONS):  # lo fails, hi clears
+    def bisect(_, bracket):  # lo fails, hi clears
+        lo, hi = bracket
         mid = 0.5 * (lo + hi)
         m_ok = _clearance(theta, mid[None], alpha, normals_h, offsets_h, use, hand)[0] >= gap
-        hi, lo = jnp.where(m_ok, mid, hi), jnp.where(m_ok, lo, mid)
+        return jnp.where(m_ok, lo, mid), jnp.where(m_ok, mid, hi)
+
+    lo, hi = jax.lax.fori_loop(0, PRECLOSE_BISECTIONS, bisect, (lo, hi))  # a loop: one body to compile
     q = jnp.where(first == 0, 0.0, hi)
     return jnp.where(jnp.any(ok, axis=0), q, qmax)
 

@@ -1,7 +1,7 @@
 """x → fitness: the scoop-area term, GII of the closed grasp, fo1 and fo2 (pure JAX).
 
 ``fo1 = GII`` and ``fo2 = GII + A_scoop / A_tot``, both 0 when GII is 0: the pose is infeasible,
-no finger touches the object, or G is rank-deficient (``SSG.md``, point 5). A_scoop is the part
+no finger touches the object, or G is rank-deficient (``docs/model.md``, point 5). A_scoop is the part
 of the object's orthogonal projection on the sliding plane that lies inside the scoop
 rectangle; the projection (the *footprint*) does not depend on x, so it is rasterised once per cloud by :func:`footprint` and
 only the rectangle moves with d and γ.
@@ -347,7 +347,7 @@ def evaluate_one(
     *,
     slab_size: int | None = None,
 ) -> Evaluation:
-    """Model of ``SSG.md`` for one x: close, collect contacts, GII, area term and fitness.
+    """Model of ``docs/model.md`` for one x: close, collect contacts, GII, area term and fitness.
 
     Args:
       x: (5,) decision vector (rad, m).

@@ -1,6 +1,6 @@
 """Grasp matrix and Grasp Isotropy Index, exactly as SynGrasp defines them (one grasp in).
 
-``SGgraspMatrix`` / ``SGselectionMatrix`` conventions (``SYNGRASP.md``): for contacts c_i and the
+``SGgraspMatrix`` / ``SGselectionMatrix`` conventions (``docs/model.md``, SynGrasp): for contacts c_i and the
 object centre o, r_i = (c_i − o) / length_unit and
 
     G̃ = [ I₃ … I₃ | 0 … 0 ; S(r₁) … S(rₙ) | I₃ … I₃ ]   (6 × 6n, wrench = [force; moment])

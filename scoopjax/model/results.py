@@ -157,7 +157,7 @@ class Bounds:
 
     @staticmethod
     def default() -> "Bounds":
-        """The defaults of SSG.md: θR ∈ [−180°, 0], θL ∈ [0, 180°], d ∈ [0, 80 mm],
+        """The defaults of docs/model.md: θR ∈ [−180°, 0], θL ∈ [0, 180°], d ∈ [0, 80 mm],
         γ ∈ [−180°, 180°], α ∈ [−20°, 20°].
 
         Returns:

@@ -16,8 +16,12 @@ there.
 * **freezing**: the closing is a ``lax.scan`` over the same sweeps in which each joint's advance is
   multiplied by a soft "not yet frozen" factor ``alive``; a soft ``upto`` (a reverse cumulative
   product of ``1 − flag``) freezes the joints proximal to a blocked or touching link;
-* **feasibility**: ``Π_i (1 − σ(depth_i/τ))`` over the valid points (palm depth, finger-sweep
-  distance), accumulated in log space;
+* **feasibility**: ``Π_i (1 − σ(depth_i/τ))`` over the valid points (palm depth, and the depth
+  of the point inside the (pre-closed) fingers' approach sweep beyond the yield depth),
+  accumulated in log space, times the soft posture test of the pre-closed fingers (the obstacle
+  rule at q₀; hard against the planes ahead, which the pre-closing clears by construction);
+* **pre-closing**: the exact layer's q₀ (``contact.preclosed_q``), a piecewise-constant function
+  of x whose gradient is taken as 0;
 * **support / palm contacts**: sigmoid weights of the margin tests, soft centroid / soft-argmin;
 * **area**: raster cells of the (exact, x-independent) footprint weighted by the product of
   sigmoids of their signed distances to the four scoop-rectangle edges;
@@ -35,7 +39,7 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import distances, geometry, hand as hand_lib, objective, quality
+from scoopjax.model import contact, distances, geometry, hand as hand_lib, objective, quality
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.model.objective import Footprint, Objective, parse_objective
@@ -209,13 +213,16 @@ def soft_area_ratio(x: Array, fp: Footprint, hand: HandParams, tau: Array) -> Ar
     return jnp.sum(w * fp.occupancy) * fp.cell**2 / hand.scoop_area
 
 
-def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array) -> Array:
-    """() soft version of ``contact.feasible``: Π over valid points of (1 − soft violation).
+def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array, q0: Array | None = None) -> Array:
+    """() soft version of ``contact``'s feasibility: Π over valid points of (1 − soft violation).
 
     The palm term uses the box depth (the exact layer tests the six faces with strict
-    comparisons: the same decision, other operations, so they are not shared). Unlike the exact
-    rule, the scoop and palm corners are not tested against obstacle planes here (a known
-    difference between the layers, left as it is so that results stay bit-identical).
+    comparisons: the same decision, other operations, so they are not shared). The sweep term is
+    the soft-finger rule: σ of the point's distance to the (pre-closed, ``q0``) fingers' swept
+    links minus (radius − yield depth), as the exact layer. Unlike the exact rule, the scoop and
+    palm corners are not tested against obstacle planes here (a known difference between the
+    layers, left as it is so that results stay bit-identical); the pre-closed posture's own test
+    is in :func:`soft_close`.
     """
     xu, yu, zu = p_u
     lo, hi = hand_lib.palm_box_u(hand)
@@ -224,15 +231,14 @@ def _soft_feasible(x, p_h, p_u, mask, hand: HandParams, tau: Array) -> Array:
         jnp.minimum(zu - lo[2], hi[2] - zu),
     )
     log_ok = jax.nn.log_sigmoid(-depth / tau)
-    R = hand_lib.R_hand_upper(x[4])
-    # A matmul, where the exact layer writes the rotation out (geometry.rotate): kept, as the two
-    # round differently (see the distances module doc).
-    base_h = hand_lib.finger_base_u(hand) @ R.T
-    tip_h = base_h + hand.n_phalanges * hand.phalanx_length * R[:, 0]
-    r = hand.finger_radius
+    if q0 is None:
+        q0 = jnp.zeros((2, hand.n_phalanges), jnp.float32)
+    # A matmul for the joints in H, where the exact layer uses the same function (hand.finger_points_h).
+    j_h = hand_lib.finger_points_h(x[0:2], q0, x[4], hand)
+    core = jnp.maximum(hand.finger_radius - hand.finger_yield_depth, 0.0)
+    d2 = distances.link_sweep_sqdist(p_h, j_h[:, :-1], j_h[:, 1:])  # (2, N)
     for f in range(2):
-        d2 = distances.finger_sweep_sqdist(p_h, base_h, tip_h, f)
-        log_ok = log_ok + jax.nn.log_sigmoid(-(r - _sqrt(d2)) / tau)
+        log_ok = log_ok + jax.nn.log_sigmoid(-(core - _sqrt(d2[f])) / tau)
     return jnp.exp(jnp.sum(jnp.where(mask, log_ok, 0.0)))
 
 
@@ -343,13 +349,13 @@ def soft_close(
     chains = lambda q: distances.finger_chains(q, hand)
     joints_u = lambda chain: distances.finger_joints_u(chain, base, e_axis, e_flex)
 
-    def soft_blocked(chain: Array) -> Array:
+    def soft_blocked(chain: Array, planes_on: Array | None = None) -> Array:
         """The smooth decision layer of the obstacle rule: σ((radius − distance)/τ), soft or."""
         j_u = joints_u(chain)
         j_h = j_u @ R_hu.T  # a matmul (the exact layer: geometry.rotate; they round differently)
         b_low = _sig((r - distances.link_plane_clearance(j_h)) / tau)
         s = j_h @ obs_n_h.T - obs_c_h
-        s = jnp.where(obs_on, s, 1e3)
+        s = jnp.where(obs_on if planes_on is None else planes_on, s, 1e3)
         s_min = jnp.min(jnp.minimum(s[:, :-1], s[:, 1:]), axis=-1, initial=1e3)
         b_obs = _sig((r - s_min) / tau)
         a, b = j_u[:, :-1], j_u[:, 1:]
@@ -386,8 +392,19 @@ def soft_close(
         alive = alive * (1.0 - stop) * (1.0 - _soft_upto(touch))
         return (q_new, alive, found, cp_acc), None
 
+    # The pre-closed start (the exact layer's: a hard function of x, constant for the gradient)
+    # and its posture test: soft against the sliding plane, the planes not ahead, the palm and the
+    # other finger; hard against the planes ahead, which the pre-closing clears by PRECLOSE_GAP by
+    # construction (a soft test would read that 1 mm gap as half-blocked at τ = 2 mm).
+    on_x = jnp.sum(obstacles[:, :3] ** 2, -1) > 0.5
+    n_x, c_x, _ = distances.obstacles_in_hand(x, obstacles, hand)
+    q0 = contact.preclosed_q(x, n_x, c_x, on_x, hand)
+    ahead = hand_lib.planes_ahead(n_x, on_x)
+    j0 = distances.finger_joints_u(chains(q0), base, e_axis, e_flex) @ R_hu.T
+    cleared = jnp.all(jnp.where(ahead, (j0[..., None, :] * n_x).sum(-1) - c_x, jnp.inf) >= r)
+    posture = cleared * jnp.prod(1.0 - soft_blocked(chains(q0), obs_on & ~ahead))
     z2 = jnp.zeros((2, n), jnp.float32)
-    init = (z2, jnp.ones((2, n), jnp.float32), z2, jnp.zeros((2, n, 3), jnp.float32))
+    init = (q0, jnp.ones((2, n), jnp.float32), z2, jnp.zeros((2, n, 3), jnp.float32))
     (q, _, found, cp_acc), _ = jax.lax.scan(sweep, init, None, length=config.n_sweeps(qmax))
     cp = cp_acc / jnp.where(found > 1e-9, found, 1.0)[..., None]
 
@@ -413,7 +430,7 @@ def soft_close(
     weights = jnp.concatenate([found.reshape(-1), has_sup[None], has_palm[None]])
     return SoftClosure(
         q=q,
-        feasible=_soft_feasible(x, p_h, p_u, mask, hand, tau),
+        feasible=_soft_feasible(x, p_h, p_u, mask, hand, tau, q0) * posture,
         points_h=points_h,
         weights=weights,
         finger_touch=found,
