@@ -495,11 +495,13 @@ def scene_planes(scene: SimScene) -> tuple[np.ndarray, np.ndarray]:
 def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams) -> float:
     """Flexion (rad) of every finger joint before the slide: the planning model's pre-closed posture.
 
-    ``scoopjax.model.hand.preclose_flexion_planes`` (the one definition, shared with the planning
-    model) on the scene's constraint planes (``scene_planes``) in the plan's pre-grasp H, at the
-    two tilts the hand passes through during the slide (0 at its start, α at d*); the larger, and
-    of the two fingers the larger: one tendon pulls both fingers, so they flex together. 0 when no
-    plane lies ahead of the fingers or the straight fingers stop short of it.
+    ``scoopjax.model.hand.preclose_flexion_planes`` with the planning model's clearance
+    ``scoopjax.model.contact.PRECLOSE_GAP`` at the plan's α (the one definition, shared with the
+    planning model's ``contact.preclosed_q``), on the scene's constraint planes
+    (``scene_planes``) in the plan's pre-grasp H; of the two fingers the larger, since one tendon
+    pulls both. 0 when no plane lies ahead of the fingers or the straight fingers stop short of it.
+    (The slide starts at tilt 0, where the fingers reach a little farther than at α > 0; they
+    meet the constraint only near d*, where the tilt is close to α.)
 
     Args:
       plan: the validated plan (its ``T_world_hand`` is the pre-grasp H).
@@ -518,6 +520,7 @@ def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams) -> float
     normals, offsets = scene_planes(scene)
     if not len(normals):
         return 0.0
+    from scoopjax.model.contact import PRECLOSE_GAP
     from scoopjax.model.hand import preclose_flexion_planes
 
     T = plan.T_world_hand
@@ -529,7 +532,7 @@ def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams) -> float
     C = np.zeros(K, np.float32)
     N[:len(n_h)], C[:len(n_h)] = n_h, c_h
     active = np.arange(K) < len(n_h)
-    q = [np.asarray(preclose_flexion_planes(plan.x[:2], a, N, C, hand, active)) for a in (0.0, float(plan.x[4]))]
+    q = np.asarray(preclose_flexion_planes(plan.x[:2], float(plan.x[4]), N, C, hand, active, gap=PRECLOSE_GAP))
     return float(np.clip(np.max(q), 0.0, float(hand.flex_max)))
 
 
