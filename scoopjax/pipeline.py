@@ -277,6 +277,18 @@ def grasp_segmentation(key, seg, *, planes: Sequence[Any] | None = None, **plan_
 
     Raises:
       ValueError: no candidate plane.
+
+    Example:
+      >>> import jax
+      >>> from types import SimpleNamespace
+      >>> from scoopjax.data import synthetic as scene
+      >>> from scoopjax.perception import segment
+      >>> spec = scene.table_scene("apple")
+      >>> seg = segment.segment_scene(scene.render(jax.random.key(0), spec, spec.camera(160, 120)))
+      >>> far = SimpleNamespace(normal=np.array([0.0, 0.0, 1.0]), offset=-0.5, touches=False, gap=0.5, kind="floor")
+      >>> c = grasp_segmentation(None, seg, planes=[far])  # 0.5 m below the table: nothing is planned
+      >>> c.found, c.no_grasp_reason
+      (False, 'not touching the plane: its lowest point is 530 mm above it (above the finger joints, 85 mm)')
     """
     planes = tuple(seg.candidates if planes is None else planes)
     if not planes:

@@ -64,6 +64,7 @@ from scoopjax.perception.cluster import components, foot, layers, pick_target
 from scoopjax.perception.plane_evidence import evidence
 from scoopjax.perception.planes import cede_edges, ransac, reassign, refit_core, rng_from
 from scoopjax.perception.types import ObjectCluster, Plane, SegmentConfig, Segmentation
+from scoopjax.threads import one_blas_thread
 
 __all__ = ["ObjectCluster", "Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
            "segment_scene"]
@@ -141,7 +142,8 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         if cfg.noise is not None:
             s1 = noise.preset(cfg.noise)
         else:
-            s1 = noise.estimate_sigma_1m(rng_from(key), P[valid], vp)
+            with one_blas_thread():
+                s1 = noise.estimate_sigma_1m(rng_from(key), P[valid], vp)
             if s1 >= noise.MAX_SIGMA_1M:
                 raise ValueError("no plane found: no flat surface in the capture (the dominant plane's residuals fill "
                                  f"its band, or exceed {noise.MAX_SIGMA_1M * 1e3:g} mm at 1 m); if there is one, name the "
@@ -179,9 +181,12 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
                 sv = np.all(np.isfinite(sub.reshape(-1, 3)), axis=1)
                 dist, j = cKDTree(sub.reshape(-1, 3)[sv]).query(P[target_index])
                 ti = int(np.flatnonzero(sv)[j])
-        small = _segment(rng, sub, vp, axis, up, cfg, ti, target_id)
+        with one_blas_thread():
+            small = _segment(rng, sub, vp, axis, up, cfg, ti, target_id)
         return _expand(small, Pg, s_, cfg)
-    return _segment(rng, P.reshape(*shape, 3) if shape is not None else P, vp, axis, up, cfg, target_index, target_id)
+    with one_blas_thread():  # small products: a second BLAS thread only waits (10 x slower on a busy machine)
+        return _segment(rng, P.reshape(*shape, 3) if shape is not None else P, vp, axis, up, cfg, target_index,
+                        target_id)
 
 
 def _expand(seg: Segmentation, Pg: np.ndarray, s: int, cfg: SegmentConfig) -> Segmentation:
@@ -190,22 +195,27 @@ def _expand(seg: Segmentation, Pg: np.ndarray, s: int, cfg: SegmentConfig) -> Se
     that sample lies within ``cluster_tol`` of its point (else it is on nothing)."""
     H, W, _ = Pg.shape
     h, w = seg.shape
-    Ps = Pg[::s, ::s].reshape(-1, 3)
+    Psg = np.full((h + 2, w + 2, 3), np.nan, dtype=np.float32)  # the samples, a NaN frame around
+    Psg[1:-1, 1:-1] = Pg[::s, ::s]
+    idx = np.full((h + 2, w + 2), -1)
+    idx[1:-1, 1:-1] = np.arange(h * w).reshape(h, w)
     P = Pg.reshape(-1, 3)
-    bv = (np.arange(H) // s)[:, None]
-    bu = (np.arange(W) // s)[None, :]
-    best = np.full(H * W, -1)
-    best_d = np.full(H * W, np.inf)
+    P32 = Pg.astype(np.float32)
+    best = np.full((H, W), -1)
+    best_d = np.full((H, W), np.inf, dtype=np.float32)
+
+    def up(a):  # a block grid at every pixel (np.repeat: contiguous, no gather)
+        return np.repeat(np.repeat(a, s, axis=0), s, axis=1)[:H, :W]
+
     with np.errstate(invalid="ignore"):
         for dv in (-1, 0, 1):
             for du in (-1, 0, 1):
-                cv, cu = bv + dv, bu + du
-                ok = ((cv >= 0) & (cv < h) & (cu >= 0) & (cu < w)).reshape(-1)
-                rep = (np.clip(cv, 0, h - 1) * w + np.clip(cu, 0, w - 1)).reshape(-1)
-                d2 = np.sum((P - Ps[rep]) ** 2, axis=1)
-                take = ok & (d2 < best_d)  # NaN compares False: invalid pixels and samples never win
-                best[take] = rep[take]
+                sl = (slice(1 + dv, 1 + dv + h), slice(1 + du, 1 + du + w))
+                d2 = np.sum((P32 - up(Psg[sl])) ** 2, axis=-1)
+                take = d2 < best_d  # NaN compares False: invalid pixels and samples never win
+                best[take] = up(idx[sl])[take]
                 best_d[take] = d2[take]
+    best, best_d = best.reshape(-1), best_d.reshape(-1)
     near = best_d < cfg.cluster_tol ** 2
     rep = np.maximum(best, 0)
 

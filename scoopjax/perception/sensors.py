@@ -497,14 +497,20 @@ def read_rosbag(path, *, depth_topic: str | None = None, info_topic: str | None 
 
     Raises:
       ValueError: ``rosbags`` not installed, an unreadable bag, or no usable message.
+
+    Example:
+      >>> read_rosbag("missing.bag")
+      Traceback (most recent call last):
+      ...
+      ValueError: missing.bag: no such bag
     """
+    p = Path(path)
+    if not p.exists():
+        raise ValueError(f"{p}: no such bag")
     try:
         from rosbags.highlevel import AnyReader
     except ImportError:
         raise ValueError(f"{path}: reading ROS bags needs rosbags (pip install scoopjax[ros])") from None
-    p = Path(path)
-    if not p.exists():
-        raise ValueError(f"{p}: no such bag")
     try:
         with AnyReader([p]) as reader:
             conns = reader.connections
