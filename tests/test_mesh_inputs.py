@@ -63,6 +63,15 @@ def _children() -> list[int]:
     return out
 
 
+def _is_coacd_child(pid: int) -> bool:
+    """Whether ``pid`` runs ``scoopjax.sim.mesh``'s CoACD child (its ``-c`` program arms PR_SET_PDEATHSIG)."""
+    try:
+        with open(f"/proc/{pid}/cmdline", "rb") as f:
+            return b"PR_SET_PDEATHSIG" in f.read()
+    except OSError:
+        return False
+
+
 def _reference_hull(m) -> np.ndarray:
     v = np.asarray(m.vertices, np.float64)
     return np.unique(v[ConvexHull(v).vertices], axis=0)
@@ -142,7 +151,7 @@ def test_the_coacd_child_dies_with_its_parent(tmp_path):
     fake = _fake_coacd(tmp_path, "def run_coacd(*a, **k):\n    time.sleep(120)\n")
     code = ("import trimesh; from scoopjax.sim import mesh as m; "
             "m.convex_parts(trimesh.creation.annulus(0.03, 0.04, 0.05, sections=16), budget_s=100.0, cache=False)")
-    parent = subprocess.Popen([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": str(fake)})
+    parent = subprocess.Popen([sys.executable, "-c", code], env={**os.environ, "PYTHONPATH": os.pathsep.join([str(fake), *os.environ.get("PYTHONPATH", "").split(os.pathsep)])})
     child = None
     try:
         deadline = time.monotonic() + 120.0
@@ -154,10 +163,10 @@ def test_the_coacd_child_dies_with_its_parent(tmp_path):
                             ppid = int(f.read().rsplit(")", 1)[1].split()[1])
                     except (OSError, IndexError):
                         continue
-                    if ppid == parent.pid:
+                    if ppid == parent.pid and _is_coacd_child(int(pid)):
                         child = int(pid)
             time.sleep(0.2)
-        assert child is not None, "the decomposition's child did not start"
+        assert child is not None, "the decomposition's CoACD child did not start"
         time.sleep(1.0)  # past the child's prctl
         parent.send_signal(signal.SIGKILL)
         parent.wait()
