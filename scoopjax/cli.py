@@ -728,6 +728,17 @@ def mesh_wall_scene(scene, T_sim_file: Any, plan_sim: dict):
 
     Raises:
       ValueError: the plan's hand +x is along the table normal (no slide direction).
+
+    Example:
+      >>> import trimesh
+      >>> from scoopjax.sim import SimScene, box_plan
+      >>> from scoopjax.sim.mesh import scene_from_mesh, transform_plan
+      >>> box = trimesh.creation.box((0.06, 0.06, 0.04))  # the built-in box, as a mesh centred at its file's origin
+      >>> sc, T = scene_from_mesh(box, mass=0.1, cache=False)
+      >>> plan = box_plan(SimScene.box())  # slides along world +x
+      >>> sc_w, T_w = mesh_wall_scene(sc, T, transform_plan(plan, T))
+      >>> [b.round(3).tolist() for b in sc_w.boxes[0]] == [b.round(3).tolist() for b in SimScene.box(wall=0.0).boxes[0]]
+      True
     """
     from scoopjax.sim.scene import SimScene, _quat_to_R
 
@@ -911,7 +922,14 @@ def cmd_grasp(args) -> int:
         if capture is not None:
             if args.workspace is not None:
                 capture = sensors.crop(capture, args.workspace)
-            seg = pipeline.segment_capture(capture, up=up, config=cfg, **pick)
+            inst = None
+            if args.instances is not None:
+                inst = sensors.load_depth(args.instances, 1.0)  # an integer label image: 0 = no instance
+                inst = np.nan_to_num(inst, nan=0.0).astype(int)
+                if inst.shape != capture.shape:
+                    raise ValueError(f"--instances {args.instances}: the label image is {inst.shape[1]} x {inst.shape[0]}, "
+                                     f"the depth {capture.shape[1]} x {capture.shape[0]}: give labels per depth pixel")
+            seg = pipeline.segment_capture(capture, up=up, config=cfg, instances=inst, **pick)
         elif Path(src).exists():
             from scoopjax import io
 
@@ -1171,6 +1189,8 @@ def _build_grasp(sub) -> None:
     tg.add_argument("--target", nargs=2, type=int, default=None, metavar=("U", "V"),
                     help="pixel (column, row) on the object to grasp (image and organised inputs)")
     tg.add_argument("--target-id", type=int, default=None, help="id of the object to grasp (as listed)")
+    g.add_argument("--instances", default=None, help="instance label image (8/16-bit PNG or integer .npy, one label per "
+                   "depth pixel, 0 = none) from another segmenter: its instances are the objects")
     g.add_argument("--noise", default=None, help="depth-sensor noise preset (kinect_v1, kinect_v2, azure_kinect, "
                    "realsense_d435, realsense_d415; default: measured on the capture)")
     g.add_argument("--plane", default="auto", help="auto, a plane kind (table, wall, ...) or an index")
