@@ -922,7 +922,14 @@ def cmd_grasp(args) -> int:
         if capture is not None:
             if args.workspace is not None:
                 capture = sensors.crop(capture, args.workspace)
-            seg = pipeline.segment_capture(capture, up=up, config=cfg, **pick)
+            inst = None
+            if args.instances is not None:
+                inst = sensors.load_depth(args.instances, 1.0)  # an integer label image: 0 = no instance
+                inst = np.nan_to_num(inst, nan=0.0).astype(int)
+                if inst.shape != capture.shape:
+                    raise ValueError(f"--instances {args.instances}: the label image is {inst.shape[1]} x {inst.shape[0]}, "
+                                     f"the depth {capture.shape[1]} x {capture.shape[0]}: give labels per depth pixel")
+            seg = pipeline.segment_capture(capture, up=up, config=cfg, instances=inst, **pick)
         elif Path(src).exists():
             from scoopjax import io
 
@@ -1182,6 +1189,8 @@ def _build_grasp(sub) -> None:
     tg.add_argument("--target", nargs=2, type=int, default=None, metavar=("U", "V"),
                     help="pixel (column, row) on the object to grasp (image and organised inputs)")
     tg.add_argument("--target-id", type=int, default=None, help="id of the object to grasp (as listed)")
+    g.add_argument("--instances", default=None, help="instance label image (8/16-bit PNG or integer .npy, one label per "
+                   "depth pixel, 0 = none) from another segmenter: its instances are the objects")
     g.add_argument("--noise", default=None, help="depth-sensor noise preset (kinect_v1, kinect_v2, azure_kinect, "
                    "realsense_d435, realsense_d415; default: measured on the capture)")
     g.add_argument("--plane", default="auto", help="auto, a plane kind (table, wall, ...) or an index")

@@ -334,7 +334,7 @@ def grasp_scene(key, cloud, *, segment_key: Any = 0, segment_config=None, **plan
 
 
 def segment_capture(capture, *, up=None, target_pixel=None, target_id: int | None = None, target=None,
-                    key: Any = 0, config=None):
+                    key: Any = 0, config=None, instances=None):
     """Segment a real RGB-D :class:`scoopjax.perception.sensors.Capture` (organised, its optical axis).
 
     Args:
@@ -344,6 +344,8 @@ def segment_capture(capture, *, up=None, target_pixel=None, target_id: int | Non
       target_pixel: optional (u, v) pixel of the object; target_id: optional object id;
         target: optional (3,) world point on the object.
       key: RANSAC seed; config: a ``SegmentConfig``.
+      instances: optional (H, W) int instance labels from another segmenter (0 = none), see
+        ``scoopjax.perception.segment.segment``.
 
     Returns:
       The ``Segmentation`` (masks over the image's pixels, row-major).
@@ -363,4 +365,4 @@ def segment_capture(capture, *, up=None, target_pixel=None, target_id: int | Non
 
     cfg = segment.SegmentConfig() if config is None else config
     return segment.segment(capture.points, capture.viewpoint, axis=capture.axis, up=up, key=key, config=cfg,
-                           target_pixel=target_pixel, target_id=target_id, target=target)
+                           target_pixel=target_pixel, target_id=target_id, target=target, instances=instances)

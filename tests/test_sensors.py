@@ -222,3 +222,28 @@ def test_grasp_command_image_errors_and_no_grasp(tmp_path, capsys):
     assert cli.main(["grasp", "--depth", d, "--intrinsics", k, "--json", str(out), "--png", ""]) == cli.EXIT_NO_GRASP
     assert "NO GRASP FOUND" in capsys.readouterr().out
     assert json.loads(out.read_text())["grasp_found"] is False
+
+
+def test_instance_masks_from_another_segmenter():
+    """Ground-truth labels as instance masks: the target is that instance, with the synthetic
+    suites' recall and precision; dilated by a pixel onto the table and wall (a segmenter's masks
+    bleed), precision stays above 0.9 (the plane patches take their points back)."""
+    import jax
+    from scipy import ndimage
+
+    from scoopjax.data import synthetic as scene
+
+    spec = scene.wall_scene("pasta_pack")
+    c = scene.render(jax.random.key(1), spec, spec.camera(320, 240), scene.DepthNoise(sigma_1m=0.002, outlier_fraction=0.05))
+    truth = c.labels == scene.Label.TARGET
+    kw = dict(axis=c.camera.T_world_camera[:3, 2], up=(0, 0, 1), key=1)
+    seg = segment.segment(c.points, c.viewpoint, instances=truth.astype(int) * 3, **kw)  # instance 3: id 2
+    assert seg.target_id == 2 and len(seg.objects) == 3
+    recall, precision = segment.object_metrics(seg, c.labels, c.outlier)
+    assert recall >= 0.95 and precision >= 0.95, (recall, precision)
+    assert sorted(p.kind for p in seg.candidates) == ["table", "wall"]
+    bled = segment.segment(c.points, c.viewpoint, instances=ndimage.binary_dilation(truth).astype(int), **kw)
+    recall, precision = segment.object_metrics(bled, c.labels, c.outlier)
+    assert recall >= 0.95 and precision >= 0.9, (recall, precision)
+    with pytest.raises(ValueError, match="instances must be integer labels"):
+        segment.segment(c.points, c.viewpoint, instances=np.zeros(5, int))

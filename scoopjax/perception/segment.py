@@ -71,7 +71,8 @@ __all__ = ["ObjectCluster", "Plane", "SegmentConfig", "Segmentation", "candidate
 
 
 def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, key=None,
-            config: SegmentConfig = SegmentConfig(), target_pixel=None, target_id: int | None = None) -> Segmentation:
+            config: SegmentConfig = SegmentConfig(), target_pixel=None, target_id: int | None = None,
+            instances=None) -> Segmentation:
     """Find the planes, the target object's cluster and the planes it touches.
 
     Args:
@@ -87,6 +88,13 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         cluster holding that pixel's point.
       target_id: optional id of the object cluster to pick (``Segmentation.objects``; ids by
         decreasing size, as a first call without it lists them).
+      instances: optional instance labels from another segmenter, one int per point ((H, W) or
+        (N,); 0 = no instance, k > 0 = instance k): the object clusters are then these instances,
+        ids k − 1, and the target is picked among them as above (nearest the axis by default);
+        the target's points on a plane patch mostly outside its mask stay the plane's (a mask
+        bleeding onto the table) and its pieces under ``min_cluster_points`` are dropped (depth
+        errors), its foot and layers are added as usual; the planes and the contact evidence are
+        found as usual.
       up: optional (3,) anti-gravity direction (default: the normal of the largest plane the
         target visibly touches). It decides which planes are supports (the nearest up-facing plane
         under the target is touched even where the resting contact is hidden), the slices in which
@@ -151,6 +159,13 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         cfg = dataclasses.replace(cfg, sigma_1m=float(s1))
     elif not (np.isfinite(cfg.sigma_1m) and cfg.sigma_1m > 0):
         raise ValueError(f"SegmentConfig.sigma_1m must be a positive number of metres at 1 m, got {cfg.sigma_1m}")
+    inst = None
+    if instances is not None:
+        inst = np.asarray(instances)
+        if inst.size != len(P) or not np.issubdtype(inst.dtype, np.integer):
+            raise ValueError(f"instances must be integer labels, one per point ({len(P)}), got {inst.dtype} of size "
+                             f"{inst.size}")
+        inst = inst.reshape(-1)
     target_index = None
     if target_pixel is not None:
         if shape is None:
@@ -182,11 +197,12 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
                 dist, j = cKDTree(sub.reshape(-1, 3)[sv]).query(P[target_index])
                 ti = int(np.flatnonzero(sv)[j])
         with one_blas_thread():
-            small = _segment(rng, sub, vp, axis, up, cfg, ti, target_id)
+            isub = None if inst is None else inst.reshape(shape)[::s_, ::s_].reshape(-1)
+        small = _segment(rng, sub, vp, axis, up, cfg, ti, target_id, isub)
         return _expand(small, Pg, s_, cfg)
     with one_blas_thread():  # small products: a second BLAS thread only waits (10 x slower on a busy machine)
         return _segment(rng, P.reshape(*shape, 3) if shape is not None else P, vp, axis, up, cfg, target_index,
-                        target_id)
+                        target_id, inst)
 
 
 def _expand(seg: Segmentation, Pg: np.ndarray, s: int, cfg: SegmentConfig) -> Segmentation:
@@ -231,7 +247,40 @@ def _expand(seg: Segmentation, Pg: np.ndarray, s: int, cfg: SegmentConfig) -> Se
                                object_index=oi, shape=(H, W))
 
 
-def _segment(rng, P, vp, axis, up, cfg, target_index, target_id) -> Segmentation:
+def _pick_instance(P, valid, vp, inst, axis, target_index, target_id, cfg):
+    """``pick_target``'s result from given instance labels (k > 0 = instance k, id k − 1)."""
+    labels = np.where(valid, inst, 0)
+    ids = np.unique(labels[labels > 0])
+    if not len(ids):
+        raise ValueError("instances: no labelled valid point (0 is no instance; give labels > 0 on the objects)")
+    index = np.where(labels > 0, labels - 1, -1)
+    groups = []
+    for k in range(int(ids.max())):
+        Q = P[index == k]
+        if len(Q) < 2:
+            groups.append((len(Q), Q.mean(0) if len(Q) else np.full(3, np.nan), 0.0))
+            continue
+        q = Q - Q.mean(0)
+        e = q @ np.linalg.svd(q[:: max(1, len(q) // 2000)], full_matrices=False)[2][0]
+        groups.append((len(Q), Q.mean(0), float(np.percentile(e, 99) - np.percentile(e, 1))))
+    if target_id is not None:
+        if not (0 <= int(target_id) < len(groups)) or groups[int(target_id)][0] == 0:
+            raise ValueError(f"--target-id {target_id}: no instance {int(target_id) + 1} in the masks")
+        best = int(target_id)
+    elif target_index is not None:
+        best = int(index[target_index])
+        if best < 0:
+            raise ValueError("the target point is on no instance of the masks, not on an object: pick a pixel on one")
+    else:
+        ax = np.asarray(axis, dtype=float) if axis is not None else np.nanmean(P[valid], 0) - vp
+        ax = ax / np.linalg.norm(ax)
+        score = [np.linalg.norm((c - vp) - ((c - vp) @ ax) * ax) if n and (c - vp) @ ax > 0 else np.inf
+                 for n, c, _ in groups]
+        best = int(np.argmin(score))
+    return index == best, index, groups, best
+
+
+def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> Segmentation:
     """``segment`` at the working resolution, with ``cfg.sigma_1m`` set."""
     if P.ndim == 3:
         shape = P.shape[:2]
@@ -325,8 +374,22 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id) -> Segmentation
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)
     cluster = components(P, off, shape, cfg.cluster_tol)
-    obj, object_index, groups, target_gi = pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target,
-                                                       cfg, target_index, target_id)
+    if inst is None:
+        obj, object_index, groups, target_gi = pick_target(rng, P, X, vp, group, patch, cluster, models, axis,
+                                                           target, cfg, target_index, target_id)
+    else:
+        obj, object_index, groups, target_gi = _pick_instance(P, valid, vp, inst, axis, target_index, target_id, cfg)
+        # the instance's points on a plane patch mostly outside it are that plane's (a mask bleeding
+        # onto the table); a patch mostly inside it is one of its faces
+        on = obj & (patch >= 0)
+        if on.any():
+            size = np.bincount(patch[patch >= 0])
+            share = np.bincount(patch[on], minlength=len(size)) / np.maximum(size, 1)
+            obj &= ~(on & (share[np.maximum(patch, 0)] < 0.5))
+        # and its points far from its body are depth errors (flying pixels, gross outliers)
+        comp = components(P, np.where(obj, 0, -1), shape, cfg.cluster_tol)
+        sizes = np.bincount(comp[comp >= 0]) if obj.any() else np.zeros(0, int)
+        obj &= (comp >= 0) & (sizes[np.maximum(comp, 0)] >= cfg.min_cluster_points)
     group[obj] = -1
     patch[obj] = -1
 
