@@ -863,7 +863,8 @@ def cmd_grasp(args) -> int:
     ``--viewpoint``, the camera position in the file's frame), or a built-in scene ``KIND:OBJECT``
     rendered with a seeded camera. Every object cluster is listed with its id; ``--target U V``
     (a pixel of an image input) or ``--target-id N`` picks one (default: the object nearest the
-    optical axis). ``--plane`` picks ``auto`` (all candidates), a plane kind or an index. The
+    optical axis); a pixel on no object is "NO GRASP FOUND" (exit 3). ``--plane`` picks ``auto`` (all
+    candidates), a plane kind or an index. The
     target is checked on each plane first (``scoopjax.perception.plausibility``: too few points,
     too small or flat, larger than the hand, not touching the plane): where it is not an object
     on the plane, there is no plan, and with no plausible plane the command says "NO GRASP FOUND"
@@ -953,6 +954,16 @@ def cmd_grasp(args) -> int:
             seg = segment.segment(sc.points, sc.viewpoint, axis=np.asarray(sc.camera.T_world_camera)[:3, 2],
                                   up=(0.0, 0.0, 1.0) if up is None else up, key=None, config=cfg, **pick)
     except ValueError as e:
+        from scoopjax.perception.plausibility import NoGrasp
+
+        if isinstance(e, NoGrasp):  # the target picked is no object (a table or floor pixel): no grasp, said so
+            print(f"NO GRASP FOUND ({e.reason})")
+            if args.json:
+                from scoopjax import io
+
+                io.write_json(args.json, {"grasp_found": False, "no_grasp_reason": e.reason})
+                print(f"wrote {args.json}")
+            return EXIT_NO_GRASP
         msg = str(e)
         raise ValueError(msg if str(src) in msg else f"{src}: {msg}{hint}") from None
     for o in seg.objects:

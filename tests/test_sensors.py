@@ -209,8 +209,10 @@ def test_grasp_command_image_errors_and_no_grasp(tmp_path, capsys):
     assert "no intrinsics found" in capsys.readouterr().err
     assert cli.main(["grasp", "--depth", d, "--intrinsics", k, "--noise", "lidar"]) == cli.EXIT_BAD_INPUT
     assert "noise preset 'lidar' is unknown" in capsys.readouterr().err
-    assert cli.main(["grasp", "--depth", d, "--intrinsics", k, "--target", "5", "110"]) == cli.EXIT_BAD_INPUT
-    assert "not on an object" in capsys.readouterr().err  # a floor pixel
+    assert cli.main(["grasp", "--depth", d, "--intrinsics", k, "--target", "5", "110", "--json", ""]) == cli.EXIT_NO_GRASP
+    assert "NO GRASP FOUND (the target point is on plane 0, not on an object" in capsys.readouterr().out  # a floor pixel
+    assert cli.main(["grasp", "--depth", d, "--intrinsics", k, "--target", "900", "5"]) == cli.EXIT_BAD_INPUT
+    assert "outside the 160 x 120 image" in capsys.readouterr().err
     assert cli.main(["grasp", "--depth", d, "--intrinsics", k, "--target-id", "7"]) == cli.EXIT_BAD_INPUT
     assert "no object cluster 7" in capsys.readouterr().err
     # a 5 cm lid seen only from above, floating: not touching the floor it is seen against

@@ -113,7 +113,8 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
       every point (−1 none), [(size, centroid, extent)] per group id, the target's id.
 
     Raises:
-      ValueError: no group qualifies, the point is on no object, or no such id.
+      ValueError: no group qualifies or no such id; ``plausibility.NoGrasp`` (a ValueError): the
+        point is on no object.
 
     Example:
       >>> from scoopjax.perception.planes import rng_from
@@ -210,7 +211,9 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
         if best is None:
             k = int(group[target_index])
             where = f"plane {k}" if k >= 0 else "no object cluster (a fragment, or a piece larger than max_object_extent)"
-            raise ValueError(f"the target point is on {where}, not on an object: pick a pixel or point on the object")
+            from scoopjax.perception.plausibility import NoGrasp
+
+            raise NoGrasp(f"the target point is on {where}, not on an object: pick a pixel or point on the object")
     else:
         ax = np.asarray(axis, dtype=float) if axis is not None else X.mean(0) - vp
         ax = ax / np.linalg.norm(ax)

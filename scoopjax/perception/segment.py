@@ -270,7 +270,9 @@ def _pick_instance(P, valid, vp, inst, axis, target_index, target_id, cfg):
     elif target_index is not None:
         best = int(index[target_index])
         if best < 0:
-            raise ValueError("the target point is on no instance of the masks, not on an object: pick a pixel on one")
+            from scoopjax.perception.plausibility import NoGrasp
+
+            raise NoGrasp("the target point is on no instance of the masks, not on an object: pick a pixel on one")
     else:
         ax = np.asarray(axis, dtype=float) if axis is not None else np.nanmean(P[valid], 0) - vp
         ax = ax / np.linalg.norm(ax)
