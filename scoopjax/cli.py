@@ -463,6 +463,7 @@ def cmd_plan(args) -> int:
       (1, "ball.npy: plane_normal is zero: give the sliding plane's normal (unit vector)")
     """
     from scoopjax import io
+    from scoopjax.perception.plausibility import NoGrasp
 
     kw = planning_kwargs(args)
     n, up = np.asarray(args.plane_normal, float), np.asarray(args.up, float)
@@ -495,10 +496,16 @@ def cmd_plan(args) -> int:
             try:
                 p, cands, note, verified = _plan_one(cloud, args.plane_normal, kw, args)
             except ValueError as e:
+                if isinstance(e, NoGrasp):
+                    raise
                 msg = str(e)
                 if "millimetres" in msg and "--scale" not in msg:
                     msg += " (pass --scale 1e-3 for a file in mm)"
                 raise ValueError(f"{f.name}: {msg}") from None
+        except NoGrasp as e:  # the target is no object the hand could grasp on this plane: said so, exit 3
+            print(f"{f.name}: NO GRASP FOUND ({e.reason})", flush=True)
+            codes.append(EXIT_NO_GRASP)
+            continue
         except ValueError as e:
             _err("plan", str(e))
             codes.append(EXIT_BAD_INPUT)

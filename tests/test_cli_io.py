@@ -488,3 +488,15 @@ def test_plan_names_the_non_finite_values_of_a_cloud(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert err == [f"scoopjax plan: error: {tmp_path / 'inf.npy'}: 1 of 300 points have non-finite coordinates "
                    "(1 +inf; the first is row 7: [inf, 0.0, 0.0]); remove those rows from the file"]
+
+
+def test_plan_of_a_floating_object_is_no_grasp_exit_3_with_the_reason(tmp_path, capsys):
+    """A 60 mm ball 170 mm above the given plane is no object on it: NO GRASP FOUND (exit 3), not bad input (1)."""
+    rng = np.random.default_rng(0)
+    pts = rng.normal(size=(2000, 3))
+    pts = 0.03 * pts / np.linalg.norm(pts, axis=1, keepdims=True) + [0.0, 0.0, 0.2]
+    np.save(tmp_path / "ball.npy", pts)
+    rc = cli.main(["plan", str(tmp_path / "ball.npy"), "--plane-normal", "0", "0", "1", "--plane-offset", "0"])
+    out = capsys.readouterr().out
+    assert rc == cli.EXIT_NO_GRASP == 3
+    assert "NO GRASP FOUND" in out and "not touching the plane" in out
