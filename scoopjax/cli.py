@@ -694,10 +694,9 @@ def contact_gap_m(d: dict, surface: Any) -> float | None:
 def _scene_surface(sc):
     """The surface of a ``SimScene``'s object in its world: the union of its parts' convex hulls."""
     import trimesh
+    from scipy.spatial.transform import Rotation
 
-    from scoopjax.sim.scene import _quat_to_R
-
-    R = _quat_to_R(sc.object_quat)
+    R = Rotation.from_quat(np.asarray(sc.object_quat, float), scalar_first=True).as_matrix()  # MuJoCo's (w, x, y, z)
     return trimesh.util.concatenate([trimesh.convex.convex_hull(np.asarray(q, np.float64) @ R.T + sc.object_pos)
                                      for q in sc.parts])
 
@@ -747,7 +746,9 @@ def mesh_wall_scene(scene, T_sim_file: Any, plan_sim: dict):
       >>> [b.round(3).tolist() for b in sc_w.boxes[0]] == [b.round(3).tolist() for b in SimScene.box(wall=0.0).boxes[0]]
       True
     """
-    from scoopjax.sim.scene import SimScene, _quat_to_R
+    from scipy.spatial.transform import Rotation
+
+    from scoopjax.sim.scene import SimScene
 
     x = np.asarray(plan_sim["T_world_hand"], np.float64)[:3, 0].copy()
     x[2] = 0.0
@@ -757,7 +758,7 @@ def mesh_wall_scene(scene, T_sim_file: Any, plan_sim: dict):
     c, s_ = math.cos(yaw), math.sin(yaw)
     M = np.eye(4)
     M[:3, :3] = [[c, -s_, 0.0], [s_, c, 0.0], [0.0, 0.0, 1.0]]
-    R_o = _quat_to_R(scene.object_quat)
+    R_o = Rotation.from_quat(np.asarray(scene.object_quat, float), scalar_first=True).as_matrix()  # (w, x, y, z)
     world = [(np.asarray(p, np.float64) @ R_o.T + scene.object_pos) @ M[:3, :3].T for p in scene.parts]
     allv = np.concatenate(world)
     M[:2, 3] = -0.5 * (allv[:, :2].min(0) + allv[:, :2].max(0))

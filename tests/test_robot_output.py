@@ -98,7 +98,7 @@ def test_concave_mesh_is_decomposed_and_cached(tmp_path, monkeypatch):
     assert abs(vol - ell.volume) <= RTOL_VOLUME * ell.volume
     lo, hi = ell.bounds
     assert all((p >= lo - 2e-3).all() and (p <= hi + 2e-3).all() for p in parts)
-    assert list((tmp_path / "coacd").glob("*.npz"))
+    assert list((tmp_path / "jax" / "coacd").glob("*.npz"))  # cache.coacd_dir(): inside $SCOOPJAX_CACHE_DIR
 
     def boom(*a, **k):
         raise AssertionError("the cache was not used")
