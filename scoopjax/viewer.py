@@ -493,7 +493,9 @@ def main(args: Any) -> int:
             from scoopjax.sim import mesh as mesh_lib
 
             return mesh_lib.scene_from_mesh(mesh_lib.load_mesh(src, scale=scale), plane_normal=d["plane_normal"],
-                                            name=Path(src).stem)
+                                            name=Path(src).stem, budget_s=mesh_lib.COACD_BUDGET_S,
+                                            progress=lambda line: print(line, file=sys.stderr, flush=True),
+                                            label=Path(src).name)  # the CLI's budget: past it, the convex hull
     host = getattr(args, "host", None) or DEFAULT_HOST
     v = Viewer(cloud, d, scene=scene, port=args.port, host=host)
     port = v.server.get_port()
