@@ -184,6 +184,11 @@ class ControllerConfig:
     settle on, and the flex ramps from there (``docs/simulation.md``, "The wall grasp"). On plans
     made without pre-closed fingers (the first releases' Table III plans) it costs wall and table
     slides, whose pre-closed fingers then land on the object (``sim_fidelity.md``)."""
+    preclose_tilts: str = "alpha"
+    """At which tilts the pre-closed posture must keep the fingers short of the constraint:
+    ``"alpha"`` (the planning model's posture at the plan's α) or ``"slide"`` (the larger of the
+    postures at tilt 0, where the slide starts, and at α, where it ends: with α > 0 a finger
+    pre-closed for α reaches farther at the smaller tilts on the way)."""
     early_stop: bool = True
     """Stop a rollout at the end of the lift when its object was not lifted (its failure is
     decided; the outcome does not change)."""
@@ -445,7 +450,7 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, physics: Ph
     R_wo = _quat_R(scene.object_quat)
     center_local = R_wo.T @ (c_w - np.asarray(scene.object_pos, dtype=float))
     wrist0 = np.array([p_start[0], p_start[1], t_sc + cfg.approach_height, yaw, 0.0, 0.0])
-    q_pre = preclose_angle(plan, scene, hand) if cfg.preclose else 0.0
+    q_pre = preclose_angle(plan, scene, hand, tilts=cfg.preclose_tilts) if cfg.preclose else 0.0
     return Schedule(wrist0=wrist0, theta=plan.x[:2].copy(), x_a=x_a, up=up, move=move, alpha=float(plan.x[4]),
                     slide_length=s, D_star=D_star, D0=D_star + s, center_local=center_local, z_touch=t_sc,
                     preclose_q=q_pre)
@@ -492,7 +497,7 @@ def scene_planes(scene: SimScene) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(normals, float).reshape(-1, 3), np.asarray(offsets, float)
 
 
-def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams) -> float:
+def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams, tilts: str = "alpha") -> float:
     """Flexion (rad) of every finger joint before the slide: the planning model's pre-closed posture.
 
     ``scoopjax.model.hand.preclose_flexion_planes`` with the planning model's clearance
@@ -532,7 +537,10 @@ def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams) -> float
     C = np.zeros(K, np.float32)
     N[:len(n_h)], C[:len(n_h)] = n_h, c_h
     active = np.arange(K) < len(n_h)
-    q = np.asarray(preclose_flexion_planes(plan.x[:2], float(plan.x[4]), N, C, hand, active, gap=PRECLOSE_GAP))
+    if tilts not in ("alpha", "slide"):
+        raise ValueError(f"preclose_tilts must be 'alpha' or 'slide', got {tilts!r}")
+    alphas = (float(plan.x[4]),) if tilts == "alpha" else (0.0, float(plan.x[4]))
+    q = np.max([np.asarray(preclose_flexion_planes(plan.x[:2], a, N, C, hand, active, gap=PRECLOSE_GAP)) for a in alphas])
     return float(np.clip(np.max(q), 0.0, float(hand.flex_max)))
 
 
