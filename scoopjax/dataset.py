@@ -1089,17 +1089,11 @@ def is_local_address(address: str | None) -> bool:
       >>> [is_local_address(a) for a in ("local", "127.0.0.1:6379", "localhost:6379", "auto", "10.0.0.5:6379")]
       [True, True, True, False, False]
     """
-    import ipaddress
+    from scoopjax.viewer import is_loopback  # the one loopback rule (viewer.py imports no viser at import)
 
     if address in (None, "", "local"):
         return True
-    host = address.split("://")[-1].rsplit(":", 1)[0].strip("[]")
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
+    return is_loopback(address.split("://")[-1].rsplit(":", 1)[0].strip("[]"))
 
 
 _RAY_NOTED: set[str] = set()
