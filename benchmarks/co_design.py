@@ -332,7 +332,8 @@ def main(argv=None) -> None:
         f"On the check set ({len(check_sc)} scenarios: {len(names)} objects × {len(CONDITIONS)} scene kinds × "
         f"{args.check_per_condition if not args.quick else 1} draws, seeds apart from the search), simulated success:",
         "",
-        f"- today's default (160 mm scoop, 140 mm fingers): **{frac(by['default'])}**; wall slides "
+        f"- today's default ({1e3 * float(HandParams().scoop_length):.0f} mm scoop, "
+        f"{1e3 * HandParams().n_phalanges * float(HandParams().phalanx_length):.0f} mm fingers): **{frac(by['default'])}**; wall slides "
         f"{wall_c(by['default'], 'wall_wall')};",
         f"- a **longer scoop** (200 mm, same fingers): **{frac(by['longer_scoop'])}**; wall slides "
         f"{wall_c(by['longer_scoop'], 'wall_wall')};",
