@@ -274,11 +274,12 @@ def enable(environ: dict | None = None) -> Path | None:
       >>> enable({"SCOOPJAX_CACHE_DIR": "off"}) is None
       True
     """
+    global _AOT_DIR
     path = cache_dir(environ)
-    if path is None:
-        return None
-    path = trusted_dir(path)
-    if path is None:
+    if path is not None:
+        path = trusted_dir(path)
+    if path is None:  # off, or not trusted: no stored program is loaded from here on (an earlier enable() included)
+        _AOT_DIR = None
         return None
     for sub in ("aot", "coacd"):
         try:
@@ -297,7 +298,6 @@ def enable(environ: dict | None = None) -> Path | None:
     jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     jax.config.update("jax_compilation_cache_max_size", max_size)
-    global _AOT_DIR
     _AOT_DIR = path / "aot"
     return path
 

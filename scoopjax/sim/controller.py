@@ -447,7 +447,7 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, physics: Ph
     D_star = max(float((c - p_pre) @ x_a), 0.03)
     p_start = p_pre - s * x_a
     up, move = lift_and_transport(R_wp, x_a, y_a, cfg)
-    R_wo = _quat_R(scene.object_quat)
+    R_wo = quat_matrix(scene.object_quat)
     center_local = R_wo.T @ (c_w - np.asarray(scene.object_pos, dtype=float))
     wrist0 = np.array([p_start[0], p_start[1], t_sc + cfg.approach_height, yaw, 0.0, 0.0])
     q_pre = preclose_angle(plan, scene, hand, tilts=cfg.preclose_tilts) if cfg.preclose else 0.0
@@ -483,7 +483,7 @@ def scene_planes(scene: SimScene) -> tuple[np.ndarray, np.ndarray]:
     normals, offsets = [], []
     for b in scene.boxes:
         c, hs = np.asarray(b[0], float), np.asarray(b[1], float)
-        R = _quat_R(np.asarray(b[2], float)) if len(b) > 2 else np.eye(3)
+        R = quat_matrix(np.asarray(b[2], float)) if len(b) > 2 else np.eye(3)
         best = None
         for i in range(3):
             for sign in (1.0, -1.0):
@@ -544,8 +544,15 @@ def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams, tilts: s
     return float(np.clip(np.max(q), 0.0, float(hand.flex_max)))
 
 
-def _quat_R(q: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices of (..., 4) unit quaternions (w, x, y, z)."""
+def quat_matrix(q: np.ndarray) -> np.ndarray:
+    """(..., 3, 3) rotation matrices of (..., 4) unit quaternions (w, x, y, z), MuJoCo's order.
+
+    Example:
+      >>> import numpy as np
+      >>> R = quat_matrix(np.array([np.cos(0.25), 0.0, 0.0, np.sin(0.25)]))  # 0.5 rad about z
+      >>> np.allclose(R, [[np.cos(0.5), -np.sin(0.5), 0], [np.sin(0.5), np.cos(0.5), 0], [0, 0, 1]])
+      True
+    """
     q = np.asarray(q, dtype=float)
     w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
     R = np.empty(q.shape[:-1] + (3, 3))
@@ -667,7 +674,7 @@ class ClosedLoop:
           >>> cl.center(m).round(3).tolist(), cl.distance(m).round(3).tolist()
           ([[0.1, 0.0, 0.02]], [0.1])
         """
-        return m.obj_pos + np.einsum("bij,bj->bi", _quat_R(m.obj_quat), self.c_local)
+        return m.obj_pos + np.einsum("bij,bj->bi", quat_matrix(m.obj_quat), self.c_local)
 
     def distance(self, m: Measurement, center: np.ndarray | None = None) -> np.ndarray:
         """(B,) measured D: x of the object centre in H (m), the distance from the hinge line.

@@ -23,7 +23,7 @@ import mujoco
 import numpy as np
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim.controller import PHASES, ClosedLoop, _quat_R, ControllerConfig, Measurement, Schedule, as_plan, schedule
+from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, quat_matrix, schedule
 from scoopjax.sim.mjcf import ACTUATORS, WRIST_JOINTS, PhysicsConfig, scene_mjcf
 from scoopjax.sim import success as rules
 from scoopjax.sim.scene import SimScene
@@ -620,7 +620,7 @@ def _score(m, sens: np.ndarray, qpos: np.ndarray | None, ctl: ClosedLoop, b: int
     dist_ok, d_tr, d_rot = None, float("nan"), float("nan")
     if success.disturbance:
         if dist is not None:
-            c = dist[:, lay["obj_pos"]] + np.einsum("tij,j->ti", _quat_R(dist[:, lay["obj_quat"]]), ctl.c_local[b])
+            c = dist[:, lay["obj_pos"]] + np.einsum("tij,j->ti", quat_matrix(dist[:, lay["obj_quat"]]), ctl.c_local[b])
             d_tr, d_rot = rules.disturbance_motion(c, dist[:, lay["obj_quat"]])
         dist_ok = rules.disturbance(paper_ok, d_tr, d_rot, success)
     sl = slice(record_every - 1, None, record_every)
