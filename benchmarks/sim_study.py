@@ -29,6 +29,8 @@ from typing import Any
 
 import numpy as np
 
+from scoopjax import cache as scoopjax_cache
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,9 +161,14 @@ def main(argv=None) -> None:
     key = (args.rev, args.source, tuple(groups), args.every)
     trials = None
     if cache.exists():
-        blob = pickle.loads(cache.read_bytes())
-        if blob["key"] == key:
-            trials = blob["trials"]
+        # A pickle runs code when loaded: only the user's own file in the user's own folder (issue 30).
+        why = scoopjax_cache.unsafe_reason(cache) or scoopjax_cache.unsafe_reason(cache.resolve().parent)
+        if why:
+            print(f"not loading --cache {cache}: {why}; rebuilding the trials", flush=True)
+        else:
+            blob = pickle.loads(cache.read_bytes())
+            if blob["key"] == key:
+                trials = blob["trials"]
     if trials is None:
         t0 = time.time()
         trials = build_trials(_select(_records(args.rev, Path(args.source) if args.source else None), groups, args.every))
