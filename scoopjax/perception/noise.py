@@ -33,6 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from scoopjax.perception.planes import best_triple_plane
+
 PRESETS: dict[str, float] = {
     "kinect_v1": 0.0015 / 0.64,
     "kinect_v2": 0.00129 / 0.64,
@@ -112,15 +114,8 @@ def estimate_sigma_1m(rng: np.random.Generator, X: np.ndarray, viewpoint: np.nda
     r2 = np.sum((S - viewpoint) ** 2, axis=1)
     u = (S - viewpoint) / np.sqrt(np.maximum(r2, 1e-12))[:, None]  # unit rays
     tri = rng.integers(0, len(S), size=(hypotheses, 3))
-    a, b, c = S[tri[:, 0]], S[tri[:, 1]], S[tri[:, 2]]
-    n = np.cross(b - a, c - a)
-    ln = np.linalg.norm(n, axis=1)
-    ok = ln > 1e-12
-    n = n[ok] / ln[ok, None]
-    d = np.einsum("ij,ij->i", n, a[ok])
     thr = np.minimum(3.0 * start * r2 + 0.002, 0.01)  # capped: far background must not win a thick slab
-    k = int(np.argmax((np.abs(S @ n.T - d) < thr[:, None]).sum(0)))
-    nk, dk = n[k], d[k]
+    nk, dk = best_triple_plane(S, tri, thr, min_cross=1e-12)
     s1 = start
     for _ in range(rounds):
         inl = np.abs(S @ nk - dk) < thr

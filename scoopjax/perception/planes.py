@@ -47,6 +47,37 @@ def fit_plane(X: np.ndarray) -> tuple[np.ndarray, float]:
     return n, float(n @ c)
 
 
+def best_triple_plane(S: np.ndarray, tri: np.ndarray, thr: np.ndarray, min_cross: float) -> tuple[np.ndarray, float]:
+    """The plane through a triple of ``S`` that holds the most points of ``S`` within ``thr``.
+
+    The scoring step of :func:`ransac` (and of ``noise.estimate_sigma_1m``'s dominant plane).
+
+    Args:
+      S: (m, 3) points (m).
+      tri: (H, 3) int indices into ``S``, one triple per hypothesis.
+      thr: (m,) inlier thresholds (m).
+      min_cross: triples whose edge cross product is not longer than this (m²) are degenerate
+        and skipped.
+
+    Returns:
+      ``(n, d)``: (3,) unit normal and offset (m) of the best hypothesis.
+
+    Example:
+      >>> S = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0.0], [0, 0, 1.0]])
+      >>> n, d = best_triple_plane(S, np.array([[0, 1, 2], [0, 1, 4]]), np.full(5, 1e-3), 1e-9)
+      >>> np.abs(n).round(3).tolist(), round(float(d), 3)
+      ([0.0, 0.0, 1.0], 0.0)
+    """
+    a, b, c = S[tri[:, 0]], S[tri[:, 1]], S[tri[:, 2]]
+    n = np.cross(b - a, c - a)
+    ln = np.linalg.norm(n, axis=1)
+    good = ln > min_cross
+    n = n[good] / ln[good, None]
+    d = np.einsum("ij,ij->i", n, a[good])
+    k = int(np.argmax((np.abs(S @ n.T - d) < thr[:, None]).sum(0)))
+    return n[k], d[k]
+
+
 def ransac(rng: np.random.Generator, X: np.ndarray, thr: np.ndarray, cfg: SegmentConfig):
     """Best plane of (K, 3) points with per-point thresholds: (normal, offset, inlier mask).
 
@@ -73,15 +104,7 @@ def ransac(rng: np.random.Generator, X: np.ndarray, thr: np.ndarray, cfg: Segmen
     s = rng.choice(len(X), size=m, replace=False)
     S, ts = X[s], thr[s]
     tri = rng.integers(0, m, size=(cfg.ransac_hypotheses, 3))
-    a, b, c = S[tri[:, 0]], S[tri[:, 1]], S[tri[:, 2]]
-    n = np.cross(b - a, c - a)
-    ln = np.linalg.norm(n, axis=1)
-    good = ln > 1e-9
-    n = n[good] / ln[good, None]
-    d = np.einsum("ij,ij->i", n, a[good])
-    score = (np.abs(S @ n.T - d) < ts[:, None]).sum(0)
-    k = int(np.argmax(score))
-    nb, db = n[k], d[k]
+    nb, db = best_triple_plane(S, tri, ts, min_cross=1e-9)
     for _ in range(2):
         inl = np.abs(X @ nb - db) < thr
         if inl.sum() < 3:
