@@ -46,11 +46,16 @@ def test_notebooks_found():
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[p.stem for p in NOTEBOOKS])
 def test_notebook_executes(path, tmp_path, kernel_env):
-    work = tmp_path / path.name
+    # the kernel runs in a copy laid out like a clone: notebooks/ beside tests/ (the real captures
+    # under tests/data/real are data of the clone, not of the installed package)
+    nb_dir = tmp_path / "notebooks"
+    nb_dir.mkdir()
+    (tmp_path / "tests").symlink_to(NOTEBOOKS_DIR.parent / "tests", target_is_directory=True)
+    work = nb_dir / path.name
     shutil.copy(path, work)
     nb = nbformat.read(work, as_version=4)
     client = nbclient.NotebookClient(nb, timeout=CELL_TIMEOUT_S, kernel_name="python3",
-                                     resources={"metadata": {"path": str(tmp_path)}})
+                                     resources={"metadata": {"path": str(nb_dir)}})
     t0 = time.perf_counter()
     client.execute()  # raises CellExecutionError naming the failing cell
     nbformat.write(nb, work)
