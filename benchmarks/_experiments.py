@@ -33,7 +33,8 @@ import jax.numpy as jnp
 import numpy as np
 
 import scoopjax
-from scoopjax.data import objects, synthetic as scene
+from scoopjax.data import objects
+from scoopjax.data import synthetic as scene
 from scoopjax.planning import planner as _planner
 from scoopjax.sim import SimScene, simulate_batch
 
@@ -156,7 +157,14 @@ def _json_default(o):
 
 
 def progress():
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+        TimeRemainingColumn,
+    )
 
     return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
                     TimeRemainingColumn(), transient=False)

@@ -54,8 +54,9 @@ def main() -> None:
     ap.add_argument("--repeats", type=int, default=4, help="interleaved warm rounds of one file / all files")
     ap.add_argument("--out", default=str(Path(__file__).parent / "results"))
     args = ap.parse_args()
-    from scoopjax.data import synthetic as scene
     import jax
+
+    from scoopjax.data import synthetic as scene
 
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)

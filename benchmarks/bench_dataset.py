@@ -36,7 +36,7 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from _experiments import RESULTS, dirty_files, git_commit, machine_info  # noqa: E402
 
-from scoopjax import dataset  # noqa: E402
+from scoopjax.workflows import dataset  # noqa: E402
 
 STAGES = ("render_s", "segment_s", "plan_s", "sim_s", "total_s")
 

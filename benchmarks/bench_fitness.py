@@ -41,7 +41,9 @@ from conftest import box_cloud, cylinder_cloud, sphere_cloud  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import io  # noqa: E402
-from scoopjax.model import cloud as cl, contact, objective as ob  # noqa: E402
+from scoopjax.model import cloud as cl  # noqa: E402
+from scoopjax.model import contact
+from scoopjax.model import objective as ob
 from scoopjax.planning import parallel  # noqa: E402
 
 

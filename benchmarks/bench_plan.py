@@ -37,7 +37,8 @@ import _experiments as ex  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import io  # noqa: E402
-from scoopjax.data import objects, synthetic as scene  # noqa: E402
+from scoopjax.data import objects  # noqa: E402
+from scoopjax.data import synthetic as scene
 from scoopjax.planning.search import SearchConfig  # noqa: E402
 
 

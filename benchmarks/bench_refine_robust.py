@@ -24,8 +24,8 @@ import jax
 import numpy as np
 
 import scoopjax
-from scoopjax.planning import refine, robust
 from scoopjax.data import synthetic as scene
+from scoopjax.planning import refine, robust
 
 N_POINTS = int(os.environ.get("BENCH_N_POINTS", 256))
 SEEDS = int(os.environ.get("BENCH_SEEDS", 3))
@@ -115,7 +115,8 @@ def main() -> None:
         commit = subprocess.check_output(["git", "rev-parse", "HEAD"], text=True).strip()
     except Exception:  # noqa: BLE001
         commit = "unknown"
-    import optax, evosax  # noqa: E401
+    import evosax
+    import optax  # noqa: E401
 
     res = {
         "machine": {"platform": platform.platform(), "processor": platform.processor(), "cpus": os.cpu_count(),

@@ -15,10 +15,9 @@ import math
 import pathlib
 import sys
 import time
-
-import jax
 from collections import Counter
 
+import jax
 import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
@@ -28,8 +27,8 @@ import _experiments as ex  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import io, sim  # noqa: E402
-from scoopjax.planning import robust  # noqa: E402
 from scoopjax.data import synthetic as scene  # noqa: E402
+from scoopjax.planning import robust  # noqa: E402
 
 OBJECTS = ("gelatin_box", "chips_can", "banana", "metal_mug", "spring_clamp", "apple")
 POSE_NOISE = (0.005, math.radians(5.0))

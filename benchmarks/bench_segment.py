@@ -46,8 +46,8 @@ def _git_commit() -> str:
 
 def real_rows() -> list[dict]:
     """Default vs full-resolution segmentation of each 640 × 480 real capture, interleaved."""
-    from scoopjax import pipeline
     from scoopjax.perception import sensors
+    from scoopjax.workflows import pipeline
 
     rows = []
     full = segment.SegmentConfig(max_pixels=10**9)

@@ -79,7 +79,7 @@ def workload(plans, scene, B: int, n_scenes: int):
         return plans[:B], scene
     import jax
 
-    from scoopjax.verify import perturbed_scenes
+    from scoopjax.workflows.verify import perturbed_scenes
 
     worlds = perturbed_scenes(scene, jax.random.key(0), n_scenes, 0.005, 0.1)
     K = max(B // n_scenes, 1)

@@ -22,7 +22,6 @@ import time
 from pathlib import Path
 
 import jax
-import numpy as np
 
 
 def main() -> None:
@@ -35,7 +34,7 @@ def main() -> None:
     import mujoco
 
     from scoopjax.data import synthetic as scene
-    from scoopjax.verify import VerifyConfig, plan_verified
+    from scoopjax.workflows.verify import VerifyConfig, plan_verified
 
     cloud = scene.sample_cloud(jax.random.key(0), "apple", 1500)
     rows, compile_s = [], {}

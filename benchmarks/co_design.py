@@ -3,7 +3,7 @@
 The paper asks whether "a longer scoop (or shorter fingers)" would have done better. This searches
 SSG designs for the expected *simulated* success over the Table II objects and the paper's scene
 kinds — the open table (Exp. 1), the wall with both slides (Exp. 2: down the wall, on the table
-toward it) and the open box (Exp. 3b) — with ``scoopjax.design``: an outer evosax CMA-ES over
+toward it) and the open box (Exp. 3b) — with ``scoopjax.workflows.design``: an outer evosax CMA-ES over
 design genes, and inside it, for every design, the batched planner (designs as data: one compiled
 program serves every design) and C MuJoCo with the MJCF built from the same ``HandParams``
 (``design.sim_score``). Success is the project's honest rule (lifted ≥ 5 cm, held through the
@@ -46,13 +46,13 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 import _experiments as E  # noqa: E402
-import table3_success as T3  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
-from scoopjax import design as D  # noqa: E402
 from scoopjax.model.hand import HandParams  # noqa: E402
+from scoopjax.workflows import design as D  # noqa: E402
 
 NAME = "co_design"
 SPACE = D.DesignSpace((D.Gene("scoop_length", 0.08, 0.20), D.Gene("phalanx_length", 0.02, 0.05),
@@ -364,7 +364,7 @@ def main(argv=None) -> None:
     mi = E.machine_info()
     note = (f"Produced by `benchmarks/co_design.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). Planner: fo2, GA population {srch.population_size}, {cfg.n_points} "
-            f"model points, designs as data (`scoopjax.design.plan_scenarios`: one compiled program for every design); "
+            f"model points, designs as data (`scoopjax.workflows.design.plan_scenarios`: one compiled program for every design); "
             f"execution: C MuJoCo with the MJCF of the same `HandParams`, default physics and controller; one re-plan "
             f"where the model finds no grasp (never executed). CMA-ES (evosax) over {', '.join(g.name for g in SPACE.genes)}"
             f" ({pop} designs × {gens} generations from the centre of the ranges, σ₀ = 0.3 of each range), after the 4 reference "

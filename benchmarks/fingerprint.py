@@ -76,7 +76,8 @@ def _arrays(obj: Any) -> dict[str, Any]:
 def _clouds() -> dict[str, np.ndarray]:
     import jax
 
-    from scoopjax.data import objects, synthetic as scene
+    from scoopjax.data import objects
+    from scoopjax.data import synthetic as scene
 
     return {name: scene.sample_cloud(jax.random.key(i), name, 2048) for i, name in enumerate(objects.table_ii_names())}
 
@@ -151,7 +152,8 @@ def options_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
     import jax
 
     import scoopjax
-    from scoopjax.planning import refine as refine_lib, robust
+    from scoopjax.planning import refine as refine_lib
+    from scoopjax.planning import robust
 
     cfg = scoopjax.ModelConfig(n_points=256)
     search = scoopjax.SearchConfig(max_generations=3)

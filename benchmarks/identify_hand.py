@@ -46,7 +46,6 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import json
 import math
 import os
 import pathlib
@@ -340,7 +339,6 @@ def plot(recs: list[dict], best: dict, sens: dict, out: pathlib.Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-
     from table1_fo1_vs_fo2 import PAPER_D_MM
 
     fig, axes = plt.subplots(1, 3, figsize=(17, 4.5))

@@ -17,7 +17,6 @@ Results go to ``benchmarks/results/sim_study.jsonl`` (one line per variant and t
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import pickle
@@ -68,9 +67,9 @@ def _select(recs: list[dict], groups: list[str], every: int) -> list[dict]:
 
 def build_trials(recs: list[dict]) -> list[dict]:
     """Rebuild each record's scene and plan (``x``, ``T_world_hand``, ``plane_normal``)."""
+    import _experiments as E
     import jax
 
-    import _experiments as E
     import scoopjax
 
     out = []

@@ -1,7 +1,7 @@
 """The honest test of sim-verified planning (issue 15): the paper's experiments with and without it.
 
 Every trial of Table III, Exp. 3 and fo1 vs fo2 (``table3_success.py``, ``fo1_vs_fo2_success.py``:
-same specs, same seeds, same view clouds) is planned once with ``scoopjax.verify.plan_verified``:
+same specs, same seeds, same view clouds) is planned once with ``scoopjax.workflows.verify.plan_verified``:
 
 * **without verification** = the search's best candidate (rank 0 of ``plan(top_k=K)``: the plan
   ``plan()`` returns), executed in the *true* world (the object's mesh, its real mass);
@@ -48,7 +48,7 @@ import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import sim  # noqa: E402
-from scoopjax.verify import VerifyConfig, plan_verified  # noqa: E402
+from scoopjax.workflows.verify import VerifyConfig, plan_verified  # noqa: E402
 
 NAME = "verify_study"
 GROUPS = ("exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box", "fo1", "fo2")

@@ -5,7 +5,7 @@ Public API (everything else is internal):
 * :class:`Problem` (a cloud, its sliding plane and obstacles, prepared once) →
   :func:`plan`, :func:`plan_batch` → :class:`Plan`; :class:`Bounds`, :class:`SearchConfig`
 * ``plan(..., verify=VerifyConfig(...))`` → :class:`VerifiedPlan`: sim-verified planning
-  (``scoopjax.verify``; the public :func:`plan` is defined there and calls
+  (``scoopjax.workflows.verify``; the public :func:`plan` is defined there and calls
   ``scoopjax.planning.planner.plan`` unchanged when ``verify`` is None)
 * :func:`evaluate` → :class:`EvalResult`
 * :class:`HandParams` (the SSG's dimensions), :class:`ModelConfig` (static model settings)
@@ -27,11 +27,15 @@ Example (the names above are re-exported here; see :func:`plan` for a planning r
 
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.planning.planner import evaluate, plan_batch
 from scoopjax.model.problem import Problem
 from scoopjax.model.results import Bounds, EvalResult, Plan
+from scoopjax.planning.planner import evaluate, plan_batch
 from scoopjax.planning.search import SearchConfig
-from scoopjax.verify import VerifiedPlan, VerifyConfig, plan  # host level: imports neither mujoco nor scoopjax.sim
+from scoopjax.workflows.verify import (  # host level: imports neither mujoco nor scoopjax.sim
+    VerifiedPlan,
+    VerifyConfig,
+    plan,
+)
 
 __version__ = "0.1.0"
 

@@ -1,7 +1,7 @@
 """Native thread pools of the host code: one BLAS thread where the work is one core's.
 
 NumPy's and SciPy's OpenBLAS start one thread per core, and the extra threads spin between calls.
-With one worker process per core (``scoopjax.dataset``), every worker's second BLAS thread competes
+With one worker process per core (``scoopjax.workflows.dataset``), every worker's second BLAS thread competes
 for the other worker's core: with two dataset workers on two cores, segmentation took 0.24–0.25 s
 a scene with two BLAS threads per process and 0.17 s with one, and the 2-worker rate with
 segmentation rose from 2.9–3.3 to 3.6–3.8 rows/s in an interleaved A/B

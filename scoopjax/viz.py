@@ -373,7 +373,7 @@ def plot_segmentation(seg: Any, capture: Any, *, plan: Any = None, plane: Any = 
     outlined with their ids, the target in red, and the plan's scoop and fingers projected.
 
     Args:
-      seg: a ``Segmentation`` of the capture's pixels (``scoopjax.pipeline.segment_capture``).
+      seg: a ``Segmentation`` of the capture's pixels (``scoopjax.workflows.pipeline.segment_capture``).
       capture: the ``scoopjax.perception.sensors.Capture`` (RGB if it has one, else the depth).
       plan: optional ``Plan`` to draw (its scoop quad and finger chains, projected).
       plane: optional sliding plane of the plan (named in the title).
@@ -386,7 +386,7 @@ def plot_segmentation(seg: Any, capture: Any, *, plan: Any = None, plane: Any = 
 
     Example:
       >>> import numpy as np
-      >>> from scoopjax import pipeline
+      >>> from scoopjax.workflows import pipeline
       >>> from scoopjax.perception import sensors
       >>> v, u = np.mgrid[:120, :160]
       >>> z = 0.8 / (1 + 0.6 * (v - 59.5) / 200.0)

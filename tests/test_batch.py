@@ -9,11 +9,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
-
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
 import scoopjax
-from scoopjax.model import cloud as cl, contact, objective as ob
+from scoopjax.model import cloud as cl
+from scoopjax.model import contact
+from scoopjax.model import objective as ob
 from scoopjax.model.config import ModelConfig
 
 AREA_ATOL = 1e-6  # the area term is the same sum in another order (float32, values ≤ 1)

@@ -10,8 +10,8 @@ from importlib import resources
 import numpy as np
 import pytest
 import trimesh
-
 from conftest import box_cloud
+
 from scoopjax import cli, io
 
 PTS = box_cloud(300, (0.05, 0.07, 0.04))
@@ -246,9 +246,10 @@ def test_size_check_names_scale():
 def test_outputs_are_world_readable(tmp_path):
     import matplotlib
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
     import os
     import stat
+
+    import matplotlib.pyplot as plt
 
     from scoopjax import viz
 

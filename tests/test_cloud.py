@@ -7,8 +7,8 @@ import re
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import sphere_cloud
+
 from scoopjax.model import cloud as cl
 
 ATOL_F32 = 1e-5  # float32 metres

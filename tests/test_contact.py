@@ -8,9 +8,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import box_cloud, sphere_cloud
-from scoopjax.model import cloud as cl, contact, hand as hand_lib
+
+from scoopjax.model import cloud as cl
+from scoopjax.model import contact
+from scoopjax.model import hand as hand_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 
@@ -172,7 +174,8 @@ def test_scoop_or_palm_through_an_obstacle_is_infeasible():
 
 # --- The soft-finger feasibility rule and the pre-closed fingers (issue 26) -------------------
 
-from hypothesis import assume, given, settings, strategies as st  # noqa: E402
+from hypothesis import assume, given, settings  # noqa: E402
+from hypothesis import strategies as st
 
 try:
     import reference as ref  # noqa: E402

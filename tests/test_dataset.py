@@ -1,4 +1,4 @@
-"""scoopjax.dataset: equal rows on every engine, resume after a kill, corrupt meshes skipped.
+"""scoopjax.workflows.dataset: equal rows on every engine, resume after a kill, corrupt meshes skipped.
 
 The reference is a serial run (``--workers 0``, one process labelling unit after unit). Tiny
 settings keep it cheap: 64 planner points, a GA of 16 individuals and 3 generations, and the
@@ -25,7 +25,7 @@ pytestmark = pytest.mark.slow  # every test starts planner processes (a compile 
 
 pa = pytest.importorskip("pyarrow")
 
-from scoopjax import dataset  # noqa: E402
+from scoopjax.workflows import dataset  # noqa: E402
 
 TINY = ["--points", "64", "--population", "16", "--generations", "3", "--min-generations", "2",
         "--perception", "none", "--quiet"]
@@ -40,7 +40,7 @@ RUN_TIMEOUT_S = 600
 
 
 def _cli(out, *extra, cache, wait=True):
-    cmd = [sys.executable, "-m", "scoopjax.dataset", SOURCE, "--out", str(out), "--kinds", *KINDS,
+    cmd = [sys.executable, "-m", "scoopjax.workflows.dataset", SOURCE, "--out", str(out), "--kinds", *KINDS,
            "--max-units", str(MAX_UNITS), "--shard-size", "1", "--cache-dir", str(cache), *TINY, *extra]
     if wait:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
@@ -200,7 +200,7 @@ def test_plan_fixed_equals_plan():
     import numpy as np
 
     import scoopjax
-    from scoopjax import pipeline
+    from scoopjax.workflows import pipeline
 
     v = np.random.default_rng(0).normal(size=(300, 3))
     ball = 0.0375 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.0375]

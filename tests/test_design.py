@@ -11,11 +11,11 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-
 from conftest import box_cloud, sphere_cloud
+
 import scoopjax
-from scoopjax.planning import planner
 from scoopjax.model.hand import HandParams, T_plane_hand
+from scoopjax.planning import planner
 
 CFG = scoopjax.ModelConfig(n_points=64, area_grid=32)  # tiny: these tests check plumbing, not quality
 SEARCH = scoopjax.SearchConfig(population_size=8, max_generations=2, min_generations=1, stall_window=1)
@@ -62,7 +62,8 @@ def test_d_offset_moves_the_origin_only():
 
 
 def test_evaluate_vmaps_over_designs():
-    from scoopjax.model import cloud as cloud_lib, objective as obj_lib
+    from scoopjax.model import cloud as cloud_lib
+    from scoopjax.model import objective as obj_lib
 
     pts = jnp.asarray(sphere_cloud(64), jnp.float32)
     m = jnp.ones(64, bool)
@@ -155,7 +156,7 @@ def test_genes_round_trip_and_map_to_the_hand():
 
 
 def test_design_space_maps_the_unit_cube_and_rejects_bad_genes():
-    from scoopjax.design import DesignSpace, Gene
+    from scoopjax.workflows.design import DesignSpace, Gene
 
     space = DesignSpace.default()
     h = space.hands(np.array([[0.5] * 5, [2.0, -1.0, 0.25, 0.5, 0.5]]))
@@ -170,7 +171,7 @@ def test_design_space_maps_the_unit_cube_and_rejects_bad_genes():
 
 
 def test_co_design_climbs_a_known_optimum_with_fixed_seeds():
-    from scoopjax.design import DesignSpace, co_design
+    from scoopjax.workflows.design import DesignSpace, co_design
 
     space = DesignSpace.default()
     target = np.array([0.15, 0.06, 0.04, 0.04, 0.07])  # the toy score's maximum, inside the ranges
@@ -203,7 +204,7 @@ def _benchmarks():
 
 
 def _scenario(E, setup, name, pose, yaw, seed, **kw):
-    from scoopjax.design import Scenario
+    from scoopjax.workflows.design import Scenario
 
     st = E.SETUPS[setup](jax.random.fold_in(jax.random.key(seed), 1), name, pose, yaw, **kw)
     pr = st.problem
@@ -215,8 +216,8 @@ def test_scenario_bounds_follow_the_design_and_match_the_experiments_rule():
     # Independent reference: the tip lies scoop_length − d_origin_x − d ahead of the object centre,
     # so d ≥ L − d_origin_x − room, clipped to [0, d_max − 10 mm]; the experiments' wall setups apply
     # the same rule (written separately in benchmarks/_experiments.py).
-    from scoopjax.design import Scenario, scenario_bounds
     from scoopjax.sim import SimScene
+    from scoopjax.workflows.design import Scenario, scenario_bounds
 
     E = _benchmarks()
     lo, hi = [-3.0, 0.0, 0.0, -0.5, -0.3], [0.0, 3.0, 0.08, 0.5, 0.3]
@@ -254,8 +255,8 @@ def test_experiment_setups_default_unchanged_and_box_sized_for_the_longest_scoop
 
 
 def test_scenario_rejects_bad_shapes():
-    from scoopjax.design import Scenario
     from scoopjax.sim import SimScene
+    from scoopjax.workflows.design import Scenario
 
     with pytest.raises(ValueError, match=r"Scenario.lower must have shape \(5,\)"):
         Scenario(np.zeros((4, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)), [0.0] * 4, [0.0] * 5, SimScene.box())
@@ -263,8 +264,8 @@ def test_scenario_rejects_bad_shapes():
 
 @pytest.mark.slow  # one planner compile and a few C MuJoCo rollouts (249 s at load 15 on the 2-core machine)
 def test_sim_score_is_a_rate_that_matches_direct_simulation_and_does_not_recompile():
-    from scoopjax import design as D
     from scoopjax.sim import simulate_batch
+    from scoopjax.workflows import design as D
 
     E = _benchmarks()
     scen = [_scenario(E, "table", "gelatin_box", "default", 0.3, 1),

@@ -10,7 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 import pytest
 
-from scoopjax.model import distances, geometry, hand as hand_lib
+from scoopjax.model import distances, geometry
+from scoopjax.model import hand as hand_lib
 from scoopjax.model.hand import HandParams
 
 SAMPLES = 4001

@@ -44,8 +44,8 @@ MODULES = [
     "scoopjax.threads",
     "scoopjax.cli",
     "scoopjax.planning.parallel",
-    "scoopjax.pipeline",
-    "scoopjax.dataset",
+    "scoopjax.workflows.pipeline",
+    "scoopjax.workflows.dataset",
     "scoopjax.sim",
     "scoopjax.sim.mjcf",
     "scoopjax.sim.scene",
@@ -56,11 +56,11 @@ MODULES = [
     "scoopjax.sim.mjx_collision",
     "scoopjax.sim.mesh",
     "scoopjax.sim.cloud_model",
-    "scoopjax.verify",
+    "scoopjax.workflows.verify",
     "scoopjax.cache",
-    "scoopjax.trajectory",
-    "scoopjax.viewer",
-    "scoopjax.design",
+    "scoopjax.workflows.trajectory",
+    "scoopjax.cli.viewer",
+    "scoopjax.workflows.design",
 ]
 OPTIONAL = ["scoopjax.planning.refine", "scoopjax.planning.robust", "scoopjax.model.surrogate"]
 """Modules tested when present (skipped, not failed, where this checkout lacks them)."""

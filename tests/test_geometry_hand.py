@@ -6,9 +6,11 @@ import math
 
 import jax.numpy as jnp
 import numpy as np
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from scoopjax.model import geometry, hand as hand_lib
+from scoopjax.model import geometry
+from scoopjax.model import hand as hand_lib
 from scoopjax.model.hand import HandParams
 
 ATOL_F32 = 1e-5  # float32 arithmetic on lengths of order 0.1 m

@@ -6,11 +6,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
-from hypothesis import given, strategies as st
-
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
+from hypothesis import given
+from hypothesis import strategies as st
+
 import scoopjax
-from scoopjax.model import cloud as cl, objective as ob
+from scoopjax.model import cloud as cl
+from scoopjax.model import objective as ob
 from scoopjax.model.config import ModelConfig
 
 AREA_RTOL = 0.05  # SSG.md: within 5 % of the analytic footprint on sphere, box, cylinder, capsule

@@ -19,8 +19,8 @@ import pytest
 pytestmark = pytest.mark.slow  # subprocesses with two JAX CPU devices compile the planner again (minutes on 2 cores); CI runs them in its slow pass
 
 import scoopjax
-from scoopjax.planning import parallel
 from scoopjax.model.config import ModelConfig
+from scoopjax.planning import parallel
 
 ATOL_FIT = 1e-6  # the same per-row float32 arithmetic on either layout
 N_POINTS = 256

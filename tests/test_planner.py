@@ -5,8 +5,8 @@ from __future__ import annotations
 import jax
 import numpy as np
 import pytest
-
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
+
 import scoopjax
 from scoopjax.planning import planner
 from scoopjax.planning.search import ALGORITHMS, SearchConfig

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import scoopjax
-from scoopjax.planning import planner
 from scoopjax.model import problem as problem_lib
+from scoopjax.planning import planner
 
 CFG = scoopjax.ModelConfig(n_points=64, area_grid=32, slab_tiers=(), area_tiers=())
 

@@ -19,7 +19,7 @@ import pytest
 psutil = pytest.importorskip("psutil")
 pytest.importorskip("pyarrow")
 
-from scoopjax import dataset  # noqa: E402
+from scoopjax.workflows import dataset  # noqa: E402
 
 START_TIMEOUT_S = 300  # two spawned workers import JAX and scoopjax on a loaded 2-core machine
 GONE_TIMEOUT_S = 30  # the kernel's parent-death signal is immediate; the pool's shutdown joins for 5 s
@@ -38,7 +38,7 @@ def _alive(p) -> bool:
 
 def _start(tmp_path):
     """A 2-worker run with more shards than it can finish before the test signals it."""
-    cmd = [sys.executable, "-m", "scoopjax.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
+    cmd = [sys.executable, "-m", "scoopjax.workflows.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
            "--seeds", "8", "--shard-size", "1", "--workers", "2", "--cache-dir", str(tmp_path / "cache"), *TINY]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + START_TIMEOUT_S
@@ -137,7 +137,7 @@ def test_the_workers_cache_is_the_users_not_the_output_folder(tmp_path, monkeypa
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM", "SIGINT"])
 def test_no_ray_helper_survives_the_parent(tmp_path, how):
     pytest.importorskip("ray")
-    cmd = [sys.executable, "-m", "scoopjax.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
+    cmd = [sys.executable, "-m", "scoopjax.workflows.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
            "--seeds", "8", "--shard-size", "1", "--ray", "local", "--cache-dir", str(tmp_path / "cache"), *TINY]
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,

@@ -19,8 +19,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from scoopjax import pipeline
 from scoopjax.perception import sensors
+from scoopjax.workflows import pipeline
 
 ROOT = Path(__file__).parent / "data" / "real"
 CAPTURES = sorted(p.name for p in ROOT.iterdir() if (p / "reference.json").exists())

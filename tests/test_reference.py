@@ -29,9 +29,9 @@ try:  # tests/ is on sys.path under pytest's default import mode
 except ImportError:  # pragma: no cover
     from tests import reference as ref
 
-from scoopjax.planning import planner
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
+from scoopjax.planning import planner
 
 # --- Tolerances (each with its reason) ----------------------------------------------------------
 STEP = 0.05

@@ -7,9 +7,10 @@ import pytest
 
 pytestmark = pytest.mark.slow  # the refinement compiles the surrogate and the planner with it (minutes on 2 cores); CI runs it in its slow pass
 
+from conftest import box_faces_cloud
+
 import scoopjax
 from scoopjax.planning import refine
-from conftest import box_faces_cloud
 
 N = 256
 CFG = scoopjax.ModelConfig(n_points=N)

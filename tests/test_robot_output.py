@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 import trimesh
 
-from scoopjax import cache, cli, io, trajectory
+from scoopjax import cache, cli, spatial
 from scoopjax.model.hand import HandParams
 from scoopjax.sim import ControllerConfig, SimScene, box_plan
 from scoopjax.sim import mesh as mesh_lib
+from scoopjax.workflows import trajectory
 
 ATOL_POSE = 1e-9  # float64 host arithmetic
 RTOL_VOLUME = 0.15  # CoACD's parts cover the mesh's volume to within 15 % (hulls overlap a little)
@@ -67,9 +68,9 @@ def test_quaternion_of_every_branch():
         q = rng.normal(size=4)
         q /= np.linalg.norm(q)
         q = q if q[0] >= 0 else -q
-        np.testing.assert_allclose(trajectory.quat_wxyz(_quat_to_matrix(q)), q, atol=1e-9)
+        np.testing.assert_allclose(spatial.quat_wxyz(_quat_to_matrix(q)), q, atol=1e-9)
     for R in (np.diag([1.0, -1, -1]), np.diag([-1.0, 1, -1]), np.diag([-1.0, -1, 1])):  # half turns: w = 0
-        np.testing.assert_allclose(_quat_to_matrix(trajectory.quat_wxyz(R)), R, atol=1e-12)
+        np.testing.assert_allclose(_quat_to_matrix(spatial.quat_wxyz(R)), R, atol=1e-12)
 
 
 def test_mesh_scene_mass_frame_and_plan_transform():

@@ -6,9 +6,10 @@ import pytest
 
 pytestmark = pytest.mark.slow  # the robust objective compiles one planner per scenario set (minutes on 2 cores); CI runs it in its slow pass
 
+from conftest import box_faces_cloud
+
 import scoopjax
 from scoopjax.planning import robust
-from conftest import box_faces_cloud
 
 N = 256
 CFG = scoopjax.ModelConfig(n_points=N)

@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoopjax.data import objects, synthetic as scene
+from scoopjax.data import objects
+from scoopjax.data import synthetic as scene
 
 ATOL_SURFACE = 1e-6  # m; exact samples lie on a hull face up to float64 rounding of the plane offsets
 RTOL_SIGMA = 0.1  # relative error of a standard deviation estimated from 4 000 samples (≈ 1/sqrt(2n) · 3)

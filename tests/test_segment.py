@@ -8,7 +8,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoopjax.data import objects, synthetic as scene
+from scoopjax.data import objects
+from scoopjax.data import synthetic as scene
 from scoopjax.perception import segment
 
 NOISE = scene.DepthNoise(sigma_1m=0.002, outlier_fraction=0.05)  # the test noise

@@ -11,10 +11,10 @@ import pytest
 
 from scoopjax.model.hand import HandParams
 from scoopjax.sim import (
-    agreement_plans,
     ControllerConfig,
     PhysicsConfig,
     SimScene,
+    agreement_plans,
     box_plan,
     plan_for,
     simulate,

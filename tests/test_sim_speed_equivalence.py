@@ -16,8 +16,8 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-from mujoco import rollout as mj_rollout
 import pytest
+from mujoco import rollout as mj_rollout
 
 from scoopjax.model.hand import HandParams
 from scoopjax.sim import ControllerConfig, PhysicsConfig, SimScene, box_plan, build_model, simulate_batch

@@ -8,7 +8,8 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from scoopjax.model.hand import HandParams
 from scoopjax.sim import ControllerConfig, PhysicsConfig, SimScene, box_plan, hand_mjcf, plan_for, simulate

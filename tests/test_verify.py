@@ -9,16 +9,17 @@ import math
 import jax
 import numpy as np
 import pytest
+from conftest import box_cloud, sphere_cloud
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import scoopjax
-from conftest import box_cloud, sphere_cloud
-from scoopjax import sim, verify as verify_lib
+from scoopjax import sim
 from scoopjax.planning import planner
 from scoopjax.planning.search import SearchConfig
 from scoopjax.sim.cloud_model import SLAB, extrude_to_plane, object_from_cloud
-from scoopjax.verify import Candidate, VerifyConfig, choose, perturbed_scenes, plan_verified
+from scoopjax.workflows import verify as verify_lib
+from scoopjax.workflows.verify import Candidate, VerifyConfig, choose, perturbed_scenes, plan_verified
 
 RTOL_VOLUME = 0.02
 """Hull of 4000 surface samples of a box vs its volume: the corners are sampled to < 1 % of an edge."""

@@ -13,7 +13,8 @@ import pytest
 viser = pytest.importorskip("viser")
 
 from conftest import sphere_cloud  # noqa: E402
-from scoopjax import viewer  # noqa: E402
+
+from scoopjax.cli import viewer  # noqa: E402
 
 BROWSERS = ("chromium", "chromium-browser", "chromium-headless-shell", "google-chrome", "google-chrome-stable")
 PAGE_TIMEOUT_S = 90  # a cold headless chromium on a loaded 2-core VM
@@ -191,7 +192,7 @@ def test_any_mesh_gets_the_simulation_panel(monkeypatch, tmp_path):
 def test_playback_is_drawn_in_the_plans_frame():
     from types import SimpleNamespace
 
-    from scoopjax.trajectory import quat_wxyz
+    from scoopjax.spatial import quat_wxyz
 
     cloud = sphere_cloud(50)
     v = viewer.Viewer(cloud, viewer._example_plan(), start_server=False)

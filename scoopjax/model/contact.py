@@ -54,7 +54,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import distances, geometry, hand as hand_lib
+from scoopjax.model import distances, geometry
+from scoopjax.model import hand as hand_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass

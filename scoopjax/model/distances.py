@@ -44,7 +44,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import geometry, hand as hand_lib
+from scoopjax.model import geometry
+from scoopjax.model import hand as hand_lib
 from scoopjax.model.hand import HandParams
 from scoopjax.types import Array
 

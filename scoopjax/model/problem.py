@@ -17,7 +17,9 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax.model import cloud as cloud_lib, geometry, objective as obj_lib
+from scoopjax.model import cloud as cloud_lib
+from scoopjax.model import geometry
+from scoopjax.model import objective as obj_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.types import Array, pytree_dataclass, static_field

@@ -16,8 +16,8 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax.model import geometry, objective as obj_lib
-from scoopjax.model.config import ModelConfig
+from scoopjax.model import geometry
+from scoopjax.model import objective as obj_lib
 from scoopjax.model.hand import HandParams, T_plane_hand
 from scoopjax.types import Array, pytree_dataclass
 
@@ -421,7 +421,7 @@ class Plan:
 
 def _pose_fields(T: np.ndarray) -> dict[str, Any]:
     """The pre-grasp pose of H for a robot: position, quaternion (w, x, y, z) and 4 × 4, world frame."""
-    from scoopjax.trajectory import pose_dict  # host-side helper; no JAX
+    from scoopjax.spatial import pose_dict  # host-side helper; no JAX
 
     d = pose_dict(T)
     return {"frame": "world", "position_m": d["position_m"], "quaternion_wxyz": d["quaternion_wxyz"],

@@ -39,7 +39,8 @@ from __future__ import annotations
 import jax
 import jax.numpy as jnp
 
-from scoopjax.model import contact, distances, geometry, hand as hand_lib, objective, quality
+from scoopjax.model import contact, distances, geometry, objective, quality
+from scoopjax.model import hand as hand_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.model.objective import Footprint, Objective, parse_objective

@@ -27,7 +27,6 @@ from scipy.spatial import Delaunay, cKDTree
 
 from scoopjax.perception.planes import frame_along, subsample
 
-
 _OFFSETS = ((0, 1), (1, 0), (1, 1), (1, -1), (0, 2), (2, 0), (2, 2), (2, -2))
 """Image-grid neighbours linked in organised clouds (2-pixel steps bridge a dropped pixel)."""
 

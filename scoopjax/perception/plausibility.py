@@ -1,6 +1,6 @@
 """Plausibility of a grasp target: is it an object the SSG could hold, on the plane it slides on?
 
-The one home of the rule every front door applies before planning (``scoopjax.pipeline``, the
+The one home of the rule every front door applies before planning (``scoopjax.workflows.pipeline``, the
 ``grasp`` command, and ``scoopjax.plan`` when the caller gives the plane's offset): a target
 that is not an object on the chosen plane gets an honest "no grasp" with the reason instead of a
 plan of junk (issue 27: floor blobs, 34-point fragments and a 0.4 m two-object blob came back

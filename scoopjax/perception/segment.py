@@ -63,7 +63,7 @@ from scipy.spatial import cKDTree
 from scoopjax.perception.cluster import components, foot, layers, pick_target
 from scoopjax.perception.plane_evidence import evidence
 from scoopjax.perception.planes import cede_edges, ransac, reassign, refit_core, rng_from
-from scoopjax.perception.types import ObjectCluster, Plane, SegmentConfig, Segmentation
+from scoopjax.perception.types import ObjectCluster, Plane, Segmentation, SegmentConfig
 from scoopjax.threads import one_blas_thread
 
 __all__ = ["ObjectCluster", "Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",

@@ -13,11 +13,12 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 from scoopjax.model import objective as obj_lib
-from scoopjax.planning import parallel, search as search_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.model.problem import DEFAULT_CONFIG, DEFAULT_HAND, Problem
 from scoopjax.model.results import Bounds, Plan, check_bounds, world_fields
+from scoopjax.planning import parallel
+from scoopjax.planning import search as search_lib
 from scoopjax.planning.search import SearchConfig, SearchResult
 from scoopjax.types import Array
 

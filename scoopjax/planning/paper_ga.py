@@ -9,11 +9,9 @@ from __future__ import annotations
 
 import jax
 import jax.numpy as jnp
-from evosax.algorithms.population_based.base import (
-    Params as PBParams,
-    PopulationBasedAlgorithm,
-    State as PBState,
-)
+from evosax.algorithms.population_based.base import Params as PBParams
+from evosax.algorithms.population_based.base import PopulationBasedAlgorithm
+from evosax.algorithms.population_based.base import State as PBState
 from flax import struct
 
 from scoopjax.types import Array

@@ -20,14 +20,23 @@ import jax.numpy as jnp
 import numpy as np
 
 from scoopjax.model import cloud as cloud_lib  # noqa: F401 - kept for callers that reach it through here
-from scoopjax.planning import parallel, core, refine as refine_lib, robust as robust_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
+from scoopjax.model.problem import DEFAULT_CONFIG, DEFAULT_HAND, Problem, as_problem, prepare, prepare_problem, stack  # noqa: F401
+from scoopjax.model.results import (  # noqa: F401
+    VARIABLES,
+    Bounds,
+    EvalResult,
+    Plan,
+    check_bounds,
+    check_x,
+    contact_names,
+    world_fields,
+)
+from scoopjax.planning import core, parallel
+from scoopjax.planning import refine as refine_lib
+from scoopjax.planning import robust as robust_lib
 from scoopjax.planning.core import settings
-from scoopjax.model.problem import (DEFAULT_CONFIG, DEFAULT_HAND, Problem, as_problem, prepare,  # noqa: F401
-                              prepare_problem, stack)
-from scoopjax.model.results import (VARIABLES, Bounds, EvalResult, Plan, check_bounds, check_x, contact_names,  # noqa: F401
-                              world_fields)
 from scoopjax.planning.search import SearchConfig
 from scoopjax.types import Array
 

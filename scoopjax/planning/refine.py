@@ -23,12 +23,13 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from scoopjax.model import cloud as cloud_lib, objective as obj_lib, surrogate
+from scoopjax.model import objective as obj_lib
+from scoopjax.model import surrogate
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.planning.core import settings
 from scoopjax.model.problem import Problem, as_problem
 from scoopjax.model.results import Bounds, Plan, world_fields
+from scoopjax.planning.core import settings
 from scoopjax.types import Array, pytree_dataclass, replace
 
 

@@ -30,13 +30,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax.model import cloud as cloud_lib, geometry, objective as obj_lib
-from scoopjax.planning import core
+from scoopjax.model import cloud as cloud_lib
+from scoopjax.model import geometry
+from scoopjax.model import objective as obj_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.planning.core import settings
 from scoopjax.model.problem import DEFAULT_HAND, Problem, as_problem
 from scoopjax.model.results import Bounds, Plan, check_x
+from scoopjax.planning import core
+from scoopjax.planning.core import settings
 from scoopjax.planning.search import SearchConfig
 from scoopjax.types import Array, pytree_dataclass
 

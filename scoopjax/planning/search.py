@@ -20,6 +20,7 @@ from typing import Any
 
 import jax
 import jax.numpy as jnp
+
 from scoopjax.types import Array, pytree_dataclass
 
 ALGORITHMS = ("ga", "cma_es", "de", "pso", "simple_ga")

@@ -1,7 +1,7 @@
 """A collision model of the object from the observed cloud, for checking plans in physics.
 
 A robot has no mesh of the object, only the partial view cloud the planner saw. To simulate a plan
-before executing it (:mod:`scoopjax.verify`), the cloud is turned into a rigid body:
+before executing it (:mod:`scoopjax.workflows.verify`), the cloud is turned into a rigid body:
 
 1. **Completion toward the support.** Every point is also projected onto the sliding plane (the
    cloud is *extruded to its support*): the camera sees the top and the near side, and the object
@@ -19,7 +19,7 @@ Limits, by construction: what the camera did not see is filled by the hull (``"h
 out (the back of a side view, ``"coacd"``); concavities are filled by ``"hull"`` (a bowl becomes a
 dome, a banana a crescent's hull); the mass and its distribution (uniform) are assumed; friction is
 the simulator's default for objects. The model is a *verifier's* world, not the true one:
-:mod:`scoopjax.verify` reports how the two disagree in the paper's experiments. Host-side NumPy,
+:mod:`scoopjax.workflows.verify` reports how the two disagree in the paper's experiments. Host-side NumPy,
 SI units, world frame (the frame of the cloud and the plan).
 """
 

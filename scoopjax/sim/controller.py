@@ -53,8 +53,9 @@ from typing import Any, Mapping
 import numpy as np
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim.mjcf import ACTUATORS, PhysicsConfig
+from scoopjax.sim.mjcf import PhysicsConfig
 from scoopjax.sim.scene import SimScene
+from scoopjax.spatial import quat_matrix
 
 DEFAULT_BOUNDS = (
     (-math.pi, 0.0),
@@ -542,30 +543,6 @@ def preclose_angle(plan: PlanArrays, scene: SimScene, hand: HandParams, tilts: s
     alphas = (float(plan.x[4]),) if tilts == "alpha" else (0.0, float(plan.x[4]))
     q = np.max([np.asarray(preclose_flexion_planes(plan.x[:2], a, N, C, hand, active, gap=PRECLOSE_GAP)) for a in alphas])
     return float(np.clip(np.max(q), 0.0, float(hand.flex_max)))
-
-
-def quat_matrix(q: np.ndarray) -> np.ndarray:
-    """(..., 3, 3) rotation matrices of (..., 4) unit quaternions (w, x, y, z), MuJoCo's order.
-
-    Example:
-      >>> import numpy as np
-      >>> R = quat_matrix(np.array([np.cos(0.25), 0.0, 0.0, np.sin(0.25)]))  # 0.5 rad about z
-      >>> np.allclose(R, [[np.cos(0.5), -np.sin(0.5), 0], [np.sin(0.5), np.cos(0.5), 0], [0, 0, 1]])
-      True
-    """
-    q = np.asarray(q, dtype=float)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    R = np.empty(q.shape[:-1] + (3, 3))
-    R[..., 0, 0] = 1 - 2 * (y * y + z * z)
-    R[..., 0, 1] = 2 * (x * y - w * z)
-    R[..., 0, 2] = 2 * (x * z + w * y)
-    R[..., 1, 0] = 2 * (x * y + w * z)
-    R[..., 1, 1] = 1 - 2 * (x * x + z * z)
-    R[..., 1, 2] = 2 * (y * z - w * x)
-    R[..., 2, 0] = 2 * (x * z - w * y)
-    R[..., 2, 1] = 2 * (y * z + w * x)
-    R[..., 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
 
 
 def _min_jerk(r: np.ndarray) -> np.ndarray:

@@ -399,7 +399,7 @@ def scene_from_mesh(mesh: Any, *, mass: float | None = None, density: float | No
     T = np.eye(4)
     T[:3, :3] = R
     T[2, 3] = -float(allv[:, 2].min())
-    from scoopjax.trajectory import quat_wxyz
+    from scoopjax.spatial import quat_wxyz
 
     sc = SimScene(tuple(parts), float(mass), T[:3, 3].copy(), quat_wxyz(R), name=name)
     return sc, T

@@ -17,9 +17,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from scoopjax.sim.controller import ControllerConfig  # noqa: E402
 from scoopjax.sim.rollout import SimResult, build_model, simulate  # noqa: E402
 from scoopjax.sim.scene import SimScene  # noqa: E402
+
 
 def _offscreen_gl() -> None:
     """Use EGL where mujoco picked GLFW (MUJOCO_GL unset at its import) on a machine with no display."""

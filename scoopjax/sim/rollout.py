@@ -23,11 +23,12 @@ import mujoco
 import numpy as np
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, quat_matrix, schedule
-from scoopjax.sim.mjcf import ACTUATORS, WRIST_JOINTS, PhysicsConfig, scene_mjcf
 from scoopjax.sim import success as rules
+from scoopjax.sim.controller import PHASES, ClosedLoop, ControllerConfig, Measurement, Schedule, as_plan, schedule
+from scoopjax.sim.mjcf import ACTUATORS, WRIST_JOINTS, PhysicsConfig, scene_mjcf
 from scoopjax.sim.scene import SimScene
 from scoopjax.sim.success import DISTURBANCE_DIRECTIONS, SuccessConfig
+from scoopjax.spatial import quat_matrix
 
 BACKENDS = ("mujoco", "mjx")
 """Names accepted by ``simulate(backend=...)``."""
@@ -842,8 +843,9 @@ def plan_for(scene: SimScene, x: Sequence[float], *, hand: HandParams | None = N
       >>> sorted(p), np.asarray(p["T_world_hand"]).shape
       (['T_world_hand', 'plane_normal', 'x'], (4, 4))
     """
-    from scoopjax.model import hand as hand_mod
     import jax.numpy as jnp
+
+    from scoopjax.model import hand as hand_mod
 
     hand = HandParams() if hand is None else hand
     x = np.asarray(x, dtype=float)

@@ -34,6 +34,8 @@ from typing import Any
 
 import numpy as np
 
+from scoopjax.io import is_loopback
+
 SLIDERS = (("θR (deg)", -180.0, 0.0, 0.5), ("θL (deg)", 0.0, 180.0, 0.5), ("d (mm)", 0.0, 80.0, 0.5),
            ("γ (deg)", -180.0, 180.0, 1.0), ("α (deg)", -20.0, 20.0, 0.5))
 """Label, lower and upper bound (the default bounds of x, in degrees and mm) and step of each slider."""
@@ -44,23 +46,6 @@ VIEW_ELEVATION_DEG = 30.0
 """Elevation of the initial camera above the sliding plane (deg), beside the slide."""
 VIEW_MARGIN = 1.15
 """The initial view's distance over the one at which the bounding sphere just fills the field of view."""
-
-
-def is_loopback(host: str) -> bool:
-    """Whether ``host`` reaches this machine only (127.0.0.0/8, ::1, ``localhost``).
-
-    Example:
-      >>> [is_loopback(h) for h in ("127.0.0.1", "127.0.0.2", "::1", "localhost", "0.0.0.0", "192.168.1.5")]
-      [True, True, True, True, False, False]
-    """
-    import ipaddress
-
-    if host == "localhost":
-        return True
-    try:
-        return ipaddress.ip_address(host).is_loopback
-    except ValueError:
-        return False
 
 
 def exposure_warning(host: str, port: int) -> str | None:
@@ -402,7 +387,7 @@ class Viewer:
           >>> callable(v.playback)  # needs a simulation: see tests/test_viewer.py
           True
         """
-        from scoopjax.trajectory import quat_wxyz
+        from scoopjax.spatial import quat_wxyz
 
         r = self.result
         R, t = self.T_sim[:3, :3], self.T_sim[:3, 3]

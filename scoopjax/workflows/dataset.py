@@ -1,20 +1,20 @@
 """Scoop-grasp datasets: objects × rest poses × scenes × seeds, planned, executed, stored as Parquet.
 
-``python -m scoopjax.dataset SOURCE --out DIR`` (``scoopjax dataset``) labels every **work unit**
+``python -m scoopjax.workflows.dataset SOURCE --out DIR`` (``scoopjax dataset``) labels every **work unit**
 (:class:`Unit`: an object, one of its rest poses, a scene kind — ``table``, ``wall``, ``object``
 (against the standing cracker box), ``box`` (inside the open box) — and a seed) with one row:
 
 1. the scene (``scoopjax.data.synthetic``) with the object at its rest pose, turned by a yaw drawn from the
    seed; the camera view is rendered (``camera`` pixels, Kinect-like depth noise);
 2. ``perception="segment"``: the view is segmented and planned on every candidate plane, the
-   others as obstacles (as :func:`scoopjax.pipeline.grasp_scene` does); ``perception="none"``:
+   others as obstacles (as :func:`scoopjax.workflows.pipeline.grasp_scene` does); ``perception="none"``:
    the planner gets the rendered view's object points directly (its ground-truth labels) and the
    true planes the object touches — the same view without segmentation errors;
 3. the best plan, when the model found a grasp, is executed in C MuJoCo (``scoopjax.sim``) in the
    true scene: the surface matching the chosen plane is the sliding plane, every other static
    part a box. With ``verify=K`` (``--verify K``) the executed plan is instead the most successful
    of the search's K best distinct candidates on the chosen plane, simulated first on a collision
-   model built from the object cloud the planner saw (``scoopjax.verify``).
+   model built from the object cloud the planner saw (``scoopjax.workflows.verify``).
 
 Units are grouped into shards of ``shard_size``; each shard is one Parquet file
 (``shard-00000.parquet``, schema :data:`FIELDS` (:func:`arrow_schema`), version :data:`SCHEMA_VERSION`) written
@@ -224,11 +224,11 @@ def load_mesh_object(path: str | os.PathLike, scale: float = 1.0, density: float
       >>> obj.name, round(obj.mass_kg, 3), len(sha)
       ('brick', 0.06, 64)
     """
+    import io
+
     import trimesh
 
     from scoopjax.data import objects
-
-    import io
 
     p = pathlib.Path(path)
     data = p.read_bytes() if data is None else data
@@ -365,7 +365,7 @@ class JobConfig:
     simulate: bool = True
     """Execute found grasps in C MuJoCo."""
     verify: int = 0
-    """Sim-verified planning (``scoopjax.verify``): on the chosen plane, the search's ``verify``
+    """Sim-verified planning (``scoopjax.workflows.verify``): on the chosen plane, the search's ``verify``
     best distinct candidates are simulated on the collision model built from the object cloud the
     planner saw (never the true mesh) under ``verify_perturbations`` start poses each, and the
     most successful one is executed in the true scene (it is executed even when none lifted the
@@ -425,7 +425,7 @@ def scene_spec(u: Unit, obj, yaw: float):
       >>> s.kind, [p.name for p in s.planes if p.touches]
       ('wall', ['table', 'wall'])
     """
-    from scoopjax.data import objects, synthetic as scene
+    from scoopjax.data import synthetic as scene
 
     makers = {"table": scene.table_scene, "wall": scene.wall_scene, "object": scene.object_scene,
               "box": scene.box_scene}
@@ -527,9 +527,9 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
     """
     import jax
 
-    from scoopjax import pipeline
     from scoopjax.data import synthetic as scene
     from scoopjax.sim import simulate_batch
+    from scoopjax.workflows import pipeline
 
     t_all = time.perf_counter()
     row = _empty_row(u, cfg, shard, sha)
@@ -609,8 +609,8 @@ def run_unit(u: Unit, obj, sha: str, cfg: JobConfig, shard: int = 0) -> dict:
 def _verified_plan(row: dict, key, pts: np.ndarray, choice, cfg: JobConfig, plan_kw: dict):
     """Verify on the chosen plane (``JobConfig.verify``); fill the row's verification fields and its
     plan fields with the executed candidate; return that candidate's plan."""
-    from scoopjax import pipeline
-    from scoopjax.verify import VerifyConfig, plan_verified
+    from scoopjax.workflows import pipeline
+    from scoopjax.workflows.verify import VerifyConfig, plan_verified
 
     t0 = time.perf_counter()
     pl = choice.plane
@@ -844,9 +844,8 @@ def code_version() -> str:
 
 def _load_source(source: str, scale: float, density: float, max_poses: int | None, coacd: bool = False):
     """(objects, sources map, skipped list) of a SOURCE: "builtin", names joined by ",", or a folder."""
-    from scoopjax.data import objects
-
     from scoopjax import io as sio
+    from scoopjax.data import objects
 
     p = pathlib.Path(source)
     if p.is_dir():
@@ -1089,7 +1088,7 @@ def is_local_address(address: str | None) -> bool:
       >>> [is_local_address(a) for a in ("local", "127.0.0.1:6379", "localhost:6379", "auto", "10.0.0.5:6379")]
       [True, True, True, False, False]
     """
-    from scoopjax.viewer import is_loopback  # the one loopback rule (viewer.py imports no viser at import)
+    from scoopjax.io import is_loopback  # the one loopback rule
 
     if address in (None, "", "local"):
         return True
@@ -1160,8 +1159,14 @@ class _Progress:
 
     def __enter__(self):
         if self.show:
-            from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn,
-                                       TimeRemainingColumn)
+            from rich.progress import (
+                BarColumn,
+                MofNCompleteColumn,
+                Progress,
+                TextColumn,
+                TimeElapsedColumn,
+                TimeRemainingColumn,
+            )
 
             self.p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                               TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
@@ -1266,7 +1271,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """``python -m scoopjax.dataset SOURCE --out DIR``: 0 done, 1 bad input, 3 shards left undone,
+    """``python -m scoopjax.workflows.dataset SOURCE --out DIR``: 0 done, 1 bad input, 3 shards left undone,
     128 + N stopped by signal N (130 Ctrl-C, 143 SIGTERM; every worker stopped, rerun to resume).
 
     Example:

@@ -22,7 +22,7 @@ normal lies in front of the wall.
 Frames and units: world frame, metres, radians.
 
 Example:
-  >>> from scoopjax import pipeline
+  >>> from scoopjax.workflows import pipeline
   >>> from scoopjax.data import synthetic as scene
   >>> planes = [p for p in scene.wall_scene("apple").planes if p.touches]
   >>> [p.name for p in planes], pipeline.obstacle_rows(planes, 0).tolist()  # on the table, the wall bounds the hand
@@ -34,7 +34,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Sequence
 
-import jax
 import numpy as np
 
 DUMMY_OBSTACLE = (0.0, 0.0, 1.0, -10.0)

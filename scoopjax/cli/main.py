@@ -23,7 +23,6 @@ it).
 from __future__ import annotations
 
 import argparse
-import contextlib
 import json
 import math
 import sys
@@ -141,7 +140,7 @@ def _write_outputs(cloud, plan, json_out, png_out, extra=None, *, candidates=Non
         plt.close(fig)
         print(f"wrote {png_out}")
     if trajectory_out:
-        from scoopjax import trajectory
+        from scoopjax.workflows import trajectory
 
         io.write_json(trajectory_out, trajectory.from_plan(plan, cloud, up=up))
         print(f"wrote {trajectory_out}")
@@ -381,7 +380,8 @@ def cmd_demo(args) -> int:
     import jax
 
     import scoopjax
-    from scoopjax.data import objects, synthetic as scene
+    from scoopjax.data import objects
+    from scoopjax.data import synthetic as scene
 
     obj = args.object
     cloud = scene.sample_cloud(jax.random.key(args.seed), obj, args.points)
@@ -901,9 +901,9 @@ def cmd_grasp(args) -> int:
     import jax
 
     import scoopjax
-    from scoopjax import pipeline
     from scoopjax.data import synthetic as scene_lib
     from scoopjax.perception import segment, sensors
+    from scoopjax.workflows import pipeline
 
     cfg = segment.SegmentConfig(noise=args.noise)
     up = None if args.up is None else np.asarray(args.up, float)
@@ -1097,7 +1097,7 @@ def cmd_view(args) -> int:
       >>> a.func is cmd_view, a.port, a.host  # this machine only, unless --host says otherwise
       (True, 8081, '127.0.0.1')
     """
-    from scoopjax import viewer
+    from scoopjax.cli import viewer
 
     return viewer.main(args)
 
@@ -1154,7 +1154,7 @@ def _build_plan(sub) -> None:
     add_planning_options(p)
     p.add_argument("--json", help="write the plan as JSON (a folder with several files)")
     p.add_argument("--png", help="write a picture of the plan (a folder with several files)")
-    p.add_argument("--trajectory", help="write the execution as timed world-frame waypoints (scoopjax.trajectory)")
+    p.add_argument("--trajectory", help="write the execution as timed world-frame waypoints (scoopjax.workflows.trajectory)")
     p.add_argument("--up", nargs=3, type=float, default=(0.0, 0.0, 1.0), metavar=("UX", "UY", "UZ"),
                    help="the world direction against gravity, for the trajectory's lift (default 0 0 1)")
     p.add_argument("--simulate", action="store_true", help="execute each plan in MuJoCo with the file's mesh")
@@ -1240,7 +1240,7 @@ def _build_view(sub) -> None:
 
 def _build_dataset(sub) -> None:
     # Listed here for ``scoopjax --help``; ``main`` hands everything after ``dataset`` to
-    # ``scoopjax.dataset.main``, which owns its options (``scoopjax dataset --help``).
+    # ``scoopjax.workflows.dataset.main``, which owns its options (``scoopjax dataset --help``).
     d = sub.add_parser("dataset", add_help=False,
                        help="make or resume a scoop-grasp dataset (Parquet shards; local workers or Ray)")
     d.add_argument("args", nargs=argparse.REMAINDER)
@@ -1248,7 +1248,7 @@ def _build_dataset(sub) -> None:
 
 
 def cmd_dataset(args) -> int:
-    """``scoopjax dataset SOURCE --out DIR ...``: :func:`scoopjax.dataset.main` with the arguments.
+    """``scoopjax dataset SOURCE --out DIR ...``: :func:`scoopjax.workflows.dataset.main` with the arguments.
 
     Args:
       args: the parsed ``dataset`` arguments (``args``: everything after ``dataset``).
@@ -1263,7 +1263,7 @@ def cmd_dataset(args) -> int:
       scoopjax dataset: error: unknown object 'teapot'; known objects: ...
       1
     """
-    from scoopjax import dataset
+    from scoopjax.workflows import dataset
 
     try:
         return int(dataset.main(list(args.args)) or 0)

@@ -42,64 +42,12 @@ from typing import Any, Mapping
 
 import numpy as np
 
+from scoopjax.spatial import pose_dict
+
 SCHEMA = "scoopjax.trajectory"
 """The ``schema`` field of every trajectory file."""
 SCHEMA_VERSION = 1
 """The ``schema_version`` this module writes."""
-
-
-def quat_wxyz(R: Any) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix, w ≥ 0 (Shepperd's method).
-
-    Args:
-      R: (3, 3) rotation matrix.
-
-    Returns:
-      (4,) float64 (w, x, y, z).
-
-    Example:
-      >>> c, s = math.cos(math.pi / 4), math.sin(math.pi / 4)
-      >>> quat_wxyz([[c, -s, 0], [s, c, 0], [0, 0, 1]]).round(6).tolist()  # 45° about z
-      [0.92388, 0.0, 0.0, 0.382683]
-    """
-    m = np.asarray(R, np.float64)
-    t = np.trace(m)
-    if t > 0:
-        s = 2.0 * math.sqrt(t + 1.0)
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    else:
-        i = int(np.argmax(np.diag(m)))
-        j, k = (i + 1) % 3, (i + 2) % 3
-        s = 2.0 * math.sqrt(max(1.0 + m[i, i] - m[j, j] - m[k, k], 1e-300))
-        q = [0.0] * 4
-        q[0] = (m[k, j] - m[j, k]) / s
-        q[1 + i] = 0.25 * s
-        q[1 + j] = (m[j, i] + m[i, j]) / s
-        q[1 + k] = (m[k, i] + m[i, k]) / s
-    q = np.asarray(q) / np.linalg.norm(q)
-    return q if q[0] >= 0 else -q
-
-
-def pose_dict(T: Any) -> dict[str, list]:
-    """A 4 × 4 pose as JSON fields: ``position_m``, ``quaternion_wxyz`` and ``T_world_hand``.
-
-    Args:
-      T: (4, 4) rigid transform (m).
-
-    Returns:
-      dict of lists of floats.
-
-    Example:
-      >>> T = np.eye(4); T[:3, 3] = [0.1, 0.0, 0.02]
-      >>> d = pose_dict(T); d["position_m"], d["quaternion_wxyz"]
-      ([0.1, 0.0, 0.02], [1.0, 0.0, 0.0, 0.0])
-    """
-    T = np.asarray(T, np.float64)
-    return {
-        "position_m": T[:3, 3].tolist(),
-        "quaternion_wxyz": quat_wxyz(T[:3, :3]).tolist(),
-        "T_world_hand": T.tolist(),
-    }
 
 
 def _get(plan: Any, key: str, default: Any = None) -> Any:

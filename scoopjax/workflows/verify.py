@@ -507,7 +507,7 @@ def plan(
       verify: None (default): no simulation. A :class:`VerifyConfig` (or ``True`` for
         ``VerifyConfig()``): sim-verified planning, K = ``verify.candidates`` candidates × M =
         ``verify.perturbations`` start-pose perturbations on the cloud model (see
-        :mod:`scoopjax.verify` for the model and its limits, and for selection bias).
+        :mod:`scoopjax.workflows.verify` for the model and its limits, and for selection bias).
 
     Returns:
       Without ``verify``: the :class:`~scoopjax.Plan` (or the (K',) batch of candidates with
