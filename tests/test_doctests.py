@@ -8,61 +8,24 @@ import inspect
 
 import pytest
 
-MODULES = [
-    "scoopjax",
-    "scoopjax.types",
-    "scoopjax.model",
-    "scoopjax.planning",
-    "scoopjax.perception",
-    "scoopjax.data",
-    "scoopjax.model.geometry",
-    "scoopjax.model.hand",
-    "scoopjax.model.cloud",
-    "scoopjax.model.contact",
-    "scoopjax.model.distances",
-    "scoopjax.model.quality",
-    "scoopjax.model.objective",
-    "scoopjax.planning.search",
-    "scoopjax.planning.paper_ga",
-    "scoopjax.planning.planner",
-    "scoopjax.model.problem",
-    "scoopjax.model.results",
-    "scoopjax.planning.core",
-    "scoopjax.model.config",
-    "scoopjax.data.objects",
-    "scoopjax.data.synthetic",
-    "scoopjax.perception.types",
-    "scoopjax.perception.planes",
-    "scoopjax.perception.cluster",
-    "scoopjax.perception.plane_evidence",
-    "scoopjax.perception.segment",
-    "scoopjax.perception.sensors",
-    "scoopjax.perception.noise",
-    "scoopjax.perception.plausibility",
-    "scoopjax.viz",
-    "scoopjax.io",
-    "scoopjax.threads",
-    "scoopjax.cli",
-    "scoopjax.planning.parallel",
-    "scoopjax.workflows.pipeline",
-    "scoopjax.workflows.dataset",
-    "scoopjax.sim",
-    "scoopjax.sim.mjcf",
-    "scoopjax.sim.scene",
-    "scoopjax.sim.controller",
-    "scoopjax.sim.rollout",
-    "scoopjax.sim.success",
-    "scoopjax.sim.render",
-    "scoopjax.sim.mjx_collision",
-    "scoopjax.sim.mesh",
-    "scoopjax.sim.cloud_model",
-    "scoopjax.workflows.verify",
-    "scoopjax.cache",
-    "scoopjax.workflows.trajectory",
-    "scoopjax.cli.viewer",
-    "scoopjax.workflows.design",
-]
-OPTIONAL = ["scoopjax.planning.refine", "scoopjax.planning.robust", "scoopjax.model.surrogate"]
+def _discover() -> list[str]:
+    """Every module of the package, found on disk (no list to forget a new module on)."""
+    import pathlib
+
+    root = pathlib.Path(__file__).resolve().parents[1] / "scoopjax"
+    names = []
+    for path in sorted(root.rglob("*.py")):
+        rel = path.relative_to(root.parent).with_suffix("")
+        parts = rel.parts[:-1] if rel.name == "__init__" else rel.parts
+        if parts[-1] == "__main__":
+            continue  # running it is the command line's job
+        names.append(".".join(parts))
+    return names
+
+
+MODULES = _discover()
+"""Every module of scoopjax, found on disk: each one's examples run, and each public name has one."""
+OPTIONAL: list[str] = []
 """Modules tested when present (skipped, not failed, where this checkout lacks them)."""
 FLAGS = doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE
 
@@ -112,6 +75,7 @@ def test_every_module_is_listed():
 
     found = {"scoopjax"} | {m.name for m in pkgutil.walk_packages(scoopjax.__path__, "scoopjax.")}
     found -= {"scoopjax.models"}  # data (MJCF files), no code
+    found = {m for m in found if not m.endswith(".__main__")}
     assert found <= set(MODULES + OPTIONAL), sorted(found - set(MODULES + OPTIONAL))
 
 
