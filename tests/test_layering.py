@@ -103,3 +103,140 @@ def test_the_scan_catches_each_kind(tmp_path):
     found = {what for _, what in cross_module_private_uses(pkg)}
     assert found == {"from scoopjax.sub.a import _helper", "from scoopjax.sub._hidden import ...",
                      "mod_a._helper"}
+
+
+# --- import direction (issue 29): the static import graph, imports inside functions included ---
+
+FOUNDATION = {"scoopjax.types", "scoopjax.io", "scoopjax.cache", "scoopjax.threads", "scoopjax.spatial"}
+"""Top-level modules every layer may use (no JAX model, no simulator, no host workflow)."""
+
+ALLOWED: dict[str, set[str]] = {
+    "foundation": {"foundation"},
+    "model": {"model", "types", "spatial"},  # the traced hand model: nothing else
+    "planning": {"model", "planning", "foundation"},
+    "perception": {"perception", "model", "foundation"},
+    "data": {"data", "model", "foundation"},
+    "sim": {"sim", "model", "data", "foundation"},
+    "viz": {"viz", "model", "perception", "data", "sim", "foundation"},
+    "api": {"api", "model", "planning", "perception", "workflows", "foundation"},
+    "workflows": {"workflows", "api", "model", "planning", "perception", "data", "sim", "viz", "foundation"},
+    "cli": {"cli", "api", "workflows", "model", "planning", "perception", "data", "sim", "viz", "foundation"},
+}
+"""Layer → the layers it may import. ``api`` is ``scoopjax`` itself and ``scoopjax.api``."""
+
+
+def layer(module: str) -> str:
+    """The layer of a scoopjax module (``scoopjax.sim.rollout`` → ``sim``)."""
+    if module in ("scoopjax", "scoopjax.api"):
+        return "api"
+    if module in FOUNDATION:
+        return "foundation"
+    return module.split(".")[1]
+
+
+def _allowed(src: str, dst: str) -> bool:
+    a, b = layer(src), layer(dst)
+    if b in ALLOWED[a]:
+        return True
+    return a == "model" and dst in {"scoopjax.types", "scoopjax.spatial"}
+
+
+def import_graph(root: pathlib.Path = ROOT) -> dict[str, set[str]]:
+    """Module → the scoopjax modules it imports anywhere in its file (top level or in functions).
+
+    ``from scoopjax.a import b`` counts as importing ``scoopjax.a.b`` when that is a module, else
+    ``scoopjax.a``; a package's ``__init__`` is the package's own module.
+    """
+    paths = {_module_name(p, root): p for p in sorted(root.rglob("*.py"))}
+
+    def resolve(name: str) -> str:
+        while name and name not in paths:
+            name = name.rpartition(".")[0]
+        return name
+
+    graph: dict[str, set[str]] = {}
+    for module, path in paths.items():
+        edges: set[str] = set()
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            if isinstance(node, ast.Import):
+                edges |= {resolve(a.name) for a in node.names if a.name.split(".")[0] == root.name}
+            elif isinstance(node, ast.ImportFrom):
+                src = _absolute(node, module, path.name == "__init__.py")
+                if src.split(".")[0] != root.name:
+                    continue
+                edges |= {resolve(f"{src}.{a.name}") if f"{src}.{a.name}" in paths else resolve(src)
+                          for a in node.names}
+        graph[module] = edges - {module, ""}
+    return graph
+
+
+def cycles(graph: dict[str, set[str]]) -> list[list[str]]:
+    """Strongly connected components of more than one module (Tarjan), each sorted."""
+    index: dict[str, int] = {}
+    low: dict[str, int] = {}
+    stack: list[str] = []
+    on: set[str] = set()
+    out: list[list[str]] = []
+
+    def visit(v: str) -> None:
+        index[v] = low[v] = len(index)
+        stack.append(v)
+        on.add(v)
+        for w in sorted(graph.get(v, ())):
+            if w not in index:
+                visit(w)
+                low[v] = min(low[v], low[w])
+            elif w in on:
+                low[v] = min(low[v], index[w])
+        if low[v] == index[v]:
+            comp = []
+            while True:
+                w = stack.pop()
+                on.discard(w)
+                comp.append(w)
+                if w == v:
+                    break
+            if len(comp) > 1:
+                out.append(sorted(comp))
+
+    for v in sorted(graph):
+        if v not in index:
+            visit(v)
+    return out
+
+
+def test_imports_point_one_way():
+    bad = sorted(f"{a} imports {b}" for a, bs in import_graph().items() for b in bs if not _allowed(a, b))
+    assert not bad, "imports against the layering (CONTRIBUTING.md, Layout):\n" + "\n".join(bad)
+
+
+def test_no_import_cycle():
+    found = cycles(import_graph())
+    assert not found, f"import cycles (imports inside functions count): {found}"
+
+
+def test_the_graph_sees_function_level_imports(tmp_path):
+    """The graph and the cycle finder on a made-up package: a cycle hidden in a function is found."""
+    pkg = tmp_path / "scoopjax"
+    (pkg / "model").mkdir(parents=True)
+    (pkg / "__init__.py").write_text("")
+    (pkg / "model" / "__init__.py").write_text("")
+    (pkg / "model" / "a.py").write_text("def f():\n    from scoopjax.cli import main\n")
+    (pkg / "cli.py").write_text("from scoopjax.model import a\nmain = 1\n")
+    (pkg / "types.py").write_text("import numpy\n")
+    g = import_graph(pkg)
+    assert g["scoopjax.model.a"] == {"scoopjax.cli"} and g["scoopjax.cli"] == {"scoopjax.model.a"}
+    assert cycles(g) == [["scoopjax.cli", "scoopjax.model.a"]]
+    assert not _allowed("scoopjax.model.a", "scoopjax.cli") and _allowed("scoopjax.cli", "scoopjax.model.a")
+    assert _allowed("scoopjax.model.a", "scoopjax.types") and not _allowed("scoopjax.model.a", "scoopjax.io")
+
+
+def test_every_package_is_installed():
+    """Each folder of scoopjax/ with an __init__.py is in pyproject's package list (else a
+    non-editable install, the one CI makes, would lack it)."""
+    import tomllib
+
+    pyproject = tomllib.loads((ROOT.parent / "pyproject.toml").read_text(encoding="utf-8"))
+    listed = set(pyproject["tool"]["setuptools"]["packages"])
+    found = {_module_name(p, ROOT) for p in ROOT.rglob("__init__.py")}
+    assert found <= listed, f"add to [tool.setuptools] packages in pyproject.toml: {sorted(found - listed)}"
