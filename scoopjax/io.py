@@ -355,14 +355,17 @@ def _read_pcd(path: Path) -> np.ndarray:
         sizes = [int(v) for v in meta["SIZE"]]
         types = [t.upper() for t in meta["TYPE"]]
         counts = [int(c) for c in meta.get("COUNT", ["1"] * len(fields))]
-        kinds = ["<" + _PCD_KIND[(t, sz)] for t, sz in zip(types, sizes)]
     except KeyError as e:
         raise ValueError(f"{path}: PCD header has a bad or missing SIZE/TYPE ({e})") from None
     if not (len(sizes) == len(types) == len(counts) == len(fields)):
         raise ValueError(f"{path}: PCD header's FIELDS, SIZE, TYPE and COUNT differ in length")
+    try:
+        kinds = ["<" + _PCD_KIND[(t, sz)] for t, sz in zip(types, sizes, strict=True)]
+    except KeyError as e:
+        raise ValueError(f"{path}: PCD header has a bad or missing SIZE/TYPE ({e})") from None
     cols: dict[str, np.ndarray] = {}
     if mode == "binary":  # row-major records
-        dt = np.dtype([(f"f{i}", k, (c,)) if c > 1 else (f"f{i}", k) for i, (k, c) in enumerate(zip(kinds, counts))])
+        dt = np.dtype([(f"f{i}", k, (c,)) if c > 1 else (f"f{i}", k) for i, (k, c) in enumerate(zip(kinds, counts, strict=True))])
         if len(body) < n * dt.itemsize:
             raise ValueError(f"{path}: PCD binary data is truncated ({len(body)} bytes for {n} points of {dt.itemsize})")
         rec = np.frombuffer(body[: n * dt.itemsize], dtype=dt, count=n)
@@ -380,7 +383,7 @@ def _read_pcd(path: Path) -> np.ndarray:
         except (ValueError, IndexError) as e:
             raise ValueError(f"{path}: PCD binary_compressed data is corrupt ({e})") from None
         off = 0
-        for f, k, sz, c in zip(fields, kinds, sizes, counts):
+        for f, k, sz, c in zip(fields, kinds, sizes, counts, strict=True):
             nbytes = n * sz * c
             if f in "xyz" and len(f) == 1:
                 cols[f] = np.frombuffer(flat[off : off + nbytes], dtype=k, count=n * c)[::c]

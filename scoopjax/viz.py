@@ -154,7 +154,7 @@ def plot_plan(cloud: Any, plan: Any, *, hand: HandParams | None = None, ax=None,
     palm = geo["palm"] * mm
     faces = [[0, 1, 3, 2], [4, 5, 7, 6], [0, 1, 5, 4], [2, 3, 7, 6], [0, 2, 6, 4], [1, 3, 7, 5]]
     ax.add_collection3d(Poly3DCollection([palm[f] for f in faces], facecolor="tab:orange", alpha=0.25, edgecolor="k"))
-    for f, color, lab in zip(geo["fingers"], ("tab:red", "tab:green"), ("right finger", "left finger")):
+    for f, color, lab in zip(geo["fingers"], ("tab:red", "tab:green"), ("right finger", "left finger"), strict=True):
         ax.plot(*(f * mm).T, "-o", color=color, lw=4, ms=3, label=lab)
     cm = np.asarray(plan.contact_mask, bool)
     c = np.asarray(plan.contact_points, np.float64)[cm] * mm

@@ -8,6 +8,7 @@ import inspect
 
 import pytest
 
+
 def _discover() -> list[str]:
     """Every module of the package, found on disk (no list to forget a new module on)."""
     import pathlib
