@@ -1,22 +1,60 @@
-"""The README's API example runs as written (so the first thing a new user copies works)."""
+"""The README is a user guide that stays true: its example runs, its commands are CI's, its paths exist."""
 
 from __future__ import annotations
 
 import pathlib
 import re
 
-README = pathlib.Path(__file__).resolve().parents[1] / "README.md"
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+README = ROOT / "README.md"
+MAX_LINES = 250
+"""Issue 29: the README is a user guide; results and lab notes live in docs/."""
+EVALUATE_RTOL = 1e-6
+"""evaluate(plan.x) re-computes the plan's own fitness (same model, same x): equal to float32 rounding."""
+
+
+def _section(title: str) -> str:
+    return README.read_text().split(f"## {title}", 1)[1].split("\n## ", 1)[0]
 
 
 def test_readme_api_example_runs(tmp_path, monkeypatch, capsys):
-    text = README.read_text()
-    section = text.split("## API in a dozen lines", 1)[1].split("\n## ", 1)[0]
+    section = _section("API in a dozen lines")
     blocks = re.findall(r"```python\n(.*?)```", section, flags=re.S)
     assert len(blocks) == 1, "the API section must hold exactly one python example"
+    code = [ln for ln in blocks[0].splitlines() if ln.strip()]
+    assert len(code) <= 12, f"the API example has {len(code)} lines of code, more than a dozen"
     monkeypatch.chdir(tmp_path)
     exec(compile(blocks[0], "README.md", "exec"), {"__name__": "readme_example"})
     out = capsys.readouterr().out.split()
-    assert len(out) == 4  # d_mm, θR, fitness, simulated success
-    assert out[-1] == "True"  # the example's plan succeeds in C MuJoCo (a finger on the bowl at the lift)
+    assert len(out) == 6, out  # grasp found, d_mm, fitness | evaluate's fitness | wall grasp found, simulated success
+    assert out[0] == "True"  # the model found a grasp of the bowl on the table
     assert float(out[2]) > 0.0  # the plan grasps something
+    assert abs(float(out[3]) - float(out[2])) <= EVALUATE_RTOL * float(out[2])  # evaluate(x) = the plan's fitness
+    assert out[4] in ("True", "False")
+    assert out[5] == "True"  # the example's plan succeeds in C MuJoCo by the paper's rule
     assert (tmp_path / "plan.png").stat().st_size > 10_000
+
+
+def test_readme_is_a_short_guide():
+    n = len(README.read_text().splitlines())
+    assert n <= MAX_LINES, f"README.md has {n} lines (at most {MAX_LINES}: move details to docs/)"
+
+
+def test_readme_commands_are_the_ones_ci_runs():
+    text = README.read_text()
+    commands = re.findall(r"```bash\n(python3 -m venv .*?)\n```", _section("Two commands"))
+    assert len(commands) == 2, "the two commands: install + demo, install + tests"
+    assert commands[0].endswith("pip install . && scoopjax demo")
+    ci = (ROOT / ".ci" / "run").read_text()
+    assert commands[1] in ci.splitlines(), "the README's test command must be the line .ci/run runs"
+    assert "python -m scoopjax.dataset" not in text  # gone with issue 29: `scoopjax dataset`
+
+
+def test_readme_paths_exist():
+    # Every repository path the README names (docs pages, benchmarks, notebooks, CONTRIBUTING) exists.
+    text = README.read_text()
+    paths = set(re.findall(r"`((?:docs|benchmarks|notebooks|tests|models)/[\w./-]+|CONTRIBUTING\.md)`", text))
+    paths |= set(re.findall(r"\]\(((?:docs|benchmarks)/[\w./-]+)(?:#[\w-]*)?\)", text))
+    assert len(paths) >= 10
+    missing = sorted(p for p in paths if not (ROOT / p).exists())
+    assert not missing, missing

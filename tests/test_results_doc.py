@@ -44,7 +44,18 @@ def test_check_mode_reports_a_stale_page(tmp_path):
     gen = _generator()
     stale = tmp_path / "results.md"
     stale.write_text("# Results\n\nold\n", encoding="utf-8")
-    assert gen.main(["--check", "--out", str(stale)]) == 1
-    assert gen.main(["--out", str(stale)]) == 0
-    assert gen.main(["--check", "--out", str(stale)]) == 0
+    readme = tmp_path / "README.md"
+    readme.write_text(f"# x\n\n{gen.BEGIN}\nold table\n{gen.END}\n\nafter\n", encoding="utf-8")
+    args = ["--out", str(stale), "--readme", str(readme)]
+    assert gen.main(["--check", *args]) == 1
+    assert gen.main(args) == 0
+    assert gen.main(["--check", *args]) == 0
     assert stale.read_text(encoding="utf-8") == gen.render()
+    assert readme.read_text(encoding="utf-8") == f"# x\n\n{gen.BEGIN}\n{gen.readme_table()}\n{gen.END}\n\nafter\n"
+
+
+def test_readme_results_table_is_the_generators_output():
+    gen = _generator()
+    text = (ROOT / "README.md").read_text(encoding="utf-8")
+    assert gen.BEGIN in text and gen.END in text, "the README's results block markers"
+    assert text == gen.update_readme(text), "README.md's results table is out of date: run python benchmarks/results_doc.py"
