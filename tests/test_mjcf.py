@@ -30,7 +30,7 @@ def _site(m: mujoco.MjModel, name: str) -> int:
 def _fk_points_h(m, d, theta, q, alpha, wrist):
     """Finger joint/tip sites expressed in the scoop frame H, after MuJoCo C kinematics."""
     d.qpos[:] = 0.0
-    for name, val in zip(("wrist_x", "wrist_y", "wrist_z", "wrist_yaw"), wrist):
+    for name, val in zip(("wrist_x", "wrist_y", "wrist_z", "wrist_yaw"), wrist, strict=True):
         d.qpos[_qadr(m, name)] = val
     d.qpos[_qadr(m, "wrist_pitch")] = alpha
     d.qpos[_qadr(m, "scoop_hinge")] = alpha  # scoop flat on the plane: H = U rotated back by α

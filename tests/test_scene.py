@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoopjax.data import objects
+from scoopjax.data import convex, objects
 from scoopjax.data import synthetic as scene
 
 ATOL_SURFACE = 1e-6  # m; exact samples lie on a hull face up to float64 rounding of the plane offsets
@@ -19,7 +19,7 @@ def union_sdf(parts, p):
     """Signed distance-like value of points to the union of convex parts (exact 0 on the surface)."""
     vals = []
     for part in parts:
-        A, b = objects.halfspaces(part)
+        A, b = convex.halfspaces(part)
         vals.append(np.max(p @ A.T - b, axis=1))
     return np.min(np.stack(vals), axis=0)
 
@@ -71,7 +71,7 @@ def test_visible_samples_face_the_viewpoint(key):
     p = scene.sample_cloud(key, "chips_can", 1500, view=eye)
     o = objects.load("chips_can")
     assert np.max(np.abs(union_sdf(o.parts, p))) < ATOL_SURFACE
-    A, b = objects.halfspaces(o.parts[0])
+    A, b = convex.halfspaces(o.parts[0])
     face = np.argmax(p @ A.T - b, axis=1)
     normals = A[face]
     assert np.all(np.einsum("ij,ij->i", normals, eye - p) > 0)

@@ -20,7 +20,9 @@ from scoopjax.sim import (
     simulate,
     simulate_batch,
 )
-from scoopjax.sim.controller import PHASES, ClosedLoop, Measurement, as_plan, schedule
+from scoopjax.sim.closed_loop import ClosedLoop, Measurement
+from scoopjax.sim.controller import PHASES, as_plan
+from scoopjax.sim.schedule import schedule
 from scoopjax.sim.success import SuccessConfig
 
 ATOL_TILT_REL = 0.03  # relative; the tilt is integrated once per control period from the D measured at its start
@@ -327,7 +329,7 @@ def test_recording_and_threads_do_not_change_results(scene):
     a = simulate_batch(plans, scene, nthread=2)
     b = simulate_batch(plans, scene, nthread=2, return_qpos=True)
     c = simulate_batch(plans, scene, nthread=1)
-    for ra, rb, rc in zip(a, b, c):
+    for ra, rb, rc in zip(a, b, c, strict=True):
         assert ra.qpos is None and rb.qpos.shape[0] == ra.times.size
         for r in (rb, rc):
             assert (r.success, r.reason, r.lift, r.slip, r.contact_events) == (ra.success, ra.reason, ra.lift, ra.slip,
@@ -379,8 +381,8 @@ def test_backends_agree(scene):
     plans = agreement_plans(scene)
     rc = simulate_batch(plans, scene, backend="mujoco")
     rj = simulate_batch(plans, scene, backend="mjx")
-    agree = np.mean([a.success == b.success for a, b in zip(rc, rj)])
-    assert agree >= MIN_AGREEMENT, [(a.success, b.success, a.reason, b.reason) for a, b in zip(rc, rj)]
+    agree = np.mean([a.success == b.success for a, b in zip(rc, rj, strict=True)])
+    assert agree >= MIN_AGREEMENT, [(a.success, b.success, a.reason, b.reason) for a, b in zip(rc, rj, strict=True)]
     assert rc[0].success and rj[0].success
     assert not any(r.success for r in rc[-2:] + rj[-2:])
 

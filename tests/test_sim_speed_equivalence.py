@@ -20,10 +20,20 @@ import pytest
 from mujoco import rollout as mj_rollout
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim import ControllerConfig, PhysicsConfig, SimScene, box_plan, build_model, simulate_batch
-from scoopjax.sim import controller as ctl_mod
+from scoopjax.sim import (
+    ControllerConfig,
+    PhysicsConfig,
+    SimScene,
+    box_plan,
+    build_model,
+    scoring,
+    simulate_batch,
+    steppers,
+)
+from scoopjax.sim import closed_loop as ctl_mod
 from scoopjax.sim import rollout as rollout_mod
-from scoopjax.sim.controller import as_plan, schedule
+from scoopjax.sim.controller import as_plan
+from scoopjax.sim.schedule import schedule
 
 SEED = 0
 
@@ -127,8 +137,8 @@ def test_start_collisions_of_the_stepper_equal_a_separate_pass(scene):
     for sc in (scene, blocked):
         m = build_model(sc)
         qpos0 = np.stack([rollout_mod._initial_qpos(m, sch, None)] * 2)
-        stepper = rollout_mod._CChunks(m, qpos0, 1)
-        assert stepper.start_collisions == rollout_mod._start_collisions(m, qpos0)
+        stepper = steppers.chunk_stepper("mujoco", m, qpos0)
+        assert stepper.start_collisions == steppers.start_collisions(m, qpos0)
     assert stepper.start_collisions[0]  # the blocked start has pairs
 
 
@@ -139,28 +149,26 @@ def test_stepper_on_its_own_pool_equals_the_persistent_pool(scene):
     qpos0 = np.stack([rollout_mod._initial_qpos(m, sch, None)] * 3)
     ctrl = np.tile(np.r_[sch.wrist0, sch.theta, 0.0, 0.0][None, None], (3, 40, 1))
     idx = np.arange(3)
-    a = rollout_mod._CChunks(m, qpos0, 2).step(idx, ctrl, False)[0]
+    a = steppers.chunk_stepper("mujoco", m, qpos0, nthread=2).step(idx, ctrl, False)[0]
     with mj_rollout.Rollout(nthread=2) as pool:
-        b = rollout_mod._CChunks(m, qpos0, 2, pool).step(idx, ctrl, False)[0]
+        b = steppers.chunk_stepper("mujoco", m, qpos0, nthread=2, pool=pool).step(idx, ctrl, False)[0]
     np.testing.assert_array_equal(a, b)
 
 
 def test_per_model_caches_are_bounded(monkeypatch):
     """The per-model caches (sensor layouts, MjData, MJX programs) keep at most MODEL_CACHE_SIZE
     entries, dropping the oldest, and a dropped model's layout is recomputed equal."""
-    from scoopjax.sim import rollout as ro
-
-    monkeypatch.setattr(ro, "MODEL_CACHE_SIZE", 2)
+    monkeypatch.setattr(steppers, "MODEL_CACHE_SIZE", 2)
     cache = {}
     for i in range(5):
-        ro._remember(cache, i, str(i))
+        steppers.remember(cache, i, str(i))
     assert list(cache) == [3, 4]
-    m = ro.build_model(SimScene.box())
-    monkeypatch.setattr(ro, "_LAYOUTS", {})
-    first = ro._layout(m)
+    m = build_model(SimScene.box())
+    monkeypatch.setattr(scoring, "_LAYOUTS", {})
+    first = scoring.layout(m)
     for i in range(3):  # push m's entry out
-        ro._remember(ro._LAYOUTS, ("other", i), (None, {}))
-    assert id(m) not in ro._LAYOUTS and len(ro._LAYOUTS) == 2
-    again = ro._layout(m)
+        steppers.remember(scoring._LAYOUTS, ("other", i), (None, {}))
+    assert id(m) not in scoring._LAYOUTS and len(scoring._LAYOUTS) == 2
+    again = scoring.layout(m)
     assert again.keys() == first.keys() and all(np.array_equal(np.asarray(again[k]), np.asarray(first[k]))
                                                  for k in first)

@@ -8,15 +8,24 @@ import math
 import mujoco
 import numpy as np
 import pytest
-from hypothesis import given, settings
-from hypothesis import strategies as st
 
 from scoopjax.model.hand import HandParams
-from scoopjax.sim import ControllerConfig, PhysicsConfig, SimScene, box_plan, hand_mjcf, plan_for, simulate
+from scoopjax.sim import (
+    ControllerConfig,
+    PhysicsConfig,
+    SimScene,
+    box_plan,
+    hand_mjcf,
+    plan_for,
+    scoring,
+    simulate,
+    steppers,
+)
 from scoopjax.sim import rollout as R
 from scoopjax.sim import success as S
-from scoopjax.sim.controller import as_plan, schedule
+from scoopjax.sim.controller import PHASES, as_plan
 from scoopjax.sim.scene import box_vertices
+from scoopjax.sim.schedule import schedule
 from scoopjax.sim.success import DISTURBANCE_DIRECTIONS, SuccessConfig
 
 G = 9.81
@@ -46,19 +55,26 @@ def test_rules_thresholds_are_the_papers():
         SuccessConfig(pickup_height=-1.0)
 
 
-@settings(max_examples=50, deadline=None)
-@given(st.floats(-math.pi, math.pi), st.lists(st.floats(-1, 1), min_size=3, max_size=3))
-def test_rotation_angle_is_the_axis_angle(angle, axis):
-    """The angle between two orientations is the axis-angle magnitude of the relative rotation."""
-    a = np.asarray(axis, float)
-    if np.linalg.norm(a) < 1e-3:
-        a = np.array([0.0, 0.0, 1.0])
-    a /= np.linalg.norm(a)
-    q0 = np.array([0.5, 0.5, 0.5, 0.5])
-    dq = np.r_[math.cos(angle / 2), math.sin(angle / 2) * a]
-    q = np.zeros(4)
-    mujoco.mju_mulQuat(q, q0, dq)
-    assert float(S.rotation_angle(q0, q)) == pytest.approx(abs(angle), abs=1e-6)
+def test_failure_kinds_their_order_and_thresholds():
+    """The failure label: its precedence, and the thrown / pushed-off thresholds at their boundaries."""
+    cfg = SuccessConfig()
+    h = cfg.pickup_height
+    base = dict(finite=True, paper_ok=False, rise_at_lift_end=0.0, lowest_rise_after_lift=0.0, was_thrown=False,
+                rise_before_lift=0.0, was_pushed_off=False, push=0.0, scoop_touched=False, cfg=cfg)
+    assert S.failure(**{**base, "finite": False, "paper_ok": True})[0] == "diverged"
+    assert S.failure(**{**base, "paper_ok": True}) == ("", "")
+    assert S.failure(**{**base, "rise_at_lift_end": h, "lowest_rise_after_lift": h, "was_thrown": True}) == (
+        "dropped", "the object was not held at the end: no hand contact in the last control period")
+    assert S.failure(**{**base, "was_thrown": True, "was_pushed_off": True})[0] == "thrown"
+    assert S.failure(**{**base, "was_pushed_off": True})[0] == "pushed_off"
+    assert S.failure(**base)[1] == "the scoop never touched the object: object rose 0.0 cm < 5.0 cm"
+    assert set(S.FAILURES) == {"diverged", "thrown", "pushed_off", "not_lifted", "dropped"}
+    w = 10
+    free = np.r_[np.zeros(5, bool), np.ones(w, bool)]
+    assert S.thrown(free, S.THROWN_RISE * 1.01, w)
+    assert not S.thrown(free, S.THROWN_RISE, w) and not S.thrown(free[:-1], 1.0, w)  # not higher / not long enough
+    assert S.pushed_off(False, S.PUSH_LIMIT * 1.01, 0.0) and S.pushed_off(False, 0.0, S.PUSH_LIMIT * 1.01)
+    assert not S.pushed_off(False, S.PUSH_LIMIT, S.PUSH_LIMIT) and not S.pushed_off(True, 1.0, 1.0)
 
 
 def test_disturbance_motion_is_the_largest_excursion():
@@ -91,7 +107,7 @@ def _stepper_with_free_object(z: float):
     q = m.qpos0.copy()
     a = R._qadr(m, "object")
     q[a + 2] = z
-    return sc, m, R._CChunks(m, q[None], 1)
+    return sc, m, steppers.chunk_stepper("mujoco", m, q[None])
 
 
 @pytest.mark.parametrize("k", range(len(DISTURBANCE_DIRECTIONS)))
@@ -101,7 +117,7 @@ def test_disturbance_force_is_the_weight_along_a_world_axis(k):
     semi-implicit Euler's a dt² k (k + 1) / 2 at k = n − 1 (a step's sensors are read before it
     integrates), i.e. ½ a t² less ½ a t dt."""
     sc, m, st_ = _stepper_with_free_object(3.0)  # 3 m up: it falls at most 2.45 m in 0.5 s, clear of the table
-    lay = R._layout(m)
+    lay = scoring.layout(m)
     n = 250  # 0.5 s
     obj = m.body("object").id
     xf = np.zeros((1, m.nbody, 6))
@@ -126,7 +142,7 @@ def test_every_support_surface_is_sensed_and_a_resting_object_is_not_thrown():
     m = R.build_model(sc)
     names = {m.sensor(i).name for i in range(m.nsensor)}
     assert {"c_obj0_table", "c_obj0_box0"} <= names
-    lay = R._layout(m)
+    lay = scoring.layout(m)
     p = plan_for(sc, [-0.5, 0.5, 0.02, -math.pi / 2, 0.0])
     T = np.array(p["T_world_hand"])
     T[:3, 3] += 0.25 * T[:3, 1]  # beside the object
@@ -147,10 +163,10 @@ def _box_rollout(scene, success):
     """One C rollout of the box plan, returning the raw pieces ``_score`` takes."""
     hand, phys, cfg = HandParams(), PhysicsConfig(), ControllerConfig()
     m = R.build_model(scene, hand, phys)
-    lay = R._layout(m)
+    lay = scoring.layout(m)
     sch = schedule(as_plan(box_plan(scene)), scene, hand=hand, physics=phys, cfg=cfg)
     q0 = R._initial_qpos(m, sch, None)[None]
-    stp = R._CChunks(m, q0, 1)
+    stp = steppers.chunk_stepper("mujoco", m, q0)
     sens, _, ctl, steps, dist = R._run(stp, lay, [sch], phys, cfg, False, success, m)
     return m, lay, sens, ctl, int(steps[0]), dist, cfg, phys
 
@@ -160,11 +176,11 @@ def test_a_scripted_drop_fails_the_paper_rule():
     back to the table during the transport (its height and contacts rewritten) is "dropped"."""
     sc = SimScene.box()
     m, lay, sens, ctl, n, dist, cfg, phys = _box_rollout(sc, SuccessConfig())
-    score = lambda s: R._score(m, s, None, ctl, 0, n, cfg, phys, 10, {}, "mujoco", (), SuccessConfig(), None)
+    score = lambda s: scoring.score(m, s, None, ctl, 0, n, cfg, phys, 10, {}, "mujoco", (), SuccessConfig(), None)
     ok = score(sens[0])
     assert ok.success and ok.with_finger and ok.held_at_end and ok.disturbance is None, ok.reason
     s = sens[0].copy()
-    i_move = int(ctl.start_step[0, list(R.PHASES).index("move")])
+    i_move = int(ctl.start_step[0, list(PHASES).index("move")])
     z = lay["obj_pos"].start + 2
     s[i_move + 50:n, z] = s[0, z]  # back on the table 0.1 s into the transport
     for g in ("scoop_object", "finger_r_object", "finger_l_object", "palm_object"):

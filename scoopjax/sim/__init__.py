@@ -9,8 +9,6 @@ from scoopjax.sim.controller import DEFAULT_BOUNDS, ControllerConfig
 from scoopjax.sim.mjcf import PhysicsConfig, hand_mjcf, scene_mjcf
 from scoopjax.sim.rollout import (
     BACKENDS,
-    ContactEvent,
-    SimResult,
     agreement_plans,
     box_plan,
     build_model,
@@ -19,6 +17,7 @@ from scoopjax.sim.rollout import (
     simulate_batch,
 )
 from scoopjax.sim.scene import SimScene
+from scoopjax.sim.scoring import ContactEvent, SimResult
 
 __all__ = [
     "BACKENDS",

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 
 from scoopjax.sim.scene import SimScene
+from scoopjax.spatial import quat_z_to, rotation_to_z
 
 MODELS = ("hull", "coacd")
 """Names accepted by :func:`object_from_cloud`'s ``model``."""
@@ -105,15 +106,13 @@ def _height_field_mesh(cloud: np.ndarray, n: np.ndarray, offset: float, cell: fl
     """A watertight mesh of columns (one per occupied cell) from the plane up to the highest point."""
     import trimesh
 
-    from scoopjax.sim.mesh import rotation_to_z
-
     R = rotation_to_z(n)  # plane frame: z along n
     q = cloud @ R.T
     q[:, 2] -= offset
     q = q[q[:, 2] >= MIN_HEIGHT]
     ij = np.floor(q[:, :2] / cell).astype(np.int64)
     cells: dict[tuple[int, int], float] = {}
-    for (i, j), z in zip(map(tuple, ij), q[:, 2]):
+    for (i, j), z in zip(map(tuple, ij), q[:, 2], strict=True):
         cells[(i, j)] = max(cells.get((i, j), 0.0), float(z))
     boxes = []
     for (i, j), z in cells.items():
@@ -123,16 +122,6 @@ def _height_field_mesh(cloud: np.ndarray, n: np.ndarray, offset: float, cell: fl
     m = trimesh.util.concatenate(boxes)  # a soup of columns: CoACD's manifold pre-processing remeshes it
     m.apply_transform(np.r_[np.c_[R.T, np.zeros(3)], [[0, 0, 0, 1]]])
     return m
-
-
-def _quat_z_to(n: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of the shortest rotation taking +z to the unit vector ``n``."""
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(np.dot(z, n))
-    if c < -1.0 + 1e-12:  # n = −z: a half turn about x
-        return np.array([0.0, 1.0, 0.0, 0.0])
-    q = np.array([1.0 + c, *np.cross(z, n)])
-    return q / np.linalg.norm(q)
 
 
 def _obstacle_boxes(obstacles: Any, center: np.ndarray) -> tuple[tuple[np.ndarray, ...], ...]:
@@ -156,7 +145,7 @@ def _obstacle_boxes(obstacles: Any, center: np.ndarray) -> tuple[tuple[np.ndarra
             out.append((c, half))
         else:
             foot = center - (float(center @ n) - off) * n  # the object's centre projected onto the plane
-            out.append((foot - SLAB * n, np.array([WORLD_HALF, WORLD_HALF, SLAB]), _quat_z_to(n)))
+            out.append((foot - SLAB * n, np.array([WORLD_HALF, WORLD_HALF, SLAB]), quat_z_to(n)))
     return tuple(out)
 
 

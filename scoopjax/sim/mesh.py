@@ -32,6 +32,7 @@ from typing import Any, Callable, Mapping
 import numpy as np
 
 from scoopjax.sim.scene import SimScene
+from scoopjax.spatial import quat_wxyz, rotation_to_z
 
 DEFAULT_DENSITY = 500.0
 """Density (kg/m³) used when neither a mass nor a density is given (a light household object;
@@ -60,32 +61,6 @@ def _cache_root() -> Path:
     from scoopjax import cache
 
     return cache.coacd_dir()  # the one home of the cache locations (inside $SCOOPJAX_CACHE_DIR when set)
-
-
-def rotation_to_z(n: Any) -> np.ndarray:
-    """(3, 3) the smallest rotation taking the unit vector ``n`` to +z (Rodrigues).
-
-    Args:
-      n: (3,) direction (normalised here).
-
-    Returns:
-      (3, 3) float64 rotation R with R @ n = (0, 0, 1).
-
-    Example:
-      >>> (rotation_to_z([0, 1, 0]) @ [0, 1, 0]).round(12).tolist()
-      [0.0, 0.0, 1.0]
-    """
-    a = np.asarray(n, np.float64)
-    a = a / np.linalg.norm(a)
-    z = np.array([0.0, 0.0, 1.0])
-    c = float(a @ z)
-    if c > 1 - 1e-12:
-        return np.eye(3)
-    if c < -1 + 1e-12:
-        return np.diag([1.0, -1.0, -1.0])  # half a turn about x
-    v = np.cross(a, z)
-    K = np.array([[0, -v[2], v[1]], [v[2], 0, -v[0]], [-v[1], v[0], 0]])
-    return np.eye(3) + K + K @ K / (1 + c)
 
 
 def coacd_estimate_s(n_faces: int, watertight: bool = True) -> float:
@@ -399,8 +374,6 @@ def scene_from_mesh(mesh: Any, *, mass: float | None = None, density: float | No
     T = np.eye(4)
     T[:3, :3] = R
     T[2, 3] = -float(allv[:, 2].min())
-    from scoopjax.spatial import quat_wxyz
-
     sc = SimScene(tuple(parts), float(mass), T[:3, 3].copy(), quat_wxyz(R), name=name)
     return sc, T
 

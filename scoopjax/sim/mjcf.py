@@ -45,6 +45,7 @@ from typing import Sequence
 import numpy as np
 
 from scoopjax.model.hand import HandParams
+from scoopjax.spatial import mujoco_quat
 
 # Collision bits (contype / conaffinity): env = table and walls, obj = objects, hand = palm and
 # scoop, scoop, finger_r, finger_l, palm. The fingers' distal links collide with the palm
@@ -72,7 +73,7 @@ class PhysicsConfig:
     """
 
     timestep: float = 0.002
-    """Integration step (s); 4 ms also works for boxes (SIMULATION.md)."""
+    """Integration step (s); 4 ms also works for boxes (``docs/simulation.md``)."""
     iterations: int = 20
     """Newton iterations (≥ 12 needed, 20 is safe)."""
     ls_iterations: int = 10
@@ -124,7 +125,7 @@ class PhysicsConfig:
     it, but not the first release's 3 N m that threw light objects."""
     scoop_friction: float = 0.3
     """Scoop friction: a smooth sheet on plastic, cardboard or fruit skin (0.2–0.4); applied with
-    ``priority`` so it wins over the object's own friction on the scoop (SIMULATION.md)."""
+    ``priority`` so it wins over the object's own friction on the scoop (``docs/simulation.md``)."""
     scoop_solref: tuple[float, float] = (0.02, 1.0)
     """Contact ``solref`` of the scoop's geoms (time constant s, damping ratio); with ``priority``
     it governs the scoop's contacts with the table and with objects."""
@@ -153,7 +154,7 @@ class PhysicsConfig:
     finger_palm_contact: bool = True
     """The distal phalanges collide with the palm (the first, mounted on it, is excluded). A real
     finger cannot curl through the palm it is mounted on; the planning model stops a link at the
-    palm too (``SSG.md``). Without it (the first releases) a finger that closed on nothing curled
+    palm too (``docs/model.md``). Without it (the first releases) a finger that closed on nothing curled
     all its joints to their 60° limits, its last two links inside the palm box, so an object
     caged against the palm face could not touch it."""
     mjx_capsule_guard: bool = True
@@ -180,7 +181,7 @@ def _hand_body(hand: HandParams, cfg: PhysicsConfig, indent: str) -> str:
     """The ``palm`` body with the wrist, scoop and fingers (MJCF text)."""
     p = _hand_params_np(hand)
     L, w, t, wl = p["scoop_length"], p["scoop_half_width"], p["scoop_thickness"], p["scoop_wedge_length"]
-    pd, pw, ph = p["palm_depth"], p["palm_half_width"], p["palm_height"]
+    pd, ph = p["palm_depth"], p["palm_height"]
     lp, r, n = p["phalanx_length"], p["finger_radius"], p["n_phalanges"]
     plate = L - wl
     i1, i2 = indent + "  ", indent + "    "
@@ -234,7 +235,7 @@ def _hand_body(hand: HandParams, cfg: PhysicsConfig, indent: str) -> str:
                 s.append(f'{ind2}<site name="{side}_j{j - 1}" pos="0 0 0" size="0.002"/>')
             ind = ind2
         s.append(f'{ind}<site name="{side}_j{n}" pos="{_v([lp, 0, 0])}" size="0.002"/>')
-        for j in range(n, 0, -1):
+        for _ in range(n, 0, -1):
             ind = ind[:-2]
             s.append(f"{ind}</body>")
         s.append(f"{i1}</body>")
@@ -376,15 +377,6 @@ def _ft_sensors(extra: str = "") -> str:
     )
 
 
-def _quat_from_R(R: np.ndarray) -> np.ndarray:
-    """(4,) unit quaternion (w, x, y, z) of a (3, 3) rotation."""
-    import mujoco
-
-    q = np.zeros(4)
-    mujoco.mju_mat2Quat(q, np.asarray(R, dtype=float).ravel())
-    return q
-
-
 def scene_mjcf(scene, hand: HandParams | None = None, cfg: PhysicsConfig | None = None) -> str:
     """MJCF text of a full scene: the SSG, the sliding plane, boxes and the object.
 
@@ -407,12 +399,12 @@ def scene_mjcf(scene, hand: HandParams | None = None, cfg: PhysicsConfig | None 
     cfg = PhysicsConfig() if cfg is None else cfg
     tendon, act = _tendon_actuators_sensors(hand, cfg)
     R_wp = scene.R_world_plane
-    q_wp = _quat_from_R(R_wp)
+    q_wp = mujoco_quat(R_wp)
     assets = [f'    <mesh name="scoop_wedge" vertex="{_v(_wedge_vertices(hand).ravel())}"/>']
     vols = np.array([_hull_volume(v) for v in scene.parts])
     masses = scene.mass * vols / vols.sum()
     obj_geoms = []
-    for i, (verts, m_i) in enumerate(zip(scene.parts, masses)):
+    for i, (verts, m_i) in enumerate(zip(scene.parts, masses, strict=True)):
         assets.append(f'    <mesh name="obj_part{i}" vertex="{_v(np.asarray(verts).ravel())}"/>')
         obj_geoms.append(
             f'      <geom name="obj{i}" type="mesh" mesh="obj_part{i}" mass="{_f(m_i)}" contype="{_OBJ}"'

@@ -17,8 +17,9 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
-from scoopjax.sim.rollout import SimResult, build_model, simulate  # noqa: E402
+from scoopjax.sim.rollout import build_model, simulate  # noqa: E402
 from scoopjax.sim.scene import SimScene  # noqa: E402
+from scoopjax.sim.scoring import SimResult  # noqa: E402
 
 
 def _offscreen_gl() -> None:
@@ -102,7 +103,7 @@ def render_keyframes(plan: Any, scene: SimScene, out_dir: str | Path, *, result:
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
     paths = []
-    for i, (name, img) in enumerate(zip(KEYFRAMES, imgs)):
+    for i, (name, img) in enumerate(zip(KEYFRAMES, imgs, strict=True)):
         p = out_dir / f"{i:02d}_{name}.png"
         iio.imwrite(p, img)
         paths.append(p)

@@ -13,15 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from scoopjax.model.geometry import plane_frame_np
-
-
-def _quat_to_R(q: np.ndarray) -> np.ndarray:
-    w, x, y, z = np.asarray(q, dtype=float) / np.linalg.norm(q)
-    return np.array([
-        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-    ])
+from scoopjax.spatial import quat_about_z, quat_matrix
 
 
 def box_vertices(size: Sequence[float]) -> np.ndarray:
@@ -200,7 +192,7 @@ class SimScene:
           0.0
         """
         if "world_vertices" not in self._cache:
-            R = _quat_to_R(self.object_quat)
+            R = quat_matrix(np.asarray(self.object_quat, dtype=float) / np.linalg.norm(self.object_quat))
             self._cache["world_vertices"] = np.concatenate([np.asarray(p) for p in self.parts]) @ R.T + np.asarray(self.object_pos)
         return self._cache["world_vertices"].copy()
 
@@ -221,7 +213,7 @@ class SimScene:
     def _object_center(self) -> np.ndarray:
         from scipy.spatial import ConvexHull
 
-        R = _quat_to_R(self.object_quat)
+        R = quat_matrix(np.asarray(self.object_quat, dtype=float) / np.linalg.norm(self.object_quat))
         cs, vs = [], []
         for p in self.parts:
             h = ConvexHull(np.asarray(p, dtype=float))
@@ -290,7 +282,7 @@ class SimScene:
           ([0.0, 0.0, 0.02], 1)
         """
         c, s = math.cos(yaw), math.sin(yaw)
-        q = np.array([math.cos(yaw / 2), 0.0, 0.0, math.sin(yaw / 2)])
+        q = quat_about_z(yaw)
         R = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
         allv = np.concatenate([np.asarray(p, dtype=float) for p in parts]) @ R.T
         pos = np.array([xy[0], xy[1], -allv[:, 2].min()])
@@ -400,34 +392,3 @@ class SimScene:
         parts = [np.asarray(getattr(p, "vertices", p), dtype=float) @ T[:3, :3].T + T[:3, 3] for p in obj.parts]
         mass = float(getattr(obj, "mass_kg", getattr(obj, "mass", 0.0)))
         return SimScene.on_table(parts, mass, name=kw.pop("name", getattr(obj, "name", "object")), **kw)
-
-    @staticmethod
-    def from_mesh(mesh: Any, *, scale: float = 1.0, mass: float | None = None, density: float | None = None,
-                  plane_normal: Sequence[float] = (0.0, 0.0, 1.0), **kw: Any) -> tuple["SimScene", np.ndarray]:
-        """A scene of the user's own mesh on the table, its convex parts by CoACD (cached per mesh).
-
-        Delegates to ``scoopjax.sim.mesh`` (``pip install "scoopjax[mesh]"`` for concave meshes).
-
-        Args:
-          mesh: a mesh file path (``.obj .stl .ply .off .glb``) or a ``trimesh.Trimesh`` (m).
-          scale: coordinate factor of a file (1e-3 for mm).
-          mass: object mass (kg); or density (kg/m³) times the volume; neither: 500 kg/m³.
-          plane_normal: (3,) the plan's sliding-plane normal in the mesh's frame.
-          **kw: ``name``, or ``convex_parts`` settings (``threshold``, ``max_parts``, ``cache``).
-
-        Returns:
-          ``(scene, T_sim_file)``: the scene and the (4, 4) motion from the mesh's frame to the
-          simulator's world; move a plan made in the mesh's frame with
-          ``scoopjax.sim.mesh.transform_plan(plan_dict, T_sim_file)``.
-
-        Example:
-          >>> import trimesh
-          >>> sc, T = SimScene.from_mesh(trimesh.creation.box((0.04, 0.06, 0.02)), mass=0.1, cache=False)
-          >>> len(sc.parts), sc.mass, round(float(T[2, 3]), 3)
-          (1, 0.1, 0.01)
-        """
-        from scoopjax.sim import mesh as mesh_lib
-
-        if not hasattr(mesh, "faces"):
-            mesh = mesh_lib.load_mesh(mesh, scale=scale)
-        return mesh_lib.scene_from_mesh(mesh, mass=mass, density=density, plane_normal=plane_normal, **kw)

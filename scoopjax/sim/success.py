@@ -21,7 +21,10 @@ Three rules are reported side by side (``SimResult.success`` is the first):
   the one executed grasp (a real grasp cannot be reset) and last 0.5 s each. ``paper`` must hold
   first: a grasp that failed it fails this too.
 
-Everything here is host NumPy (SI units); ``scoopjax.sim.rollout`` measures, this module judges.
+A failed rollout is also given one failure kind (``failure``; ``SimResult.failure``), from the
+same measurements: these labels explain a failure and never change which rollouts succeed.
+
+Everything here is host NumPy (SI units); ``scoopjax.sim.scoring`` measures, this module judges.
 """
 
 from __future__ import annotations
@@ -31,8 +34,24 @@ import math
 
 import numpy as np
 
+from scoopjax.spatial import rotation_angle
+
 RULES = ("paper", "with_finger", "disturbance")
 """The success rules, in the order they are reported."""
+
+FAILURES = ("diverged", "thrown", "pushed_off", "not_lifted", "dropped")
+"""Failure kinds of ``SimResult.failure`` under the paper's rule ("" on success), see ``failure``:
+``dropped`` = picked up, then lost before the end of the hold."""
+
+THROWN_RISE = 0.01
+"""Rise of the object centre (m) above which an object that touched nothing (no support, no hand
+geom) for a whole ``SuccessConfig.hold_window`` before the lift counts as thrown: 1 cm, well above
+the millimetres of contact penetration and bouncing on the table, a fifth of the pickup height."""
+
+PUSH_LIMIT = 0.02
+"""In-plane push of the object during the slide, or measured D − D* at its end (m), above which a
+slide that did not reach d* counts as having pushed the object off: 2 cm, beyond the few
+millimetres an object shifts as the scoop's edge passes under it."""
 
 DISTURBANCE_DIRECTIONS = np.array([[-1.0, 0, 0], [1, 0, 0], [0, -1, 0], [0, 1, 0], [0, 0, -1], [0, 0, 1]])
 """(6, 3) world directions of the disturbance force, in the order applied (DexGraspBench's)."""
@@ -117,16 +136,79 @@ def with_finger(paper_ok: bool, finger_at_lift: bool) -> bool:
     return bool(paper_ok and finger_at_lift)
 
 
-def rotation_angle(q0: np.ndarray, q: np.ndarray) -> np.ndarray:
-    """Angles (rad) of the rotations from unit quaternion ``q0`` (4,) to each of ``q`` (..., 4) (w, x, y, z).
+def thrown(free: np.ndarray, rise: float, window: int) -> bool:
+    """The object was airborne before the lift: free of every contact for ``window`` samples in a row,
+    after rising more than :data:`THROWN_RISE`.
+
+    Args:
+      free: (T,) per sample before the lift, the object touches nothing (every support surface is sensed).
+      rise: the largest rise of the object centre before the lift (m).
+      window: samples in a row (``SuccessConfig.hold_window`` in steps).
 
     Example:
-      >>> q90 = np.array([math.cos(math.pi / 4), 0.0, 0.0, math.sin(math.pi / 4)])
-      >>> round(float(np.degrees(rotation_angle(np.array([1.0, 0, 0, 0]), q90))), 6)
-      90.0
+      >>> thrown(np.array([False] + [True] * 10), 0.03, 10), thrown(np.array([True] * 10), 0.005, 10)
+      (True, False)
     """
-    dot = np.abs(np.asarray(q, float) @ np.asarray(q0, float))
-    return 2.0 * np.arccos(np.clip(dot, 0.0, 1.0))
+    run = np.convolve(free.astype(int), np.ones(window, int), mode="valid") >= window if free.size >= window else np.zeros(0, bool)
+    return bool(run.any()) and rise > THROWN_RISE
+
+
+def pushed_off(slide_reached: bool, push: float, d_error: float) -> bool:
+    """The slide ended short of d* after pushing the object more than :data:`PUSH_LIMIT`.
+
+    Args:
+      slide_reached: the measured d reached d* (``SimResult.slide_reached``).
+      push: in-plane displacement of the object centre during the slide (m); NaN when unknown.
+      d_error: measured D − planned D* at the end of the slide (m).
+
+    Example:
+      >>> pushed_off(False, 0.03, 0.0), pushed_off(True, 0.03, 0.0), pushed_off(False, float("nan"), 0.05)
+      (True, False, False)
+    """
+    return bool(not slide_reached and np.isfinite(push) and (push > PUSH_LIMIT or d_error > PUSH_LIMIT))
+
+
+def failure(*, finite: bool, paper_ok: bool, rise_at_lift_end: float, lowest_rise_after_lift: float,
+            was_thrown: bool, rise_before_lift: float, was_pushed_off: bool, push: float, scoop_touched: bool,
+            cfg: SuccessConfig) -> tuple[str, str]:
+    """The failure kind (one of :data:`FAILURES`, "" on success) and its one-line reason.
+
+    In this order: a non-finite state is ``diverged``; a rollout that passed ``paper`` has none; one
+    picked up at the end of the lift was ``dropped``; then ``thrown`` (:func:`thrown`),
+    ``pushed_off`` (:func:`pushed_off`), else ``not_lifted``.
+
+    Args:
+      finite: the whole recorded state is finite.
+      paper_ok: ``paper``'s verdict.
+      rise_at_lift_end, lowest_rise_after_lift: as for ``paper`` (m).
+      was_thrown: :func:`thrown`'s verdict; rise_before_lift: its ``rise`` (m).
+      was_pushed_off: :func:`pushed_off`'s verdict; push: its ``push`` (m).
+      scoop_touched: the scoop touched the object at some time.
+      cfg: the thresholds.
+
+    Example:
+      >>> kw = dict(finite=True, paper_ok=False, lowest_rise_after_lift=0.0, was_thrown=False, rise_before_lift=0.0,
+      ...           was_pushed_off=False, push=0.0, scoop_touched=True, cfg=SuccessConfig())
+      >>> failure(rise_at_lift_end=0.08, **kw)
+      ('dropped', 'the object fell during the transport or hold: its rise went down to 0.0 cm < 5.0 cm')
+      >>> failure(rise_at_lift_end=0.01, **kw)[0]
+      'not_lifted'
+    """
+    if not finite:
+        return "diverged", "simulation diverged (non-finite state)"
+    if paper_ok:
+        return "", ""
+    if rise_at_lift_end >= cfg.pickup_height:
+        return "dropped", (f"the object fell during the transport or hold: its rise went down to {100 * lowest_rise_after_lift:.1f} cm "
+                           f"< {100 * cfg.pickup_height:.1f} cm" if lowest_rise_after_lift < cfg.pickup_height else
+                           "the object was not held at the end: no hand contact in the last control period")
+    if was_thrown:
+        return "thrown", (f"the object left the hand before the lift (thrown, or rolled off the scoop): free for "
+                          f"≥ 20 ms after rising {100 * rise_before_lift:.1f} cm")
+    if was_pushed_off:
+        return "pushed_off", f"the scoop pushed the object: moved {100 * push:.1f} cm during the slide, d* not reached"
+    why = "the scoop never touched the object" if not scoop_touched else "the object was not lifted with the hand"
+    return "not_lifted", f"{why}: object rose {100 * rise_at_lift_end:.1f} cm < {100 * cfg.pickup_height:.1f} cm"
 
 
 def disturbance_motion(pos: np.ndarray, quat: np.ndarray) -> tuple[float, float]:
