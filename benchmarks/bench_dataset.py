@@ -36,6 +36,8 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from _experiments import RESULTS, dirty_files, git_commit, machine_info  # noqa: E402
 
+from scoopjax.model.config import ModelConfig  # noqa: E402
+from scoopjax.planning.search import SearchConfig  # noqa: E402
 from scoopjax.workflows import dataset  # noqa: E402
 
 STAGES = ("render_s", "segment_s", "plan_s", "sim_s", "total_s")
@@ -85,7 +87,8 @@ def main(argv=None) -> None:
     units = 8 if a.quick else a.units
     base = dataset.JobConfig()
     if a.quick:
-        base = dataclasses.replace(base, n_points=64, population=16, max_generations=3, min_generations=2)
+        base = dataclasses.replace(base, model=ModelConfig(n_points=64),
+                                   search=SearchConfig(population_size=16, max_generations=3, min_generations=2))
     runs = []
     with tempfile.TemporaryDirectory(prefix="bench_dataset_") as tmp:
         tmp = pathlib.Path(tmp)

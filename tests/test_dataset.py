@@ -1,4 +1,5 @@
-"""scoopjax.workflows.dataset: equal rows on every engine, resume after a kill, corrupt meshes skipped.
+"""scoopjax.workflows.dataset and ``scoopjax dataset``: equal rows on every engine, resume after a kill, corrupt
+meshes skipped.
 
 The reference is a serial run (``--workers 0``, one process labelling unit after unit). Tiny
 settings keep it cheap: 64 planner points, a GA of 16 individuals and 3 generations, and the
@@ -21,15 +22,23 @@ import time
 
 import pytest
 
-pytestmark = pytest.mark.slow  # every test starts planner processes (a compile each, ~1-2 min on 2 cores); CI runs them in its slow pass
+SLOW = pytest.mark.slow  # a test that starts planner processes (a compile each, ~1-2 min on 2 cores); CI runs them in its slow pass
 
 pa = pytest.importorskip("pyarrow")
 
+from scoopjax.cli import dataset as dataset_cli  # noqa: E402
+from scoopjax.data.synthetic import DepthNoise  # noqa: E402
+from scoopjax.model.config import ModelConfig  # noqa: E402
+from scoopjax.planning.search import SearchConfig  # noqa: E402
 from scoopjax.workflows import dataset  # noqa: E402
+from scoopjax.workflows.verify import VerifyConfig  # noqa: E402
 
 TINY = ["--points", "64", "--population", "16", "--generations", "3", "--min-generations", "2",
         "--perception", "none", "--quiet"]
-CFG = dataset.JobConfig(n_points=64, population=16, max_generations=3, min_generations=2, perception="none")
+CFG = dataset.JobConfig(model=ModelConfig(n_points=64),
+                        search=SearchConfig(population_size=16, max_generations=3, min_generations=2), perception="none")
+"""The API settings of the command line's ``TINY`` (its default depth noise aside, which the command line gives
+as 1.8 mm × 1e-3: ``test_the_command_line_builds_the_api_settings``)."""
 SOURCE = "gelatin_box"
 KINDS = ("table",)
 MAX_UNITS = 3
@@ -40,7 +49,7 @@ RUN_TIMEOUT_S = 600
 
 
 def _cli(out, *extra, cache, wait=True):
-    cmd = [sys.executable, "-m", "scoopjax.workflows.dataset", SOURCE, "--out", str(out), "--kinds", *KINDS,
+    cmd = [sys.executable, "-m", "scoopjax.cli", "dataset", SOURCE, "--out", str(out), "--kinds", *KINDS,
            "--max-units", str(MAX_UNITS), "--shard-size", "1", "--cache-dir", str(cache), *TINY, *extra]
     if wait:
         return subprocess.run(cmd, capture_output=True, text=True, timeout=RUN_TIMEOUT_S)
@@ -49,6 +58,20 @@ def _cli(out, *extra, cache, wait=True):
 
 def _rows(out) -> list[dict]:
     return [{k: v for k, v in r.items() if k not in TIMING} for r in dataset.read_dataset(out).to_pylist()]
+
+
+def test_the_command_line_builds_the_api_settings():
+    """``scoopjax dataset``'s options give the JobConfig the API tests use (so CLI and API rows compare),
+    and the manifest records the composed settings with their SI values."""
+    a = dataset_cli.build_parser().parse_args([SOURCE, "--out", "ds", *TINY])
+    cli_noise = DepthNoise(sigma_1m=1.8 * 1e-3)  # --noise-mm 1.8 in m: 0.0018000000000000002, not the API's 0.0018
+    assert dataset_cli.job_config(a) == dataclasses.replace(CFG, noise=cli_noise)
+    a = dataset_cli.build_parser().parse_args([SOURCE, "--out", "ds", *TINY, "--verify", "3", "--noise-mm", "2.5"])
+    cfg = dataset_cli.job_config(a)
+    assert cfg.verify == VerifyConfig(candidates=3, perturbations=4, fresh=0)
+    assert cfg.noise.sigma_1m == 2.5e-3 and cfg.search.stall_window == 3
+    job = dataclasses.asdict(cfg)
+    assert job["model"]["n_points"] == 64 and job["search"]["population_size"] == 16 and job["noise"]["sigma_1m"] == 2.5e-3
 
 
 @pytest.fixture(scope="module")
@@ -61,6 +84,7 @@ def serial(tmp_path_factory):
     return root, cache, _rows(root / "serial")
 
 
+@SLOW
 def test_serial_rows_follow_the_schema(serial):
     _, _, rows = serial
     expected = dataset.list_units(SOURCE.split(","), KINDS, 1)[:MAX_UNITS]
@@ -75,6 +99,7 @@ def test_serial_rows_follow_the_schema(serial):
     assert any(r["sim_executed"] for r in rows), "no unit reached the simulator: the test checks too little"
 
 
+@SLOW
 def test_two_local_workers_give_the_serial_rows(serial, tmp_path):
     root, cache, ref = serial
     m = dataset.run(SOURCE, tmp_path, cfg=CFG, kinds=KINDS, max_units=MAX_UNITS, shard_size=1, workers=2,
@@ -105,6 +130,7 @@ def test_ray_local_cluster_gives_the_serial_rows(serial, tmp_path):
     assert _rows(tmp_path) == ref
 
 
+@SLOW
 def test_killed_run_resumes_without_loss_or_duplicates(serial, tmp_path):
     _, cache, ref = serial
     out = tmp_path / "ds"
@@ -133,6 +159,7 @@ def test_killed_run_resumes_without_loss_or_duplicates(serial, tmp_path):
     assert all(oct(p.stat().st_mode & 0o777) == "0o644" for p in out.glob(dataset.SHARD_GLOB))
 
 
+@SLOW
 def test_corrupt_mesh_is_reported_and_skipped(serial, tmp_path):
     import trimesh
 
@@ -154,10 +181,11 @@ def test_corrupt_mesh_is_reported_and_skipped(serial, tmp_path):
     assert rows[0]["status"] != "error", rows[0]["failure_reason"]
 
 
+@SLOW
 def test_rerun_with_other_settings_is_refused(serial, capsys):
     root, _, _ = serial
     before = (root / "serial" / "manifest.json").read_bytes()
-    assert dataset.main([SOURCE, "--out", str(root / "serial"), "--kinds", "table", "wall", "--quiet"]) == 1
+    assert dataset_cli.main([SOURCE, "--out", str(root / "serial"), "--kinds", "table", "wall", "--quiet"]) == 1
     assert "holds a dataset made with other settings" in capsys.readouterr().err
     assert (root / "serial" / "manifest.json").read_bytes() == before
 
@@ -212,6 +240,7 @@ def test_plan_fixed_equals_plan():
     assert float(b.fitness) == pytest.approx(float(a.fitness), abs=1e-6)
 
 
+@SLOW
 def test_verified_unit_executes_the_most_successful_candidate():
     """``--verify K``: the row's K candidates' cloud-model successes, the executed one the most
     successful (ties: the search's rank), its ``verified`` flag, and its recorded x and outcome
@@ -222,7 +251,7 @@ def test_verified_unit_executes_the_most_successful_candidate():
     from scoopjax.data import objects
 
     K, M = 3, 2
-    cfg = dataclasses.replace(CFG, verify=K, verify_perturbations=M)
+    cfg = dataclasses.replace(CFG, verify=VerifyConfig(candidates=K, perturbations=M, fresh=0))
     u = dataset.Unit(SOURCE, "default", "table", 1)  # seed 0's tiny search finds no grasp
     obj = objects.load(SOURCE)
     row = dataset.run_unit(u, obj, "-", cfg)
@@ -234,7 +263,7 @@ def test_verified_unit_executes_the_most_successful_candidate():
     assert succ[c] == max(succ) and row["verified"] == (succ[c] > 0)
     assert row["verify_s"] > 0
     spec = dataset.scene_spec(u, obj, row["yaw_rad"])
-    true = dataset._match_true_plane(spec, np.asarray(row["plane_normal"]), row["plane_offset_m"])
+    true = dataset.match_true_plane(spec, np.asarray(row["plane_normal"]), row["plane_offset_m"])
     sc = dataset.sim_scene(spec, obj, true.normal, true.offset)
     plan = {"x": row["x"], "T_world_hand": np.asarray(row["T_world_hand"]).reshape(4, 4).tolist(),
             "plane_normal": row["plane_normal"]}

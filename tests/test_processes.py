@@ -19,7 +19,9 @@ import pytest
 psutil = pytest.importorskip("psutil")
 pytest.importorskip("pyarrow")
 
+from scoopjax.cli import dataset as dataset_cli  # noqa: E402
 from scoopjax.workflows import dataset  # noqa: E402
+from scoopjax.workflows.dataset import engines  # noqa: E402
 
 START_TIMEOUT_S = 300  # two spawned workers import JAX and scoopjax on a loaded 2-core machine
 GONE_TIMEOUT_S = 30  # the kernel's parent-death signal is immediate; the pool's shutdown joins for 5 s
@@ -38,7 +40,7 @@ def _alive(p) -> bool:
 
 def _start(tmp_path):
     """A 2-worker run with more shards than it can finish before the test signals it."""
-    cmd = [sys.executable, "-m", "scoopjax.workflows.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
+    cmd = [sys.executable, "-m", "scoopjax.cli", "dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
            "--seeds", "8", "--shard-size", "1", "--workers", "2", "--cache-dir", str(tmp_path / "cache"), *TINY]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True)
     deadline = time.monotonic() + START_TIMEOUT_S
@@ -102,7 +104,7 @@ def test_sigterm_and_sigint_stop_every_child(tmp_path, sig):
         proc.send_signal(sig)
         rc = proc.wait(timeout=60)
         err = proc.stderr.read().strip().splitlines()
-        assert rc == dataset.EXIT_SIGNAL + int(sig), err[-5:]
+        assert rc == dataset_cli.EXIT_SIGNAL + int(sig), err[-5:]
         assert err and err[-1].startswith(f"scoopjax dataset: stopped by {sig.name}; every worker stopped")
         assert not any("Traceback" in ln for ln in err), err  # the workers ignore Ctrl-C: no traceback each
         left = _wait_gone(kids)
@@ -112,14 +114,14 @@ def test_sigterm_and_sigint_stop_every_child(tmp_path, sig):
 
 
 def test_ray_note_for_a_cluster_beyond_this_machine(capsys):
-    dataset._RAY_NOTED.clear()
-    dataset._ray_note("127.0.0.1:6379")
+    engines._RAY_NOTED.clear()
+    engines._ray_note("127.0.0.1:6379")
     assert capsys.readouterr().err == ""
-    dataset._ray_note("local")  # the Ray it starts listens on every interface: said once too
+    engines._ray_note("local")  # the Ray it starts listens on every interface: said once too
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "listens on every network interface" in err[0]
-    dataset._ray_note("10.1.2.3:6379")
-    dataset._ray_note("10.1.2.3:6379")  # once
+    engines._ray_note("10.1.2.3:6379")
+    engines._ray_note("10.1.2.3:6379")  # once
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "Ray runs any code that a client of the cluster sends it" in err[0]
     assert "10.1.2.3:6379" in err[0] and "docs.ray.io/en/latest/ray-security" in err[0]
@@ -137,7 +139,7 @@ def test_the_workers_cache_is_the_users_not_the_output_folder(tmp_path, monkeypa
 @pytest.mark.parametrize("how", ["SIGKILL", "SIGTERM", "SIGINT"])
 def test_no_ray_helper_survives_the_parent(tmp_path, how):
     pytest.importorskip("ray")
-    cmd = [sys.executable, "-m", "scoopjax.workflows.dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
+    cmd = [sys.executable, "-m", "scoopjax.cli", "dataset", "apple", "--out", str(tmp_path / "ds"), "--kinds", "table",
            "--seeds", "8", "--shard-size", "1", "--ray", "local", "--cache-dir", str(tmp_path / "cache"), *TINY]
     env = dict(os.environ, RAY_USAGE_STATS_ENABLED="0")
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, start_new_session=True,
@@ -158,7 +160,7 @@ def test_no_ray_helper_survives_the_parent(tmp_path, how):
         proc.send_signal(sig)
         rc = proc.wait(timeout=120)
         if how != "SIGKILL":  # handled: Ray's tasks cancelled and the Ray started here shut down
-            assert rc == dataset.EXIT_SIGNAL + int(sig), proc.stderr.read()[-1000:]
+            assert rc == dataset_cli.EXIT_SIGNAL + int(sig), proc.stderr.read()[-1000:]
         t0 = time.monotonic()
         left = _wait_gone(kids, RAY_GONE_TIMEOUT_S)
         print(f"Ray's {len(kids)} processes gone {time.monotonic() - t0:.1f} s after the parent's {how}")
