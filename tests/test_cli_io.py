@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import warnings
 from importlib import resources
@@ -13,6 +14,8 @@ import trimesh
 from conftest import box_cloud
 
 from scoopjax import cli, io
+from scoopjax.cli import format as cli_format
+from scoopjax.cli import options
 
 PTS = box_cloud(300, (0.05, 0.07, 0.04))
 ATOL_TXT = 1e-6  # text formats store ~8 significant digits
@@ -146,10 +149,10 @@ def _one_error_line(err: str, name: str) -> str:
 
 
 def _quat_to_matrix(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """The independent reference: SciPy's rotation of a (w, x, y, z) quaternion."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(np.asarray(q, np.float64), scalar_first=True).as_matrix()
 
 
 def _lzf_compress(data: bytes) -> bytes:
@@ -364,7 +367,7 @@ def test_failed_simulation_exits_4(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sim, "simulate", lambda *a, **k: SimpleNamespace(success=False, reason="rose -8.7 cm", lift=-0.087))
     assert cli.main(["simulate", str(_plan_json(tmp_path)), "--object", "box"]) == cli.EXIT_SIM_FAILED
     assert "FAILURE: rose -8.7 cm" in capsys.readouterr().out
-    assert cli.worst([cli.EXIT_OK, cli.EXIT_NO_GRASP, cli.EXIT_SIM_FAILED]) == cli.EXIT_SIM_FAILED
+    assert cli_format.worst([cli.EXIT_OK, cli.EXIT_NO_GRASP, cli.EXIT_SIM_FAILED]) == cli.EXIT_SIM_FAILED
 
 
 def test_many_files_in_one_call_with_top_k_and_robot_output(tmp_path, capsys):
@@ -388,7 +391,7 @@ def test_many_files_in_one_call_with_top_k_and_robot_output(tmp_path, capsys):
         assert abs(d["improvement_over_initial"] - (d["fitness"] - d["initial_best_fitness"])) < 1e-6
         cands = d["candidates"]
         assert 1 <= len(cands) <= 3 and cands[0]["x"] == d["x"]
-        assert all(a["fitness"] >= b["fitness"] - 1e-6 for a, b in zip(cands, cands[1:]))
+        assert all(a["fitness"] >= b["fitness"] - 1e-6 for a, b in itertools.pairwise(cands))
         pose = d["pregrasp_pose"]
         T = np.asarray(d["T_world_hand"])
         np.testing.assert_allclose(_quat_to_matrix(pose["quaternion_wxyz"]), T[:3, :3], atol=ATOL_POSE)
@@ -456,10 +459,10 @@ def test_thorough_flag_is_the_thorough_preset():
     from scoopjax.planning.search import SearchConfig
 
     p = argparse.ArgumentParser()
-    cli.add_planning_options(p)
-    kw = cli.planning_kwargs(p.parse_args(["--thorough", "--algorithm", "de"]))
+    options.add_planning_options(p)
+    kw = options.planning_kwargs(p.parse_args(["--thorough", "--algorithm", "de"]))
     assert kw["search"] == SearchConfig.thorough("de")
-    assert cli.planning_kwargs(p.parse_args([]))["search"] == SearchConfig()
+    assert options.planning_kwargs(p.parse_args([]))["search"] == SearchConfig()
 
 
 def test_demo_says_where_it_writes(tmp_path, capsys, monkeypatch):

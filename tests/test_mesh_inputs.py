@@ -126,12 +126,12 @@ def test_the_child_returns_coacd_parts_and_they_are_cached(tmp_path, monkeypatch
     parts = mesh_lib.convex_parts(ring, budget_s=30.0)
     v = np.asarray(ring.vertices)
     assert len(parts) == 2  # the 3-vertex piece is dropped (a part needs >= 4)
-    for got, half in zip(parts, (v[v[:, 0] <= 0.0], v[v[:, 0] >= 0.0])):
+    for got, half in zip(parts, (v[v[:, 0] <= 0.0], v[v[:, 0] >= 0.0]), strict=True):
         np.testing.assert_allclose(np.unique(got, axis=0), _reference_hull(trimesh.Trimesh(half)), atol=TOL_M)
     assert len(list((tmp_path / "cache" / "coacd").glob("*.npz"))) == 1
     monkeypatch.setenv("PYTHONPATH", str(tmp_path / "nowhere"))  # no CoACD at all now: the cache answers
     again = mesh_lib.convex_parts(ring, budget_s=30.0)
-    assert all(np.array_equal(a, b) for a, b in zip(again, parts))
+    assert all(np.array_equal(a, b) for a, b in zip(again, parts, strict=True))
 
 
 def test_coacd_missing_or_failing_is_one_line(tmp_path, monkeypatch):

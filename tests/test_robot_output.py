@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -23,10 +24,10 @@ RTOL_VOLUME = 0.15  # CoACD's parts cover the mesh's volume to within 15 % (hull
 
 
 def _quat_to_matrix(q):
-    w, x, y, z = q
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
+    """The independent reference: SciPy's rotation of a (w, x, y, z) quaternion."""
+    from scipy.spatial.transform import Rotation
+
+    return Rotation.from_quat(np.asarray(q, np.float64), scalar_first=True).as_matrix()
 
 
 def test_trajectory_follows_the_execution_script():
@@ -50,7 +51,7 @@ def test_trajectory_follows_the_execution_script():
     slide = [w for w in wps if w["phase"] == "slide"]
     np.testing.assert_allclose(slide[-1]["position_m"], p_pre, atol=ATOL_POSE)
     assert slide[0]["tilt_rad"] == 0.0 and abs(slide[-1]["tilt_rad"] - 0.2) < 1e-9
-    assert all(a["tilt_rad"] <= b["tilt_rad"] + 1e-12 for a, b in zip(slide, slide[1:]))
+    assert all(a["tilt_rad"] <= b["tilt_rad"] + 1e-12 for a, b in itertools.pairwise(slide))
     assert abs(slide[-1]["t_s"] - slide[0]["t_s"] - s / cfg.slide_speed) < 1e-6
     move = next(w for w in wps if w["phase"] == "move")
     np.testing.assert_allclose(move["position_m"], p_pre + [0, 0, cfg.lift_height], atol=ATOL_POSE)
@@ -106,7 +107,7 @@ def test_concave_mesh_is_decomposed_and_cached(tmp_path, monkeypatch):
 
     monkeypatch.setattr(coacd, "run_coacd", boom)
     again = mesh_lib.convex_parts(ell, max_parts=4)
-    assert len(again) == len(parts) and all(np.array_equal(a, b) for a, b in zip(again, parts))
+    assert len(again) == len(parts) and all(np.array_equal(a, b) for a, b in zip(again, parts, strict=True))
 
 
 def test_simulate_a_user_mesh_like_the_built_in_box(tmp_path, capsys):
@@ -239,5 +240,5 @@ def test_stored_plan_program_is_bit_identical_and_loaded_without_compiling(tmp_p
         for k, v in before.items():
             jax.config.update(k, v)
     for p in (a, b):
-        for x, y in zip(jax.tree_util.tree_leaves(p), jax.tree_util.tree_leaves(ref)):
+        for x, y in zip(jax.tree_util.tree_leaves(p), jax.tree_util.tree_leaves(ref), strict=True):
             np.testing.assert_array_equal(np.asarray(x), np.asarray(y))

@@ -16,6 +16,8 @@ import pytest
 import trimesh
 
 from scoopjax import cli, io
+from scoopjax.cli import options
+from scoopjax.cli import simulate as cli_simulate
 from scoopjax.sim import SimScene, box_plan, simulate
 from scoopjax.sim import mesh as mesh_lib
 
@@ -172,7 +174,7 @@ def test_the_recorded_scale_is_the_default(tmp_path, capsys):
 
 
 def test_plan_source_mismatch_cases():
-    f = cli.plan_source_mismatch
+    f = cli_simulate.plan_source_mismatch
     assert f({}, mesh="any.stl") is None and f({}, object_name="box") is None  # nothing recorded: not checked
     assert f({"source_file": "/gone/lemon.stl"}, mesh="/here/lemon.stl") is None  # moved: the name agrees
     assert f({"source_file": "/gone/lemon.stl"}, mesh="/here/bread.stl") == "the plan was made for /gone/lemon.stl, not bread.stl"
@@ -204,11 +206,11 @@ def test_mesh_wall_scene_is_the_built_in_wall_scene(tmp_path, yaw, t):
     plan_file = mesh_lib.transform_plan(plan, F)
     m = mesh_lib.load_mesh(stl)
     sc, T = mesh_lib.scene_from_mesh(m, mass=ref.mass, plane_normal=plan_file["plane_normal"], cache=False)
-    sc_w, T_w = cli.mesh_wall_scene(sc, T, mesh_lib.transform_plan(plan_file, T))
+    sc_w, T_w = cli_simulate.mesh_wall_scene(sc, T, mesh_lib.transform_plan(plan_file, T))
     moved = mesh_lib.transform_plan(plan_file, T_w)
     np.testing.assert_allclose(moved["T_world_hand"], plan["T_world_hand"], atol=TOL_POSE_M)
     assert len(sc_w.boxes) == len(ref.boxes) == 1
-    for a, b in zip(sc_w.boxes[0], ref.boxes[0]):
+    for a, b in zip(sc_w.boxes[0], ref.boxes[0], strict=True):
         np.testing.assert_allclose(a, b, atol=TOL_POSE_M)
     got = np.unique(np.round(sc_w.world_vertices(), 6), axis=0)
     want = np.unique(np.round(ref.world_vertices(), 6), axis=0)
@@ -235,7 +237,7 @@ def test_simulate_scene_wall_with_a_mesh_matches_the_built_in_object(tmp_path, c
 
 def test_collision_hull_skips_coacd_and_the_cli_constants_agree(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("PYTHONPATH", str(tmp_path / "nowhere"))
-    assert cli._COLLISIONS == mesh_lib.COLLISIONS and cli._COACD_BUDGET_S == mesh_lib.COACD_BUDGET_S
+    assert options.COLLISIONS == mesh_lib.COLLISIONS and options.COACD_BUDGET_S == mesh_lib.COACD_BUDGET_S
     a = cli.build_parser().parse_args(["simulate", "p.json", "--mesh", "m.obj"])
     assert (a.collision, a.coacd_budget, a.force) == ("coacd", mesh_lib.COACD_BUDGET_S, False)
     a = cli.build_parser().parse_args(["plan", "m.obj", "--plane-normal", "0", "0", "1", "--simulate",
@@ -247,20 +249,16 @@ def test_collision_hull_skips_coacd_and_the_cli_constants_agree(tmp_path, capsys
     assert "--coacd-budget 0: give a positive number of seconds" in _err_line(capsys)
 
 
-HELP_SKIPPED = ("grasp", "dataset")
-"""Sub-commands whose options belong to other engineers (grasp: PERCEPTION; dataset: its own parser)."""
-
-
-
 def test_every_option_has_help_text():
+    """Every option of every sub-command (and of the dataset command's own parser) says what it does."""
     import argparse
+
+    from scoopjax.cli import dataset
 
     ap = cli.build_parser()
     sub = next(a for a in ap._actions if isinstance(a, argparse._SubParsersAction))
     missing = {}
-    for name, p in sub.choices.items():
-        if name in HELP_SKIPPED:
-            continue
+    for name, p in [*sub.choices.items(), ("dataset (its own parser)", dataset.build_parser())]:
         lacking = [a.option_strings[0] if a.option_strings else a.dest for a in p._actions
                    if not isinstance(a, argparse._HelpAction) and not (a.help and a.help.strip())]
         if lacking:
@@ -292,5 +290,5 @@ def test_contact_gap_against_an_analytic_distance():
     """Points 0, 3 and 12 mm outside a box's face: the sampled gap is within the sample spacing."""
     box = trimesh.creation.box(BOX_SIZE_M)
     for dz, want in ((0.0, 0.0), (0.003, 0.003), (0.012, 0.012)):
-        got = cli.contact_gap_m({"contact_points_m": [[0.0, 0.0, BOX_SIZE_M[2] / 2 + dz]]}, box)
+        got = cli_simulate.contact_gap_m({"contact_points_m": [[0.0, 0.0, BOX_SIZE_M[2] / 2 + dz]]}, box)
         assert abs(got - want) <= 1.5e-3  # ~1 sample per mm²: nearest sample within ~1 mm

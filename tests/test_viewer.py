@@ -30,7 +30,7 @@ def test_viewer_page_connects_in_a_headless_browser():
     browser = next((b for b in map(shutil.which, BROWSERS) if b), None)
     if browser is None:
         pytest.skip("no headless chromium on this machine (.ci/run installs the Debian package when it can)")
-    v = viewer.Viewer(sphere_cloud(200), viewer._example_plan(), port=_free_port())
+    v = viewer.Viewer(sphere_cloud(200), viewer.example_plan(), port=_free_port())
     seen = []
     v.server.on_client_connect(lambda client: seen.append(client.client_id))
     try:
@@ -69,7 +69,7 @@ def _listeners(port: int) -> set[str]:
     import ipaddress
 
     found = set()
-    for name, width in (("/proc/net/tcp", 4), ("/proc/net/tcp6", 16)):
+    for name in ("/proc/net/tcp", "/proc/net/tcp6"):
         try:
             lines = open(name).read().splitlines()[1:]
         except OSError:
@@ -92,7 +92,7 @@ def _listeners(port: int) -> set[str]:
 @pytest.mark.parametrize("host", [None, "127.0.0.2"])
 def test_the_viewer_listens_on_loopback_or_the_given_host_only(host):
     kw = {} if host is None else {"host": host}
-    v = viewer.Viewer(sphere_cloud(100), viewer._example_plan(), port=_free_port(), **kw)
+    v = viewer.Viewer(sphere_cloud(100), viewer.example_plan(), port=_free_port(), **kw)
     try:
         got = _listeners(v.server.get_port())
     finally:
@@ -106,7 +106,7 @@ def test_view_host_warns_with_the_address(monkeypatch, tmp_path, capsys):
     from scoopjax import cli
 
     np.save(tmp_path / "ball.npy", sphere_cloud(100))
-    plan = dict(viewer._example_plan(), source_file=str(tmp_path / "ball.npy"))
+    plan = dict(viewer.example_plan(), source_file=str(tmp_path / "ball.npy"))
     (tmp_path / "p.json").write_text(json.dumps(plan))
     seen = {}
 
@@ -145,13 +145,13 @@ def test_the_page_opens_framed_on_the_object_and_the_hand():
     from scoopjax import viz
 
     cloud = sphere_cloud(200)
-    v = viewer.Viewer(cloud, viewer._example_plan(), port=_free_port())
+    v = viewer.Viewer(cloud, viewer.example_plan(), port=_free_port())
     try:
         cam = v.server.initial_camera
         pos, at, fov = np.asarray(cam.position), np.asarray(cam.look_at), float(cam.fov)
     finally:
         v.server.stop()
-    g = viz.hand_geometry_world(v._geometry)
+    g = viz.hand_geometry_world(v.geometry)
     pts = np.concatenate([cloud, g["scoop"], g["palm"], np.asarray(g["fingers"]).reshape(-1, 3)])
     axis = (at - pos) / np.linalg.norm(at - pos)
     rays = (pts - pos) / np.linalg.norm(pts - pos, axis=1, keepdims=True)
@@ -172,7 +172,7 @@ def test_any_mesh_gets_the_simulation_panel(monkeypatch, tmp_path):
 
     mug = trimesh.creation.cylinder(radius=0.04, height=0.1)  # centred on the origin: T_sim_file is not identity
     mug.export(tmp_path / "mug.stl")
-    plan = dict(viewer._example_plan(), source_file=str(tmp_path / "mug.stl"))
+    plan = dict(viewer.example_plan(), source_file=str(tmp_path / "mug.stl"))
     (tmp_path / "p.json").write_text(json.dumps(plan))
     seen = {}
 
@@ -195,7 +195,7 @@ def test_playback_is_drawn_in_the_plans_frame():
     from scoopjax.spatial import quat_wxyz
 
     cloud = sphere_cloud(50)
-    v = viewer.Viewer(cloud, viewer._example_plan(), start_server=False)
+    v = viewer.Viewer(cloud, viewer.example_plan(), start_server=False)
     R = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # a y-up file: the simulator's z is the file's y
     T = np.eye(4)
     T[:3, :3], T[:3, 3] = R, [0.01, -0.02, 0.03]
@@ -241,10 +241,10 @@ def test_the_simulation_panel_runs_a_mesh_that_is_not_at_the_origin(tmp_path, mo
     cloud = trimesh.sample.sample_surface(hull, 300, seed=0)[0]
     v = viewer.Viewer(cloud, plan_file, scene=lambda: (sc, T), port=_free_port())
     try:
-        v._simulate()
+        v.simulate()
         assert v.result is not None and bool(v.result.success) == bool(direct.success)
         assert float(v.result.lift) == pytest.approx(float(direct.lift), abs=1e-9)
-        assert ("SUCCESS" if direct.success else "FAILURE") in v._sim_md.content
+        assert ("SUCCESS" if direct.success else "FAILURE") in v.sim_status.content
         pos, _, pts = v.playback(0)
         ATOL = 1e-9  # float64 round trip through T
         np.testing.assert_allclose(pts, cloud, atol=ATOL)  # the object at rest, in the plan's frame

@@ -19,7 +19,7 @@ http://localhost:8080 there (docs/security.md).
 Host-side only; SI units inside, degrees and millimetres on the sliders (labelled).
 
 Example:
-  >>> v = Viewer(np.zeros((40, 3)) + [0.0, 0.0, 0.02], _example_plan(), start_server=False)
+  >>> v = Viewer(np.zeros((40, 3)) + [0.0, 0.0, 0.02], example_plan(), start_server=False)
   >>> round(v.x_display()["d (mm)"], 1), v.metrics["grasp_found"]
   (20.0, False)
 """
@@ -104,8 +104,13 @@ def fit_view(points: Any, up: Any, side: Any = None, fov: float = np.radians(75.
     return centre + dist * direction, centre
 
 
-def _example_plan() -> dict:
-    """A plan dict for the doctests: H 100 mm behind an object at the origin, d = 20 mm."""
+def example_plan() -> dict:
+    """A plan dict for examples and tests: H 100 mm behind an object at the origin, d = 20 mm.
+
+    Example:
+      >>> d = example_plan(); d["x"], d["grasp_found"]
+      ([-0.5, 0.5, 0.02, 0.0, 0.0], False)
+    """
     T = np.eye(4)
     T[0, 3] = -0.1
     return {"x": [-0.5, 0.5, 0.02, 0.0, 0.0], "T_world_hand": T.tolist(), "plane_normal": [0.0, 0.0, 1.0],
@@ -134,7 +139,7 @@ class Viewer:
       start_server: False builds the state without a server (tests, doctests).
 
     Example:
-      >>> v = Viewer(np.zeros((40, 3)), _example_plan(), start_server=False)
+      >>> v = Viewer(np.zeros((40, 3)), example_plan(), start_server=False)
       >>> sorted(v.x_display())[:2], v.server is None
       (['d (mm)', 'α (deg)'], True)
     """
@@ -155,9 +160,11 @@ class Viewer:
         self.config = config
         self.x = np.asarray(plan["x"], np.float64)
         self.metrics = self._metrics_from_plan(plan)
-        self._geometry = SimpleNamespace(x=self.x, q=np.radians(np.asarray(plan.get("finger_q_deg", np.zeros((2, 4))))),
-                                         T_world_hand=np.asarray(plan["T_world_hand"], np.float64),
-                                         contact_points=np.asarray(plan.get("contact_points_m", []), np.float64).reshape(-1, 3))
+        self.geometry = SimpleNamespace(x=self.x, q=np.radians(np.asarray(plan.get("finger_q_deg", np.zeros((2, 4))))),
+                                        T_world_hand=np.asarray(plan["T_world_hand"], np.float64),
+                                        contact_points=np.asarray(plan.get("contact_points_m", []), np.float64).reshape(-1, 3))
+        """The hand drawn on the page: ``x`` (SI), finger joints ``q`` (2, 4) rad, ``T_world_hand`` (4, 4)
+        m, ``contact_points`` (K, 3) m (``viz.hand_geometry_world``'s input)."""
         self._lock = threading.Lock()
         self.server = None
         self.result = None
@@ -176,10 +183,10 @@ class Viewer:
           dict label → value.
 
         Example:
-          >>> Viewer(np.zeros((40, 3)), _example_plan(), start_server=False).x_display()["θR (deg)"] < 0
+          >>> Viewer(np.zeros((40, 3)), example_plan(), start_server=False).x_display()["θR (deg)"] < 0
           True
         """
-        return {s[0]: float(v / k) for s, v, k in zip(SLIDERS, self.x, _TO_SI)}
+        return {s[0]: float(v / k) for s, v, k in zip(SLIDERS, self.x, _TO_SI, strict=True)}
 
     def evaluate(self, x: Any) -> dict:
         """Re-evaluate the model at ``x`` (SI) and update the state the page shows.
@@ -192,7 +199,7 @@ class Viewer:
           ``no_grasp_reason``, ``contact_kinds``.
 
         Example:
-          >>> v = Viewer(np.zeros((40, 3)), _example_plan(), start_server=False)
+          >>> v = Viewer(np.zeros((40, 3)), example_plan(), start_server=False)
           >>> callable(v.evaluate)  # a call compiles the model (~15 s): see tests/test_viewer.py
           True
         """
@@ -214,8 +221,8 @@ class Viewer:
         self.metrics = {"fitness": fit, "gii": float(r.gii), "area_ratio": float(r.area_ratio), "feasible": feasible,
                         "grasp_found": found, "no_grasp_reason": reason,
                         "contact_kinds": [names[i] for i in np.flatnonzero(mask)]}
-        self._geometry = SimpleNamespace(x=x, q=np.asarray(r.q, np.float64), T_world_hand=np.asarray(r.T_world_hand, np.float64),
-                                         contact_points=np.asarray(r.contact_points, np.float64)[mask])
+        self.geometry = SimpleNamespace(x=x, q=np.asarray(r.q, np.float64), T_world_hand=np.asarray(r.T_world_hand, np.float64),
+                                        contact_points=np.asarray(r.contact_points, np.float64)[mask])
         self._draw_hand()
         return self.metrics
 
@@ -226,17 +233,17 @@ class Viewer:
         the hand, from the side of the slide, :data:`VIEW_ELEVATION_DEG` above the plane.
 
         Example:
-          >>> v = Viewer(np.random.default_rng(0).normal(size=(40, 3)) * 0.02, _example_plan(), start_server=False)
+          >>> v = Viewer(np.random.default_rng(0).normal(size=(40, 3)) * 0.02, example_plan(), start_server=False)
           >>> pos, at = v.view()
           >>> bool(np.linalg.norm(pos - at) < 0.5)  # a hand's size away, not viser's default 5 m
           True
         """
         from scoopjax import viz
 
-        g = viz.hand_geometry_world(self._geometry)
+        g = viz.hand_geometry_world(self.geometry)
         pts = np.concatenate([self.cloud, g["scoop"], g["palm"], np.asarray(g["fingers"]).reshape(-1, 3)])
         n = self.normal / np.linalg.norm(self.normal)
-        slide = np.asarray(self._geometry.T_world_hand, np.float64)[:3, 0]  # the hand's x axis: the slide
+        slide = np.asarray(self.geometry.T_world_hand, np.float64)[:3, 0]  # the hand's x axis: the slide
         side = np.cross(n, slide)
         return fit_view(pts, n, side if np.linalg.norm(side) > 1e-6 else None)
 
@@ -259,7 +266,7 @@ class Viewer:
         self._md = s.gui.add_markdown(self._markdown())
         with s.gui.add_folder("x (the plan's decision vector)"):
             self._sliders = []
-            for (label, lo, hi, step), v in zip(SLIDERS, self.x_display().values()):
+            for (label, lo, hi, step), v in zip(SLIDERS, self.x_display().values(), strict=True):
                 sl = s.gui.add_slider(label, lo, hi, step, float(np.clip(v, lo, hi)))
                 sl.on_update(lambda _e: self._on_slider())
                 self._sliders.append(sl)
@@ -268,10 +275,11 @@ class Viewer:
         if self.scene is not None or self._scene_factory is not None:
             with s.gui.add_folder("simulation (C MuJoCo)"):
                 run = s.gui.add_button("simulate the current x")
-                run.on_click(lambda _e: self._simulate())
+                run.on_click(lambda _e: self.simulate())
                 self._time = s.gui.add_slider("time (s)", 0.0, 1.0, 0.01, 0.0, disabled=True)
                 self._time.on_update(lambda _e: self._show_time())
-                self._sim_md = s.gui.add_markdown("not run yet")
+                self.sim_status = s.gui.add_markdown("not run yet")
+                """The panel's status line (a viser markdown handle): what :meth:`simulate` did last."""
 
     def _markdown(self) -> str:
         m = self.metrics
@@ -303,17 +311,17 @@ class Viewer:
             return
         from scoopjax import viz
 
-        g = viz.hand_geometry_world(self._geometry)
+        g = viz.hand_geometry_world(self.geometry)
         s = self.server.scene
         s.add_mesh_simple("/hand/scoop", g["scoop"].astype(np.float32), np.array([[0, 1, 2], [0, 2, 3]]),
                           color=(40, 110, 200), opacity=0.6, side="double")
         box = np.array([[0, 1, 3], [0, 3, 2], [4, 6, 7], [4, 7, 5], [0, 4, 5], [0, 5, 1], [2, 3, 7], [2, 7, 6],
                         [0, 2, 6], [0, 6, 4], [1, 5, 7], [1, 7, 3]])
         s.add_mesh_simple("/hand/palm", g["palm"].astype(np.float32), box, color=(240, 150, 50), opacity=0.4, side="double")
-        for f, color, name in zip(g["fingers"], ((220, 40, 40), (40, 170, 60)), ("right", "left")):
+        for f, color, name in zip(g["fingers"], ((220, 40, 40), (40, 170, 60)), ("right", "left"), strict=True):
             seg = np.stack([f[:-1], f[1:]], axis=1).astype(np.float32)
             s.add_line_segments(f"/hand/finger_{name}", seg, color, thickness=0.004)
-        cp = self._geometry.contact_points.reshape(-1, 3)
+        cp = self.geometry.contact_points.reshape(-1, 3)
         s.add_point_cloud("/contacts", cp.astype(np.float32) if len(cp) else np.zeros((0, 3), np.float32), (0, 0, 0),
                           point_size=0.008, point_shape="circle")
 
@@ -326,32 +334,42 @@ class Viewer:
 
     def _reset(self) -> None:
         x = np.asarray(self.plan["x"], np.float64)
-        for sl, v in zip(self._sliders, x / _TO_SI):
+        for sl, v in zip(self._sliders, x / _TO_SI, strict=True):
             sl.value = float(v)
         self._on_slider()
 
-    def _simulate(self) -> None:
+    def simulate(self) -> None:
+        """Execute the current x in C MuJoCo (the panel's button) and show the outcome in :attr:`sim_status`.
+
+        The scene is built on the first call (:meth:`_ensure_scene`); ``result`` then holds the
+        ``SimResult`` and the time slider plays it back.
+
+        Example:
+          >>> v = Viewer(np.zeros((4, 3)), example_plan(), start_server=False)
+          >>> callable(v.simulate)  # needs the page and a scene: see tests/test_viewer.py
+          True
+        """
         from scoopjax import sim
         from scoopjax.sim.controller import DEFAULT_BOUNDS
 
-        plan = dict(self.plan, x=self.x.tolist(), T_world_hand=self._geometry.T_world_hand.tolist())
+        plan = dict(self.plan, x=self.x.tolist(), T_world_hand=self.geometry.T_world_hand.tolist())
         lo = np.array([b[0] for b in DEFAULT_BOUNDS])
         hi = np.array([b[1] for b in DEFAULT_BOUNDS])
         if not ((self.x >= lo - 1e-6) & (self.x <= hi + 1e-6)).all():
-            self._sim_md.content = "x is outside the simulator's bounds"
+            self.sim_status.content = "x is outside the simulator's bounds"
             return
         if not self._ensure_scene():
             return
-        self._sim_md.content = "simulating…"
+        self.sim_status.content = "simulating…"
         from scoopjax.sim import mesh as mesh_lib
 
         try:
             self.result = sim.simulate(mesh_lib.transform_plan(plan, self.T_sim), self.scene)
         except ValueError as e:
-            self._sim_md.content = f"the simulator rejected the plan: {e}"
+            self.sim_status.content = f"the simulator rejected the plan: {e}"
             return
         r = self.result
-        self._sim_md.content = f"**{'SUCCESS' if r.success else 'FAILURE'}** {r.reason} (lift {r.lift * 1e3:.0f} mm)"
+        self.sim_status.content = f"**{'SUCCESS' if r.success else 'FAILURE'}** {r.reason} (lift {r.lift * 1e3:.0f} mm)"
         self._time.max = float(r.times[-1])
         self._time.disabled = False
         self._time.value = 0.0
@@ -362,11 +380,11 @@ class Viewer:
         why) when it cannot be built."""
         if self.scene is not None:
             return True
-        self._sim_md.content = "decomposing the mesh into convex parts (CoACD; cached after the first time)…"
+        self.sim_status.content = "decomposing the mesh into convex parts (CoACD; cached after the first time)…"
         try:
             self.scene, T = self._scene_factory()
         except ValueError as e:
-            self._sim_md.content = f"cannot simulate this object: {e}"
+            self.sim_status.content = f"cannot simulate this object: {e}"
             return False
         self.T_sim = np.asarray(T, np.float64)
         return True
@@ -383,19 +401,22 @@ class Viewer:
           by ``T_sim``'s inverse.
 
         Example:
-          >>> v = Viewer(np.zeros((4, 3)), _example_plan(), start_server=False)
+          >>> v = Viewer(np.zeros((4, 3)), example_plan(), start_server=False)
           >>> callable(v.playback)  # needs a simulation: see tests/test_viewer.py
           True
         """
-        from scoopjax.spatial import quat_wxyz
+        from scoopjax.spatial import quat_matrix, quat_wxyz
+
+        def rot(q):  # the object's and hand's quaternions from the simulator, normalised first
+            return quat_matrix(np.asarray(q, np.float64) / np.linalg.norm(q))
 
         r = self.result
         R, t = self.T_sim[:3, :3], self.T_sim[:3, 3]
         hp = np.asarray(r.hand_trajectory[i], np.float64)
         pos = R.T @ (hp[:3] - t)
-        wxyz = quat_wxyz(R.T @ _quat_R(hp[3:]))
+        wxyz = quat_wxyz(R.T @ rot(hp[3:]))
         op, oq = np.asarray(r.object_trajectory[i], np.float64), np.asarray(r.object_trajectory[0], np.float64)
-        R_t, R_0 = _quat_R(op[3:]), _quat_R(oq[3:])
+        R_t, R_0 = rot(op[3:]), rot(oq[3:])
         cloud_sim = self.cloud @ R.T + t
         pts = (cloud_sim - oq[:3]) @ R_0 @ R_t.T + op[:3]  # the cloud carried by the object's motion
         return pos, wxyz, (pts - t) @ R
@@ -413,7 +434,7 @@ class Viewer:
         """Block until Ctrl-C (the server runs in its own threads).
 
         Example:
-          >>> v = Viewer(np.zeros((40, 3)), _example_plan(), start_server=False)
+          >>> v = Viewer(np.zeros((40, 3)), example_plan(), start_server=False)
           >>> callable(v.serve_forever)  # blocks: run from the command line (``scoopjax view``)
           True
         """
@@ -422,13 +443,6 @@ class Viewer:
                 time.sleep(1.0)
         except KeyboardInterrupt:
             pass
-
-
-def _quat_R(q: Any) -> np.ndarray:
-    w, x, y, z = np.asarray(q, np.float64) / np.linalg.norm(q)
-    return np.array([[1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-                     [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-                     [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)]])
 
 
 def main(args: Any) -> int:
