@@ -85,7 +85,9 @@ def job_config(a: argparse.Namespace) -> JobConfig:
         planner's configurations refuse (``ModelConfig``, ``SearchConfig``, ``JobConfig``).
 
     Example:
-      >>> cfg = job_config(build_parser().parse_args(["apple", "--out", "ds", "--generations", "2", "--noise-mm", "2"]))
+      >>> a = build_parser().parse_args(["apple", "--out", "ds", "--generations", "2", "--min-generations", "1",
+      ...                                "--noise-mm", "2"])
+      >>> cfg = job_config(a)
       >>> cfg.search.max_generations, cfg.search.stall_window, cfg.noise.sigma_1m, cfg.verify
       (2, 2, 0.002, None)
     """
