@@ -24,19 +24,19 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
 import identify_hand as IH  # noqa: E402
 import jax  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows.records import RESULTS, git_commit, machine_info  # noqa: E402
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--designs", type=int, default=4, help="designs timed (today's default, then random ones)")
     ap.add_argument("--repeats", type=int, default=2)
-    ap.add_argument("--out", default=str(E.RESULTS / "bench_design_eval.json"))
+    ap.add_argument("--out", default=str(RESULTS / "bench_design_eval.json"))
     a = ap.parse_args(argv)
     cfg = scoopjax.ModelConfig(n_points=512)
     srch = scoopjax.SearchConfig()
@@ -63,7 +63,7 @@ def main(argv=None) -> None:
             times[i].append(one(g))
             print(f"repeat {r}, design {i}: {times[i][-1]:.2f} s (load {os.getloadavg()[0]:.2f})", flush=True)
     flat = [t for ts in times for t in ts]
-    out = {"benchmark": "bench_design_eval", "machine": E.machine_info(), "commit": E.git_commit(),
+    out = {"benchmark": "bench_design_eval", "machine": machine_info(), "commit": git_commit(),
            "date_utc": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()), "jax": jax.__version__,
            "plans_per_design": sum(len(p.clouds) for p in pr.values()), "n_points": cfg.n_points,
            "population": srch.population_size, "compile_s": compile_s, "designs": designs,

@@ -35,7 +35,6 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "benchmarks"), str(ROOT / "tests")]
 
-import _experiments as ex  # noqa: E402
 import reference as ref  # noqa: E402
 from conftest import box_cloud, cylinder_cloud, sphere_cloud  # noqa: E402
 
@@ -45,6 +44,7 @@ from scoopjax.model import cloud as cl  # noqa: E402
 from scoopjax.model import contact
 from scoopjax.model import objective as ob
 from scoopjax.planning import parallel  # noqa: E402
+from scoopjax.workflows.records import git_commit, machine_info  # noqa: E402
 
 
 def _population(seed: int, P: int = 50) -> np.ndarray:
@@ -182,7 +182,7 @@ def main(argv=None) -> None:
               f"  speed-up {row['speedup_exact_vs_reference']:.0f}x  (compile {row['jax_exact']['compile_s']:.1f} s)",
               flush=True)
     io.write_json(a.out, {
-        "benchmark": "bench_fitness", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
+        "benchmark": "bench_fitness", "git_commit": git_commit(), "machine": machine_info(),
         "config": {"n_points": N, "batch": 50, "closing_step_rad": 0.05, "reps": a.reps, "ref_evals": a.ref_evals,
                    "devices": parallel.device_count(), "load_avg_1min": os.getloadavg()[0]},
         "load_avg_end": list(os.getloadavg()),

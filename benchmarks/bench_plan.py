@@ -33,13 +33,13 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "benchmarks")]
 
-import _experiments as ex  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import io  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
 from scoopjax.data import synthetic as scene
 from scoopjax.planning.search import SearchConfig  # noqa: E402
+from scoopjax.workflows.records import git_commit, machine_info  # noqa: E402
 
 
 def _clouds(n: int, names) -> dict[str, np.ndarray]:
@@ -134,7 +134,7 @@ def main(argv=None) -> None:
     print("stall rule")
     stall = stall_study(clouds, seeds, cfg)
     io.write_json(a.out, {
-        "benchmark": "bench_plan", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
+        "benchmark": "bench_plan", "git_commit": git_commit(), "machine": machine_info(),
         "config": {"n_points": 1024, "population": 50, "objects": list(names), "seeds": seeds, "quick": a.quick,
                    "devices": len(jax.devices()), "load_avg_1min": os.getloadavg()[0]},
         "targets": {"warm_plan_s": 0.1, "compile_s": 30, "batch_55_warm_s": 3.0},

@@ -23,12 +23,13 @@ import numpy as np
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path[:0] = [str(ROOT / "benchmarks")]
 
-import _experiments as ex  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import io, sim  # noqa: E402
 from scoopjax.data import synthetic as scene  # noqa: E402
 from scoopjax.planning import robust  # noqa: E402
+from scoopjax.workflows.outcomes import reason_kind  # noqa: E402
+from scoopjax.workflows.records import git_commit, machine_info, progress  # noqa: E402
 
 OBJECTS = ("gelatin_box", "chips_can", "banana", "metal_mug", "spring_clamp", "apple")
 POSE_NOISE = (0.005, math.radians(5.0))
@@ -43,7 +44,7 @@ def main(argv=None) -> None:
     seeds, reps = (1, 2) if a.quick else (3, 8)
     rows = {}
     t0 = time.perf_counter()
-    with ex.progress() as prog:
+    with progress() as prog:
         task = prog.add_task("objects", total=len(names))
         for i, name in enumerate(names):
             cloud = scene.sample_cloud(jax.random.key(100 + i), name, 1024)
@@ -61,19 +62,19 @@ def main(argv=None) -> None:
                     fits.append(float(p.fitness))
                 rollouts = [p for p in plans for _ in range(reps)]
                 found = [bool(p.grasp_found) for p in rollouts]  # no plan executed that cannot grasp
-                run = [p for p, f in zip(rollouts, found) if f]
+                run = [p for p, f in zip(rollouts, found, strict=True) if f]
                 res = sim.simulate_batch(run, sc, key=jax.random.key(1000 + i), pose_noise=POSE_NOISE) if run else []
                 ok = [bool(r.success) for r in res]
                 fails = Counter(r.failure for r in res if not r.success)
                 fails["planner"] = len(rollouts) - len(run)
                 row[kind] = {"successes": int(sum(ok)), "trials": len(rollouts), "nominal_fitness_mean": float(np.mean(fits)),
                              "with_finger": int(sum(bool(r.with_finger) for r in res)),
-                             "failures": dict(fails), "reasons": sorted({ex.reason_kind(r.reason) for r in res if not r.success})}
+                             "failures": dict(fails), "reasons": sorted({reason_kind(r.reason) for r in res if not r.success})}
             rows[name] = row
             prog.advance(task)
     tot = {k: (sum(r[k]["successes"] for r in rows.values()), sum(r[k]["trials"] for r in rows.values()),
                sum(r[k]["with_finger"] for r in rows.values())) for k in ("nominal", "robust")}
-    summary = {"benchmark": "bench_robust_sim", "git_commit": ex.git_commit(), "machine": ex.machine_info(),
+    summary = {"benchmark": "bench_robust_sim", "git_commit": git_commit(), "machine": machine_info(),
                "config": {"objects": list(names), "seeds": seeds, "reps_per_plan": reps,
                           "pose_noise_m_rad": POSE_NOISE, "quick": a.quick},
                "per_object": rows, "total": {k: {"successes": v[0], "trials": v[1], "with_finger": v[2]} for k, v in tot.items()},

@@ -102,7 +102,8 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
     for dt in dts:
         pcs = {"ref": ref_pc(timestep=dt), "new": PhysicsConfig(timestep=dt)}
         sbs = {"ref": ref_sb, "new": simulate_batch}
-        variants = {k: (lambda ps, scs, physics=None, k=k: sbs[k](ps, scs, physics=pcs[k], hand=hands[k])) for k in sbs}
+        variants = {k: (lambda ps, scs, physics=None, k=k, sbs=sbs, pcs=pcs: sbs[k](ps, scs, physics=pcs[k], hand=hands[k]))
+                    for k in sbs}
         mc = None
         for B in batches:
             ps, scs = workload(plans, scene, B, n_scenes)
@@ -130,12 +131,12 @@ def ab(ref: str, batches: list[int], dts: list[float], repeats: int, plans, scen
                    "rollouts_per_s": {k: round(len(ps) / v, 2) for k, v in med.items()},
                    "rollouts_per_s_best": {k: round(len(ps) / min(v), 2) for k, v in wall.items()},
                    "cpu_s_median": {k: round(statistics.median(v), 4) for k, v in cpu.items()},
-                   "speedup_median_of_pairs": round(statistics.median(a / b for a, b in zip(wall["ref"], wall["new"])), 3),
-                   "cpu_ratio_median_of_pairs": round(statistics.median(a / b for a, b in zip(cpu["ref"], cpu["new"])), 3),
+                   "speedup_median_of_pairs": round(statistics.median(a / b for a, b in zip(wall["ref"], wall["new"], strict=True)), 3),
+                   "cpu_ratio_median_of_pairs": round(statistics.median(a / b for a, b in zip(cpu["ref"], cpu["new"], strict=True)), 3),
                    "walls_s": {k: [round(x, 3) for x in v] for k, v in wall.items()},
                    "load_1min": [round(x, 2) for x in loads], "outcomes_identical": identical,
                    "successes": {k: int(sum(r.success for r in v)) for k, v in first.items()},
-                   "labels_equal": int(sum(a.success == b.success for a, b in zip(first["ref"], first["new"]))),
+                   "labels_equal": int(sum(a.success == b.success for a, b in zip(first["ref"], first["new"], strict=True))),
                    "ref_mjcf": ref_mjcf, "ref_hand": ref_hand or {},
                    "steps_total": {k: int(sum(r.steps for r in v)) for k, v in first.items()}}
             rows.append(row)

@@ -14,8 +14,8 @@ Design genes (SI inside, mm in the records): ``scoop_length`` ∈ [80, 200] mm, 
 ∈ [20, 50] mm (4 phalanges: fingers 80–200 mm) and the planning model's d origin ``d_offset`` ∈
 [−40, 0] mm (where the planner aims the object on the scoop: identified at −15.9 mm from Table I).
 Every other dimension is the default's. d ≤ 80 mm from the d origin for every design; ahead of a
-wall, d's lower bound keeps the design's scoop tip from passing it (``design.scenario_bounds``).
-The open box is sized once for the longest scoop of the space (``_experiments.box_inner_length``),
+wall, d's lower bound keeps the design's scoop tip from passing it (``scenario.scenario_bounds``).
+The open box is sized once for the longest scoop of the space (``scenario.box_inner_length``),
 so every design meets the same box.
 
 Fixed reference designs, evaluated like the others: today's default (160 mm scoop, 4 × 35 mm
@@ -45,14 +45,16 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
+from scoopjax.data import objects  # noqa: E402
 from scoopjax.model.hand import HandParams  # noqa: E402
 from scoopjax.workflows import design as D  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, progress, write_summary  # noqa: E402
+from scoopjax.workflows.scenario import Scenario, TrialSpec  # noqa: E402
 
 NAME = "co_design"
 SPACE = D.DesignSpace((D.Gene("scoop_length", 0.08, 0.20), D.Gene("phalanx_length", 0.02, 0.05),
@@ -88,41 +90,35 @@ def design_key(h: HandParams) -> str:
                     if not f.metadata.get("static", False))
 
 
-def scenario_specs(seed0: int, per_condition: int, names: list[str]) -> list[E.TrialSpec]:
+def scenario_specs(seed0: int, per_condition: int, names: list[str]) -> list[TrialSpec]:
     """Trial specs of one scenario set: ``per_condition`` draws per object and scene kind."""
     rng = np.random.default_rng(seed0)
     out = []
     for i, nm in enumerate(names):
-        poses = list(E.objects.load(nm).rest_poses)
+        poses = list(objects.load(nm).rest_poses)
         for t in range(per_condition):
             seed = seed0 + 100 * i + 10 * t
             pose, yaw = poses[int(rng.integers(len(poses)))], float(rng.uniform(-math.pi, math.pi))
-            out.append(E.TrialSpec(f"table/{nm}/{t}", "table", nm, pose, yaw, "table", seed=seed))
+            out.append(TrialSpec(f"table/{nm}/{t}", "table", nm, pose, yaw, "table", seed=seed))
             wpose, wyaw = T3.ORIENTATIONS[nm][int(rng.integers(len(T3.ORIENTATIONS[nm])))]
             wyaw += math.radians(float(rng.uniform(-5, 5)))
             for j, slide in enumerate(("wall", "table")):
-                out.append(E.TrialSpec(f"wall_{slide}/{nm}/{t}", f"wall_{slide}", nm, wpose, wyaw, "wall",
+                out.append(TrialSpec(f"wall_{slide}/{nm}/{t}", f"wall_{slide}", nm, wpose, wyaw, "wall",
                                        seed=seed + 1 + j, setup_kw=(("slide", slide),)))
             bpose, byaw = poses[int(rng.integers(len(poses)))], float(rng.choice([0.0, math.pi / 2]))
-            out.append(E.TrialSpec(f"box/{nm}/{t}", "box", nm, bpose, byaw, "box", seed=seed + 3,
+            out.append(TrialSpec(f"box/{nm}/{t}", "box", nm, bpose, byaw, "box", seed=seed + 3,
                                    setup_kw=(("fit_scoop_length", SPACE.genes[0].high),)))
     return out
 
 
-def scenarios_of(specs: list[E.TrialSpec]) -> list[D.Scenario]:
-    out = []
-    for s in specs:
-        st = E.SETUPS[s.setup](jax.random.fold_in(jax.random.key(s.seed), 1), s.name, s.pose, s.yaw, **dict(s.setup_kw))
-        pr = st.problem
-        out.append(D.Scenario(pr.cloud, pr.normal, pr.offset, pr.reference_axis, pr.obstacles, pr.lower, pr.upper,
-                              st.sim_scene, st.tip_room, s.id))
-    return out
+def scenarios_of(specs: list[TrialSpec]) -> list[Scenario]:
+    return [s.scenario() for s in specs]
 
 
 class Evaluator:
     """Evaluates designs on one scenario set, one JSONL record per design (cached: resumable)."""
 
-    def __init__(self, store: E.Trials, stage: str, scenarios, key, kw, prog, task):
+    def __init__(self, store: TrialLog, stage: str, scenarios, key, kw, prog, task):
         self.store, self.stage, self.scenarios, self.key, self.kw = store, stage, scenarios, key, kw
         self.prog, self.task = prog, task
         self.evaluated = 0
@@ -254,7 +250,7 @@ def markdown(search, check, note, answer, verdict) -> str:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="tiny sets and model for a few-minute check")
-    ap.add_argument("--out", default=str(E.RESULTS))
+    ap.add_argument("--out", default=str(RESULTS))
     ap.add_argument("--population", type=int, default=None, help="CMA-ES designs per generation (default 6; quick 4)")
     ap.add_argument("--generations", type=int, default=None, help="CMA-ES generations (default 4; quick 1)")
     ap.add_argument("--search-per-condition", type=int, default=1, help="search-set draws per object and scene kind")
@@ -272,18 +268,18 @@ def main(argv=None) -> None:
     cfg = scoopjax.ModelConfig(n_points=n_pts, **({"area_grid": 32} if args.quick else {}))
     srch = scoopjax.SearchConfig(population_size=ga_pop, max_generations=2 if args.quick else 10,
                                  min_generations=1 if args.quick else 3, stall_window=1 if args.quick else 3)
-    names = ["gelatin_box", "apple"] if args.quick else list(E.objects.table_ii_names())
+    names = ["gelatin_box", "apple"] if args.quick else list(objects.table_ii_names())
     search_specs = scenario_specs(SEARCH_SEED, 1 if args.quick else args.search_per_condition, names)
     check_specs = scenario_specs(CHECK_SEED, 1 if args.quick else args.check_per_condition, names)
     assert not {s.seed for s in search_specs} & {s.seed for s in check_specs}  # the two sets are apart
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     kw = dict(objective="fo2", config=cfg, search=srch, chunk=args.chunk)
     refs = references()
     n_check = len(refs) + 2
     total = len(search_specs) * (len(refs) + pop * gens) + len(check_specs) * n_check
     t_start, load0 = time.perf_counter(), os.getloadavg()
     search_sc, check_sc = scenarios_of(search_specs), scenarios_of(check_specs)
-    with E.progress() as prog:
+    with progress() as prog:
         task = prog.add_task(f"co-design: design × scenario ({len(search_sc)} search, {len(check_sc)} check)", total=total)
         ev_search = Evaluator(store, "search", search_sc, jax.random.key(0), kw, prog, task)
         ev_check = Evaluator(store, "check", check_sc, jax.random.key(1), kw, prog, task)
@@ -361,10 +357,10 @@ def main(argv=None) -> None:
         f"≈ {100 * 2 * math.sqrt(0.25 * 2 / max(len(check_sc), 1)):.0f} percentage points (two standard errors at 50 %) "
         f"does not rank designs.",
     ]
-    mi = E.machine_info()
-    note = (f"Produced by `benchmarks/co_design.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
+    mi = machine_info()
+    note = (f"Produced by `benchmarks/co_design.py{' --quick' if args.quick else ''}` (commit `{git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). Planner: fo2, GA population {srch.population_size}, {cfg.n_points} "
-            f"model points, designs as data (`scoopjax.workflows.design.plan_scenarios`: one compiled program for every design); "
+            f"model points, designs as data (`scoopjax.workflows.trials.plan_scenarios`: one compiled program for every design); "
             f"execution: C MuJoCo with the MJCF of the same `HandParams`, default physics and controller; one re-plan "
             f"where the model finds no grasp (never executed). CMA-ES (evosax) over {', '.join(g.name for g in SPACE.genes)}"
             f" ({pop} designs × {gens} generations from the centre of the ranges, σ₀ = 0.3 of each range), after the 4 reference "
@@ -400,7 +396,7 @@ def main(argv=None) -> None:
             runs = []
     runs.append({"wall_s": wall, "load_avg_at_start": load0, "load_avg_at_end": os.getloadavg(),
                  "designs_evaluated": n_new[0], "written": time.strftime("%Y-%m-%dT%H:%M:%S")})
-    E.write_summary(out, NAME, {
+    write_summary(out, NAME, {
         "runs": runs,
         "config": {"model_config": dataclasses.asdict(cfg), "search_config": dataclasses.asdict(srch),
                    "genes": [dataclasses.asdict(g) for g in SPACE.genes], "population": pop, "generations": gens,

@@ -17,7 +17,8 @@ import sys
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, write_summary  # noqa: E402
+from scoopjax.workflows.trials import add_common_args  # noqa: E402
 
 NAME = "fig9"
 VARS = [("theta_r_deg", "θR (deg)"), ("theta_l_deg", "θL (deg)"), ("d_mm", "d (mm)"), ("gamma_deg", "γ (deg)"),
@@ -51,7 +52,7 @@ def plot(recs: list[dict], out: pathlib.Path, st: dict) -> None:
     ok = np.array([r["success"] for r in recs], bool)
     n = max(len(recs), 1)
     fig, axes = plt.subplots(2, 4, figsize=(15, 6.5))
-    for ax, (f, lbl) in zip(axes.ravel(), VARS):
+    for ax, (f, lbl) in zip(axes.ravel()[:len(VARS)], VARS, strict=True):
         v = np.array([r[f] for r in recs], float)
         bins = np.histogram_bin_edges(v, bins=8) if np.ptp(v) > 0 else np.array([v.min() - 0.5, v.min() + 0.5])
         hs, _ = np.histogram(v[ok], bins)
@@ -78,13 +79,13 @@ def plot(recs: list[dict], out: pathlib.Path, st: dict) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    E.add_common_args(ap)
+    add_common_args(ap, RESULTS)
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     src = out / "table3_success.jsonl"
     if not src.exists():
         raise SystemExit(f"{src} not found: run benchmarks/table3_success.py --out {out} first")
-    recs = sorted(E.Trials(src).all("exp1/"), key=lambda r: r["id"])
+    recs = sorted(TrialLog(src).all("exp1/"), key=lambda r: r["id"])
     if not recs:
         raise SystemExit(f"no Experiment 1 records in {src}")
     st = stats(recs)
@@ -99,7 +100,7 @@ def main(argv=None) -> None:
         f"| trials with θR ∈ [−21°, 0°] and θL ∈ [0°, 21°] | 76/110 | {st['theta_within_21deg']} |",
         f"| share of trials with d ∈ [0, 5] mm | 56.4 % | {100 * st['d_in_0_5mm_share']:.1f} % |", ""])
     (out / f"{NAME}.md").write_text(md)
-    E.write_summary(out, NAME, {"source": str(src.name), **st, "paper": {"pearson_with_height": PAPER_RHO, **PAPER_FACTS}})
+    write_summary(out, NAME, {"source": str(src.name), **st, "paper": {"pearson_with_height": PAPER_RHO, **PAPER_FACTS}})
     print(md)
 
 

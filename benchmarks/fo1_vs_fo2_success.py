@@ -19,23 +19,27 @@ from collections import Counter
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
+from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
+from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
+from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials, success_config  # noqa: E402
 
 NAME = "fo1_vs_fo2_success"
 OBJECTS = ("apple", "chips_can", "gelatin_box")
 PAPER = {"fo1": (9, 15), "fo2": (14, 15)}
 
 
-def specs(quick: bool, trials: int) -> list[E.TrialSpec]:
+def specs(quick: bool, trials: int) -> list[TrialSpec]:
     names = OBJECTS[1:] if quick else OBJECTS
     rng = np.random.default_rng(12)
     out = []
     for i, nm in enumerate(names):
-        poses = list(E.objects.load(nm).rest_poses)
+        poses = list(objects.load(nm).rest_poses)
         for t in range(trials):
             pose, yaw = poses[int(rng.integers(len(poses)))], float(rng.uniform(-math.pi, math.pi))
             for j, obj in enumerate(("fo1", "fo2")):
-                out.append(E.TrialSpec(f"{nm}/{obj}/{t}", obj, nm, pose, yaw, "table", objective=obj,
+                out.append(TrialSpec(f"{nm}/{obj}/{t}", obj, nm, pose, yaw, "table", objective=obj,
                                        seed=40_000 + 100 * i + 10 * t + j, cloud_seed=40_000 + 100 * i + 10 * t))
     return out
 
@@ -50,36 +54,36 @@ def markdown(recs: list[dict], note: str) -> str:
             q = [r for r in rs if r["object"] == nm]
             per.append(f"{sum(r['success'] for r in q)}/{len(q)}" if q else "–")
         L.append(f"| {obj} | {PAPER[obj][0]}/{PAPER[obj][1]} | **{sum(r['success'] for r in rs)}/{len(rs)}** | "
-                 + " | ".join(per) + f" | {E.mean_std(r['d_mm'] for r in rs)[0]:.1f} |")
+                 + " | ".join(per) + f" | {mean_std(r['d_mm'] for r in rs)[0]:.1f} |")
     L += ["", "Previous release (open-loop execution, success without the finger rule): fo1 3/15, fo2 7/15.", "",
           "Failure taxonomy (see `table3_success.md` for the kinds):", ""]
-    L += E.taxonomy_markdown([(obj, [r for r in recs if r["objective"] == obj]) for obj in ("fo1", "fo2")])
+    L += taxonomy_markdown([(obj, [r for r in recs if r["objective"] == obj]) for obj in ("fo1", "fo2")])
     L += ["", "| objective | failure reason | trials |", "|---|---|---|"]
     for obj in ("fo1", "fo2"):
-        for why, k in Counter(E.reason_kind(r["reason"]) for r in recs if r["objective"] == obj and not r["success"]).most_common():
+        for why, k in Counter(reason_kind(r["reason"]) for r in recs if r["objective"] == obj and not r["success"]).most_common():
             L.append(f"| {obj} | {why} | {k} |")
     return "\n".join(L) + "\n"
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    E.add_common_args(ap)
+    add_common_args(ap, RESULTS)
     ap.add_argument("--trials", type=int, default=None, help="trials per object and objective (default 5; quick 1)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg, srch, batch = E.configs(args)
+    cfg, srch, batch = configs(args)
     trials = args.trials or (1 if args.quick else 5)
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     sp = specs(args.quick, trials)
     t0 = time.perf_counter()
-    E.run_trials(sp, store, config=cfg, search=srch, batch=batch, desc="fo1 vs fo2", success=E.success_config(args),
+    run_trials(sp, store, config=cfg, search=srch, batch=batch, desc="fo1 vs fo2", success=success_config(args),
                  jitter_seed=args.jitter_seed,
-                     plans_from=E.Trials(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
+                     plans_from=TrialLog(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
-    mi = E.machine_info()
-    note = (f"Produced by `benchmarks/fo1_vs_fo2_success.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
+    mi = machine_info()
+    note = (f"Produced by `benchmarks/fo1_vs_fo2_success.py{' --quick' if args.quick else ''}` (commit `{git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). {trials} trials per object and objective, random rest pose and "
             f"yaw on the open table, paired scenes; GA population {srch.population_size}, {cfg.n_points} model points; "
             f"C MuJoCo execution. 'box' is the gelatin box. Success = the paper's rule (picked up ≥ 5 cm, held at the "
@@ -88,11 +92,11 @@ def main(argv=None) -> None:
     md = markdown(recs, note)
     (out / f"{NAME}.md").write_text(md)
     counts = {obj: {"total": f"{sum(r['success'] for r in recs if r['objective'] == obj)}/{sum(r['objective'] == obj for r in recs)}",
-                    **E.rule_counts([r for r in recs if r["objective"] == obj])} for obj in ("fo1", "fo2")}
-    E.write_summary(out, NAME, {"config": {**E.config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick,
+                    **rule_counts([r for r in recs if r["objective"] == obj])} for obj in ("fo1", "fo2")}
+    write_summary(out, NAME, {"config": {**config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick,
                                            "jitter_seed": args.jitter_seed},
                                 "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs, "counts": counts,
-                                "taxonomy": {o: E.taxonomy([r for r in recs if r["objective"] == o]) for o in ("fo1", "fo2")},
+                                "taxonomy": {o: taxonomy([r for r in recs if r["objective"] == o]) for o in ("fo1", "fo2")},
                                 "previous": {"fo1": "3/15", "fo2": "7/15"},
                                 "paper": {k: "{}/{}".format(*v) for k, v in PAPER.items()}})
     print(md)

@@ -5,7 +5,7 @@ the scoop centre) was fitted to the paper's **Table I only** (``benchmarks/ident
 it was never executed in physics. This runs the trials of ``table3_success.py`` — the same specs,
 poses, yaws, view-cloud seeds and GA keys, the same planner settings, the same default physics
 and controller — with that hand: planned with it (d ∈ ``IDENTIFIED_FIT["d_bounds_m"]`` from its
-d origin; in the wall scenes the lower d bound follows from its scoop, ``_experiments.d_bounds``)
+d origin; in the wall scenes the lower d bound follows from its scoop, ``scoopjax.workflows.scenario.d_bounds``)
 and executed with the MJCF built from the same ``HandParams``. Nothing is tuned: the hand was
 identified on other data, so the counts are a validation, not a fit. The default hand and every
 default physics parameter stay as they are; the default hand's numbers are the committed
@@ -28,11 +28,13 @@ import time
 from collections import Counter
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
 import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax.model.hand import IDENTIFIED_FIT  # noqa: E402
+from scoopjax.workflows.outcomes import reason_kind, taxonomy, taxonomy_markdown  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
+from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials  # noqa: E402
 
 NAME = "identified_hand_sim"
 GROUPS = ("exp1", "exp2_wall", "exp2_table")
@@ -93,7 +95,7 @@ def markdown(ident: list[dict], default: dict[str, dict], note: str) -> str:
         recs = [r for r in ident if r["group"] == g]
         dd = [default[r["id"]] for r in recs if r["id"] in default]
         rows += [(f"{T3.CONDITIONS[g]}, default hand", dd), (f"{T3.CONDITIONS[g]}, identified hand", recs)]
-    L += E.taxonomy_markdown(rows)
+    L += taxonomy_markdown(rows)
     L += ["", "## Where the object ends (Exp. 1 executed trials)", "",
           "| hand | median planned d (mm, from its d origin) | median d error at the slide's end (mm) | "
           "median push (mm) | slide reached d* |", "|---|---|---|---|---|"]
@@ -109,7 +111,7 @@ def markdown(ident: list[dict], default: dict[str, dict], note: str) -> str:
     for g in groups:
         for label, recs in (("default", [default[r["id"]] for r in ident if r["group"] == g and r["id"] in default]),
                             ("identified", [r for r in ident if r["group"] == g])):
-            c = Counter(E.reason_kind(r["reason"]) for r in recs if not r["success"])
+            c = Counter(reason_kind(r["reason"]) for r in recs if not r["success"])
             for why, k in c.most_common():
                 L.append(f"| {T3.CONDITIONS[g]} | {label} | {why} | {k} |")
     return "\n".join(L) + "\n"
@@ -117,32 +119,32 @@ def markdown(ident: list[dict], default: dict[str, dict], note: str) -> str:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    E.add_common_args(ap)
+    add_common_args(ap, RESULTS)
     ap.add_argument("--experiments", default="exp1", help="exp1 and/or exp2 (comma-separated; default exp1)")
-    ap.add_argument("--default-results", default=str(E.RESULTS / "table3_success.jsonl"),
+    ap.add_argument("--default-results", default=str(RESULTS / "table3_success.jsonl"),
                     help="the default hand's committed records (same trial ids)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg, srch, batch = E.configs(args)
+    cfg, srch, batch = configs(args)
     exps = set(args.experiments.split(","))
     if not exps <= {"exp1", "exp2"}:
         raise ValueError(f"--experiments: exp1 and/or exp2, got {args.experiments!r}")
     trials1, per_or = (1, 1) if args.quick else (10, 3)
     hand = scoopjax.HandParams.identified()
     d_max = float(IDENTIFIED_FIT["d_bounds_m"][1])
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     sp = T3.specs(exps, args.quick, trials1, per_or)
     t0 = time.perf_counter()
     load0 = os.getloadavg()
     for g in GROUPS:
-        E.run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch,
+        run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch,
                      desc=f"{T3.CONDITIONS[g]}, identified hand", hand=hand, d_max=d_max)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     default = _load(pathlib.Path(args.default_results))
-    mi = E.machine_info()
-    note = (f"Produced by `benchmarks/identified_hand_sim.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
+    mi = machine_info()
+    note = (f"Produced by `benchmarks/identified_hand_sim.py{' --quick' if args.quick else ''}` (commit `{git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). The trials of `table3_success.py` (same ids, poses, yaws, view clouds and "
             f"GA keys; planner: fo2, GA population {srch.population_size}, {cfg.n_points} model points; default physics and "
             f"controller; one re-plan where the model finds no grasp) planned and executed with `HandParams.identified()`: "
@@ -163,9 +165,9 @@ def main(argv=None) -> None:
             counts[g] = {"identified": f"{sum(r['success'] for r in rg)}/{len(rg)}",
                          "default_committed": f"{sum(d['success'] for d in dd)}/{len(dd)}",
                          "paper": "{}/{}".format(*T3.PAPER_TOTAL[g]),
-                         "taxonomy_identified": E.taxonomy(rg), "taxonomy_default": E.taxonomy(dd)}
-    E.write_summary(out, NAME, {
-        "config": {**E.config_dict(cfg, srch, batch), "experiments": sorted(exps), "quick": args.quick,
+                         "taxonomy_identified": taxonomy(rg), "taxonomy_default": taxonomy(dd)}
+    write_summary(out, NAME, {
+        "config": {**config_dict(cfg, srch, batch), "experiments": sorted(exps), "quick": args.quick,
                    "hand": {f.name: float(getattr(hand, f.name)) for f in dataclasses.fields(hand)},
                    "planned_and_simulated_hand": {k: float(getattr(hand, k)) for k in IDENTIFIED_FIT["hand_m"]},
                    "d_max_m": d_max, "identified_fit": IDENTIFIED_FIT},

@@ -56,12 +56,14 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows.outcomes import mean_std  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, progress, write_summary  # noqa: E402
+from scoopjax.workflows.scenario import SETUPS, setup_table  # noqa: E402
 
 NAME = "identify_hand"
 MM = 1e-3
@@ -109,7 +111,7 @@ def hand_of(g: dict) -> scoopjax.HandParams:
 
 
 def genes_of_unit(u) -> dict:
-    return {k: lo + float(np.clip(v, 0.0, 1.0)) * (hi - lo) for (k, (lo, hi)), v in zip(GENES.items(), u)}
+    return {k: lo + float(np.clip(v, 0.0, 1.0)) * (hi - lo) for (k, (lo, hi)), v in zip(GENES.items(), u, strict=True)}
 
 
 def unit_of_genes(g: dict) -> np.ndarray:
@@ -143,7 +145,7 @@ def table1_problems(names, runs: int, objective: str) -> Problems:
     for i, nm in enumerate(objects.table_ii_names()):
         if nm not in names:
             continue
-        cloud = E.setup_table(jax.random.fold_in(jax.random.key(1000 * i), 1), nm, "default", 0.0).problem.cloud
+        cloud = setup_table(jax.random.fold_in(jax.random.key(1000 * i), 1), nm, "default", 0.0).cloud
         for r in range(runs):
             clouds.append(cloud)
             keys.append(jax.random.fold_in(jax.random.key(1000 * i + 100 * (objective == "fo2") + r), 2))
@@ -158,8 +160,8 @@ def exp1_problems(quick: bool) -> Problems:
     specs = T3.specs({"exp1"}, quick, 1 if quick else 10, 0)
     clouds, keys, labels, hs = [], [], [], []
     for s in specs:
-        st = E.SETUPS[s.setup](jax.random.fold_in(jax.random.key(s.seed), 1), s.name, s.pose, s.yaw)
-        clouds.append(st.problem.cloud)
+        st = SETUPS[s.setup](jax.random.fold_in(jax.random.key(s.seed), 1), s.name, s.pose, s.yaw)
+        clouds.append(st.cloud)
         keys.append(jax.random.fold_in(jax.random.key(s.seed), 2))
         labels.append((s.name, "fo2", s.id))
         hs.append(1e3 * st.height_m)
@@ -208,7 +210,7 @@ def table1_stats(plans: dict, reading: str) -> dict:
     for obj, rows in plans.items():
         for (nm, _, _), r in rows:
             out.setdefault(nm, {}).setdefault(obj, []).append(r[key])
-    return {nm: {o: E.mean_std(v) for o, v in by.items()} for nm, by in out.items()}
+    return {nm: {o: mean_std(v) for o, v in by.items()} for nm, by in out.items()}
 
 
 def table1_loss(st: dict) -> dict:
@@ -234,7 +236,7 @@ class Store:
     """The JSONL of design evaluations, keyed by ``id``; a rerun skips ids already present."""
 
     def __init__(self, path: pathlib.Path):
-        self.t = E.Trials(path)
+        self.t = TrialLog(path)
 
     def get(self, rid):
         return self.t.records.get(rid)
@@ -249,7 +251,7 @@ def evaluate(store: Store, rid: str, g: dict, norm: str, pr1: dict, *, cfg, srch
     if rec is not None:
         return rec
     t0 = time.perf_counter()
-    plans = {o: list(zip(pr1[o].labels, plan_design(pr1[o], g, norm, o, cfg=cfg, srch=srch))) for o in ("fo1", "fo2")}
+    plans = {o: list(zip(pr1[o].labels, plan_design(pr1[o], g, norm, o, cfg=cfg, srch=srch), strict=True)) for o in ("fo1", "fo2")}
     wall = time.perf_counter() - t0
     per = {}
     for rd in READINGS:
@@ -304,7 +306,7 @@ def validate(store: Store, rid: str, g: dict, norm: str, pr9: Problems, *, cfg, 
            "distinct_plans": len({tuple(np.round(r["x"], 6)) for r in rows}),
            "rows": [{"label": list(lbl), "height_mm": h, **{k: r[k] for k in ("d_centre_mm", "d_palm_gap_mm",
                                                                                "theta_r_deg", "theta_l_deg", "fitness")}}
-                    for lbl, h, r in zip(pr9.labels, pr9.heights_mm, rows)]}
+                    for lbl, h, r in zip(pr9.labels, pr9.heights_mm, rows, strict=True)]}
     store.put(rec)
     return rec
 
@@ -319,7 +321,7 @@ def strong_optimum(store: Store, rid: str, g: dict, norm: str, pr: Problems, ga_
                                  min_generations=evals // pop - 1)
     t0 = time.perf_counter()
     rows = plan_design(pr, g, norm, "fo2", cfg=cfg, srch=srch)
-    ratio = [ga["fitness"] / max(r["fitness"], ga["fitness"], 1e-12) for ga, r in zip(ga_rows, rows)]
+    ratio = [ga["fitness"] / max(r["fitness"], ga["fitness"], 1e-12) for ga, r in zip(ga_rows, rows, strict=True)]
     rec = {"id": rid, "genes": g, "norm": norm, "evaluations_per_problem": evals, "wall_s": time.perf_counter() - t0,
            "loadavg": os.getloadavg()[0], "labels": [list(lbl) for lbl in pr.labels],
            "strong_fitness": [r["fitness"] for r in rows], "ga_fitness": [r["fitness"] for r in ga_rows],
@@ -343,7 +345,7 @@ def plot(recs: list[dict], best: dict, sens: dict, out: pathlib.Path) -> None:
 
     fig, axes = plt.subplots(1, 3, figsize=(17, 4.5))
     ax = axes[0]
-    for norm, c in zip(NORMS, ("tab:blue", "tab:orange")):
+    for norm, c in zip(NORMS, ("tab:blue", "tab:orange"), strict=True):
         ls = [r["loss"] for r in recs if r["norm"] == norm and r["id"].split("/")[0] in ("lhs", "cma", "default")]
         ax.plot(np.minimum.accumulate(ls) if ls else [], color=c, label=f"best so far, GII in {norm}")
         ax.plot(ls, ".", color=c, alpha=0.4)
@@ -389,7 +391,7 @@ def write_atomic(path: pathlib.Path, text: str) -> None:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 objects, 2 runs, tiny GA and model (a CI check)")
-    ap.add_argument("--out", default=str(E.RESULTS), help="output directory (default benchmarks/results)")
+    ap.add_argument("--out", default=str(RESULTS), help="output directory (default benchmarks/results)")
     ap.add_argument("--n-points", type=int, default=None, help="planner points (default 512; quick 64)")
     ap.add_argument("--lhs", type=int, default=None, help="Latin-hypercube designs per normalisation (default 8)")
     ap.add_argument("--cma-generations", type=int, default=None, help="CMA-ES generations (default 3)")
@@ -420,7 +422,7 @@ def main(argv=None) -> None:
     t_start = time.perf_counter()
     from scipy.stats import qmc
 
-    with E.progress() as prog:
+    with progress() as prog:
         total = 2 * (1 + n_lhs) + cma_gens * cma_pop
         task = prog.add_task("designs (Table I fit)", total=total)
         recs = []
@@ -460,7 +462,7 @@ def main(argv=None) -> None:
     if "sensitivity" not in skip:
         u0 = unit_of_genes(g)
         todo = [(k, v) for k in range(len(GENES)) for v in (0.0, 1.0)]
-        with E.progress() as prog:
+        with progress() as prog:
             task = prog.add_task("sensitivity", total=len(todo))
             for k, v in todo:
                 u = u0.copy()
@@ -520,7 +522,7 @@ def main(argv=None) -> None:
                "design_eval_s": {"median": float(np.median([r["wall_s"] for r in recs])),
                                  "loadavg_median": float(np.median([r["loadavg"] for r in recs]))},
                "targets": TARGETS}
-    E.write_summary(out, NAME, summary)
+    write_summary(out, NAME, summary)
     md = markdown(summary, best)
     write_atomic(out / f"{NAME}.md", md)
     plot([r for r in recs], best, sens, out)
@@ -576,7 +578,7 @@ def markdown(s: dict, best: dict) -> str:
         L += ["", "## Sensitivity (Table I loss, mm, one gene at its range's low / high end, the optimum between)", "",
               "| gene | loss along the range | spread |", "|---|---|---|"]
         for k, c in s["sensitivity"].items():
-            L.append(f"| {k} | " + ", ".join(f"{u:.2f}: {v:.2f}" for u, v in zip(c["unit"], c["loss"])) +
+            L.append(f"| {k} | " + ", ".join(f"{u:.2f}: {v:.2f}" for u, v in zip(c["unit"], c["loss"], strict=True)) +
                      f" | {max(c['loss']) - min(c['loss']):.2f} |")
     if s["strong_optimum"]:
         so = s["strong_optimum"]

@@ -43,7 +43,6 @@ import time
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
 import identify_hand as IH  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
 
@@ -51,6 +50,7 @@ import scoopjax  # noqa: E402
 from scoopjax import cache  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
 from scoopjax.io import atomic_path  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, progress, write_summary  # noqa: E402
 
 NAME = "search_quality"
 STRONG_EVALS = 20_000
@@ -76,11 +76,11 @@ def settings(quick: bool) -> dict[str, scoopjax.SearchConfig]:
 
 def designs() -> dict[str, tuple[dict, str]]:
     """name → (identify_hand genes, GII normalisation)."""
-    s = json.loads((E.RESULTS / "identify_hand_summary.json").read_text())
+    s = json.loads((RESULTS / "identify_hand_summary.json").read_text())
     return {"default": (IH.default_genes(), "mm"), "identified": (s["best"]["genes"], s["best"]["norm"])}
 
 
-def strong(store: E.Trials, dn: str, g: dict, norm: str, pr: IH.Problems, *, cfg, evals: int) -> dict:
+def strong(store: TrialLog, dn: str, g: dict, norm: str, pr: IH.Problems, *, cfg, evals: int) -> dict:
     """Best of a CMA-ES and a DE run of ``evals`` evaluations each, per cloud (run 0's problems)."""
     rid = f"strong/{dn}/{evals}"
     if store.done(rid):
@@ -101,7 +101,7 @@ def strong(store: E.Trials, dn: str, g: dict, norm: str, pr: IH.Problems, *, cfg
     return rec
 
 
-def run_setting(store: E.Trials, dn: str, g: dict, norm: str, sn: str, srch, pr: IH.Problems, best: dict,
+def run_setting(store: TrialLog, dn: str, g: dict, norm: str, sn: str, srch, pr: IH.Problems, best: dict,
                 *, cfg) -> dict:
     rid = f"ga/{dn}/{sn}"
     if store.done(rid):
@@ -111,10 +111,10 @@ def run_setting(store: E.Trials, dn: str, g: dict, norm: str, sn: str, srch, pr:
     t1 = time.perf_counter()
     rows = IH.plan_design(pr, g, norm, "fo2", cfg=cfg, srch=srch)
     t2 = time.perf_counter()
-    ratio = [r["fitness"] / max(best[lbl[0]], r["fitness"], 1e-12) for lbl, r in zip(pr.labels, rows)]
+    ratio = [r["fitness"] / max(best[lbl[0]], r["fitness"], 1e-12) for lbl, r in zip(pr.labels, rows, strict=True)]
     gens = [r["generations"] for r in rows]
     by_obj: dict[str, list] = {}
-    for lbl, r in zip(pr.labels, rows):
+    for lbl, r in zip(pr.labels, rows, strict=True):
         by_obj.setdefault(lbl[0], []).append(tuple(np.round(r["x"], 6)))
     runs = len(pr.labels) // len(by_obj)
     distinct = [len({xs[k] for xs in by_obj.values()}) for k in range(runs)]  # per key index: objects' plans
@@ -137,7 +137,7 @@ def run_setting(store: E.Trials, dn: str, g: dict, norm: str, sn: str, srch, pr:
     return rec
 
 
-def fig9_by_search(store: E.Trials, dn: str, g: dict, norm: str, pr9: IH.Problems, sn: str, srch, *, cfg,
+def fig9_by_search(store: TrialLog, dn: str, g: dict, norm: str, pr9: IH.Problems, sn: str, srch, *, cfg,
                    chunk: int) -> dict:
     """Fig. 9's held-out statistics of Experiment 1's 110 plans with the search ``srch``."""
     rid = f"fig9/{dn}/{sn}"
@@ -239,7 +239,7 @@ def report(summary: dict, recs: list[dict]) -> str:
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="2 objects, 2 keys, tiny GA and model (a CI smoke run)")
-    ap.add_argument("--out", default=str(E.RESULTS))
+    ap.add_argument("--out", default=str(RESULTS))
     args = ap.parse_args(argv)
     cache.enable()
     q = args.quick
@@ -249,15 +249,15 @@ def main(argv=None) -> None:
     runs = 2 if q else IH.RUNS
     evals = 400 if q else STRONG_EVALS
     pr = IH.table1_problems(names, runs, "fo2")
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     sts, des = settings(q), designs()
     recs = []
-    with E.progress() as prog:
+    with progress() as prog:
         task = prog.add_task("search quality", total=len(des) * (1 + len(sts)))
         for dn, (g, norm) in des.items():
             s = strong(store, dn, g, norm, pr, cfg=cfg, evals=evals)
             prog.advance(task)
-            best = dict(zip(s["objects"], s["strong_fitness"]))
+            best = dict(zip(s["objects"], s["strong_fitness"], strict=True))
             for sn, srch in sts.items():
                 prog.update(task, description=f"{dn} / {sn}")
                 recs.append(run_setting(store, dn, g, norm, sn, srch, pr, best, cfg=cfg))
@@ -292,7 +292,7 @@ def main(argv=None) -> None:
                "results": [{k: v for k, v in r.items() if k not in ("labels", "fitness", "ratio")} for r in recs],
                "fig9_by_search": f9,
                "verdict": verdict, "loadavg_end": os.getloadavg()[0]}
-    p = E.write_summary(out, NAME, summary)
+    p = write_summary(out, NAME, summary)
     summary = json.loads(p.read_text())
     with atomic_path(out / f"{NAME}.md") as t:
         t.write_text(report(summary, recs))

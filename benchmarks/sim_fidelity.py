@@ -78,7 +78,7 @@ def backends(out: Path) -> None:
         detail[name] = [{"success": r.success, "failure": r.failure, "lift_m": r.lift, "slip_m": r.slip, "reason": r.reason,
                          "push_m": r.push, "peak_finger_force_n": r.peak_finger_force, "steps": r.steps} for r in res]
         print(name, sum(labels[name]), "/", len(res), "successes", flush=True)
-    agree = {k: sum(a == b for a, b in zip(labels["mujoco"], labels[k])) for k in ("mjx_guarded", "mjx_unguarded")}
+    agree = {k: sum(a == b for a, b in zip(labels["mujoco"], labels[k], strict=True)) for k in ("mjx_guarded", "mjx_unguarded")}
     for k, n in agree.items():
         print(f"C vs {k}: {n}/{len(plans)} agree")
     out.write_text(json.dumps({
@@ -126,7 +126,7 @@ def settings(out: Path, n_plans: int = 64) -> None:
             lab = [r.success for r in res]
             base = lab if base is None else base
             rows.append({"scene": sname, "setting": vname, "successes": sum(lab), "n": n_plans,
-                         "agree_with_baseline": sum(a == b for a, b in zip(lab, base))})
+                         "agree_with_baseline": sum(a == b for a, b in zip(lab, base, strict=True))})
             print(json.dumps(rows[-1]), flush=True)
     lines = ["| scene | setting | successes | labels equal to baseline |", "|---|---|---|---|"]
     lines += [f"| {r['scene']} | {r['setting']} | {r['successes']}/{r['n']} | {r['agree_with_baseline']}/{r['n']} |" for r in rows]
@@ -184,10 +184,10 @@ def compare(a: Path, b: Path) -> list[str]:
              "|---|---|---|---|---|---|"]
     for k in fa:
         ra, rb = fa[k], fb[k]
-        lab = sum(x["success"] == y["success"] for x, y in zip(ra, rb))
-        same = sum(x == y for x, y in zip(ra, rb))
-        dl = max(abs(x["lift"] - y["lift"]) for x, y in zip(ra, rb))
-        ds = max(abs(x["slip"] - y["slip"]) for x, y in zip(ra, rb))
+        lab = sum(x["success"] == y["success"] for x, y in zip(ra, rb, strict=True))
+        same = sum(x == y for x, y in zip(ra, rb, strict=True))
+        dl = max(abs(x["lift"] - y["lift"]) for x, y in zip(ra, rb, strict=True))
+        ds = max(abs(x["slip"] - y["slip"]) for x, y in zip(ra, rb, strict=True))
         lines.append(f"| {k} | {lab}/{len(ra)} | {same}/{len(ra)} | {sum(x['success'] for x in ra)} → "
                      f"{sum(y['success'] for y in rb)} | {dl:.2g} | {ds:.2g} |")
     print("\n".join(lines))

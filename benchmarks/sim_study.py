@@ -3,7 +3,7 @@
 The plans are those of a committed ``table3_success.jsonl`` (default: the file as of git
 revision ``--rev``, so a later re-run of the experiments does not change the study's plans). Each
 selected trial's scene and view cloud are rebuilt from its record (object, pose, yaw, seed, scene)
-exactly as ``_experiments.run_trials`` built them, and its pre-grasp pose ``T_world_hand`` is
+exactly as ``scoopjax.workflows.trials.run_trials`` built them, and its pre-grasp pose ``T_world_hand`` is
 recomputed from the recorded x with ``scoopjax.evaluate`` (the recorded fitness is checked). The
 rebuilt trials are cached in ``--cache`` (pickle) so that every variant runs on identical plans.
 
@@ -67,10 +67,10 @@ def _select(recs: list[dict], groups: list[str], every: int) -> list[dict]:
 
 def build_trials(recs: list[dict]) -> list[dict]:
     """Rebuild each record's scene and plan (``x``, ``T_world_hand``, ``plane_normal``)."""
-    import _experiments as E
     import jax
 
     import scoopjax
+    from scoopjax.workflows.scenario import SETUPS
 
     out = []
     for r in recs:
@@ -83,14 +83,13 @@ def build_trials(recs: list[dict]) -> list[dict]:
         elif setup == "open_box":
             setup = "box"
         ck = jax.random.key(r["seed"] if r.get("cloud_seed") is None else r["cloud_seed"])
-        st = E.SETUPS[setup](jax.random.fold_in(ck, 1), r["object"], r["pose"], math.radians(r["yaw_deg"]), **kw)
-        pr = st.problem
-        obs = pr.obstacles if len(pr.obstacles) else None
-        ev = scoopjax.evaluate(np.asarray(r["x"], np.float32), pr.cloud, pr.normal, objective=r.get("objective", "fo2"),
-                               plane_offset=pr.offset, reference_axis=pr.reference_axis, obstacles=obs)
+        st = SETUPS[setup](jax.random.fold_in(ck, 1), r["object"], r["pose"], math.radians(r["yaw_deg"]), **kw)
+        obs = st.obstacles if len(st.obstacles) else None
+        ev = scoopjax.evaluate(np.asarray(r["x"], np.float32), st.cloud, st.plane_normal, objective=r.get("objective", "fo2"),
+                               plane_offset=st.plane_offset, reference_axis=st.reference_axis, obstacles=obs)
         fit = float(ev.fitness)
         plan = {"x": list(r["x"]), "T_world_hand": np.asarray(ev.T_world_hand, float).tolist(),
-                "plane_normal": np.asarray(pr.normal, float).tolist()}
+                "plane_normal": np.asarray(st.plane_normal, float).tolist()}
         out.append({"id": r["id"], "group": r["group"], "object": r["object"], "scene": r["scene"], "plan": plan,
                     "sim_scene": st.sim_scene, "fitness_recorded": r["fitness"], "fitness_now": fit,
                     "success_recorded": r.get("success")})
@@ -107,7 +106,7 @@ def run_variant(trials: list[dict], mkw: dict, ckw: dict, hkw: dict, disturbance
                          cfg=ControllerConfig(**ckw), hand=HandParams(**hkw), nthread=1,
                          success=SuccessConfig(disturbance=disturbance), key=key, pose_noise=pose_noise)
     rows = []
-    for t, r in zip(trials, res):
+    for t, r in zip(trials, res, strict=True):
         w = 9.81 * t["sim_scene"].mass
         rows.append({"id": t["id"], "group": t["group"], "object": t["object"], "success": bool(r.success),
                      "failure": r.failure, "push_mm": 1e3 * r.push if np.isfinite(r.push) else None,

@@ -16,7 +16,11 @@ import sys
 import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
+from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows.outcomes import mean_std  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
+from scoopjax.workflows.scenario import VIEW_POINTS, TrialSpec  # noqa: E402
+from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials  # noqa: E402
 
 PAPER_D_MM = {  # Table I: (mean, std) of d in mm, fo1 then fo2
     "apple": ((28.2, 4.26), (9.39, 1.45)), "metal_bowl": ((11.1, 15.1), (0.22, 2.37)),
@@ -31,13 +35,13 @@ FIELDS = [("d_mm", "d (mm)"), ("theta_r_deg", "θR (deg)"), ("theta_l_deg", "θL
 NAME = "table1_fo1_vs_fo2"
 
 
-def specs(quick: bool, runs: int) -> list[E.TrialSpec]:
-    names = ["apple", "gelatin_box"] if quick else list(E.objects.table_ii_names())
+def specs(quick: bool, runs: int) -> list[TrialSpec]:
+    names = ["apple", "gelatin_box"] if quick else list(objects.table_ii_names())
     out = []
     for i, nm in enumerate(names):
         for obj in ("fo1", "fo2"):
             for r in range(runs):
-                out.append(E.TrialSpec(id=f"{nm}/{obj}/{r}", group="table1", name=nm, pose="default", yaw=0.0,
+                out.append(TrialSpec(id=f"{nm}/{obj}/{r}", group="table1", name=nm, pose="default", yaw=0.0,
                                        setup="table", objective=obj, seed=1000 * i + 100 * (obj == "fo2") + r,
                                        cloud_seed=1000 * i))
     return out
@@ -51,7 +55,7 @@ def summarize(records: list[dict]) -> dict:
     for nm, by in rows.items():
         out[nm] = {}
         for obj, rs in by.items():
-            out[nm][obj] = {"n": len(rs), **{f: dict(zip(("mean", "std"), E.mean_std(x[f] for x in rs))) for f, _ in FIELDS}}
+            out[nm][obj] = {"n": len(rs), **{f: dict(zip(("mean", "std"), mean_std(x[f] for x in rs), strict=True)) for f, _ in FIELDS}}
     return out
 
 
@@ -112,31 +116,31 @@ def plot(summ: dict, out: pathlib.Path) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    E.add_common_args(ap)
+    add_common_args(ap, RESULTS)
     ap.add_argument("--runs", type=int, default=None, help="planner runs per object and objective (default 5; quick 1)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg, srch, batch = E.configs(args)
+    cfg, srch, batch = configs(args)
     runs = args.runs or (1 if args.quick else 5)
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     sp = specs(args.quick, runs)
     t0 = time.perf_counter()
-    E.run_trials(sp, store, config=cfg, search=srch, batch=batch, simulate=False, desc="Table I plans")
+    run_trials(sp, store, config=cfg, search=srch, batch=batch, simulate=False, desc="Table I plans")
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     summ = summarize(recs)
     note = (f"Produced by `benchmarks/table1_fo1_vs_fo2.py{' --quick' if args.quick else ''}` "
-            f"(commit `{E.git_commit()}`, {E.machine_info()['cpu_count']} CPUs, {E.machine_info()['cpu']}): "
+            f"(commit `{git_commit()}`, {machine_info()['cpu_count']} CPUs, {machine_info()['cpu']}): "
             f"each object in its default pose on the table, one partial view cloud "
-            f"({E.VIEW_POINTS} points, Kinect-like noise) per object, {runs} GA runs per objective "
+            f"({VIEW_POINTS} points, Kinect-like noise) per object, {runs} GA runs per objective "
             f"(population {srch.population_size}, {cfg.n_points} model points). std is the sample std (ddof 1).")
     md, agree = markdown(summ, note)
     (out / f"{NAME}.md").write_text(md)
     plot(summ, out)
-    E.write_summary(out, NAME, {"config": {**E.config_dict(cfg, srch, batch), "runs": runs, "quick": args.quick},
+    write_summary(out, NAME, {"config": {**config_dict(cfg, srch, batch), "runs": runs, "quick": args.quick},
                                 "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs,
-                                "plan_s_per_trial_mean": E.mean_std(r["plan_s_per_trial"] for r in recs)[0],
+                                "plan_s_per_trial_mean": mean_std(r["plan_s_per_trial"] for r in recs)[0],
                                 "agreement": agree, "per_object": summ, "paper_d_mm": PAPER_D_MM})
     print(md)
 

@@ -28,7 +28,11 @@ from collections import Counter
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
+from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
+from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
+from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials, success_config  # noqa: E402
 
 NAME = "table3_success"
 PAPER = {  # Table III: (exp1, exp2 wall, exp2 table) as (successes, trials)
@@ -64,32 +68,32 @@ CONDITIONS = {"exp1": "Exp. 1 (table)", "exp2_wall": "Exp. 2 (wall)", "exp2_tabl
               "exp3_object": "Exp. 3 (on the cracker box)", "exp3_box": "Exp. 3 (inside a box)"}
 
 
-def specs(experiments: set[str], quick: bool, trials1: int, per_orient: int) -> list[E.TrialSpec]:
-    names = ["gelatin_box", "chips_can"] if quick else list(E.objects.table_ii_names())
+def specs(experiments: set[str], quick: bool, trials1: int, per_orient: int) -> list[TrialSpec]:
+    names = ["gelatin_box", "chips_can"] if quick else list(objects.table_ii_names())
     out = []
     rng = np.random.default_rng(6)  # fixed draw of Exp. 1 poses and yaws (the same on every rerun)
-    draws = {nm: [(rng.integers(1 << 30), rng.uniform(-math.pi, math.pi)) for _ in range(10)] for nm in E.objects.table_ii_names()}
+    draws = {nm: [(rng.integers(1 << 30), rng.uniform(-math.pi, math.pi)) for _ in range(10)] for nm in objects.table_ii_names()}
     for i, nm in enumerate(names):
-        poses = list(E.objects.load(nm).rest_poses)
+        poses = list(objects.load(nm).rest_poses)
         if "exp1" in experiments:
             for t in range(trials1):
                 k, yaw = draws[nm][t]
                 pose = poses[int(k) % len(poses)]
-                out.append(E.TrialSpec(f"exp1/{nm}/{t}", "exp1", nm, pose, float(yaw), "table", seed=10_000 + 100 * i + t))
+                out.append(TrialSpec(f"exp1/{nm}/{t}", "exp1", nm, pose, float(yaw), "table", seed=10_000 + 100 * i + t))
         if "exp2" in experiments:
             orients = ORIENTATIONS[nm][:1] if quick else ORIENTATIONS[nm]
             for j, (pose, yaw0) in enumerate(orients):
                 for t in range(per_orient):
                     yaw = yaw0 + math.radians(float(rng.uniform(-5, 5)))  # placement jitter
                     for slide in ("wall", "table"):
-                        out.append(E.TrialSpec(f"exp2_{slide}/{nm}/{j}/{t}", f"exp2_{slide}", nm, pose, yaw, "wall",
+                        out.append(TrialSpec(f"exp2_{slide}/{nm}/{j}/{t}", f"exp2_{slide}", nm, pose, yaw, "wall",
                                                seed=20_000 + 1000 * i + 10 * j + t, setup_kw=(("slide", slide),)))
     if "exp3" in experiments:
         for i, (nm, orients) in enumerate(EXP3.items()):
             orients = orients[:1] if quick else orients
             for j, (pose, yaw) in enumerate(orients):
                 for cond, setup in (("exp3_object", "object"), ("exp3_box", "box")):
-                    out.append(E.TrialSpec(f"{cond}/{nm}/{j}", cond, nm, pose, yaw, setup, seed=30_000 + 100 * i + j))
+                    out.append(TrialSpec(f"{cond}/{nm}/{j}", cond, nm, pose, yaw, setup, seed=30_000 + 100 * i + j))
     return out
 
 
@@ -150,10 +154,10 @@ def markdown(recs: list[dict], note: str) -> str:
           "object was airborne (touching nothing, every support surface sensed) before the lift; *dropped*: picked up, then "
           "lost before the end of the hold; *not lifted*: anything else. Push = in-plane "
           "motion of the object centre during the slide; peak forces = largest normal force of one contact pair.", ""]
-    L += E.taxonomy_markdown([(CONDITIONS[g], [r for r in recs if r["group"] == g]) for g in t])
+    L += taxonomy_markdown([(CONDITIONS[g], [r for r in recs if r["group"] == g]) for g in t])
     L += ["", "## Why trials failed (simulator's reason, first clause)", "", "| condition | reason | trials |", "|---|---|---|"]
     for g in t:
-        c = Counter(E.reason_kind(r["reason"]) for r in recs if r["group"] == g and not r["success"])
+        c = Counter(reason_kind(r["reason"]) for r in recs if r["group"] == g and not r["success"])
         for why, k in c.most_common():
             L.append(f"| {CONDITIONS[g]} | {why} | {k} |")
     return "\n".join(L) + "\n"
@@ -163,10 +167,10 @@ def summary_counts(recs):
     t = tally(recs)
     return {g: {"per_object": {o: f"{v[0]}/{v[1]}" for o, v in by.items()},
                 "total": f"{sum(v[0] for v in by.values())}/{sum(v[1] for v in by.values())}",
-                **E.rule_counts([r for r in recs if r["group"] == g]),
-                "per_object_rules": {o: E.rule_counts([r for r in recs if r["group"] == g and r["object"] == o]) for o in by},
+                **rule_counts([r for r in recs if r["group"] == g]),
+                "per_object_rules": {o: rule_counts([r for r in recs if r["group"] == g and r["object"] == o]) for o in by},
                 "paper_total": "{}/{}".format(*PAPER_TOTAL[g]), "previous_total": "{}/{}".format(*PREVIOUS_TOTAL[g]),
-                "taxonomy": E.taxonomy([r for r in recs if r["group"] == g])} for g, by in t.items()}
+                "taxonomy": taxonomy([r for r in recs if r["group"] == g])} for g, by in t.items()}
 
 
 def plot(recs: list[dict], out: pathlib.Path) -> None:
@@ -181,7 +185,7 @@ def plot(recs: list[dict], out: pathlib.Path) -> None:
         return
     objs = [o for o in PAPER if any(o in t[g] for g in cols)]
     fig, axes = plt.subplots(1, len(cols), figsize=(4.5 * len(cols), 4), sharey=True, squeeze=False)
-    for ax, g in zip(axes[0], cols):
+    for ax, g in zip(axes[0], cols, strict=True):
         gi = ("exp1", "exp2_wall", "exp2_table").index(g)
         y = np.arange(len(objs))
         ours = [t[g][o][0] / t[g][o][1] if o in t[g] else np.nan for o in objs]
@@ -200,29 +204,29 @@ def plot(recs: list[dict], out: pathlib.Path) -> None:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    E.add_common_args(ap)
+    add_common_args(ap, RESULTS)
     ap.add_argument("--experiments", default="exp1,exp2,exp3")
     ap.add_argument("--trials", type=int, default=None, help="Exp. 1 trials per object (default 10; quick 1)")
     ap.add_argument("--per-orientation", type=int, default=None, help="Exp. 2 trials per orientation (default 3; quick 1)")
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg, srch, batch = E.configs(args)
+    cfg, srch, batch = configs(args)
     exps = set(args.experiments.split(","))
     trials1 = args.trials or (1 if args.quick else 10)
     per_or = args.per_orientation or (1 if args.quick else 3)
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     sp = specs(exps, args.quick, trials1, per_or)
     t0 = time.perf_counter()
     for g in ("exp1", "exp2_wall", "exp2_table", "exp3_object", "exp3_box"):
-        E.run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch, desc=CONDITIONS[g],
-                     success=E.success_config(args), jitter_seed=args.jitter_seed,
-                     plans_from=E.Trials(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
+        run_trials([s for s in sp if s.group == g], store, config=cfg, search=srch, batch=batch, desc=CONDITIONS[g],
+                     success=success_config(args), jitter_seed=args.jitter_seed,
+                     plans_from=TrialLog(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
     reduced = trials1 != 10 or per_or != 3 or args.quick
-    mi = E.machine_info()
-    note = (f"Produced by `benchmarks/table3_success.py{' --quick' if args.quick else ''}` (commit `{E.git_commit()}`, "
+    mi = machine_info()
+    note = (f"Produced by `benchmarks/table3_success.py{' --quick' if args.quick else ''}` (commit `{git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). Planner: fo2, GA population {srch.population_size}, "
             f"{cfg.n_points} model points, a fresh partial view cloud per trial; execution: C MuJoCo "
             f"(`mujoco.rollout` in 20 ms closed-loop chunks), default `PhysicsConfig` and `ControllerConfig`; success = "
@@ -235,14 +239,14 @@ def main(argv=None) -> None:
     md = markdown(recs, note)
     (out / f"{NAME}.md").write_text(md)
     plot(recs, out)
-    E.write_summary(out, NAME, {
-        "config": {**E.config_dict(cfg, srch, batch), "experiments": sorted(exps), "exp1_trials": trials1,
+    write_summary(out, NAME, {
+        "config": {**config_dict(cfg, srch, batch), "experiments": sorted(exps), "exp1_trials": trials1,
                    "exp2_per_orientation": per_or, "quick": args.quick, "reduced_counts": reduced,
-                   "jitter_seed": args.jitter_seed, "success_rules": __import__("dataclasses").asdict(E.success_config(args)),
+                   "jitter_seed": args.jitter_seed, "success_rules": __import__("dataclasses").asdict(success_config(args)),
                    "exp2_orientations": ORIENTATIONS, "exp3_orientations": EXP3},
         "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs, "counts": summary_counts(recs),
-        "plan_s_per_trial_mean": E.mean_std(r["plan_s_per_trial"] for r in recs)[0],
-        "sim_s_per_trial_mean": E.mean_std(r["sim_s_per_trial"] for r in recs)[0],
+        "plan_s_per_trial_mean": mean_std(r["plan_s_per_trial"] for r in recs)[0],
+        "sim_s_per_trial_mean": mean_std(r["sim_s_per_trial"] for r in recs)[0],
         "paper": {"per_object": PAPER, "totals": PAPER_TOTAL},
     })
     print(md)

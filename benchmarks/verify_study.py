@@ -42,12 +42,14 @@ import jax
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-import _experiments as E  # noqa: E402
 import fo1_vs_fo2_success as FO  # noqa: E402
 import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import sim  # noqa: E402
+from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, progress, write_summary  # noqa: E402
+from scoopjax.workflows.scenario import replan_scenario  # noqa: E402
+from scoopjax.workflows.trials import add_common_args, config_dict, configs  # noqa: E402
 from scoopjax.workflows.verify import VerifyConfig, plan_verified  # noqa: E402
 
 NAME = "verify_study"
@@ -61,21 +63,19 @@ def _outcome(r) -> str:
 
 def run_one(spec, cfg, srch, vc: VerifyConfig, heldout: int) -> dict:
     """Plan one trial with verification, execute both plans in the true world; a JSON record."""
-    ck = jax.random.key(spec.seed if spec.cloud_seed is None else spec.cloud_seed)
-    st = E.SETUPS[spec.setup](jax.random.fold_in(ck, 1), spec.name, spec.pose, spec.yaw, **dict(spec.setup_kw))
-    pr = st.problem
+    pr = spec.scenario()
     key = jax.random.fold_in(jax.random.key(spec.seed), 2)
-    kw = dict(objective=spec.objective, config=cfg, search=srch, plane_offset=float(pr.offset),
+    kw = dict(objective=spec.objective, config=cfg, search=srch, plane_offset=float(pr.plane_offset),
               reference_axis=np.asarray(pr.reference_axis, float),
               bounds=scoopjax.Bounds(lower=np.asarray(pr.lower, np.float32), upper=np.asarray(pr.upper, np.float32)),
               obstacles=np.asarray(pr.obstacles, float) if len(pr.obstacles) else None)
     t0 = time.perf_counter()
-    vp = plan_verified(pr.cloud, pr.normal, key=key, verify=vc, **kw)
+    vp = plan_verified(pr.cloud, pr.plane_normal, key=key, verify=vc, **kw)
     replanned = False
     if not any(c.grasp_found for c in vp.candidates):
-        pr2 = E.replan_problem(pr)
+        pr2 = replan_scenario(pr)
         kw["bounds"] = scoopjax.Bounds(lower=np.asarray(pr2.lower, np.float32), upper=np.asarray(pr2.upper, np.float32))
-        vp = plan_verified(pr.cloud, pr.normal, key=jax.random.fold_in(jax.random.key(spec.seed), 3), verify=vc, **kw)
+        vp = plan_verified(pr.cloud, pr.plane_normal, key=jax.random.fold_in(jax.random.key(spec.seed), 3), verify=vc, **kw)
         replanned = True
     verify_s = time.perf_counter() - t0
     t_trial = t0
@@ -83,7 +83,7 @@ def run_one(spec, cfg, srch, vc: VerifyConfig, heldout: int) -> dict:
            "pose": spec.pose, "yaw_deg": math.degrees(spec.yaw), "objective": spec.objective, "seed": spec.seed,
            "replanned": replanned, "verify_s": verify_s, "timings_s": vp.timings, "chosen": vp.chosen,
            "verified": vp.verified, "fresh": [vp.fresh_successes, vp.fresh_trials],
-           "model_mass_g": 1e3 * vp.model.mass, "true_mass_g": 1e3 * st.sim_scene.mass,
+           "model_mass_g": 1e3 * vp.model.mass, "true_mass_g": 1e3 * pr.sim_scene.mass,
            "candidates": [{"fitness": c.fitness, "grasp_found": c.grasp_found, "successes": c.successes,
                            "trials": c.trials, "reasons": list(c.reasons)} for c in vp.candidates]}
     base_i = 0
@@ -94,8 +94,8 @@ def run_one(spec, cfg, srch, vc: VerifyConfig, heldout: int) -> dict:
             rec[label] = {"success": False, "failure": "planner", "heldout": [0, heldout]}
             continue
         p = jax.tree_util.tree_map(lambda v, i=i: v[i], vp.candidate_plans)
-        r = sim.simulate(p, st.sim_scene)
-        held = sim.simulate_batch([p] * heldout, st.sim_scene, key=jax.random.fold_in(key, 7)) if heldout else []
+        r = sim.simulate(p, pr.sim_scene)
+        held = sim.simulate_batch([p] * heldout, pr.sim_scene, key=jax.random.fold_in(key, 7)) if heldout else []
         rec[label] = {"success": bool(r.success), "failure": r.failure, "reason": r.reason,
                       "finger_at_lift": bool(r.finger_at_lift),
                       "heldout": [int(sum(h.success for h in held)), heldout],
@@ -157,7 +157,7 @@ def markdown(t, note) -> str:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    E.add_common_args(ap)
+    add_common_args(ap, RESULTS)
     ap.add_argument("--experiments", default="exp1,exp2,exp3,fo")
     ap.add_argument("-K", type=int, default=8, help="candidates (default 8)")
     ap.add_argument("-M", type=int, default=4, help="perturbations per candidate (default 4)")
@@ -168,26 +168,26 @@ def main(argv=None) -> None:
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    cfg, srch, _ = E.configs(args)
+    cfg, srch, _ = configs(args)
     exps = set(args.experiments.split(","))
     sp = T3.specs(exps & {"exp1", "exp2", "exp3"}, args.quick, 1 if args.quick else 10, 1 if args.quick else 3)
     if "fo" in exps:
         sp += FO.specs(args.quick, 1 if args.quick else 5)  # the paper: 5 trials per object and objective
     sp = [s for s in sp if exp2_trial(s) is None or exp2_trial(s) < args.exp2_trials]
     vc = VerifyConfig(candidates=args.K, perturbations=args.M, fresh=args.fresh)
-    store = E.Trials(out / f"{NAME}.jsonl")
+    store = TrialLog(out / f"{NAME}.jsonl")
     todo = sorted((s for s in sp if not store.done(s.id)), key=run_order)  # stable: the specs' order within
     t0 = time.perf_counter()
-    with E.progress() as prog:
+    with progress() as prog:
         task = prog.add_task(f"verified trials ({len(sp) - len(todo)} already done)", total=len(todo))
         for s in todo:
             store.append(run_one(s, cfg, srch, vc, args.heldout))
             prog.advance(task)
     recs = [store.records[s.id] for s in sp]
     t = tally(recs)
-    mi = E.machine_info()
+    mi = machine_info()
     note = (f"Produced by `benchmarks/verify_study.py{' --quick' if args.quick else ''}` from the records in "
-            f"`{NAME}.jsonl` (this table written at commit `{E.git_commit()}`; {len(todo)} of its {len(sp)} trials run "
+            f"`{NAME}.jsonl` (this table written at commit `{git_commit()}`; {len(todo)} of its {len(sp)} trials run "
             f"by this call, the others by the earlier runs that appended them: see the JSONL's git history; "
             f"{mi['cpu_count']} CPUs, load average {os.getloadavg()[0]:.1f} at the end); K = {args.K} candidates × M = {args.M} perturbations "
             f"(object start pose, std 5 mm / 5°) on the cloud model, {args.fresh} fresh model draws, {args.heldout} "
@@ -197,9 +197,9 @@ def main(argv=None) -> None:
                "orientation and both slides; a deterministic subset, same trials in both columns); other trial "
                "counts as in the paper." if args.exp2_trials < 3 and exps & {"exp2"} else "Trial counts as in the paper."))
     (out / f"{NAME}.md").write_text(markdown(t, note))
-    E.write_summary(out, NAME, {"config": {"K": args.K, "M": args.M, "fresh": args.fresh, "heldout": args.heldout,
+    write_summary(out, NAME, {"config": {"K": args.K, "M": args.M, "fresh": args.fresh, "heldout": args.heldout,
                                            "quick": args.quick, "exp2_trials": args.exp2_trials,
-                                           **E.config_dict(cfg, srch, 1)},
+                                           **config_dict(cfg, srch, 1)},
                                 "this_run_wall_s": time.perf_counter() - t0, "tally": t, "_records": recs})
     print(markdown(t, note))
 

@@ -196,30 +196,20 @@ def test_co_design_climbs_a_known_optimum_with_fixed_seeds():
 # The simulated score (issue 17, deliverable 3)
 # ----------------------------------------------------------------------------------------------
 
-def _benchmarks():
-    sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "benchmarks"))
-    import _experiments
+def _scenario(setup, name, pose, yaw, seed, **kw):
+    from scoopjax.workflows.scenario import TrialSpec
 
-    return _experiments
-
-
-def _scenario(E, setup, name, pose, yaw, seed, **kw):
-    from scoopjax.workflows.design import Scenario
-
-    st = E.SETUPS[setup](jax.random.fold_in(jax.random.key(seed), 1), name, pose, yaw, **kw)
-    pr = st.problem
-    return Scenario(pr.cloud, pr.normal, pr.offset, pr.reference_axis, pr.obstacles, pr.lower, pr.upper,
-                    st.sim_scene, st.tip_room, f"{setup}/{name}")
+    return TrialSpec(f"{setup}/{name}", setup, name, pose, yaw, setup, seed=seed, setup_kw=tuple(kw.items())).scenario()
 
 
 def test_scenario_bounds_follow_the_design_and_match_the_experiments_rule():
     # Independent reference: the tip lies scoop_length − d_origin_x − d ahead of the object centre,
-    # so d ≥ L − d_origin_x − room, clipped to [0, d_max − 10 mm]; the experiments' wall setups apply
-    # the same rule (written separately in benchmarks/_experiments.py).
+    # so d ≥ L − d_origin_x − room, clipped to [0, d_max − 10 mm]; the experiments' setups apply
+    # the same rule through d_bounds (written separately: scenario_bounds per design, d_bounds per setup).
     from scoopjax.sim import SimScene
-    from scoopjax.workflows.design import Scenario, scenario_bounds
+    from scoopjax.workflows import scenario as E
+    from scoopjax.workflows.scenario import Scenario, scenario_bounds
 
-    E = _benchmarks()
     lo, hi = [-3.0, 0.0, 0.0, -0.5, -0.3], [0.0, 3.0, 0.08, 0.5, 0.3]
     short = dataclasses.replace(HandParams(), scoop_length=0.10, d_offset=-0.01)  # tip 0.10 − 0.04 = 60 mm ahead
     for room, hand, want in ((0.05, HandParams(), 0.03), (0.05, short, 0.01), (0.20, HandParams(), 0.0),
@@ -235,14 +225,15 @@ def test_scenario_bounds_follow_the_design_and_match_the_experiments_rule():
 
 
 def test_experiment_setups_default_unchanged_and_box_sized_for_the_longest_scoop():
-    E = _benchmarks()
+    from scoopjax.workflows import scenario as E
+
     k = jax.random.fold_in(jax.random.key(3), 1)
     a = E.setup_wall(k, "gelatin_box", "default", 0.0, "wall")
     b = E.setup_wall(k, "gelatin_box", "default", 0.0, "wall", hand=HandParams())
-    np.testing.assert_array_equal(a.problem.lower, b.problem.lower)
+    np.testing.assert_array_equal(a.lower, b.lower)
     assert a.info == b.info and a.tip_room == pytest.approx(b.tip_room)
     c = E.setup_wall(k, "gelatin_box", "default", 0.0, "wall", hand=HandParams.identified(), d_max=0.0797)
-    assert c.problem.lower[2] < a.problem.lower[2] and c.problem.upper[2] == pytest.approx(0.0797)  # a shorter scoop
+    assert c.lower[2] < a.lower[2] and c.upper[2] == pytest.approx(0.0797)  # a shorter scoop
     assert E.box_inner_length(0.153, 0.160) == pytest.approx(0.40)  # today's box: 153 mm object + 160 mm scoop
     box = E.setup_box(k, "box", "default", 0.0)
     assert "box_inner_mm" not in box.info  # no fit asked: today's box and records
@@ -256,7 +247,7 @@ def test_experiment_setups_default_unchanged_and_box_sized_for_the_longest_scoop
 
 def test_scenario_rejects_bad_shapes():
     from scoopjax.sim import SimScene
-    from scoopjax.workflows.design import Scenario
+    from scoopjax.workflows.scenario import Scenario
 
     with pytest.raises(ValueError, match=r"Scenario.lower must have shape \(5,\)"):
         Scenario(np.zeros((4, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)), [0.0] * 4, [0.0] * 5, SimScene.box())
@@ -266,16 +257,16 @@ def test_scenario_rejects_bad_shapes():
 def test_sim_score_is_a_rate_that_matches_direct_simulation_and_does_not_recompile():
     from scoopjax.sim import simulate_batch
     from scoopjax.workflows import design as D
+    from scoopjax.workflows import trials
 
-    E = _benchmarks()
-    scen = [_scenario(E, "table", "gelatin_box", "default", 0.3, 1),
-            _scenario(E, "wall", "chips_can", "default", 0.0, 2, slide="table")]
+    scen = [_scenario("table", "gelatin_box", "default", 0.3, 1),
+            _scenario("wall", "chips_can", "default", 0.0, 2, slide="table")]
     kw = dict(config=CFG, search=SEARCH, chunk=2)
     space = D.DesignSpace.default()
     hands = space.hands(np.array([[0.66, 0.5, 0.5, 0.6, 0.62], [0.2, 0.5, 0.8, 0.5, 0.4]]))
     ev = D.simulated_success(hands, scen, key=jax.random.key(0), **kw)
     assert ev.success.shape == (2, 2) and np.all((ev.rate >= 0) & (ev.rate <= 1))
-    fn = D._plan_fn(CFG, SEARCH, "fo2")
+    fn = trials._plan_fn(CFG, SEARCH, "fo2")
     size = fn._cache_size()
     # Independent check: the same plans executed directly with the MJCF of the same design.
     for i in range(2):

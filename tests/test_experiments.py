@@ -131,10 +131,10 @@ def test_search_quality_quick_and_resume(out, env):
     assert len(recs) == 2 * (1 + 5) + 2 * 3  # per hand: the strong optimum, 5 settings, 3 Fig. 9 searches
     for dn in ("default", "identified"):
         strong = recs[f"strong/{dn}/400"]
-        best = dict(zip(strong["objects"], strong["strong_fitness"]))
+        best = dict(zip(strong["objects"], strong["strong_fitness"], strict=True))
         for sn in ("paper", "no_stall", "pop2x", "pop4x", "gens2x"):
             r = recs[f"ga/{dn}/{sn}"]
-            want = [f / max(best[lbl[0]], f, 1e-12) for lbl, f in zip(r["labels"], r["fitness"])]
+            want = [f / max(best[lbl[0]], f, 1e-12) for lbl, f in zip(r["labels"], r["fitness"], strict=True)]
             assert r["ratio"] == pytest.approx(want, rel=1e-12) and 0.0 <= r["ratio_min"] <= r["ratio_mean"] <= 1.0
             if sn != "paper":
                 assert r["generations_mean"] == r["max_generations"]

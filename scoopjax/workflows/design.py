@@ -9,9 +9,10 @@ over the genes and scores each generation's designs with one function call.
 Two scores:
 
 * :func:`sim_score` (the one issue 17 asks for): the expected *simulated* success of each design
-  over a fixed set of :class:`Scenario` (object, pose, scene kind, view cloud → planner inputs and
-  a ``sim.SimScene``). Every design × scenario is planned by one compiled planner program with the
-  design as data (per-problem hands), re-planned once where its own model finds no grasp (d
+  over a fixed set of trials, :class:`~scoopjax.workflows.scenario.Scenario` (object, pose, scene
+  kind, view cloud → planner inputs and a ``sim.SimScene``). Every design × scenario is planned by
+  one compiled planner program with the design as data (per-problem hands,
+  :func:`~scoopjax.workflows.trials.plan_scenarios`), re-planned once where its own model finds no grasp (d
   bounded by the fingers), and executed in C MuJoCo with the MJCF built from the *same*
   ``HandParams`` values the planner used. Success is the simulator's headline rule, the paper's
   (``scoopjax.sim.success``: picked up, still held at the final position, never dropped); the
@@ -31,7 +32,6 @@ Example:
 from __future__ import annotations
 
 import dataclasses
-import functools
 from typing import Callable, Sequence
 
 import jax
@@ -39,10 +39,10 @@ import jax.numpy as jnp
 import numpy as np
 
 from scoopjax.model.hand import HandParams
+from scoopjax.sim import simulate_batch
 from scoopjax.types import Array
-
-D_MAX = 0.08
-"""Default upper bound of d (m): ``Bounds.default()``'s and the simulator's plan validation's."""
+from scoopjax.workflows.scenario import Scenario
+from scoopjax.workflows.trials import grasp_found, plan_scenarios
 
 
 def _traced_fields() -> list[str]:
@@ -279,91 +279,6 @@ def co_design(key: Array, score: Callable[[HandParams], Array], space: DesignSpa
 # ----------------------------------------------------------------------------------------------
 
 
-@dataclasses.dataclass(frozen=True, eq=False)
-class Scenario:
-    """One trial of the simulated score: the planner's inputs and the simulated scene (SI, world).
-
-    The d bounds depend on the design (:func:`scenario_bounds`): ``lower``/``upper`` hold every
-    other variable's range and d's upper bound; where a constraint lies ahead of the object
-    (``tip_room`` not None) d's lower bound keeps the design's scoop tip from passing it.
-
-    Example:
-      >>> from scoopjax.sim import SimScene
-      >>> sc = SimScene.box()
-      >>> s = Scenario(np.zeros((8, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)),
-      ...              [-3.1, 0.0, 0.0, -3.1, -0.3], [0.0, 3.1, 0.08, 3.1, 0.3], sc, label="box")
-      >>> s.plane_normal.tolist(), s.tip_room
-      ([0.0, 0.0, 1.0], None)
-    """
-
-    cloud: np.ndarray
-    """(M, 3) view cloud of the object (world, m)."""
-    plane_normal: np.ndarray
-    """(3,) sliding-plane normal (world), toward the object."""
-    plane_offset: float
-    """Plane offset along the normal (m): the plane is ``n · p = offset``."""
-    reference_axis: np.ndarray
-    """(3,) world axis from which γ is measured."""
-    obstacles: np.ndarray
-    """(K, 4) obstacle planes [n, c] (world, free where n · p ≥ c, m); K may be 0."""
-    lower: np.ndarray
-    """(5,) lower bounds of x (rad, rad, m, rad, rad); d's is replaced per design."""
-    upper: np.ndarray
-    """(5,) upper bounds of x; d's is the upper bound for every design."""
-    sim_scene: object
-    """The ``sim.SimScene`` the plan is executed in."""
-    tip_room: float | None = None
-    """Room (m) from the cloud's centroid to the constraint ahead of it along the approach (the
-    wall, the table under a wall slide, a box wall); None on the open table."""
-    label: str = ""
-    """A name for the records (e.g. ``"table/apple/0"``)."""
-
-    def __post_init__(self) -> None:
-        for name, shape in (("cloud", (None, 3)), ("plane_normal", (3,)), ("reference_axis", (3,)),
-                            ("obstacles", (None, 4)), ("lower", (5,)), ("upper", (5,))):
-            a = np.asarray(getattr(self, name), np.float64)
-            if a.ndim != len(shape) or any(n is not None and n != m for n, m in zip(shape, a.shape)):
-                raise ValueError(f"Scenario.{name} must have shape {shape} (None: any), got {a.shape}")
-            object.__setattr__(self, name, a)
-
-
-def scenario_bounds(scenario: Scenario, hand: HandParams, *, replan: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """The (5,) lower and upper bounds of x for one design in one scenario (SI).
-
-    The object centre projects to ``d_origin_x + d`` on the scoop axis, so the scoop tip lies
-    ``scoop_length − d_origin_x − d`` ahead of it; ahead of a constraint ``tip_room`` away, d's
-    lower bound is ``scoop_length − d_origin_x − tip_room`` (≥ 0, and at least 10 mm below d's
-    upper bound): the rule of the paper's Experiment 2 ("based on the length of the fingers" for
-    the re-plan, ``replan=True``: d's lower bound 0).
-
-    Args:
-      scenario: the scenario.
-      hand: one design (scalar leaves).
-      replan: the bounds of the one re-plan (d down to 0).
-
-    Returns:
-      ``(lower, upper)``, each (5,) float64 (rad, rad, m, rad, rad).
-
-    Example:
-      >>> from scoopjax.sim import SimScene
-      >>> s = Scenario(np.zeros((8, 3)), [0, 0, 1], 0.0, [1, 0, 0], np.zeros((0, 4)),
-      ...              [-3.1, 0.0, 0.0, -3.1, -0.3], [0.0, 3.1, 0.08, 3.1, 0.3], SimScene.box(), tip_room=0.05)
-      >>> lo, hi = scenario_bounds(s, HandParams())  # 160 mm scoop, d from its centre: tip 80 mm - d ahead
-      >>> round(float(lo[2]), 3), round(float(hi[2]), 3)
-      (0.03, 0.08)
-      >>> round(float(scenario_bounds(s, HandParams(), replan=True)[0][2]), 3)
-      0.0
-    """
-    lo, hi = scenario.lower.copy(), scenario.upper.copy()
-    d_max = float(hi[2])
-    if scenario.tip_room is None or replan:
-        lo[2] = 0.0
-    else:
-        reach = float(hand.scoop_length) - float(hand.d_origin_x)
-        lo[2] = min(max(0.0, reach - float(scenario.tip_room)), d_max - 0.01)
-    return lo, hi
-
-
 def design_at(hands: HandParams, i: int) -> HandParams:
     """Design ``i`` of a batch (leaves (P,)) as a :class:`HandParams` of Python floats.
 
@@ -386,89 +301,6 @@ def n_designs(hands: HandParams) -> int:
     """
     leaf = np.asarray(jax.tree_util.tree_leaves(hands)[0])
     return 1 if leaf.ndim == 0 else int(leaf.shape[0])
-
-
-@functools.lru_cache(maxsize=8)
-def _plan_fn(config, search, objective: str):
-    """One compiled program: a chunk of problems, each with its own inputs, bounds and hand."""
-    from scoopjax.planning import planner
-
-    # Under lax.map's sequential loop the tier switches stay cheap; keep the config as given.
-    core = functools.partial(planner.plan_core, config=config, search=search, objective=objective)
-
-    def chunk(keys, pts, mask, n, off, ref, obs, lo, hi, hands):
-        return jax.lax.map(lambda a: core(*a), (keys, pts, mask, n, off, ref, obs, lo, hi, hands))
-
-    return jax.jit(chunk)
-
-
-def _host_inputs(s: Scenario, config, n_obstacles: int):
-    from scoopjax.model import cloud as cloud_lib
-
-    pts, n = cloud_lib.validate(s.cloud, s.plane_normal, reference_axis=s.reference_axis)
-    idx, m = cloud_lib.resample_indices(len(pts), config.n_points)
-    obs = cloud_lib.validate_obstacles(s.obstacles if len(s.obstacles) else None)
-    pad = np.tile(np.asarray([[0.0, 0.0, 1.0, -10.0]], np.float32), (n_obstacles - len(obs), 1))  # never binds
-    return (pts[idx].astype(np.float32), m, np.asarray(n, np.float32), np.float32(s.plane_offset),
-            np.asarray(s.reference_axis, np.float32), np.concatenate([obs, pad]).astype(np.float32))
-
-
-def plan_scenarios(keys: Sequence[Array], scenarios: Sequence[Scenario], hands: Sequence[HandParams], *,
-                   objective: str = "fo2", config=None, search=None, chunk: int = 4,
-                   replan: Sequence[bool] | None = None) -> list[dict]:
-    """Plan problem b = (scenario b, design b) for every b, in chunks of one compiled program.
-
-    Args:
-      keys: B PRNG keys.
-      scenarios: B scenarios.
-      hands: B designs (scalar leaves), one per problem: designs as data.
-      objective: ``"fo1"`` or ``"fo2"``.
-      config, search: the planner's static ``ModelConfig`` and ``SearchConfig`` (defaults).
-      chunk: problems per call (padded with repeats of the last one): one compile per
-        (config, search, objective, chunk) for any designs and scenarios with at most
-        ``max(4, K)`` obstacle planes.
-      replan: B flags: use :func:`scenario_bounds`' re-plan bounds for that problem.
-
-    Returns:
-      B ``Plan.to_dict()`` dicts, in order.
-
-    Raises:
-      ValueError: lists of different lengths or ``chunk`` < 1.
-
-    Example:
-      >>> plan_scenarios([], [], [])
-      []
-    """
-    from scoopjax.model.config import ModelConfig
-    from scoopjax.planning.search import SearchConfig
-
-    config = ModelConfig() if config is None else config
-    search = SearchConfig() if search is None else search
-    B = len(scenarios)
-    replan = [False] * B if replan is None else list(replan)
-    if not (len(keys) == len(hands) == len(replan) == B):
-        raise ValueError(f"keys, scenarios, hands and replan must have one entry per problem: got {len(keys)}, "
-                         f"{B}, {len(hands)}, {len(replan)}")
-    if chunk < 1:
-        raise ValueError(f"chunk must be at least 1, got {chunk}")
-    if B == 0:
-        return []
-    K = max([4] + [len(s.obstacles) for s in scenarios])
-    fn = _plan_fn(config, search, objective)
-    out: list[dict] = []
-    for s0 in range(0, B, chunk):
-        idx = list(range(s0, min(s0 + chunk, B)))
-        idx += [idx[-1]] * (chunk - len(idx))
-        cols = list(zip(*[_host_inputs(scenarios[b], config, K) for b in idx]))
-        bnds = [scenario_bounds(scenarios[b], hands[b], replan=replan[b]) for b in idx]
-        lo = np.stack([b[0] for b in bnds]).astype(np.float32)
-        hi = np.stack([b[1] for b in bnds]).astype(np.float32)
-        H = jax.tree.map(lambda *v: jnp.asarray(v, jnp.float32), *[hands[b] for b in idx])
-        plans = fn(jnp.stack([keys[b] for b in idx]), *[np.stack(c) for c in cols], lo, hi, H)
-        plans = jax.block_until_ready(plans)
-        for j in range(min(chunk, B - s0)):
-            out.append(jax.tree_util.tree_map(lambda a: a[j], plans).to_dict())
-    return out
 
 
 @dataclasses.dataclass(frozen=True)
@@ -500,10 +332,6 @@ class SimEvaluation:
         return self.success.mean(axis=1)
 
 
-def _plan_found(p: dict) -> bool:
-    return bool(p.get("grasp_found", False))
-
-
 def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: Array, objective: str = "fo2",
                       config=None, search=None, chunk: int = 4, replan: bool = True, sim_cfg=None,
                       nthread: int | None = None,
@@ -512,7 +340,7 @@ def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: 
 
     Each design's S scenarios are planned (designs as data: one compiled program serves every
     design), re-planned once where the model finds no grasp (``replan``; d bounded by the fingers,
-    :func:`scenario_bounds`), and executed in C MuJoCo with the MJCF built from that design
+    :func:`~scoopjax.workflows.scenario.scenario_bounds`), and executed in C MuJoCo with the MJCF built from that design
     (``sim.simulate_batch(..., hand=design)``: the same ``HandParams`` values the planner used).
     Scenario s gets the same planning keys for every design (common random numbers: designs
     differ by their geometry, not by the GA's draws).
@@ -522,7 +350,8 @@ def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: 
       scenarios: S scenarios.
       key: PRNG key; scenario s plans with ``fold_in(key, s)`` (its re-plan with
         ``fold_in(fold_in(key, s), 1)``).
-      objective, config, search, chunk: the planner's (see :func:`plan_scenarios`).
+      objective, config, search, chunk: the planner's (see
+        :func:`~scoopjax.workflows.trials.plan_scenarios`).
       replan: re-plan once a plan whose model found no grasp.
       sim_cfg: the simulator's ``ControllerConfig`` (default).
       nthread: C MuJoCo threads.
@@ -540,8 +369,6 @@ def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: 
       ...
       ValueError: scenarios is empty: give at least one Scenario
     """
-    from scoopjax.sim import simulate_batch
-
     if not scenarios:
         raise ValueError("scenarios is empty: give at least one Scenario")
     S, P = len(scenarios), n_designs(hands)
@@ -553,24 +380,24 @@ def simulated_success(hands: HandParams, scenarios: Sequence[Scenario], *, key: 
         h = design_at(hands, i)
         plans = plan_scenarios(keys, scenarios, [h] * S, objective=objective, config=config, search=search,
                                chunk=chunk)
-        redo = [s for s, p in enumerate(plans) if not _plan_found(p)] if replan else []
+        redo = [s for s, p in enumerate(plans) if not grasp_found(p)] if replan else []
         if redo:
             again = plan_scenarios([jax.random.fold_in(keys[s], 1) for s in redo], [scenarios[s] for s in redo],
                                    [h] * len(redo), objective=objective, config=config, search=search, chunk=chunk,
                                    replan=[True] * len(redo))
-            for s, p in zip(redo, again):
+            for s, p in zip(redo, again, strict=True):
                 plans[s] = dict(p, replanned=True)
-        run = [s for s, p in enumerate(plans) if _plan_found(p)]  # no plan executed that cannot grasp
+        run = [s for s, p in enumerate(plans) if grasp_found(p)]  # no plan executed that cannot grasp
         res = simulate_batch([plans[s] for s in run], [scenarios[s].sim_scene for s in run], backend="mujoco",
                              hand=h, cfg=sim_cfg, nthread=nthread) if run else []
-        sim = dict(zip(run, res))
+        sim = dict(zip(run, res, strict=True))
         recs = []
         for s, p in enumerate(plans):
             r = sim.get(s)
             ok = bool(r.success) if r is not None else False
             why = ("" if ok else r.failure) if r is not None else "planner"
             succ[i, s], fail[i, s] = ok, why
-            rec = {"scenario": scenarios[s].label, "success": ok, "failure": why, "grasp_found": _plan_found(p),
+            rec = {"scenario": scenarios[s].label, "success": ok, "failure": why, "grasp_found": grasp_found(p),
                    "replanned": bool(p.get("replanned", False)), "fitness": float(p["fitness"]),
                    "d_mm": float(p["d_mm"]), "theta_r_deg": float(p["theta_r_deg"]),
                    "theta_l_deg": float(p["theta_l_deg"]), "alpha_deg": float(p["alpha_deg"]),
