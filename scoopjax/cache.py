@@ -496,7 +496,7 @@ def _aot_call(name, fn, args, statics, out_treedef):
             try:
                 again = _load_stored(blob, exec_in, exec_out)
                 same = all(np.array_equal(np.asarray(a), np.asarray(b), equal_nan=True)
-                           for a, b in zip(jax.block_until_ready(again(*leaves)), out))
+                           for a, b in zip(jax.block_until_ready(again(*leaves)), out, strict=True))
             except Exception:  # noqa: BLE001 - the stored bytes would not load: try once afresh
                 same = False
             if same and folder_reason is None:  # never store into a folder that others may write

@@ -21,7 +21,8 @@ STEP = CFG.closing_step
 ATOL_F32 = 1e-5  # float32, metres / radians
 
 
-def _close(x, pts, hand=HandParams(), obstacles=None, cfg=CFG):
+def _close(x, pts, hand=None, obstacles=None, cfg=CFG):
+    hand = HandParams() if hand is None else hand
     oc = cl.prepare(jnp.asarray(pts, jnp.float32), jnp.array([0.0, 0.0, 1.0]), n_points=cfg.n_points,
                     plane_offset=jnp.float32(0.0))
     return contact.close_hand(jnp.asarray(x, jnp.float32), oc.points_plane, oc.mask, hand, cfg, obstacles), oc
@@ -90,7 +91,6 @@ def test_sliding_plane_blocks_fingers_tilted_into_it():
 def test_obstacle_plane_blocks_like_the_sliding_plane():
     h = HandParams()
     pts = sphere_cloud(256, 0.01)
-    x = [-math.pi / 2, math.pi / 2, 0.0, 0.0, 0.0]  # fingers flex inward, horizontally
     free, _ = _close([-math.pi, math.pi, 0, 0, 0], pts, h)
     # A ceiling at z = 0.1 m (free side below): fingers flexing up (θ = ±180°) must stop.
     ceiling = jnp.array([[0.0, 0.0, -1.0, -0.1]], jnp.float32)
@@ -242,7 +242,7 @@ def test_soft_rule_is_monotone_in_depth(tr, tl, alpha, along):
     ok = [_feasible_one(x, p) for p in pts]
     dist = _sweep_dist_ref(x, pts)
     flips = int(np.sum(np.diff(np.asarray(ok, int)) != 0))
-    assert flips <= 1 and all(o == (dd > _CORE) for o, dd in zip(ok, dist) if abs(dd - _CORE) > ATOL_DIST_M)
+    assert flips <= 1 and all(o == (dd > _CORE) for o, dd in zip(ok, dist, strict=True) if abs(dd - _CORE) > ATOL_DIST_M)
 
 
 def test_rigid_rule_is_the_zero_yield_depth():

@@ -158,7 +158,7 @@ def _ref_preclose(theta, alpha, reach, dims, n_grid=241, n_bisect=50):
     grid = np.linspace(0.0, dims.flex_max, n_grid)
     out = []
     for f in range(2):
-        clear = lambda q: _ref_clearance(theta, np.full(2, q), alpha, n_h, c_h, dims)[f]
+        clear = lambda q, f=f: _ref_clearance(theta, np.full(2, q), alpha, n_h, c_h, dims)[f]
         ok = np.nonzero([clear(q) >= 0.0 for q in grid])[0]
         if len(ok) == 0:
             out.append(dims.flex_max)

@@ -34,7 +34,7 @@ def test_evaluate_on_problem_equals_cloud_shortcut_and_does_not_recompile():
     pr = scoopjax.Problem.build(c, [0, 0, 1], config=CFG)
     a = scoopjax.evaluate(_xs(1), pr)
     b = scoopjax.evaluate(_xs(1), c, [0, 0, 1], config=CFG)
-    for f, g in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+    for f, g in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
         np.testing.assert_array_equal(np.asarray(f), np.asarray(g))
     n = planner._evaluate_jit._cache_size()
     scoopjax.evaluate(_xs(2), scoopjax.Problem.build(_ball(3), [0, 0, 1], config=CFG))  # other values, same shapes
@@ -51,7 +51,7 @@ def test_repeated_evaluate_keeps_one_device_copy_of_the_problem():
     copy = vars(pr)[planner._ON_DEVICES][1]
     b = scoopjax.evaluate(_xs(1), pr)
     assert vars(pr)[planner._ON_DEVICES][1] is copy
-    for f, g in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b)):
+    for f, g in zip(jax.tree_util.tree_leaves(a), jax.tree_util.tree_leaves(b), strict=True):
         np.testing.assert_array_equal(np.asarray(f), np.asarray(g))
     assert len(jax.tree_util.tree_leaves(pr)) == len(leaves)
     other = scoopjax.Problem.build(_ball(3), [0, 0, 1], config=CFG)
@@ -98,3 +98,16 @@ def test_import_starts_no_jax_backend():
             "print(len(jax.devices()), sorted(scoopjax.__all__) == sorted(set(scoopjax.__all__)))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
     assert out.stdout.split() == ["2", "True"]
+
+
+def test_import_is_lazy_and_every_public_name_resolves():
+    """``import scoopjax`` imports no JAX and no submodule (a command can refuse a bad input before JAX
+    loads); each public name is imported on first use, from the module that defines it."""
+    code = ("import sys, scoopjax; before = sorted(m for m in sys.modules if m.startswith(('jax', 'scoopjax.'))); "
+            "names = {n: getattr(scoopjax, n) for n in scoopjax.__all__}; "
+            "print(before, all(n in dir(scoopjax) for n in names), scoopjax.plan.__module__, "
+            "scoopjax.Plan.__module__, 'jax' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=300)
+    assert out.stdout.split() == ["[]", "True", "scoopjax.api", "scoopjax.model.results", "True"]
+    with pytest.raises(AttributeError, match="no attribute 'plann'"):
+        scoopjax.plann  # noqa: B018

@@ -151,7 +151,7 @@ def test_g_gt_identity(kind):
     nrm = rng.normal(size=(4, 3))
     nrm /= np.linalg.norm(nrm, axis=1, keepdims=True)
     want = np.zeros((6, 6))
-    for r, n in zip(p, nrm):
+    for r, n in zip(p, nrm, strict=True):
         S = ref.skew(r)
         want += np.block([[np.eye(3), -S], [S, -S @ S]])
         np.testing.assert_allclose(-S @ S, (r @ r) * np.eye(3) - np.outer(r, r), atol=ATOL_REF)

@@ -10,7 +10,7 @@ import pytest
 from scoopjax.model import cloud, objective, surrogate
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.planning.planner import Bounds
+from scoopjax.model.results import Bounds
 
 N = 256
 CFG = ModelConfig(n_points=N)

@@ -1,10 +1,11 @@
 """Sim-verified planning (issue 15): the cloud model, common perturbations, selection, the
-verifier's records against a direct re-simulation in C MuJoCo, and the public
-``scoopjax.plan(..., verify=...)``."""
+verifier's records against a direct re-simulation in C MuJoCo, and the front door
+``scoopjax.plan(..., verify=...)`` (``scoopjax.api``)."""
 
 from __future__ import annotations
 
 import math
+import typing
 
 import jax
 import numpy as np
@@ -14,7 +15,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import scoopjax
-from scoopjax import sim
+from scoopjax import api, sim
 from scoopjax.planning import planner
 from scoopjax.planning.search import SearchConfig
 from scoopjax.sim.cloud_model import SLAB, extrude_to_plane, object_from_cloud
@@ -98,6 +99,8 @@ def test_bad_model_inputs_name_the_input():
         VerifyConfig(candidates=0)
     with pytest.raises(ValueError, match="backend"):
         VerifyConfig(backend="bullet")
+    with pytest.raises(ValueError, match="pose_noise"):
+        VerifyConfig(pose_noise=(0.005, -0.1))
 
 
 def test_obstacle_planes_become_slabs_on_their_far_side():
@@ -109,11 +112,11 @@ def test_obstacle_planes_become_slabs_on_their_far_side():
 
 def test_perturbations_stay_in_the_sliding_plane():
     wall = object_from_cloud(box_cloud(500) @ np.array([[1, 0, 0], [0, 0, 1], [0, -1, 0.0]]).T, [0, 1, 0], 0.0).scene
-    worlds = perturbed_scenes(wall, jax.random.key(3), 64, 0.005, math.radians(5))
+    worlds = perturbed_scenes(wall, jax.random.key(3), 64, (0.005, math.radians(5)))
     off = np.array([w.object_pos - wall.object_pos for w in worlds])
     np.testing.assert_allclose(off[:, 1], 0.0, atol=1e-12)  # no motion along the normal
     assert 0.003 < off[:, [0, 2]].std() < 0.007  # std 5 mm (64 draws)
-    zero = perturbed_scenes(wall, jax.random.key(3), 2, 0.0, 0.0)
+    zero = perturbed_scenes(wall, jax.random.key(3), 2, (0.0, 0.0))
     np.testing.assert_allclose(zero[0].world_vertices(), wall.world_vertices(), atol=1e-12)
 
 
@@ -137,7 +140,7 @@ def test_verifier_records_match_a_direct_simulation():
     np.testing.assert_array_equal(np.asarray(vp.plan.x), vp.candidates[vp.chosen].x.astype(np.float32))
     # the same worlds, re-made from the same key split, one candidate at a time
     _, k_sim, _ = jax.random.split(key, 3)
-    worlds = perturbed_scenes(vp.model.scene, k_sim, 2, cfg.position_noise, cfg.yaw_noise)
+    worlds = perturbed_scenes(vp.model.scene, k_sim, 2, cfg.pose_noise)
     c = vp.candidates[vp.chosen]
     if c.grasp_found:
         res = sim.simulate_batch([vp.plan] * 2, worlds)
@@ -151,7 +154,8 @@ def test_verifier_records_match_a_direct_simulation():
 
 
 def test_plan_is_the_planners_signature_plus_verify():
-    """scoopjax.plan keeps every parameter of the planner (names, kinds, defaults) and adds verify."""
+    """scoopjax.plan (the front door, scoopjax.api.plan) keeps every parameter of the planner (names,
+    kinds, defaults) and adds verify; its return type follows verify."""
     import inspect
 
     a = inspect.signature(planner.plan).parameters
@@ -161,6 +165,9 @@ def test_plan_is_the_planners_signature_plus_verify():
     doc = scoopjax.plan.__doc__
     assert all(f"{k}:" in doc or f"{k}," in doc for k in b)  # every argument documented
     assert "Example:" in doc and "Returns:" in doc and "Raises:" in doc
+    assert scoopjax.plan is api.plan and scoopjax.__all__.count("plan") == 1
+    hints = typing.get_type_hints(api.plan)
+    assert set(typing.get_args(hints["return"])) == {scoopjax.Plan, scoopjax.VerifiedPlan}
 
 
 def test_plan_without_verify_is_the_planning_plan_with_no_extra_compile():
@@ -181,7 +188,7 @@ def test_plan_without_verify_is_the_planning_plan_with_no_extra_compile():
 def test_plan_with_verify_calls_plan_verified(monkeypatch):
     """A VerifyConfig (or True) routes to plan_verified with the plan's arguments, and its result is returned."""
     seen = []
-    monkeypatch.setattr(verify_lib, "plan_verified", lambda *a, **k: seen.append((a, k)) or "verified")
+    monkeypatch.setattr(api, "plan_verified", lambda *a, **k: seen.append((a, k)) or "verified")
     vc = VerifyConfig(candidates=3, perturbations=2)
     key = jax.random.key(1)
     assert scoopjax.plan("cloud", [0, 0, 1], key=key, verify=vc, objective="fo1", plane_offset=0.01,
@@ -199,8 +206,10 @@ def test_plan_verify_rejects_what_it_cannot_combine():
         scoopjax.plan(box_cloud(100), [0, 0, 1], verify=VerifyConfig(), top_k=4)
     with pytest.raises(ValueError, match="cannot be combined with refine"):
         scoopjax.plan(box_cloud(100), [0, 0, 1], verify=VerifyConfig(), refine=True)
-    with pytest.raises(ValueError, match="plane_normal must be a non-zero"):
+    with pytest.raises(ValueError, match="give plane_normal with a cloud"):
         scoopjax.plan(box_cloud(100), verify=VerifyConfig())
+    with pytest.raises(ValueError, match="plane_normal is zero"):  # the planner's own check, made once
+        scoopjax.plan(box_cloud(100), [0, 0, 0], verify=VerifyConfig())
     pr = jax.eval_shape(lambda: scoopjax.Problem.build(box_cloud(100), [0, 0, 1], config=TINY_CFG))
     with pytest.raises(ValueError, match="leave out plane_normal"):
         scoopjax.plan(pr, [0, 0, 1], verify=VerifyConfig())
@@ -246,20 +255,25 @@ def test_plan_with_verify_end_to_end_on_a_cloud_and_on_a_problem():
 
 def test_plan_verified_simulates_the_planners_obstacle_pairs_as_slabs(monkeypatch):
     """(normal, point) obstacle pairs, as the planner takes them, reach the cloud model as slabs, and the
-    planner gets the plane offset as given (the planner is stubbed: no model grasp, so no rollout)."""
+    planner gets the one Problem built from the cloud, its plane and those obstacles (the planner is
+    stubbed: no model grasp, so no rollout)."""
     import collections
 
     Cands = collections.namedtuple("Cands", "x fitness grasp_found")  # a pytree, like a batched Plan
     seen = {}
 
     def fake_plan(*args, **kw):
-        seen.update(kw)
+        seen.update(kw, args=args)
         return Cands(np.zeros((2, 5), np.float32), np.zeros(2, np.float32), np.zeros(2, bool))
 
     monkeypatch.setattr(planner, "plan", fake_plan)
     wall = [([0.0, -1.0, 0.0], [0.0, 0.05, 0.0])]  # free side y <= 0.05
-    vp = plan_verified(box_cloud(500), [0, 0, 1], verify=VerifyConfig(candidates=2), obstacles=wall)
+    cloud = box_cloud(500)
+    vp = plan_verified(cloud, [0, 0, 1], verify=VerifyConfig(candidates=2), obstacles=wall, config=TINY_CFG)
     (c, h), = vp.model.scene.boxes
     assert c[1] - h[1] == pytest.approx(0.05, abs=ATOL_FLOAT32_M)
-    assert seen["top_k"] == 2 and seen["plane_offset"] is None and seen["obstacles"] is wall
+    (pr,), ref = seen["args"], scoopjax.Problem.build(cloud, [0, 0, 1], obstacles=wall, config=TINY_CFG)
+    assert seen["top_k"] == 2 and isinstance(pr, scoopjax.Problem) and "obstacles" not in seen
+    for f, g in zip(jax.tree_util.tree_leaves(pr), jax.tree_util.tree_leaves(ref), strict=True):
+        np.testing.assert_array_equal(np.asarray(f), np.asarray(g))  # the planner's own Problem, bit for bit
     assert not vp.verified and all(cand.trials == 0 for cand in vp.candidates)

@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import math
+from collections.abc import Mapping
 from typing import Any
 
 import jax
@@ -27,12 +29,25 @@ VARIABLES = ("theta_r", "theta_l", "d", "gamma", "alpha")
 X_UNITS = "rad, rad, m, rad, rad"
 """Units of x = [θR, θL, d, γ, α]."""
 
+X_BOUNDS = (
+    (-math.pi, 0.0),
+    (0.0, math.pi),
+    (0.0, 0.080),
+    (-math.pi, math.pi),
+    (-math.radians(20.0), math.radians(20.0)),
+)
+"""The default bounds of x = [θR, θL, d, γ, α] as five (lower, upper) pairs (rad, rad, m, rad, rad;
+docs/model.md): θR ∈ [−180°, 0], θL ∈ [0, 180°], d ∈ [0, 80 mm], γ ∈ [−180°, 180°],
+α ∈ [−20°, 20°]. The one home of these numbers: :meth:`Bounds.default` (the planner's, float32)
+and the simulator's check of a plan's x are both built from it."""
+
 @pytree_dataclass
 class EvalResult:
     """What :func:`evaluate` returns (arrays gain a leading P for a batch of x).
 
     Example:
       >>> import jax, numpy as np
+      >>> from scoopjax.model.config import ModelConfig
       >>> v = np.random.default_rng(0).normal(size=(64, 3))
       >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.03]
       >>> xs = np.zeros((3, 5))
@@ -78,6 +93,7 @@ def world_fields(ev: obj_lib.Evaluation, T_world_plane: Array, x: Array, hand: H
 
     Example:
       >>> import dataclasses, jax, jax.numpy as jnp
+      >>> from scoopjax.model.config import ModelConfig
       >>> pts = jnp.zeros((64, 3)).at[:, 2].set(jnp.linspace(0.0, 0.05, 64))
       >>> fp = obj_lib.Footprint(occupancy=jnp.ones((4, 4)), origin=jnp.array([-0.02, -0.02]),
       ...                        cell=jnp.asarray(0.01), closing_radius=jnp.asarray(0.0))
@@ -157,8 +173,8 @@ class Bounds:
 
     @staticmethod
     def default() -> "Bounds":
-        """The defaults of docs/model.md: θR ∈ [−180°, 0], θL ∈ [0, 180°], d ∈ [0, 80 mm],
-        γ ∈ [−180°, 180°], α ∈ [−20°, 20°].
+        """The defaults of docs/model.md (:data:`X_BOUNDS`): θR ∈ [−180°, 0], θL ∈ [0, 180°],
+        d ∈ [0, 80 mm], γ ∈ [−180°, 180°], α ∈ [−20°, 20°].
 
         Returns:
           :class:`Bounds` in SI units (rad, rad, m, rad, rad), (5,) float32 each.
@@ -171,8 +187,8 @@ class Bounds:
         """
         return Bounds(
             # built in NumPy and put on the device: no compiled conversion program on the host path
-            lower=jax.device_put(np.array([-np.pi, 0.0, 0.0, -np.pi, -np.radians(20.0)], np.float32)),
-            upper=jax.device_put(np.array([0.0, np.pi, 0.08, np.pi, np.radians(20.0)], np.float32)),
+            lower=jax.device_put(np.array([lo for lo, _ in X_BOUNDS], np.float32)),
+            upper=jax.device_put(np.array([hi for _, hi in X_BOUNDS], np.float32)),
         )
 
     def narrowed(self, **ranges: tuple[float, float]) -> "Bounds":
@@ -230,12 +246,35 @@ def check_bounds(bounds: Bounds) -> Bounds:
     return bounds
 
 
+def grasp_rule(feasible: Any, fitness: Any, finger_contact: Any) -> Any:
+    """The one rule of "the model found a grasp": the pose is feasible, the fitness is positive and
+    at least one finger link touches the object (support and palm contacts alone hold nothing).
+
+    Backend-neutral (JAX arrays, NumPy arrays or Python scalars, any matching shapes):
+    :attr:`Plan.grasp_found` applies it to a plan's arrays, :func:`grasp_found` to a plan or its
+    JSON record.
+
+    Args:
+      feasible: bool, the open hand reaches the pose.
+      fitness: the plan's fitness (dimensionless).
+      finger_contact: bool, at least one finger link is in contact.
+
+    Returns:
+      The verdict, of the inputs' kind and broadcast shape.
+
+    Example:
+      >>> bool(grasp_rule(True, 0.3, True)), bool(grasp_rule(True, 0.0, True)), bool(grasp_rule(True, 0.3, False))
+      (True, False, False)
+    """
+    return (feasible & (fitness > 0)) & finger_contact
+
+
 @functools.partial(jax.jit, static_argnames=("n_finger",))
 def _grasp_found(feasible: Array, fitness: Array, contact_mask: Array, *, n_finger: int) -> Array:
-    """The rule of :attr:`Plan.grasp_found` as one compiled program: a host call of the property
+    """:func:`grasp_rule` on a plan's arrays as one compiled program: a host call of the property
     dispatches one program instead of one per operation (inside a trace it is inlined)."""
     finger = jnp.any(contact_mask[..., :n_finger], axis=-1)
-    return jnp.logical_and(jnp.logical_and(feasible, fitness > 0), finger)
+    return grasp_rule(jnp.asarray(feasible, bool), fitness, finger)
 
 
 @pytree_dataclass
@@ -246,6 +285,7 @@ class Plan:
 
     Example:
       >>> import jax, numpy as np
+      >>> from scoopjax.model.config import ModelConfig
       >>> v = np.random.default_rng(0).normal(size=(64, 3))
       >>> ball = 0.03 * v / np.linalg.norm(v, axis=1, keepdims=True) + [0.0, 0.0, 0.03]
       >>> b, cfg = Bounds.default(), ModelConfig(n_points=64, area_grid=32)
@@ -417,6 +457,32 @@ class Plan:
             "initial_best_fitness": hist[0] if hist else None,
             "improvement_over_initial": (hist[-1] - hist[0]) if hist else 0.0,
         }
+
+
+def grasp_found(plan: "Plan | Mapping[str, Any]") -> bool:
+    """Host-side verdict of one plan, or of its JSON record (:meth:`Plan.to_dict`), by :func:`grasp_rule`.
+
+    A record carries ``grasp_found`` itself; one without it (an older record) is judged on its
+    ``feasible``, ``fitness`` and ``contact_kinds``.
+
+    Args:
+      plan: a single :class:`Plan`, or a dict with the fields of :meth:`Plan.to_dict`.
+
+    Returns:
+      Whether the model found a grasp.
+
+    Example:
+      >>> grasp_found(Plan.zeros()), grasp_found({"feasible": True, "fitness": 0.4, "contact_kinds": ["finger_r1"]})
+      (False, True)
+      >>> grasp_found({"feasible": True, "fitness": 0.4, "contact_kinds": ["support"]})
+      False
+    """
+    if isinstance(plan, Mapping):
+        if "grasp_found" in plan:
+            return bool(plan["grasp_found"])
+        fingers = any(k.startswith("finger") for k in plan.get("contact_kinds", []))
+        return bool(grasp_rule(bool(plan["feasible"]), float(plan["fitness"]), fingers))
+    return bool(plan.grasp_found)
 
 
 def _pose_fields(T: np.ndarray) -> dict[str, Any]:

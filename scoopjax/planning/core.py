@@ -13,6 +13,7 @@ from __future__ import annotations
 from typing import Callable, NamedTuple
 
 from scoopjax.model import objective as obj_lib
+from scoopjax.model import surrogate
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.model.problem import DEFAULT_CONFIG, DEFAULT_HAND, Problem
@@ -56,6 +57,25 @@ def fitness_batch(problem: Problem, hand: HandParams, objective: str) -> Callabl
     return lambda X: obj_lib.evaluate_batch(X, oc.points_plane, oc.mask, oc.center_plane, oc.radius,
                                             problem.footprint, hand, problem.config, objective,
                                             problem.obstacles_plane)
+
+
+def fitness_soft(problem: Problem, hand: HandParams, objective: str,
+                 n_near: int | None = 64) -> Callable[[Array, Array], Array]:
+    """(x (5,), τ) → the smooth surrogate's fitness on ``problem`` (``surrogate.surrogate_one``).
+
+    Example:
+      >>> import jax, jax.numpy as jnp, numpy as np
+      >>> from scoopjax.model import surrogate
+      >>> box = np.random.default_rng(0).uniform(-0.03, 0.03, (100, 3)) + [0, 0, 0.03]
+      >>> pr = Problem.build(box, [0, 0, 1], config=ModelConfig(n_points=64, area_grid=32))
+      >>> f = fitness_soft(pr, DEFAULT_HAND, "fo2", n_near=16)
+      >>> jax.eval_shape(f, jnp.zeros(5), surrogate.temperature()).shape  # shapes only
+      ()
+    """
+    oc = problem.cloud
+    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, problem.footprint, hand, problem.config)
+    return lambda x, tau: surrogate.surrogate_one(x, *args, tau, objective, problem.obstacles_plane,
+                                                  n_near=n_near).fitness
 
 
 def search(key: Array, population_fitness: Callable[[Array], Array], lo: Array, hi: Array, *,

@@ -7,6 +7,8 @@ import evosax (≈ 1 s on the 2-core machine). :func:`scoopjax.planning.search.m
 
 from __future__ import annotations
 
+from typing import Any
+
 import jax
 import jax.numpy as jnp
 from evosax.algorithms.population_based.base import Params as PBParams
@@ -96,6 +98,11 @@ class PaperGA(PopulationBasedAlgorithm):
         solution: Any,
         elite_count: int | None = None,
         tournament_size: int = 4,
+        crossover_fraction: float = 0.8,
+        mutation_scale: float = 0.5,
+        mutation_grow: float = 2.0,
+        mutation_shrink: float = 0.5,
+        mutation_min: float = 1e-4,
         **kwargs: Any,
     ):
         super().__init__(population_size, solution, **kwargs)
@@ -105,15 +112,19 @@ class PaperGA(PopulationBasedAlgorithm):
         if not (0 <= self.elite_count < population_size):
             raise ValueError("elite_count must be in [0, population_size)")
         self.tournament_size = tournament_size
+        # The defaults of the traced GAParams (``SearchConfig``'s GA fields; see there for units).
+        self._defaults = tuple(float(v) for v in (crossover_fraction, mutation_scale, mutation_grow, mutation_shrink,
+                                                   mutation_min))
 
     @property
     def _default_params(self) -> GAParams:
+        crossover, scale, grow, shrink, smallest = self._defaults
         return GAParams(
-            crossover_fraction=jnp.asarray(0.8),
-            step_init=jnp.asarray(0.5),
-            step_grow=jnp.asarray(2.0),
-            step_shrink=jnp.asarray(0.5),
-            step_min=jnp.asarray(1e-4),
+            crossover_fraction=jnp.asarray(crossover),
+            step_init=jnp.asarray(scale),
+            step_grow=jnp.asarray(grow),
+            step_shrink=jnp.asarray(shrink),
+            step_min=jnp.asarray(smallest),
         )
 
     def _init(self, key: jax.Array, params: GAParams) -> GAState:

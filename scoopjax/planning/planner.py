@@ -19,18 +19,14 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from scoopjax.model import cloud as cloud_lib  # noqa: F401 - kept for callers that reach it through here
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.model.problem import DEFAULT_CONFIG, DEFAULT_HAND, Problem, as_problem, prepare, prepare_problem, stack  # noqa: F401
-from scoopjax.model.results import (  # noqa: F401
-    VARIABLES,
+from scoopjax.model.problem import DEFAULT_HAND, Problem, as_problem, prepare, stack
+from scoopjax.model.results import (
     Bounds,
     EvalResult,
     Plan,
-    check_bounds,
     check_x,
-    contact_names,
     world_fields,
 )
 from scoopjax.planning import core, parallel
@@ -40,7 +36,7 @@ from scoopjax.planning.core import settings
 from scoopjax.planning.search import SearchConfig
 from scoopjax.types import Array
 
-__all__ = ["Bounds", "EvalResult", "Plan", "Problem", "evaluate", "plan", "plan_batch"]
+__all__ = ["evaluate", "plan", "plan_batch", "plan_core"]
 
 
 @functools.partial(jax.jit, static_argnames=("objective",))
@@ -459,7 +455,7 @@ def plan_batch(
         if normals.shape != (B, 3):
             raise ValueError(f"plane_normals must be (3,) or ({B}, 3), got {normals.shape}")
         problems = []
-        for i, (c, nrm) in enumerate(zip(clouds, normals)):
+        for i, (c, nrm) in enumerate(zip(clouds, normals, strict=True)):
             if isinstance(c, Problem):
                 raise ValueError(f"cloud {i} is a Problem among clouds: pass all clouds or all Problems")
             try:

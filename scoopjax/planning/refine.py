@@ -23,12 +23,12 @@ import jax.numpy as jnp
 import numpy as np
 import optax
 
-from scoopjax.model import objective as obj_lib
 from scoopjax.model import surrogate
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.model.problem import Problem, as_problem
 from scoopjax.model.results import Bounds, Plan, world_fields
+from scoopjax.planning import core
 from scoopjax.planning.core import settings
 from scoopjax.types import Array, pytree_dataclass, replace
 
@@ -273,26 +273,15 @@ def refine_in_core(
       >>> r.x.shape, r.history.shape  # history: the starts, then one entry per step
       ((5,), (4,))
     """
-    oc, obs_p = problem.cloud, problem.obstacles_plane
-    args = (oc.points_plane, oc.mask, oc.center_plane, oc.radius, problem.footprint, hand, problem.config)
-
-    def soft(x, tau):
-        return surrogate.surrogate_one(
-            x, *args, tau, objective, obs_p, n_near=rconfig.n_near
-        ).fitness
-
-    def exact(X):
-        return obj_lib.evaluate_batch(X, *args, objective, obs_p).fitness
-
+    soft = core.fitness_soft(problem, hand, objective, rconfig.n_near)
+    exact = lambda X: core.fitness_batch(problem, hand, objective)(X).fitness
     starts = jitter_starts(key, x0, lo, hi, rconfig.k, params.jitter)
     return refine_x(key, starts, lo, hi, soft, exact, params, steps=rconfig.steps)
 
 
 def _refine_core(key, problem, lo, hi, hand, x0, plan, params, *, objective, rconfig):
     res = refine_in_core(key, x0, problem, lo, hi, hand, params, objective=objective, rconfig=rconfig)
-    oc = problem.cloud
-    ev = obj_lib.evaluate_one(res.x, oc.points_plane, oc.mask, oc.center_plane, oc.radius, problem.footprint, hand,
-                              problem.config, objective, problem.obstacles_plane)
+    ev = core.fitness_one(problem, hand, objective)(res.x)
     extra = rconfig.k * (rconfig.steps + 1)
     new = replace(
         plan, x=res.x, evaluations=plan.evaluations + extra, **world_fields(ev, problem.T_world_plane, res.x, hand)
@@ -328,7 +317,7 @@ def refine(
 
     Args:
       key: PRNG key (jittered starts).
-      plan: a :class:`~scoopjax.planning.planner.Plan` from ``scoopjax.plan`` (single, not batched).
+      plan: a :class:`~scoopjax.model.results.Plan` from ``scoopjax.plan`` (single, not batched).
       cloud: the ``scoopjax.Problem`` the plan was made for, or (M, 3) object points in the world
         frame (m).
       plane_normal: (3,) sliding-plane normal in the world, toward the object (with a cloud only).

@@ -31,10 +31,16 @@ ALGORITHMS = ("ga", "cma_es", "de", "pso", "simple_ga")
 class SearchConfig:
     """Static settings of the search (hashable; changing one recompiles, equal ones do not).
 
+    The first six fields apply to every algorithm (population, generations and the stall test of
+    :func:`optimize`); the ones after ``tolerance`` are the paper GA's own operators
+    (:class:`~scoopjax.planning.paper_ga.PaperGA`: elitism, tournament selection, scattered
+    crossover, adaptive feasible mutation; docs/ga.md) and are ignored by evosax's algorithms.
+    The defaults are MATLAB ``ga``'s, which the paper used.
+
     Raises:
       ValueError: an unknown ``algorithm``, ``population_size`` below 4, ``stall_window`` outside
-        [1, max_generations], ``min_generations`` above ``max_generations`` or a negative
-        ``tolerance``.
+        [1, max_generations], ``min_generations`` above ``max_generations``, a negative
+        ``tolerance``, or a GA operator setting outside its range (named in the message).
 
     Example:
       >>> cfg = SearchConfig(population_size=16)
@@ -44,6 +50,12 @@ class SearchConfig:
       Traceback (most recent call last):
       ...
       ValueError: algorithm must be one of ('ga', 'cma_es', 'de', 'pso', 'simple_ga'), got 'nelder_mead'
+      >>> SearchConfig(tournament_size=2, mutation_scale=0.25).tournament_size  # the GA's own operators
+      2
+      >>> SearchConfig(crossover_fraction=1.5)
+      Traceback (most recent call last):
+      ...
+      ValueError: crossover_fraction must be in [0, 1] (the fraction of non-elite children made by crossover), got 1.5
     """
 
     algorithm: str = "ga"
@@ -57,7 +69,25 @@ class SearchConfig:
     stall_window: int = 3
     """W of the stall test (see :func:`optimize`)."""
     tolerance: float = 0.05
-    """δ of the stall test (the paper: 0.05)."""
+    """δ of the stall test (the paper: 0.05): the search stops when the best fitness changed by less
+    than this, relative and per generation, over the last ``stall_window`` generations."""
+    elite_count: int | None = None
+    """GA: best individuals copied unchanged into the next generation (None: MATLAB's default,
+    5 % of ``population_size`` rounded up, i.e. 3 of 50)."""
+    tournament_size: int = 4
+    """GA: individuals drawn (with replacement) per parent tournament (MATLAB's default 4)."""
+    crossover_fraction: float = 0.8
+    """GA: fraction of the non-elite children made by scattered crossover; the rest are mutants
+    (MATLAB's default 0.8)."""
+    mutation_scale: float = 0.5
+    """GA: initial step scale of the adaptive feasible mutation, in unit-cube lengths (a mutant
+    moves up to this far along a random direction, shortened to stay in the bounds)."""
+    mutation_grow: float = 2.0
+    """GA: factor on the step scale after a generation that improved the best fitness (≥ 1)."""
+    mutation_shrink: float = 0.5
+    """GA: factor on the step scale after a generation that did not (in (0, 1])."""
+    mutation_min: float = 1e-4
+    """GA: smallest step scale (unit-cube lengths; the largest is 1)."""
 
     @classmethod
     def thorough(cls, algorithm: str = "ga") -> "SearchConfig":
@@ -93,6 +123,19 @@ class SearchConfig:
             raise ValueError("min_generations must not exceed max_generations")
         if self.tolerance < 0:
             raise ValueError("tolerance must be non-negative")
+        if self.elite_count is not None and not (0 <= self.elite_count < self.population_size):
+            raise ValueError(f"elite_count must be in [0, population_size) or None, got {self.elite_count!r}")
+        if self.tournament_size < 1:
+            raise ValueError(f"tournament_size must be at least 1, got {self.tournament_size!r}")
+        if not 0.0 <= self.crossover_fraction <= 1.0:
+            raise ValueError(f"crossover_fraction must be in [0, 1] (the fraction of non-elite children made by "
+                             f"crossover), got {self.crossover_fraction!r}")
+        if not (0.0 < self.mutation_min <= self.mutation_scale <= 1.0):
+            raise ValueError(f"mutation scales must satisfy 0 < mutation_min <= mutation_scale <= 1 (unit-cube "
+                             f"lengths), got {self.mutation_min!r} and {self.mutation_scale!r}")
+        if not (self.mutation_grow >= 1.0 and 0.0 < self.mutation_shrink <= 1.0):
+            raise ValueError(f"mutation_grow must be >= 1 and mutation_shrink in (0, 1], got {self.mutation_grow!r} "
+                             f"and {self.mutation_shrink!r}")
 
 
 @functools.lru_cache(maxsize=32)
@@ -104,8 +147,8 @@ def make_algorithm(config: SearchConfig, num_dims: int):
       num_dims: D, the dimension of the unit cube searched.
 
     Returns:
-      :class:`PaperGA` for ``"ga"``, else evosax's CMA_ES, DifferentialEvolution, PSO or
-      SimpleGA; the same object for equal arguments.
+      :class:`PaperGA` for ``"ga"`` (with the config's GA operator settings), else evosax's
+      CMA_ES, DifferentialEvolution, PSO or SimpleGA; the same object for equal arguments.
 
     Example:
       >>> cfg = SearchConfig(population_size=8)
@@ -120,7 +163,10 @@ def make_algorithm(config: SearchConfig, num_dims: int):
     sol = jnp.zeros(num_dims, jnp.float32)
     P = config.population_size
     if config.algorithm == "ga":
-        return PaperGA(P, sol)
+        return PaperGA(P, sol, elite_count=config.elite_count, tournament_size=config.tournament_size,
+                       crossover_fraction=config.crossover_fraction, mutation_scale=config.mutation_scale,
+                       mutation_grow=config.mutation_grow, mutation_shrink=config.mutation_shrink,
+                       mutation_min=config.mutation_min)
     if config.algorithm == "cma_es":
         return CMA_ES(P, sol)
     if config.algorithm == "de":

@@ -104,27 +104,6 @@ def plan_fixed(key, cloud: Any, plane_normal: Any, obstacles: Any = None, *, pla
                         split_population=split_population)
 
 
-def grasp_found(plan) -> bool:
-    """Whether the model found a grasp: feasible, fitness > 0 and at least one finger contact.
-
-    Uses ``Plan.grasp_found`` where the planner has it, else the same rule on the plan's fields.
-
-    Example:
-      >>> import dataclasses, jax.numpy as jnp
-      >>> from scoopjax.model.results import Plan
-      >>> p = Plan.zeros()
-      >>> p = dataclasses.replace(p, feasible=jnp.array(True), fitness=jnp.array(0.4),
-      ...                         contact_mask=jnp.zeros(10, bool).at[0].set(True))
-      >>> grasp_found(p), grasp_found(dataclasses.replace(p, fitness=jnp.array(0.0)))
-      (True, False)
-    """
-    if hasattr(type(plan), "grasp_found"):
-        return bool(plan.grasp_found)
-    mask = np.asarray(plan.contact_mask, bool)
-    n_finger = 2 * np.asarray(plan.q).shape[-1]
-    return bool(np.asarray(plan.feasible)) and float(plan.fitness) > 0 and bool(mask[:n_finger].any())
-
-
 @dataclasses.dataclass(frozen=True, eq=False)
 class GraspChoice:
     """Plans on every candidate plane and the chosen one.
@@ -169,12 +148,14 @@ class GraspChoice:
 
     @property
     def found(self) -> bool:
-        """Whether the chosen plan is a grasp (:func:`grasp_found`).
+        """Whether the chosen plan is a grasp (``scoopjax.model.results.grasp_found``).
 
         Example:
           >>> GraspChoice((), (), -1).found
           False
         """
+        from scoopjax.model.results import grasp_found
+
         return self.best >= 0 and grasp_found(self.plan)
 
     @property

@@ -12,12 +12,9 @@ success there over-states its success in general. ``VerifyConfig(fresh=F)`` re-s
 chosen plan on F *fresh* perturbations (other random draws) and reports that rate apart.
 
 Host-side orchestration (NumPy + the simulator); the search itself is the jitted planner.
-
-This module also holds the public :func:`scoopjax.plan` (:func:`plan`): the host-level entry point
-that calls :func:`scoopjax.planning.planner.plan` unchanged when ``verify`` is None (same compiled
-program, same result, bit for bit) and :func:`plan_verified` otherwise. It lives here, not in
-``scoopjax.planning``, because imports point one way: ``scoopjax.model`` ← ``scoopjax.planning`` ←
-host tools (this module, which also uses ``scoopjax.sim``); the planning package never imports
+``scoopjax.plan(..., verify=...)`` (:func:`scoopjax.api.plan`, the front door) calls
+:func:`plan_verified`. Imports point one way: ``scoopjax.model`` ← ``scoopjax.planning`` ← this
+module (which also uses ``scoopjax.sim``) ← ``scoopjax.api``; the planning package never imports
 the simulator. Importing this module imports neither MuJoCo nor ``scoopjax.sim``: they are
 imported inside the functions that simulate.
 """
@@ -32,7 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from scoopjax.model.problem import Problem
+from scoopjax.model.problem import Problem, as_problem
+from scoopjax.model.results import Plan
 from scoopjax.planning import planner as _planner
 
 BACKENDS = ("mujoco", "mjx")
@@ -56,11 +54,12 @@ class VerifyConfig:
     """K: the search's best distinct candidates simulated (fewer when the search has fewer)."""
     perturbations: int = 4
     """M: object start-pose perturbations each candidate is executed under."""
-    position_noise: float = 0.005
-    """Std of the object's start position along the plane (m): a depth camera's centroid error on a
-    partial view (a few mm at 0.6–0.8 m) plus the arm's positioning error."""
-    yaw_noise: float = math.radians(5.0)
-    """Std of the object's start rotation about the plane normal (rad)."""
+    pose_noise: tuple[float, float] = (0.005, math.radians(5.0))
+    """Std of the object's start pose: (position along the plane (m), rotation about the plane
+    normal (rad)); the position's, a depth camera's centroid error on a partial view (a few mm at
+    0.6–0.8 m) plus the arm's positioning error. The same name and units as
+    ``scoopjax.sim.simulate_batch(pose_noise=...)`` (which perturbs in the world's x, y and yaw about
+    z; :func:`perturbed_scenes` perturbs in the sliding plane's frame)."""
     fresh: int = 0
     """F: fresh perturbations the chosen plan is re-simulated under, to report its success free of
     selection bias (0: none)."""
@@ -81,10 +80,10 @@ class VerifyConfig:
                 raise ValueError(f"VerifyConfig.{name} must be a positive integer ({what}), got {v!r}")
         if not (isinstance(self.fresh, (int, np.integer)) and self.fresh >= 0):
             raise ValueError(f"VerifyConfig.fresh must be a non-negative integer, got {self.fresh!r}")
-        for name in ("position_noise", "yaw_noise"):
-            v = getattr(self, name)
-            if not (math.isfinite(v) and v >= 0):
-                raise ValueError(f"VerifyConfig.{name} must be finite and >= 0, got {v!r}")
+        pn = self.pose_noise
+        if not (isinstance(pn, tuple) and len(pn) == 2 and all(math.isfinite(v) and v >= 0 for v in pn)):
+            raise ValueError(f"VerifyConfig.pose_noise must be a pair (position m, yaw rad) of finite stds >= 0, "
+                             f"got {pn!r}")
         if self.backend not in BACKENDS:
             raise ValueError(f"VerifyConfig.backend must be one of {BACKENDS}, got {self.backend!r}")
         from scoopjax.sim.cloud_model import MODELS
@@ -140,7 +139,7 @@ class VerifiedPlan:
       'int'
     """
 
-    plan: Any
+    plan: Plan
     """The chosen :class:`scoopjax.Plan` (the model's values of that candidate)."""
     chosen: int
     """Index into ``candidates`` of the chosen one."""
@@ -157,7 +156,7 @@ class VerifiedPlan:
     (the K × M batch), ``fresh_s``, ``total_s``."""
     model: Any
     """The :class:`scoopjax.sim.cloud_model.CloudModel` simulated."""
-    candidate_plans: Any = None
+    candidate_plans: Plan | None = None
     """All K candidates as one batched :class:`scoopjax.Plan` (leading axis K, the search's order);
     ``jax.tree.map(lambda v: v[i], candidate_plans)`` is candidate i."""
 
@@ -189,20 +188,19 @@ class VerifiedPlan:
         }
 
 
-def perturbed_scenes(scene: Any, key: Any, count: int, position_noise: float, yaw_noise: float) -> list:
+def perturbed_scenes(scene: Any, key: Any, count: int, pose_noise: tuple[float, float]) -> list:
     """``count`` copies of ``scene`` with the object's start pose perturbed along the sliding plane.
 
-    Each copy moves the object by normal noise of std ``position_noise`` along the plane's two
-    in-plane axes and turns it by normal noise of std ``yaw_noise`` about the plane normal through
-    ``scene.object_pos``. Every candidate is executed in the same copies (common random numbers),
+    Each copy moves the object by normal noise of std ``pose_noise[0]`` along the plane's two
+    in-plane axes and turns it by normal noise of std ``pose_noise[1]`` about the plane normal
+    through ``scene.object_pos``. Every candidate is executed in the same copies (common random numbers),
     so candidates are compared on equal draws.
 
     Args:
       scene: the :class:`scoopjax.sim.SimScene`.
       key: JAX PRNG key.
       count: number of copies.
-      position_noise: std along the plane (m).
-      yaw_noise: std about the normal (rad).
+      pose_noise: (std along the plane (m), std about the normal (rad)).
 
     Returns:
       List of ``count`` scenes.
@@ -210,20 +208,20 @@ def perturbed_scenes(scene: Any, key: Any, count: int, position_noise: float, ya
     Example:
       >>> import jax
       >>> from scoopjax.sim import SimScene
-      >>> sc = perturbed_scenes(SimScene.box(), jax.random.key(0), 3, 0.005, 0.1)
+      >>> sc = perturbed_scenes(SimScene.box(), jax.random.key(0), 3, (0.005, 0.1))
       >>> len(sc), [round(float(s.object_pos[2]), 3) for s in sc]  # in the table's plane: height unchanged
       (3, [0.02, 0.02, 0.02])
     """
     import jax
 
     k1, k2 = jax.random.split(key)
-    dxy = np.asarray(jax.random.normal(k1, (count, 2)), np.float64) * position_noise
-    yaw = np.asarray(jax.random.normal(k2, (count,)), np.float64) * yaw_noise
+    dxy = np.asarray(jax.random.normal(k1, (count, 2)), np.float64) * pose_noise[0]
+    yaw = np.asarray(jax.random.normal(k2, (count,)), np.float64) * pose_noise[1]
     R = scene.R_world_plane
     n = R[:, 2]
     q0 = np.asarray(scene.object_quat, np.float64)
     out = []
-    for (dx, dy), a in zip(dxy, yaw):
+    for (dx, dy), a in zip(dxy, yaw, strict=True):
         c, s_ = math.cos(a / 2), math.sin(a / 2)
         qy = np.array([c, *(s_ * n)])  # rotation by a about n, (w, x, y, z)
         w1, v1, w2, v2 = qy[0], qy[1:], q0[0], q0[1:]
@@ -346,36 +344,31 @@ def plan_verified(
     t_all = time.perf_counter()
     key = jax.random.key(0) if key is None else key
     k_plan, k_sim, k_fresh = jax.random.split(key, 3)
+    # The one check of the cloud, the normal, the offset, the reference axis and the obstacles:
+    # the Problem is built here, once, and the planner gets it (not the cloud again).
+    t0 = time.perf_counter()
+    problem = as_problem(cloud, plane_normal, plane_offset=plane_offset,
+                         reference_axis=plan_kwargs.pop("reference_axis", None), obstacles=obstacles,
+                         config=plan_kwargs.pop("config", None))
     if isinstance(cloud, Problem):
-        given = [name for name, v in (("plane_normal", plane_normal), ("plane_offset", plane_offset),
-                                      ("obstacles", obstacles)) if v is not None]
-        if given:
-            raise ValueError(f"the Problem already holds its plane and obstacles: leave out {', '.join(given)} "
-                             "(or build a new Problem with them)")
-        plan_args: tuple = (cloud,)
         pts, nu, model_offset, model_obstacles = _world_inputs(cloud)
         if not len(model_obstacles):
             model_obstacles = None
-    else:
+    else:  # validated by as_problem: here only the world-frame arithmetic of the cloud model
         pts = np.asarray(cloud, np.float64)
-        n = np.asarray(plane_normal, np.float64) if plane_normal is not None else None
-        if n is None or n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
-            raise ValueError(f"plane_normal must be a non-zero (3,) vector (with a cloud), got {plane_normal!r}")
+        n = np.asarray(plane_normal, np.float64).reshape(3)
         nu = n / np.linalg.norm(n)
-        model_offset = plane_offset
-        if model_offset is None and pts.ndim == 2 and pts.shape[-1] == 3 and len(pts):
-            model_offset = float(np.min(pts @ nu))
-        plan_args = (cloud, plane_normal)
-        plan_kwargs.update(plane_offset=plane_offset, obstacles=obstacles)
+        # The model's plane: the offset given, else the lowest point of the FULL cloud along n (the
+        # planner's default is the lowest of its resampled points: a known difference, kept as is).
+        model_offset = plane_offset if plane_offset is not None else float(np.min(pts @ nu))
         # (normal, point) pairs become (K, 4) rows for the slabs, as the planner reads them
         model_obstacles = None if obstacles is None else cloud_lib.validate_obstacles(obstacles).astype(np.float64)
     if hand is not None:
         plan_kwargs["hand"] = hand
-    t0 = time.perf_counter()
-    cands = _planner.plan(*plan_args, key=k_plan, top_k=verify.candidates, **plan_kwargs)
+    cands = _planner.plan(problem, key=k_plan, top_k=verify.candidates, **plan_kwargs)
     K = int(np.asarray(cands.x).shape[0])
     found = np.atleast_1d(np.asarray(cands.grasp_found, bool))
-    plan_s = time.perf_counter() - t0
+    plan_s = time.perf_counter() - t0  # the Problem's preparation and the search, as before
 
     t0 = time.perf_counter()
     model = object_from_cloud(pts, nu, model_offset, obstacles=model_obstacles, environment=environment,
@@ -393,7 +386,7 @@ def plan_verified(
     t0 = time.perf_counter()
     results: dict[int, list] = {}
     if todo:
-        worlds = perturbed_scenes(model.scene, k_sim, M, verify.position_noise, verify.yaw_noise)
+        worlds = perturbed_scenes(model.scene, k_sim, M, verify.pose_noise)
         plans = [one(i) for i in todo for _ in range(M)]
         res = sim.simulate_batch(plans, [w for _ in todo for w in worlds], backend=verify.backend, **sim_kw)
         for j, i in enumerate(todo):
@@ -409,7 +402,7 @@ def plan_verified(
     fresh_s, fresh_ok = 0.0, 0
     if verify.fresh and records[c].grasp_found:
         t0 = time.perf_counter()
-        worlds = perturbed_scenes(model.scene, k_fresh, verify.fresh, verify.position_noise, verify.yaw_noise)
+        worlds = perturbed_scenes(model.scene, k_fresh, verify.fresh, verify.pose_noise)
         res = sim.simulate_batch([one(c)] * verify.fresh, worlds, backend=verify.backend, **sim_kw)
         fresh_ok = int(sum(r.success for r in res))
         fresh_s = time.perf_counter() - t0
@@ -417,154 +410,3 @@ def plan_verified(
                "total_s": time.perf_counter() - t_all}
     return VerifiedPlan(one(c), c, tuple(records), records[c].successes > 0, fresh_ok,
                         verify.fresh if records[c].grasp_found else 0, timings, model, cands)
-
-
-def _verify_option(verify: Any) -> VerifyConfig | None:
-    """The :class:`VerifyConfig` of ``plan(verify=...)`` (None: no verification)."""
-    if verify is None or verify is False:
-        return None
-    if verify is True:
-        return VerifyConfig()
-    if not isinstance(verify, VerifyConfig):
-        raise ValueError(f"verify must be None, True or a scoopjax.VerifyConfig (e.g. VerifyConfig(candidates=8)), "
-                         f"got {verify!r}")
-    return verify
-
-
-def plan(
-    cloud: Any,
-    plane_normal: Any = None,
-    *,
-    key: Any = None,
-    objective: str = "fo2",
-    hand: Any = None,
-    bounds: Any = None,
-    config: Any = None,
-    search: Any = None,
-    plane_offset: float | None = None,
-    reference_axis: Any = None,
-    obstacles: Any = None,
-    refine: Any = None,
-    robust: Any = None,
-    perturbation: Any = None,
-    top_k: int | None = None,
-    top_k_tolerance: float = 0.02,
-    split_population: bool = True,
-    verify: VerifyConfig | bool | None = None,
-) -> Any:
-    """Plan the SSG's pre-grasp configuration for a problem; optionally verify it in physics first.
-
-    Runs the paper's genetic algorithm (or another evosax algorithm, ``search.algorithm``) on
-    fo1 or fo2 inside one compiled call; the same key gives the same plan, bit for bit, and a
-    second call with the same point count and static configs does not recompile. With ``verify``
-    the search's K best distinct candidates are then executed in C MuJoCo (MJX on a GPU) on a
-    collision model built from the cloud, under M perturbations of the object's start pose, and
-    the most successful one is chosen (:func:`plan_verified`).
-
-    This is the public ``scoopjax.plan``. With ``verify=None`` (the default) it is
-    :func:`scoopjax.planning.planner.plan` called with the same arguments: the same compiled
-    program and the same result, with no extra compile and no simulator imported.
-
-    Args:
-      cloud: a prepared :class:`~scoopjax.Problem`, or (M, 3) object points in the world frame (m),
-        the one-line shortcut for ``plan(Problem.build(cloud, plane_normal, ...))``.
-      plane_normal: (3,) normal of the surface the scoop slides on (table, wall, another object's
-        face…), pointing out of it toward the object (with a cloud only).
-      key: PRNG key (default ``jax.random.key(0)``). With ``verify`` it is split into the
-        search's key and the perturbations' keys, so the rank-0 candidate is the plan of
-        ``plan(cloud, key=jax.random.split(key, 3)[0])``.
-      objective: ``"fo2"`` (GII + A_scoop/A_tot, the paper's) or ``"fo1"`` (GII); ``"fo2_robust"``
-        or ``"fo1_robust"`` maximise the mean (or lower quantile) over sampled perturbations
-        instead (``scoopjax.planning.robust``).
-      hand: hand dimensions (default ``HandParams()``); with ``verify`` also the simulated hand.
-      bounds: bounds of x (default ``Bounds.default()``; narrow γ to the arm's reach, d near a
-        second wall).
-      config: static model configuration (default ``ModelConfig()``; with a cloud only).
-      search: static search configuration (population 50, ≤ 10 generations by default).
-      plane_offset: offset c of the plane n·p = c (m, default the lowest cloud point along n;
-        with a cloud only).
-      reference_axis: (3,) world axis fixing γ = 0 (e.g. toward the robot base; with a cloud only).
-      obstacles: extra planes the fingers must not cross ((K, 4) rows [n, c], free n·p ≥ c, or
-        (normal, point) pairs), e.g. a wall next to the object or a box's walls (with a cloud
-        only). With ``verify`` they are simulated as 4 cm slabs behind the planes (oriented boxes
-        where a normal is not a world axis; :func:`plan_verified` also takes ``environment`` boxes).
-      refine: opt-in gradient refinement of the search's best x on the smooth surrogate
-        (``scoopjax.planning.refine``): ``True`` for ``RefineConfig()``, or a ``RefineConfig``. The result
-        is kept only where the exact fitness improved; it compiles once more per config. Not
-        with ``verify``.
-      robust, perturbation: with a robust objective, the ``robust.RobustConfig`` (default
-        ``RobustConfig()``) and ``robust.Perturbation`` (default ``Perturbation.default()``).
-      top_k: K ≥ 1 to get up to K ranked, distinct candidates instead of one plan: a batched
-        :class:`~scoopjax.Plan` (leading axis K' ≤ K, fewer when the search saw fewer distinct
-        points) whose first entry is the plan ``top_k=None`` returns, bit for bit, followed by the
-        best other points the search evaluated, fitness descending. Compiles once more per K.
-        Not with ``verify`` (which takes ``verify.candidates`` candidates itself).
-      top_k_tolerance: two candidates are distinct when at least one variable differs by more
-        than this fraction of its bound range (static; default 2 %; also the distinctness of
-        the verified candidates).
-      split_population: split each generation over the JAX devices (a no-op on one device);
-        False gives results that do not depend on the device count.
-      verify: None (default): no simulation. A :class:`VerifyConfig` (or ``True`` for
-        ``VerifyConfig()``): sim-verified planning, K = ``verify.candidates`` candidates × M =
-        ``verify.perturbations`` start-pose perturbations on the cloud model (see
-        :mod:`scoopjax.workflows.verify` for the model and its limits, and for selection bias).
-
-    Returns:
-      Without ``verify``: the :class:`~scoopjax.Plan` (or the (K',) batch of candidates with
-      ``top_k``). Check :attr:`Plan.grasp_found` before executing it.
-
-      With ``verify``: a :class:`VerifiedPlan`, not a bare Plan. Execute ``result.plan`` (the
-      chosen candidate's :class:`~scoopjax.Plan`) only if ``result.verified``; ``result.candidates``
-      holds every candidate's model fitness, simulated successes out of M and failure kinds, and
-      ``result.timings`` how long each stage took. A robot user needs that verdict and those records
-      next to the plan, and a Plan cannot carry them: it is a jit-compatible pytree of arrays
-      shared by every compiled program (``plan_batch``, ``evaluate``, the AOT cache), so host
-      records (strings, timings, a MuJoCo scene) cannot become its leaves. The return type
-      follows the argument: ``verify=None`` always gives a Plan, a VerifyConfig always a
-      VerifiedPlan.
-
-    Raises:
-      ValueError: a bad cloud, normal, offset, reference axis, obstacle, bound, objective or
-        config (the message names the input and the fix); a ``verify`` that is not a
-        VerifyConfig; ``verify`` with ``top_k`` or ``refine``; plane arguments with a Problem.
-      scoopjax.perception.plausibility.NoGrasp: (a ValueError) with a cloud and ``plane_offset``,
-        a target that is no object the hand could grasp on that plane (too few points, too small
-        or flat, larger than the hand, not touching or cut by the plane), with the reason.
-
-    Example:
-      >>> import numpy as np, scoopjax
-      >>> from scoopjax.planning import planner
-      >>> rng = np.random.default_rng(0)
-      >>> v = rng.normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
-      >>> ball, cfg = 0.0375 * v + [0, 0, 0.0375], scoopjax.ModelConfig(n_points=256)
-      >>> p = scoopjax.plan(ball, [0, 0, 1], config=cfg)  # verify=None: the planner's own call
-      >>> bool(p.fitness > 0.2), p.x.shape, bool(p.grasp_found)
-      (True, (5,), True)
-      >>> bool((p.x == planner.plan(ball, [0, 0, 1], config=cfg).x).all())
-      True
-      >>> scoopjax.plan(ball, [0, 0, 1], verify=VerifyConfig(candidates=4), top_k=4)
-      Traceback (most recent call last):
-      ...
-      ValueError: plan: verify= cannot be combined with top_k= (verification plans with top_k=verify.candidates itself)
-    """
-    if plane_offset is not None and plane_normal is not None and not isinstance(cloud, Problem):
-        from scoopjax.perception import plausibility  # the one home of the rule (issue 27)
-
-        plausibility.check_front_door(cloud, plane_normal, plane_offset, hand)
-    vc = _verify_option(verify)
-    if vc is None:
-        return _planner.plan(cloud, plane_normal, key=key, objective=objective, hand=hand, bounds=bounds,
-                             config=config, search=search, plane_offset=plane_offset, reference_axis=reference_axis,
-                             obstacles=obstacles, refine=refine, robust=robust, perturbation=perturbation,
-                             top_k=top_k, top_k_tolerance=top_k_tolerance, split_population=split_population)
-    why = {"top_k": "verification plans with top_k=verify.candidates itself",
-           "refine": "the verified candidates are the search's own points; leave refine out"}
-    for name, v in (("top_k", top_k), ("refine", refine)):
-        if v is not None and v is not False:
-            raise ValueError(f"plan: verify= cannot be combined with {name}= ({why[name]})")
-    kw = {k: v for k, v in (("bounds", bounds), ("config", config), ("search", search),
-                            ("reference_axis", reference_axis), ("robust", robust),
-                            ("perturbation", perturbation)) if v is not None}
-    return plan_verified(cloud, plane_normal, key=key, verify=vc, plane_offset=plane_offset, obstacles=obstacles,
-                         hand=hand, objective=objective, top_k_tolerance=top_k_tolerance,
-                         split_population=split_population, **kw)
