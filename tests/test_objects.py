@@ -8,7 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from scoopjax.data import objects
+from scoopjax.data import convex, objects
 
 ATOL_FRAME = 1e-9  # m; resting on z = 0 and centring are exact up to float64 rounding
 RTOL_SIZE = 0.01  # the builders scale to the paper's figures exactly; 1 % covers rounding of the paper's mm
@@ -74,14 +74,14 @@ def test_mesh_watertight_and_parts_mjx_sized(all_objects, name):
     for p in o.parts:
         assert p.is_convex and p.is_watertight
         assert len(p.vertices) <= objects.MAX_HULL_VERTICES
-        assert objects.coplanar_face_sizes(p).max() <= objects.MAX_FACE_VERTICES
+        assert convex.coplanar_face_sizes(p).max() <= objects.MAX_FACE_VERTICES
 
 
 @pytest.mark.parametrize("name", objects.names())
 def test_parts_fill_the_mesh(all_objects, name):
     """The union of the parts is the solid: its volume is the mesh's less the components' overlap."""
     o = all_objects[name]
-    union = objects._union_volume(o.parts)
+    union = convex.union_volume(o.parts)
     assert union <= o.mesh.volume * (1 + RTOL_VOLUME)
     assert union >= 0.85 * o.mesh.volume  # overlaps between components are a few mm³ to cm³
 

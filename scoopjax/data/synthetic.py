@@ -11,12 +11,10 @@
 Frames and units: metres. The world frame is the table frame: the table top is z = 0, +z up.
 Cameras use the OpenCV convention (x right, y down, z forward); depth is the camera-frame z.
 
-Ray casting is this module's own vectorised numpy code against convex hulls given as half-spaces
-(every scene body is a union of convex parts): each ray enters a hull at the largest entering
-face parameter and leaves at the smallest leaving one. Rays are pruned per hull by the hull's
-pixel bounding box (or bounding sphere for scattered rays). It renders a 640 × 480 scene in about
-0.1–0.2 s on 2 CPU cores and needs no optional dependency (trimesh's ray module needs rtree or
-embree, neither available here).
+The camera (``scoopjax.data.camera.Camera``: OpenCV axes, Kinect v2 optics) and its ray casting
+live in ``scoopjax.data.camera``; the geometry of the bodies, unions of convex parts (half-spaces,
+first hits, surface samples), in ``scoopjax.data.convex``. A 640 × 480 scene renders in about
+0.1–0.2 s on 2 CPU cores and needs no optional dependency.
 
 Randomness: the first argument is a ``jax.random`` key; host code turns it into a numpy
 ``Generator`` with ``np.random.default_rng(np.asarray(jax.random.key_data(key)))`` (raw uint32
@@ -42,7 +40,9 @@ import jax.numpy as jnp
 import numpy as np
 import trimesh
 
+from scoopjax.data import convex
 from scoopjax.data import objects as _objects
+from scoopjax.data.camera import Camera, cast_grid
 
 # ----------------------------------------------------------------------------------------------
 # Types
@@ -94,93 +94,6 @@ class DepthNoise:
           [0.002, 0.008]
         """
         return self.sigma_1m * np.square(z)
-
-
-@dataclasses.dataclass(frozen=True, eq=False)
-class Camera:
-    """A pinhole depth camera (OpenCV axes) at pose ``T_world_camera``.
-
-    Example:
-      >>> cam = Camera.kinect((0, -0.6, 0.5), (0, 0, 0), 64, 48)
-      >>> cam.width, cam.height, cam.T_world_camera.shape
-      (64, 48, (4, 4))
-    """
-
-    width: int
-    height: int
-    fx: float
-    """Focal lengths and principal point, pixels."""
-    fy: float
-    cx: float
-    cy: float
-    T_world_camera: np.ndarray
-    """(4, 4) camera pose in the world frame (metres)."""
-    near: float = 0.5
-    """Kinect v2 depth range, metres: returns outside [near, far] are dropped."""
-    far: float = 4.5
-
-    @classmethod
-    def kinect(cls, eye, target, width: int = 640, height: int = 480,
-               up=(0.0, 0.0, 1.0)) -> Camera:
-        """A camera at ``eye`` (3,) looking at ``target`` (3,) (world, m), Kinect v2 depth optics.
-
-        The horizontal field of view is the Kinect v2 depth camera's 70.6°, kept for any
-        resolution; pixels are square.
-
-        Example:
-          >>> cam = Camera.kinect((0, -0.6, 0.5), (0, 0, 0))
-          >>> round(cam.fx)
-          452
-        """
-        eye, target, up = (np.asarray(v, dtype=float) for v in (eye, target, up))
-        z = target - eye
-        z /= np.linalg.norm(z)
-        x = np.cross(z, up)
-        if np.linalg.norm(x) < 1e-9:
-            x = np.cross(z, [0.0, 1.0, 0.0])
-        x /= np.linalg.norm(x)
-        y = np.cross(z, x)
-        T = np.eye(4)
-        T[:3, :3] = np.stack([x, y, z], axis=1)
-        T[:3, 3] = eye
-        T.setflags(write=False)
-        f = (width / 2) / math.tan(math.radians(70.6 / 2))
-        return cls(width, height, f, f, (width - 1) / 2, (height - 1) / 2, T)
-
-    @property
-    def position(self) -> np.ndarray:
-        """(3,) optical centre in the world frame, metres.
-
-        Example:
-          >>> Camera.kinect((0, -0.6, 0.5), (0, 0, 0), 64, 48).position.tolist()
-          [0.0, -0.6, 0.5]
-        """
-        return np.asarray(self.T_world_camera[:3, 3])
-
-    def ray_directions(self) -> np.ndarray:
-        """(H, W, 3) world-frame ray directions scaled so that their camera-frame z is 1.
-
-        Example:
-          >>> Camera.kinect((0, 0, 1.0), (0, 0, 0), 4, 3).ray_directions().shape
-          (3, 4, 3)
-        """
-        u, v = np.meshgrid(np.arange(self.width), np.arange(self.height))
-        d_cam = np.stack([(u - self.cx) / self.fx, (v - self.cy) / self.fy, np.ones(u.shape)], axis=-1)
-        return d_cam @ self.T_world_camera[:3, :3].T
-
-    def project(self, p_world: np.ndarray) -> np.ndarray:
-        """(N, 3) world points → (N, 3) (u, v, depth) pixel coordinates and camera z (m).
-
-        Example:
-          >>> cam = Camera.kinect((0, 0, 1.0), (0, 0, 0), 64, 48)
-          >>> np.round(cam.project(np.zeros((1, 3))), 2).tolist()  # the principal point, 1 m away
-          [[31.5, 23.5, 1.0]]
-        """
-        R, t = self.T_world_camera[:3, :3], self.T_world_camera[:3, 3]
-        pc = (np.asarray(p_world) - t) @ R
-        z = pc[:, 2]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.stack([self.fx * pc[:, 0] / z + self.cx, self.fy * pc[:, 1] / z + self.cy, z], axis=1)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -301,92 +214,6 @@ def _rng(key) -> np.random.Generator:
     return np.random.default_rng(np.asarray(data, dtype=np.uint32).ravel())
 
 
-def _halfspaces_world(parts) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-    """(A, b, vertices) for each convex part."""
-    out = []
-    for p in parts:
-        A, b = _objects.halfspaces(p)
-        out.append((A, b, np.asarray(p.vertices)))
-    return out
-
-
-def _ray_hull(o: np.ndarray, d: np.ndarray, A: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """(K,) entry parameter t of rays o + t d (o (3,) or (K, 3), d (K, 3)) into {A x ≤ b}; inf on a miss."""
-    num = b - (o @ A.T if o.ndim == 1 else o @ A.T)  # (F,) or (K, F)
-    den = d @ A.T  # (K, F)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        t = num / den
-    entering, leaving = den < 0, den > 0
-    t_in = np.max(np.where(entering, t, -np.inf), axis=1)
-    t_out = np.min(np.where(leaving, t, np.inf), axis=1)
-    parallel_out = np.any((den == 0) & (np.broadcast_to(num, den.shape) < 0), axis=1)
-    hit = (t_in <= t_out) & (t_in > 0) & ~parallel_out
-    return np.where(hit, t_in, np.inf)
-
-
-def _cast_grid(camera: Camera, bodies) -> tuple[np.ndarray, np.ndarray]:
-    """First hit of every pixel ray: (H, W) depth (inf on a miss) and (H, W) uint8 labels."""
-    H, W = camera.height, camera.width
-    dirs = camera.ray_directions().reshape(-1, 3)
-    o = camera.position
-    best = np.full(H * W, np.inf)
-    label = np.zeros(H * W, dtype=np.uint8)
-    for body in bodies:
-        for A, b, V in _halfspaces_world(body.parts):
-            uvz = camera.project(V)
-            if np.all(uvz[:, 2] > 1e-6):
-                u0 = max(int(np.floor(uvz[:, 0].min())) - 1, 0)
-                u1 = min(int(np.ceil(uvz[:, 0].max())) + 2, W)
-                v0 = max(int(np.floor(uvz[:, 1].min())) - 1, 0)
-                v1 = min(int(np.ceil(uvz[:, 1].max())) + 2, H)
-                if u0 >= u1 or v0 >= v1:
-                    continue
-                idx = (np.arange(v0, v1)[:, None] * W + np.arange(u0, u1)[None, :]).ravel()
-            else:
-                idx = np.arange(H * W)
-            t = _ray_hull(o, dirs[idx], A, b)
-            closer = t < best[idx]
-            best[idx[closer]] = t[closer]
-            label[idx[closer]] = int(body.label)
-    return best.reshape(H, W), label.reshape(H, W)
-
-
-def _first_hit(o: np.ndarray, d: np.ndarray, parts) -> np.ndarray:
-    """(K,) first-hit parameter of rays from o (3,) along d (K, 3) against convex parts."""
-    best = np.full(len(d), np.inf)
-    dn = d / np.linalg.norm(d, axis=1, keepdims=True)
-    for A, b, V in _halfspaces_world(parts):
-        c = V.mean(0)
-        r = np.max(np.linalg.norm(V - c, axis=1))
-        w = c - o
-        along = dn @ w
-        miss = np.sum(w * w) - along**2 > r * r
-        idx = np.flatnonzero(~miss)
-        if idx.size:
-            best[idx] = np.minimum(best[idx], _ray_hull(o, d[idx], A, b))
-    return best
-
-
-def _first_hit_triangles(o: np.ndarray, d: np.ndarray, tris: np.ndarray, chunk: int = 2048) -> np.ndarray:
-    """(K,) first-hit parameter of rays o + t d against (T, 3, 3) triangles (Möller–Trumbore)."""
-    e1, e2, v0 = tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0], tris[:, 0]
-    best = np.full(len(d), np.inf)
-    for s in range(0, len(d), chunk):
-        dd = d[s:s + chunk, None, :]
-        p = np.cross(dd, e2[None])
-        det = np.sum(p * e1[None], axis=-1)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            inv = 1.0 / det
-            tv = o - v0
-            u = np.sum(tv[None] * p, axis=-1) * inv
-            q = np.cross(tv, e1)
-            v = np.sum(dd * q[None], axis=-1) * inv
-            t = np.sum(e2 * q, axis=-1)[None] * inv
-        ok = (np.abs(det) > 1e-15) & (u >= 0) & (v >= 0) & (u + v <= 1) & (t > 1e-9)
-        best[s:s + chunk] = np.min(np.where(ok, t, np.inf), axis=1)
-    return best
-
-
 def _resolve(name_or_mesh):
     """(parts or None, mesh, Object or None) for a name, an Object or a trimesh."""
     if isinstance(name_or_mesh, str):
@@ -412,51 +239,6 @@ def _pose_matrix(pose, obj) -> np.ndarray:
     if T.shape != (4, 4):
         raise ValueError(f"pose must be a (4, 4) transform, got shape {T.shape}")
     return T
-
-
-def _moved(parts, T: np.ndarray) -> tuple[trimesh.Trimesh, ...]:
-    """Copies of ``parts`` moved by the (4, 4) transform ``T``."""
-    out = []
-    for p in parts:
-        q = p.copy()
-        q.apply_transform(T)
-        out.append(q)
-    return tuple(out)
-
-
-def union_surface_samples(rng: np.random.Generator, parts, n: int) -> np.ndarray:
-    """(n, 3) points uniform over the boundary of the union of convex ``parts`` (their frame, m).
-
-    Points are drawn area-weighted on every part's faces and kept when they lie inside no other
-    part (faces shared by two parts are inside-or-on both, hence rejected).
-
-    Example:
-      >>> parts = _objects.load("gelatin_box").parts
-      >>> union_surface_samples(np.random.default_rng(0), parts, 100).shape
-      (100, 3)
-    """
-    tris = np.concatenate([np.asarray(p.triangles) for p in parts])
-    owner = np.concatenate([np.full(len(p.faces), k) for k, p in enumerate(parts)])
-    area = np.linalg.norm(np.cross(tris[:, 1] - tris[:, 0], tris[:, 2] - tris[:, 0]), axis=1) / 2
-    hs = _halfspaces_world(parts)
-    out, have = [], 0
-    for _ in range(50):
-        m = max(2 * (n - have), 64)
-        f = rng.choice(len(tris), size=m, p=area / area.sum())
-        r1, r2 = rng.random(m), rng.random(m)
-        s = np.sqrt(r1)
-        pts = (1 - s)[:, None] * tris[f, 0] + (s * (1 - r2))[:, None] * tris[f, 1] + (s * r2)[:, None] * tris[f, 2]
-        keep = np.ones(m, dtype=bool)
-        if len(parts) > 1:
-            for k, (A, b, _) in enumerate(hs):
-                other = owner[f] != k
-                inside = np.all(pts[other] @ A.T <= b + 1e-7, axis=1)
-                keep[np.flatnonzero(other)[inside]] = False
-        out.append(pts[keep])
-        have += int(keep.sum())
-        if have >= n:
-            break
-    return np.concatenate(out)[:n]
 
 
 def _add_noise(rng, pts: np.ndarray, eye: np.ndarray | None, noise: DepthNoise | None) -> np.ndarray:
@@ -520,22 +302,22 @@ def sample_cloud(key, name_or_mesh, n: int, pose=None, view=None, noise: DepthNo
 
     def draw(m):
         if parts is not None:
-            return _transform(union_surface_samples(rng, parts, m), T)
+            return convex.transform(convex.union_surface_samples(rng, parts, m), T)
         p, _ = trimesh.sample.sample_surface(mesh, m, seed=int(rng.integers(2**31)))
-        return _transform(np.asarray(p), T)
+        return convex.transform(np.asarray(p), T)
 
     if view is None:
         return _add_noise(rng, draw(n), None, noise)
     eye = view.position if isinstance(view, Camera) else np.asarray(view, dtype=float).reshape(3)
-    wparts = _moved(parts, T) if parts is not None else None
-    if wparts is not None and any(np.all(A @ eye <= b) for A, b, _ in _halfspaces_world(wparts)):
+    wparts = convex.moved(parts, T) if parts is not None else None
+    if wparts is not None and any(np.all(A @ eye <= b) for A, b, _ in convex.halfspaces_world(wparts)):
         raise ValueError(f"the viewpoint {eye.tolist()} lies inside the object")
-    wtris = None if parts is not None else _transform(np.asarray(mesh.triangles).reshape(-1, 3), T).reshape(-1, 3, 3)
+    wtris = None if parts is not None else convex.transform(np.asarray(mesh.triangles).reshape(-1, 3), T).reshape(-1, 3, 3)
     got, have = [], 0
     for _ in range(20):
         cand = draw(max(3 * (n - have), 256))
         d = cand - eye
-        t = _first_hit(eye, d, wparts) if wparts is not None else _first_hit_triangles(eye, d, wtris)
+        t = convex.first_hit(eye, d, wparts) if wparts is not None else convex.first_hit_triangles(eye, d, wtris)
         vis = t >= 1.0 - 1e-6  # nothing in front of the point along the segment eye → point
         got.append(cand[vis])
         have += int(vis.sum())
@@ -544,11 +326,6 @@ def sample_cloud(key, name_or_mesh, n: int, pose=None, view=None, noise: DepthNo
     if have < n:
         raise ValueError(f"the viewpoint {eye.tolist()} sees too little of the object ({have} of {n} points)")
     return _add_noise(rng, np.concatenate(got)[:n], eye, noise)
-
-
-def _transform(points: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """Apply a (4, 4) transform to (K, 3) points."""
-    return points @ T[:3, :3].T + T[:3, 3]
 
 
 # ----------------------------------------------------------------------------------------------
@@ -588,14 +365,14 @@ def _place_target(name: str, pose, yaw: float, z0: float, y_max: float | None, x
     """T_world_object and world parts of the target: resting on z = z0, optionally max y = y_max."""
     obj = _objects.load(name)
     T = _rz(yaw) @ _pose_matrix(pose if pose is not None else "default", obj)
-    V = _transform(np.asarray(obj.mesh.vertices), T)
+    V = convex.transform(np.asarray(obj.mesh.vertices), T)
     lo, hi = V.min(0), V.max(0)
     shift = np.array([x - (lo[0] + hi[0]) / 2, -(lo[1] + hi[1]) / 2, z0 - lo[2]])
     if y_max is not None:
         shift[1] = y_max - hi[1]
     T[:3, 3] += shift
     T.setflags(write=False)
-    parts = _moved(obj.parts, T)
+    parts = convex.moved(obj.parts, T)
     V = V + shift
     centre = tuple(float(c) for c in (V.min(0) + V.max(0)) / 2)
     return T, parts, centre
@@ -666,7 +443,7 @@ def object_scene(name: str, other: str = "cracker_box", gap: float = 0.0, pose=N
     To = np.eye(4)
     To[:3, 3] = [0.0, face_y - lo[1], 0.0]
     T, parts, c = _place_target(name, pose, yaw, 0.0, face_y - gap)
-    bodies = (_table(), Body(other, Label.OTHER, _moved(o.parts, To)), Body(name, Label.TARGET, parts))
+    bodies = (_table(), Body(other, Label.OTHER, convex.moved(o.parts, To)), Body(name, Label.TARGET, parts))
     planes = (TruePlane("table", Label.TABLE, (0.0, 0.0, 1.0), 0.0, True),
               TruePlane(other, Label.OTHER, (0.0, -1.0, 0.0), -face_y, gap <= 1e-9))
     return SceneSpec("object", name, T, bodies, planes, _default_eye(c, -0.6, 0.45), c)
@@ -736,7 +513,7 @@ def render_depth(key, spec: SceneSpec, camera: Camera | None = None,
     """
     camera = spec.camera() if camera is None else camera
     rng = _rng(key)
-    z, labels = _cast_grid(camera, spec.bodies)
+    z, labels = cast_grid(camera, spec.bodies)
     valid = np.isfinite(z) & (z >= camera.near) & (z <= camera.far)
     labels = np.where(valid, labels, 0).astype(np.uint8)
     outlier = np.zeros(z.shape, dtype=bool)
