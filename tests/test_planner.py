@@ -1,4 +1,5 @@
-"""The planner: GA quality against dense random search, wall scenes, determinism, no recompiles."""
+"""The planner: GA quality against dense random search, wall scenes, determinism, no recompiles; the
+GA's operators from SearchConfig; one rule for "grasp found" and one home for the bounds of x."""
 
 from __future__ import annotations
 
@@ -6,6 +7,8 @@ import jax
 import numpy as np
 import pytest
 from conftest import box_cloud, cylinder_cloud, sphere_cloud
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import scoopjax
 from scoopjax.planning import planner
@@ -186,3 +189,102 @@ def test_plan_compiles_once_for_any_point_count():
     n0 = planner._plan_jit._cache_size()
     scoopjax.plan(sphere_cloud(500), [0, 0, 1], **kw)
     assert planner._plan_jit._cache_size() == n0
+
+
+# --- the GA's own operators, from SearchConfig ---------------------------------------------------
+
+
+MATLAB_GA_DEFAULTS = dict(tournament_size=4, crossover_fraction=0.8)
+"""MATLAB ``ga``'s defaults (its documentation: ``SelectionFcn`` tournament of size 4,
+``CrossoverFraction`` 0.8, ``EliteCount`` ceil(0.05 · PopulationSize)), which the paper used."""
+ATOL_UNIT = 1e-6
+"""Unit-cube lengths, float32."""
+
+
+def test_search_config_defaults_are_matlabs_and_reach_the_paper_ga():
+    from scoopjax.planning.search import default_params, make_algorithm
+
+    ga = make_algorithm(SearchConfig(), 5)
+    assert ga.elite_count == int(np.ceil(0.05 * 50)) and ga.tournament_size == MATLAB_GA_DEFAULTS["tournament_size"]
+    p = default_params(SearchConfig(), 5)
+    assert float(p.crossover_fraction) == pytest.approx(MATLAB_GA_DEFAULTS["crossover_fraction"])
+    custom = SearchConfig(population_size=20, elite_count=5, tournament_size=2, crossover_fraction=0.5,
+                          mutation_scale=0.25, mutation_grow=1.5, mutation_shrink=0.75, mutation_min=1e-3)
+    ga, p = make_algorithm(custom, 5), default_params(custom, 5)
+    assert (ga.elite_count, ga.tournament_size) == (5, 2)
+    got = [float(v) for v in (p.crossover_fraction, p.step_init, p.step_grow, p.step_shrink, p.step_min)]
+    np.testing.assert_allclose(got, [0.5, 0.25, 1.5, 0.75, 1e-3], rtol=1e-6)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"crossover_fraction": 1.5}, "crossover_fraction"),
+    ({"tournament_size": 0}, "tournament_size"),
+    ({"elite_count": 50}, "elite_count"),
+    ({"mutation_scale": 0.0}, "mutation scales"),
+    ({"mutation_grow": 0.5}, "mutation_grow"),
+])
+def test_search_config_rejects_bad_ga_operators(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SearchConfig(**kwargs)
+
+
+def _children(config: SearchConfig, seed: int) -> tuple[np.ndarray, np.ndarray, int]:
+    from scoopjax.planning.search import default_params, make_algorithm
+
+    ga, params = make_algorithm(config, 3), default_params(config, 3)
+    key = jax.random.key(seed)
+    pop = jax.random.uniform(key, (config.population_size, 3))
+    state = ga.init(key, pop, jax.numpy.sum(pop**2, axis=1), params)
+    kids, _ = ga.ask(jax.random.fold_in(key, 1), state, params)
+    return np.asarray(pop), np.asarray(kids), ga.elite_count
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_crossover_and_mutation_settings_shape_the_children(seed):
+    """crossover_fraction = 1: every non-elite child takes each gene from some parent (scattered
+    crossover); = 0: every one is a mutant within ``mutation_scale`` of a parent (NumPy recount)."""
+    pop, kids, E = _children(SearchConfig(population_size=12, crossover_fraction=1.0), seed)
+    for j in range(3):
+        assert np.isin(kids[E:, j], pop[:, j]).all()
+    scale = 0.05
+    pop, kids, E = _children(SearchConfig(population_size=12, crossover_fraction=0.0, mutation_scale=scale,
+                                          mutation_min=1e-4), seed)
+    nearest = np.linalg.norm(kids[E:, None] - pop[None], axis=-1).min(axis=1)
+    assert (nearest <= scale + ATOL_UNIT).all() and (kids >= 0).all() and (kids <= 1).all()
+    assert not np.isin(kids[E:, 0], pop[:, 0]).all()  # mutants, not copies
+
+
+# --- one rule for "grasp found", one home for the bounds of x -----------------------------------
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(feasible=st.booleans(), fitness=st.sampled_from([-0.1, 0.0, 1e-6, 0.4]),
+       mask=st.lists(st.booleans(), min_size=10, max_size=10))
+def test_grasp_found_is_one_rule_for_plans_and_their_records(feasible, fitness, mask):
+    """Plan.grasp_found, grasp_found(plan), grasp_found(its JSON record, with and without the verdict
+    field) all equal the rule written out in NumPy: feasible, fitness > 0, a finger link (slots 0–7)."""
+    import dataclasses
+
+    from scoopjax.model.results import grasp_found
+
+    p = dataclasses.replace(scoopjax.Plan.zeros(), feasible=jax.numpy.asarray(feasible),
+                            fitness=jax.numpy.asarray(fitness, jax.numpy.float32),
+                            contact_mask=jax.numpy.asarray(mask))
+    want = bool(feasible and fitness > 0 and any(mask[:8]))
+    d = p.to_dict()
+    older = {k: v for k, v in d.items() if k != "grasp_found"}
+    assert bool(p.grasp_found) == grasp_found(p) == grasp_found(d) == grasp_found(older) == want
+
+
+def test_default_bounds_have_one_home():
+    """Bounds.default() is X_BOUNDS in float32, and the simulator's default bounds are the same numbers."""
+    import math
+
+    from scoopjax.model.results import X_BOUNDS
+    from scoopjax.sim import controller
+
+    b = scoopjax.Bounds.default()
+    np.testing.assert_array_equal(np.asarray(b.lower), np.float32([lo for lo, _ in X_BOUNDS]))
+    np.testing.assert_array_equal(np.asarray(b.upper), np.float32([hi for _, hi in X_BOUNDS]))
+    assert X_BOUNDS[2] == (0.0, 0.08) and X_BOUNDS[4] == (-math.radians(20), math.radians(20))
+    assert tuple(controller.DEFAULT_BOUNDS) == X_BOUNDS
