@@ -237,7 +237,9 @@ def design_section() -> list[str]:
     out += ["`HandParams.identified()` (fitted to Table I only, `benchmarks/identify_hand.py`) executed on Table III's",
             "trials: a validation, not a fit. Paper rule (with finger, disturbance):", ""]
     out += table(["", "paper", "identified hand", "default hand"], rows)
-    out += ["", source(ih, "identified_hand_sim_summary.json") + f" Fit and validation: {link('identify_hand.md')}.", "",
+    out += ["", source(ih, "identified_hand_sim_summary.json"), ""]
+    out += identify_table()
+    out += ["",
             f"Scoring one design on Table I ({de['plans_per_design']} plans with the design as data, `bench_design_eval.py`): "
             f"median {f(de['median_s'], 1)} s, at most {f(de['max_s'], 1)} s (target ≤ {f(de['target_s'], 0)} s; compile "
             f"{f(de['compile_s'], 0)} s apart). " + source(de, "bench_design_eval.json"), ""]
@@ -246,6 +248,30 @@ def design_section() -> list[str]:
 
 ALGORITHMS = {"ga": "paper GA", "cma_es": "CMA-ES", "de": "DE", "pso": "PSO", "simple_ga": "SimpleGA"}
 """bench_plan's algorithm keys, as the page names them."""
+
+def identify_table() -> list[str]:
+    """How HandParams.identified() was found: the fit on Table I, the validation on Fig. 9 (held out)."""
+    d = load("identify_hand_summary.json")
+    best, ref, tg = d["best"], d["defaults"]["default/mm"], d["targets"]
+    vi = d["validation_fig9"]["identified"]["fig9"][best["reading"]]
+    vd = d["validation_fig9"]["default"]["fig9"][ref["reading"]]
+    n, k = vi["n"], best["by_reading"][best["reading"]]["objects"]
+    out = [f"`benchmarks/identify_hand.py` searched the hand's dimensions so that the planner reproduces Table I "
+           f"(the fit), then checked Fig. 9's statistics, held out (the validation). The best design (`{best['id']}`) "
+           "against the default hand of that commit:", ""]
+    out += table(["", "target", "identified", "default"], [
+        ["fit: objects where fo2 gives a lower mean d than fo1", f"≥ {tg['fo2_lower_mean_min']}/{k}",
+         f"{best['fo2_lower_mean']}/{k}", f"{ref['fo2_lower_mean']}/{k}"],
+        ["fit: mean d under fo2", f"≤ {tg['fo2_mean_d_max_mm']:.0f} mm", f"{f(best['fo2_mean_d_mm'], 1)} mm", f"{f(ref['fo2_mean_d_mm'], 1)} mm"],
+        ["fit: RMS of d against Table I", "", f"{f(best['rms_mm'], 1)} mm", f"{f(ref['rms_mm'], 1)} mm"],
+        ["held out: plans with both θ within 21°", f"≥ {tg['theta21_min']}/{n}", f"{vi['theta_within_21deg']}/{n}", f"{vd['theta_within_21deg']}/{n}"],
+        ["held out: ρ(θR, h), ρ(θL, h)", f"\\|ρ\\| ≥ {tg['rho_abs_min']}", f"{f(vi['rho_theta_r_h'])}, {f(vi['rho_theta_l_h'])}",
+         f"{f(vd['rho_theta_r_h'])}, {f(vd['rho_theta_l_h'])}"],
+        ["held out: share of d in [0, 5] mm", "", pct(vi["d_in_0_5mm_share"]), pct(vd["d_in_0_5mm_share"])],
+    ])
+    out += ["", source(d, "identify_hand_summary.json") + f" Details: {link('identify_hand.md')}."]
+    return out
+
 
 SETTINGS = {
     "paper": "the paper's GA (default: population 50, stall after 3)",
