@@ -28,17 +28,13 @@ import json
 import os
 import pathlib
 import statistics
-import sys
 import tempfile
 import time
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-
-from _experiments import RESULTS, dirty_files, git_commit, machine_info  # noqa: E402
-
-from scoopjax.model.config import ModelConfig  # noqa: E402
-from scoopjax.planning.search import SearchConfig  # noqa: E402
-from scoopjax.workflows import dataset  # noqa: E402
+from scoopjax.model.config import ModelConfig
+from scoopjax.planning.search import SearchConfig
+from scoopjax.workflows import dataset
+from scoopjax.workflows.records import RESULTS, dirty_files, git_commit, machine_info
 
 STAGES = ("render_s", "segment_s", "plan_s", "sim_s", "total_s")
 
