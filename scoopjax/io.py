@@ -36,6 +36,8 @@ from typing import Any, Iterator
 
 import numpy as np
 
+from scoopjax.lzf import lzf_decompress
+
 CLOUD_SUFFIXES = (".ply", ".pcd", ".xyz", ".txt", ".csv", ".npy")
 MESH_SUFFIXES = (".obj", ".stl", ".ply", ".off", ".glb")
 SUFFIXES = tuple(sorted(set(CLOUD_SUFFIXES + MESH_SUFFIXES)))
@@ -269,47 +271,6 @@ def header_face_count(path: str | os.PathLike) -> int | None:
     except (OSError, ValueError, struct.error):
         return None
     return None
-
-
-def lzf_decompress(data: bytes, size: int) -> bytes:
-    """Decompress LZF (the codec of PCD's ``binary_compressed``) to exactly ``size`` bytes.
-
-    Args:
-      data: the compressed bytes.
-      size: the uncompressed size stored in the PCD header of the data block.
-
-    Returns:
-      The ``size`` decompressed bytes.
-
-    Raises:
-      ValueError: corrupt data (a back reference before the start, or the wrong length).
-
-    Example:
-      >>> lzf_decompress(bytes([2]) + b"abc" + bytes([0x20, 2]), 6)  # 3 literals, then copy 3 from 3 back
-      b'abcabc'
-    """
-    out = bytearray()
-    i, n = 0, len(data)
-    while i < n:
-        ctrl = data[i]
-        i += 1
-        if ctrl < 32:  # a run of ctrl + 1 literal bytes
-            out += data[i : i + ctrl + 1]
-            i += ctrl + 1
-            continue
-        length = ctrl >> 5
-        if length == 7:
-            length += data[i]
-            i += 1
-        ref = len(out) - ((ctrl & 0x1F) << 8) - data[i] - 1
-        i += 1
-        if ref < 0:
-            raise ValueError("corrupt LZF data (reference before the start)")
-        for k in range(length + 2):  # byte by byte: the source may overlap what is written
-            out.append(out[ref + k])
-    if len(out) != size:
-        raise ValueError(f"corrupt LZF data ({len(out)} bytes instead of {size})")
-    return bytes(out)
 
 
 _PCD_KIND = {("F", 4): "f4", ("F", 8): "f8", ("U", 1): "u1", ("U", 2): "u2", ("U", 4): "u4", ("U", 8): "u8",

@@ -107,7 +107,7 @@ def test_the_scan_catches_each_kind(tmp_path):
 
 # --- import direction (issue 29): the static import graph, imports inside functions included ---
 
-FOUNDATION = {"scoopjax.types", "scoopjax.io", "scoopjax.cache", "scoopjax.threads", "scoopjax.spatial"}
+FOUNDATION = {"scoopjax.types", "scoopjax.io", "scoopjax.lzf", "scoopjax.cache", "scoopjax.threads", "scoopjax.spatial"}
 """Top-level modules every layer may use (no JAX model, no simulator, no host workflow)."""
 
 ALLOWED: dict[str, set[str]] = {
