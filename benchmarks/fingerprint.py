@@ -195,7 +195,7 @@ def options_set(clouds: dict[str, np.ndarray]) -> dict[str, dict]:
     X = lo + np.random.default_rng(509).random((8, 5), dtype=np.float32) * (hi - lo)
     re = robust.robust_evaluate(jax.random.key(510), X, c, z, n_samples=4, config=cfg)
     out["robust_evaluate/apple"] = rec(_arrays(re))
-    for i, name in enumerate(names):
+    for name in names:
         r = scoopjax.evaluate(X, clouds[name], y, config=cfg, **wall_kw)
         out[f"evaluate/wall/{name}"] = rec(_arrays(r))
         r = scoopjax.evaluate(X, clouds[name], z, objective="fo1", plane_offset=float(np.min(clouds[name][:, 2])))

@@ -184,7 +184,10 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
         names = contact_names(np.asarray(plan.q).shape[-1])
         kinds = [names[i] for i in np.flatnonzero(mask)]
         cpts = np.asarray(plan.contact_points, np.float64)[mask].tolist()
-    fingers = [(k_, p_) for k_, p_ in zip(kinds, cpts) if k_.startswith("finger")]
+    if len(kinds) != len(cpts):
+        raise ValueError(f"plan: {len(kinds)} contact_kinds but {len(cpts)} contact_points_m; the plan file is damaged "
+                         "(write it again with `scoopjax plan`)")
+    fingers = [(k_, p_) for k_, p_ in zip(kinds, cpts, strict=True) if k_.startswith("finger")]
     grasp_found = _get(plan, "grasp_found", None)
     reason = _get(plan, "no_grasp_reason", None)
     return {
