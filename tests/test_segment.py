@@ -125,7 +125,7 @@ def test_segmentation_invariant_to_a_rigid_motion(yaw, pitch, shift):
     agree = np.mean(seg2.object_mask == seg.object_mask)
     assert agree > 0.999
     assert len(seg2.candidates) == len(seg.candidates)
-    for a, b in zip(sorted(seg.candidates, key=lambda p: p.offset), sorted(seg2.candidates, key=lambda p: p.offset - R.dot(p.normal) @ t * 0), strict=False):
+    for a in seg.candidates:  # each plane found again, moved with the cloud
         assert min(angle_deg(R @ a.normal, q.normal) for q in seg2.candidates) < 0.1
 
 
@@ -183,3 +183,64 @@ def test_bad_input_is_a_clear_error():
     c = scene.render(jax.random.key(0), empty, empty.camera(80, 60), None)
     with pytest.raises(ValueError, match="no object cluster"):
         segment.segment_scene(c)
+
+
+def test_settings_have_one_home_each_documented_with_units():
+    """Every setting is one field of one group of ``perception.config``, with a docstring naming its unit."""
+    import ast
+    import dataclasses
+    import pathlib
+
+    from scoopjax.perception import config
+
+    tree = ast.parse(pathlib.Path(config.__file__).read_text(encoding="utf-8"))
+    docs = {}
+    for cls in (n for n in tree.body if isinstance(n, ast.ClassDef)):
+        body = cls.body
+        for a, b in zip(body, body[1:] + [None], strict=True):
+            if isinstance(a, ast.AnnAssign):
+                doc = b.value.value if isinstance(b, ast.Expr) and isinstance(b.value, ast.Constant) else ""
+                docs[(cls.name, a.target.id)] = doc
+    groups = {f.name: f.default_factory for f in dataclasses.fields(config.SegmentConfig)
+              if f.default_factory is not dataclasses.MISSING}
+    assert set(groups) == {"planes", "clusters", "target", "edges", "contact", "hidden_side"}
+    seen: dict[str, str] = {}
+    for cls in (config.SegmentConfig, *groups.values()):
+        for f in dataclasses.fields(cls):
+            if f.name in groups:
+                continue
+            assert f.name not in seen, f"{f.name} in {seen.get(f.name)} and {cls.__name__}"
+            seen[f.name] = cls.__name__
+            doc = docs[(cls.__name__, f.name)]
+            unit = any(u in doc for u in ("(m", "m)", "metres", "count", "fraction", "σ", "degrees", "share",
+                                          "dimensionless", "sensor"))
+            assert doc and (unit or doc.startswith("...")), f"{cls.__name__}.{f.name}: no unit in {doc!r}"
+    assert len(seen) == 42  # the 42 settings of the flat SegmentConfig before the grouping
+
+
+def test_the_plane_threshold_is_planes_k_sigma():
+    """A sheet 2.8 mm above a table is off the table's band at k_sigma = 3 and in it at 5, as the
+    threshold k · σ(r) + min_thr says (σ(r) = 1 mm · r², r = 0.64–0.70 m: 2.2–2.5 mm and 3.0–3.4 mm)."""
+    from scoopjax.perception.config import PlaneConfig
+
+    g = np.arange(-0.3, 0.3001, 0.01)
+    table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)
+    s = np.arange(-0.03, 0.0301, 0.01)
+    cube = np.concatenate([np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)]
+                          + [np.stack(np.meshgrid(s, [y], s[1:] + 0.03), -1).reshape(-1, 3) for y in (-0.03, 0.03)]
+                          + [np.stack(np.meshgrid([x], s, s[1:] + 0.03), -1).reshape(-1, 3) for x in (-0.03, 0.03)])
+    q = np.arange(0.15, 0.2501, 0.01)
+    sheet = np.stack(np.meshgrid(q, -q, [0.0028]), -1).reshape(-1, 3)  # on the camera's side
+    table = table[~((table[:, 0] > 0.145) & (table[:, 1] < -0.145) & (table[:, 0] < 0.255) & (table[:, 1] > -0.255))]
+    P = np.concatenate([table, cube, sheet])
+    vp = np.array([0.0, -0.4, 0.6])
+    on_sheet = slice(len(table) + len(cube), None)
+    r = np.linalg.norm(sheet - vp, axis=1)
+    for k, expect_table in ((3.0, False), (5.0, True)):
+        thr = k * 0.001 * r * r + PlaneConfig().min_thr  # the band's half-width at the sheet (m)
+        assert np.all((thr > 0.0028) == expect_table)  # the reference, apart from the segmentation
+        cfg = segment.SegmentConfig(sigma_1m=0.001, planes=PlaneConfig(k_sigma=k))
+        seg = segment.segment(P, vp, up=(0, 0, 1), key=0, config=cfg)
+        table_i = [i for i, p in enumerate(seg.planes) if p.kind == "table"]
+        assert len(table_i) == 1
+        assert np.all((seg.plane_index[on_sheet] == table_i[0]) == expect_table), k

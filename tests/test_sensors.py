@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from PIL import Image
 
 from scoopjax import cli
-from scoopjax.perception import noise, plausibility, segment, sensors
+from scoopjax.perception import noise, plausibility, rosbag, segment, sensors
 
 K = sensors.Intrinsics(fx=300.0, fy=310.0, cx=79.5, cy=59.5, width=160, height=120)
 TOL_M = 1e-9
@@ -106,7 +106,7 @@ def test_crop_keeps_the_box():
 
 
 def test_rosbag_depth_and_cloud(tmp_path):
-    rosbags = pytest.importorskip("rosbags")
+    pytest.importorskip("rosbags")
     from rosbags.rosbag2 import Writer
     from rosbags.typesys import Stores, get_typestore
 
@@ -133,10 +133,10 @@ def test_rosbag_depth_and_cloud(tmp_path):
         for topic, msg, typ in (("/depth", img, Image_), ("/info", info, Info), ("/cloud", pc, PC2)):
             c = w.add_connection(topic, typ.__msgtype__, typestore=ts)
             w.write(c, 1, ts.serialize_cdr(msg, typ.__msgtype__))
-    cap = sensors.read_rosbag(bag)
+    cap = rosbag.read_rosbag(bag)
     assert cap.intrinsics.fx == K.fx and np.allclose(cap.depth, mm / 1000.0, atol=TOL_M)
     assert np.allclose(cap.points, sensors.depth_to_points(mm / 1000.0, K), atol=1e-12)
-    got = sensors.read_rosbag(bag, cloud_topic="/cloud")
+    got = rosbag.read_rosbag(bag, cloud_topic="/cloud")
     assert np.allclose(got, pts, atol=0)
 
 

@@ -117,24 +117,24 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
 
     Example:
       >>> from scoopjax.perception.planes import rng_from
-      >>> from scoopjax.perception.types import SegmentConfig
+      >>> from scoopjax.perception.config import SegmentConfig
       >>> g, s = np.linspace(-0.2, 0.2, 41), np.linspace(-0.03, 0.03, 7)
       >>> table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)  # z = 0, 1 cm grid
       >>> lid = np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)  # a 6 cm square, 6 cm up
       >>> P, cfg = np.concatenate([table, lid]), SegmentConfig()
       >>> group = np.r_[np.zeros(len(table), int), -np.ones(len(lid), int)]  # the table is plane 0
       >>> models, vp = [(np.array([0.0, 0, 1]), 0.0)], np.array([0.0, -0.4, 0.4])
-      >>> patch = components(P, group, None, cfg.cluster_tol)
-      >>> cluster = components(P, np.where(group < 0, 0, -1), None, cfg.cluster_tol)
+      >>> patch = components(P, group, None, cfg.clusters.cluster_tol)
+      >>> cluster = components(P, np.where(group < 0, 0, -1), None, cfg.clusters.cluster_tol)
       >>> obj = pick_target(rng_from(0), P, P, vp, group, patch, cluster, models, None, None, cfg)[0]
       >>> int(obj.sum()), bool(obj[len(table):].all())
       (49, True)
     """
     nodes = []  # (indices, plane id or -1)
-    min_patch = max(cfg.min_cluster_points, int(cfg.min_patch_fraction * len(X)))
+    min_patch = max(cfg.clusters.min_cluster_points, int(cfg.clusters.min_patch_fraction * len(X)))
     for c in range(int(cluster.max()) + 1 if np.any(cluster >= 0) else 0):
         idx = np.flatnonzero(cluster == c)
-        if len(idx) < cfg.min_cluster_points:
+        if len(idx) < cfg.clusters.min_cluster_points:
             break  # components are numbered by decreasing size
         nodes.append((idx, -1))
     main_patch = {}
@@ -162,11 +162,11 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
     def behind(a, b):
         """Median signed distance, to patch a's plane, of b's points near a."""
         n, d = models[nodes[a][1]]
-        dist, _ = trees[a].query(subs[b], distance_upper_bound=cfg.face_radius)
+        dist, _ = trees[a].query(subs[b], distance_upper_bound=cfg.clusters.face_radius)
         near = subs[b][np.isfinite(dist)]
         return float(np.median(near @ n - d)) if len(near) else 0.0
 
-    tol = cfg.cluster_tol
+    tol = cfg.clusters.cluster_tol
     for a in range(len(nodes)):
         if nodes[a][1] < 0:
             continue
@@ -178,7 +178,7 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
             dist, _ = trees[a].query(subs[b], distance_upper_bound=tol)
             if not np.any(np.isfinite(dist)):
                 continue
-            if behind(a, b) < -cfg.behind_tol and (nodes[b][1] < 0 or behind(b, a) < -cfg.behind_tol):
+            if behind(a, b) < -cfg.clusters.behind_tol and (nodes[b][1] < 0 or behind(b, a) < -cfg.clusters.behind_tol):
                 parent[find(a)] = find(b)
     roots = np.array([find(i) for i in range(len(nodes))])
     groups = []  # (members, extent, centroid, size) of every group small enough to be an object
@@ -188,7 +188,7 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
         q = pts - pts.mean(0)
         _, _, vt = np.linalg.svd(q, full_matrices=False)
         ext = np.percentile(q @ vt[0], 99) - np.percentile(q @ vt[0], 1)
-        if ext > cfg.max_object_extent:
+        if ext > cfg.target.max_object_extent:
             continue
         if all(nodes[i][1] >= 0 and main_patch.get(nodes[i][1]) == i for i in members) and len(members) == 1:
             if len(nodes[members[0]][0]) > 0.25 * len(X):
@@ -218,8 +218,8 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
         ax = ax / np.linalg.norm(ax)
         for strict in (True, False):  # objects of a plausible size first, else any piece (the check rejects it)
             best_score = np.inf
-            for gi, (members, ext, c, size) in enumerate(groups):
-                if strict and (size < cfg.min_object_fraction * len(X) or ext < cfg.min_object_extent):
+            for gi, (_members, ext, c, size) in enumerate(groups):
+                if strict and (size < cfg.target.min_object_fraction * len(X) or ext < cfg.target.min_object_extent):
                     continue
                 w = c - vp
                 along = w @ ax
@@ -250,17 +250,17 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
         for i, (idx, k) in enumerate(nodes):
             if k >= 0 or i in chosen:
                 continue
-            dist, _ = tree.query(subs[i], distance_upper_bound=cfg.merge_tol)
+            dist, _ = tree.query(subs[i], distance_upper_bound=cfg.clusters.merge_tol)
             if not np.any(np.isfinite(dist)):
                 continue
             # a cluster resting on (in front of) one of the target's faces is another object
-            if any(nodes[a][1] >= 0 and main_patch.get(nodes[a][1]) == a and behind(a, i) > cfg.behind_tol
+            if any(nodes[a][1] >= 0 and main_patch.get(nodes[a][1]) == a and behind(a, i) > cfg.clusters.behind_tol
                    for a in chosen):
                 continue
             pts = np.concatenate([subs[j] for j in chosen | {i}])
             q = pts - pts.mean(0)
             _, _, vt = np.linalg.svd(q, full_matrices=False)
-            if np.percentile(q @ vt[0], 99) - np.percentile(q @ vt[0], 1) <= cfg.max_object_extent:
+            if np.percentile(q @ vt[0], 99) - np.percentile(q @ vt[0], 1) <= cfg.target.max_object_extent:
                 chosen.add(i)
                 obj[idx] = True
                 grown = True
@@ -289,7 +289,7 @@ def pick_target(rng, P, X, vp, group, patch, cluster, models, axis, target, cfg,
         if tri.find_simplex(np.array([[c @ e1, c @ e2]]))[0] < 0:
             continue
         lo, hi = np.percentile(O @ n, [2, 98])  # the target's extent along the normal
-        if lo - cfg.cluster_tol <= d <= hi + cfg.cluster_tol:
+        if lo - cfg.clusters.cluster_tol <= d <= hi + cfg.clusters.cluster_tol:
             obj[idx] = True
     index[obj] = target_gi
     return obj, index, [(g[3], g[2], g[1]) for g in groups], target_gi
@@ -307,7 +307,7 @@ def foot(P, obj, group, models, vp, cfg) -> np.ndarray:
       (M,) indices of plane points to give to the target.
 
     Example:
-      >>> from scoopjax.perception.types import SegmentConfig
+      >>> from scoopjax.perception.config import SegmentConfig
       >>> s = np.linspace(-0.03, 0.03, 13)
       >>> P = np.concatenate([np.stack(np.meshgrid(s, s, [h]), -1).reshape(-1, 3) for h in (0.06, 0.0)])
       >>> group = np.repeat([-1, 0], len(s) ** 2)  # a lid 6 cm above a patch of plane 0 (z = 0)
@@ -316,26 +316,26 @@ def foot(P, obj, group, models, vp, cfg) -> np.ndarray:
     """
     on = np.flatnonzero(group >= 0)
     O = P[obj]
-    if not len(on) or len(O) < cfg.foot_neighbours:
+    if not len(on) or len(O) < cfg.edges.foot_neighbours:
         return np.zeros(0, dtype=int)
     tree = cKDTree(O)
-    dist, _ = tree.query(P[on], distance_upper_bound=cfg.band)
+    dist, _ = tree.query(P[on], distance_upper_bound=cfg.edges.band)
     near = on[np.isfinite(dist)]
     if not len(near):
         return near
-    _, nb = tree.query(P[near], k=cfg.foot_neighbours)
+    _, nb = tree.query(P[near], k=cfg.edges.foot_neighbours)
     Q = O[nb]  # (M, k, 3)
     c = Q.mean(1)
     C = np.einsum("mki,mkj->mij", Q - c[:, None], Q - c[:, None])
     lam, vec = np.linalg.eigh(C)
     nl = vec[:, :, 0]  # local surface normal (smallest eigenvalue)
-    flat = lam[:, 0] < cfg.foot_flatness * np.maximum(lam.sum(1), 1e-12)
+    flat = lam[:, 0] < cfg.edges.foot_flatness * np.maximum(lam.sum(1), 1e-12)
     r_obj = np.abs(np.einsum("mi,mi->m", P[near] - c, nl))
     nd = np.stack([models[g][0] for g in group[near]])
     od = np.array([models[g][1] for g in group[near]])
     r_pl = np.abs(np.einsum("mi,mi->m", P[near], nd) - od)
     sig = cfg.sigma_1m * np.sum((P[near] - vp) ** 2, axis=1)
-    return near[(r_pl > cfg.band_k_sigma * sig) | (flat & (r_obj < r_pl) & (r_pl > cfg.foot_k_sigma * sig))]
+    return near[(r_pl > cfg.edges.band_k_sigma * sig) | (flat & (r_obj < r_pl) & (r_pl > cfg.edges.foot_k_sigma * sig))]
 
 
 def layers(P, obj, group, models, cfg) -> np.ndarray:
@@ -350,7 +350,7 @@ def layers(P, obj, group, models, cfg) -> np.ndarray:
       (N,) bool mask of the layer points.
 
     Example:
-      >>> from scoopjax.perception.types import SegmentConfig
+      >>> from scoopjax.perception.config import SegmentConfig
       >>> s = np.linspace(-0.03, 0.03, 13)
       >>> lid = np.stack(np.meshgrid(s, s, [0.06]), -1).reshape(-1, 3)  # the target
       >>> sheet = np.stack(np.meshgrid(s[3:-3], s[3:-3], [0.004]), -1).reshape(-1, 3)  # 4 mm up
@@ -364,9 +364,9 @@ def layers(P, obj, group, models, cfg) -> np.ndarray:
     O = P[obj]
     if len(O) < 3:
         return out
-    cell = cfg.footprint_cell
+    cell = cfg.edges.footprint_cell
     inside = np.full(len(P), -1)
-    for k, (n, d) in enumerate(models):
+    for k, (n, _d) in enumerate(models):
         idx = np.flatnonzero(group == k)
         if not len(idx):
             continue
@@ -388,7 +388,7 @@ def layers(P, obj, group, models, cfg) -> np.ndarray:
     sel = np.flatnonzero(inside >= 0)
     if not len(sel):
         return out
-    comp = components(P[sel], inside[sel], None, cfg.cluster_tol)  # few points: a k-d tree
+    comp = components(P[sel], inside[sel], None, cfg.clusters.cluster_tol)  # few points: a k-d tree
     res = np.zeros(len(sel))
     for k, (n, d) in enumerate(models):
         s = inside[sel] == k
@@ -396,5 +396,5 @@ def layers(P, obj, group, models, cfg) -> np.ndarray:
     total = np.bincount(comp, weights=res)
     count = np.bincount(comp)
     mean = total / np.maximum(count, 1)
-    out[sel] = (mean[comp] > cfg.layer_tol) & (count[comp] >= 3)
+    out[sel] = (mean[comp] > cfg.edges.layer_tol) & (count[comp] >= 3)
     return out

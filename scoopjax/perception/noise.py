@@ -1,7 +1,7 @@
 """Depth-noise model of the segmentation: named sensor presets, and an estimate from the data itself.
 
 The segmentation's inlier bands scale with σ(r) = ``sigma_1m`` · r² (r the distance from the
-camera, m; ``scoopjax.perception.types.SegmentConfig``). Where the caller names a sensor,
+camera, m; ``scoopjax.perception.config.SegmentConfig``). Where the caller names a sensor,
 ``sigma_1m`` comes from that sensor's published axial-error figures (:data:`PRESETS`); where it
 names none (the default), :func:`estimate_sigma_1m` measures it on the capture: the robust spread
 of the residuals of the dominant plane, divided by r². That spread includes what a per-pixel

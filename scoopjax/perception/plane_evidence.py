@@ -38,38 +38,38 @@ def _hidden_side(O: np.ndarray, up: np.ndarray, cfg) -> np.ndarray:
     """(V, 3) points completing the target's unseen side: in each slice across ``up`` whose points
     fit a circle well over a wide enough arc, the circle's uncovered 10° bins (round objects are round
     behind too). Slices that fit no circle (flat faces, irregular shapes) add nothing."""
-    if len(O) < cfg.circle_min_points:
+    if len(O) < cfg.hidden_side.circle_min_points:
         return np.zeros((0, 3))
     F = frame_along(up, O)
     h = O @ up
     q = O @ F.T
-    b = np.floor((h - h.min()) / cfg.slice_height).astype(int)
+    b = np.floor((h - h.min()) / cfg.hidden_side.slice_height).astype(int)
     order = np.argsort(b, kind="stable")
     cuts = np.flatnonzero(np.diff(b[order])) + 1
     out = []
     bins = np.arange(36)
     ang = (bins + 0.5) * np.pi / 18
     for sl in np.split(order, cuts):
-        if len(sl) < cfg.circle_min_points:
+        if len(sl) < cfg.hidden_side.circle_min_points:
             continue
         qs = q[sl]
         c, R = _fit_circle(qs)
         for _ in range(2):
             r = np.abs(np.linalg.norm(qs - c, axis=1) - R)
-            inl = r < cfg.circle_tol
-            if inl.sum() < cfg.circle_min_points:
+            inl = r < cfg.hidden_side.circle_tol
+            if inl.sum() < cfg.hidden_side.circle_min_points:
                 break
             c, R = _fit_circle(qs[inl])
         r = np.abs(np.linalg.norm(qs - c, axis=1) - R)
-        inl = r < cfg.circle_tol
-        if (inl.sum() < max(cfg.circle_min_points, cfg.circle_min_inliers * len(sl))
-                or not 0.005 < R < cfg.max_object_extent / 2
-                or np.sqrt(np.mean(r[inl] ** 2)) > cfg.circle_rms):
+        inl = r < cfg.hidden_side.circle_tol
+        if (inl.sum() < max(cfg.hidden_side.circle_min_points, cfg.hidden_side.circle_min_inliers * len(sl))
+                or not 0.005 < R < cfg.target.max_object_extent / 2
+                or np.sqrt(np.mean(r[inl] ** 2)) > cfg.hidden_side.circle_rms):
             continue
         a = np.arctan2(qs[inl, 1] - c[1], qs[inl, 0] - c[0])
         seen = np.zeros(36, dtype=bool)
         seen[(np.floor((a % (2 * np.pi)) / (np.pi / 18)).astype(int)) % 36] = True
-        if 10.0 * seen.sum() < cfg.circle_min_arc_deg:
+        if 10.0 * seen.sum() < cfg.hidden_side.circle_min_arc_deg:
             continue
         hid = ang[~seen]
         pts2 = c + R * np.c_[np.cos(hid), np.sin(hid)]
@@ -102,7 +102,7 @@ def evidence(rng, P, O, group, models, up, cfg):
 
     Example:
       >>> from scoopjax.perception.planes import rng_from
-      >>> from scoopjax.perception.types import SegmentConfig
+      >>> from scoopjax.perception.config import SegmentConfig
       >>> g, s = np.linspace(-0.2, 0.2, 41), np.linspace(-0.03, 0.03, 7)
       >>> table = np.stack(np.meshgrid(g, g, [0.0]), -1).reshape(-1, 3)
       >>> side = np.stack(np.meshgrid(s, [-0.03], s + 0.03), -1).reshape(-1, 3)  # a face standing on it
@@ -112,7 +112,7 @@ def evidence(rng, P, O, group, models, up, cfg):
       >>> [(k, p.kind, p.touches) for k, p in planes], up.tolist()
       ([(0, 'table', True)], [0.0, 0.0, 1.0])
     """
-    kept = [k for k in range(len(models)) if np.sum(group == k) >= cfg.min_cluster_points]
+    kept = [k for k in range(len(models)) if np.sum(group == k) >= cfg.clusters.min_cluster_points]
     Osub = O[subsample(rng, np.arange(len(O)), 2000)]
     rows = []
     for k in kept:
@@ -120,27 +120,27 @@ def evidence(rng, P, O, group, models, up, cfg):
         pts = P[group == k]
         pts = pts if len(pts) <= 20_000 else pts[rng.choice(len(pts), 20_000, replace=False)]
         s = O @ n - d
-        near = np.flatnonzero(np.abs(s) < cfg.contact_tol)
+        near = np.flatnonzero(np.abs(s) < cfg.contact.contact_tol)
         cp = 0
         if len(near):
-            dist, _ = cKDTree(pts).query(O[near], distance_upper_bound=cfg.support_radius)
+            dist, _ = cKDTree(pts).query(O[near], distance_upper_bound=cfg.contact.support_radius)
             cp = int(np.isfinite(dist).sum())
         gap = float(np.percentile(s, 2)) if len(s) else float("inf")
         F = geometry.plane_axes_np(n)
         sub = pts[subsample(rng, np.arange(len(pts)), 3000)]
         ext2 = sub @ F.T
-        reach = len(near) >= cfg.min_contact_points and gap < cfg.contact_tol and \
-            np.mean(_hull_contains(ext2, Osub @ F.T)) >= cfg.min_overlap
+        reach = len(near) >= cfg.contact.min_contact_points and gap < cfg.contact.contact_tol and \
+            np.mean(_hull_contains(ext2, Osub @ F.T)) >= cfg.contact.min_overlap
         rows.append(dict(k=k, n=n, d=float(d), count=int(np.sum(group == k)), cp=cp, gap=gap, F=F,
                          ext2=ext2, sub=sub, reach=reach,
-                         visible=cp >= cfg.min_contact_points and gap < cfg.contact_tol,
-                         cuts=gap < -cfg.max_penetration))
+                         visible=cp >= cfg.contact.min_contact_points and gap < cfg.contact.contact_tol,
+                         cuts=gap < -cfg.contact.max_penetration))
     if up is None:  # the largest plane the target visibly touches (its support), else the largest
         touch = [r for r in rows if r["visible"] and not r["cuts"]] or rows
         up = max(touch, key=lambda r: r["count"])["n"] if touch else np.array([0.0, 0.0, 1.0])
     up = np.asarray(up, dtype=float)
     up = up / np.linalg.norm(up)
-    cos_a, sin_a = np.cos(np.radians(cfg.up_angle_deg)), np.sin(np.radians(cfg.up_angle_deg))
+    cos_a, sin_a = np.cos(np.radians(cfg.contact.up_angle_deg)), np.sin(np.radians(cfg.contact.up_angle_deg))
     for r in rows:
         a = float(r["n"] @ up)
         r["orient"] = "up" if a > cos_a else "vertical" if abs(a) < sin_a else "other"
@@ -157,7 +157,7 @@ def evidence(rng, P, O, group, models, up, cfg):
         r["hcp"] = 0
         if r["orient"] == "vertical" and len(V):
             s = V @ r["n"] - r["d"]
-            near = np.abs(s) < cfg.contact_tol
+            near = np.abs(s) < cfg.contact.contact_tol
             if near.any():
                 r["hcp"] = int(_hull_contains(r["ext2"], V[near] @ r["F"].T).sum())
 
@@ -170,14 +170,14 @@ def evidence(rng, P, O, group, models, up, cfg):
     out = []
     for r in rows:
         shadowed = support is not None and r is not support and r["orient"] == "up" \
-            and r["d"] / (r["n"] @ up) < support["d"] / (support["n"] @ up) - cfg.layer_tol  # under it
+            and r["d"] / (r["n"] @ up) < support["d"] / (support["n"] @ up) - cfg.edges.layer_tol  # under it
         evidence = ""
         if not r["cuts"] and not shadowed:
             if r["visible"]:
                 evidence = "visible"
-            elif r is support and r["gap"] < cfg.support_gap:
+            elif r is support and r["gap"] < cfg.contact.support_gap:
                 evidence = "support"
-            elif r["hcp"] >= cfg.min_contact_points:
+            elif r["hcp"] >= cfg.contact.min_contact_points:
                 evidence = "hidden side"
             elif r["reach"]:
                 evidence = "extent"
@@ -203,9 +203,9 @@ def _kinds(rows, up, support, cfg, target_extent: float = 0.0) -> None:
     s_i = rows.index(support) if support is not None else None
     box = set()
     enclosed = False
-    if s_i is not None and any(h < height[s_i] - cfg.layer_tol for h in height.values()):
+    if s_i is not None and any(h < height[s_i] - cfg.edges.layer_tol for h in height.values()):
         h_floor = height[s_i]
-        rims = [h for i, h in height.items() if h > h_floor + cfg.contact_tol]
+        rims = [h for i, h in height.items() if h > h_floor + cfg.contact.contact_tol]
         vert = [i for i, r in enumerate(rows) if r["orient"] == "vertical"]
 
         def side(a, b):
@@ -217,11 +217,11 @@ def _kinds(rows, up, support, cfg, target_extent: float = 0.0) -> None:
             h = rows[i]["sub"] @ up
             lo, hi = np.percentile(h, 1), np.percentile(h, 99)
             faces = any(rows[i]["n"] @ rows[j]["n"] < -0.9 and side(i, j) > 0 and side(j, i) > 0 for j in vert)
-            rim = any(abs(hi - h) < cfg.contact_tol for h in rims)
+            rim = any(abs(hi - h) < cfg.contact.contact_tol for h in rims)
             e = np.percentile(rows[i]["ext2"], 99, axis=0) - np.percentile(rows[i]["ext2"], 1, axis=0)
             if e.max() <= target_extent:
                 continue  # a container's wall is wider than what it holds: this is an object's face
-            if faces or abs(lo - h_floor) < cfg.contact_tol or rim:
+            if faces or abs(lo - h_floor) < cfg.contact.contact_tol or rim:
                 box.add(i)
                 strong += bool(faces or rim)
         for i in vert:  # the outer face of a box wall, back to back with its inner face
@@ -243,10 +243,10 @@ def _kinds(rows, up, support, cfg, target_extent: float = 0.0) -> None:
             r["kind"] = "box_floor"
         elif i in box:
             r["kind"] = "box_wall"
-        elif r["orient"] == "up" and h_table is not None and height[i] < h_table - cfg.contact_tol:
+        elif r["orient"] == "up" and h_table is not None and height[i] < h_table - cfg.contact.contact_tol:
             r["kind"] = "floor"
         elif r["orient"] == "vertical":
             e = np.percentile(r["ext2"], 99, axis=0) - np.percentile(r["ext2"], 1, axis=0)
-            r["kind"] = "wall" if e.max() >= cfg.wall_min_extent else "object_face"
+            r["kind"] = "wall" if e.max() >= cfg.contact.wall_min_extent else "object_face"
         else:
             r["kind"] = "other"

@@ -23,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 
 from scoopjax.model import geometry
-from scoopjax.perception.types import SegmentConfig
+from scoopjax.perception.config import SegmentConfig
 
 
 def fit_plane(X: np.ndarray) -> tuple[np.ndarray, float]:
@@ -81,8 +81,8 @@ def best_triple_plane(S: np.ndarray, tri: np.ndarray, thr: np.ndarray, min_cross
 def ransac(rng: np.random.Generator, X: np.ndarray, thr: np.ndarray, cfg: SegmentConfig):
     """Best plane of (K, 3) points with per-point thresholds: (normal, offset, inlier mask).
 
-    ``cfg.ransac_hypotheses`` planes through random point triples of a subsample of
-    ``cfg.ransac_sample`` points are scored there; the best is refined twice by least squares on
+    ``cfg.planes.ransac_hypotheses`` planes through random point triples of a subsample of
+    ``cfg.planes.ransac_sample`` points are scored there; the best is refined twice by least squares on
     its inliers over all points.
 
     Args:
@@ -100,10 +100,10 @@ def ransac(rng: np.random.Generator, X: np.ndarray, thr: np.ndarray, cfg: Segmen
       >>> round(abs(float(n[2])), 2), int(inl.sum())
       (1.0, 200)
     """
-    m = min(cfg.ransac_sample, len(X))
+    m = min(cfg.planes.ransac_sample, len(X))
     s = rng.choice(len(X), size=m, replace=False)
     S, ts = X[s], thr[s]
-    tri = rng.integers(0, m, size=(cfg.ransac_hypotheses, 3))
+    tri = rng.integers(0, m, size=(cfg.planes.ransac_hypotheses, 3))
     nb, db = best_triple_plane(S, tri, ts, min_cross=1e-9)
     for _ in range(2):
         inl = np.abs(X @ nb - db) < thr
@@ -120,7 +120,7 @@ def refit_core(Y: np.ndarray, sig: np.ndarray, n: np.ndarray, d: float, cfg: Seg
                iterations: int = 10) -> tuple[np.ndarray, float]:
     """Least-squares plane through the core of a plane's band, iterated from (n, d).
 
-    The core is the points within 2 σ(r) (+ ``cfg.min_thr`` / 2) of the current plane: the bulk of
+    The core is the points within 2 σ(r) (+ ``cfg.planes.min_thr`` / 2) of the current plane: the bulk of
     a plane's own points, while points of another surface crossing the wider inlier band (an
     object's edge at a wall, the corner with a neighbouring plane) sit mostly outside it and stop
     pulling the fit. Each refit takes the core of the previous plane, until the plane moves by
@@ -146,7 +146,7 @@ def refit_core(Y: np.ndarray, sig: np.ndarray, n: np.ndarray, d: float, cfg: Seg
       (1.0, True)
     """
     for _ in range(iterations):
-        core = np.abs(Y @ n - d) < 2.0 * sig + 0.5 * cfg.min_thr
+        core = np.abs(Y @ n - d) < 2.0 * sig + 0.5 * cfg.planes.min_thr
         if core.sum() < 3:
             break
         n2, d2 = fit_plane(Y[core])

@@ -47,10 +47,13 @@ Example:
   [0.0, 0.0, 1.0]
 
 Layout: this module holds the entry points (``segment``, ``segment_scene``, ``candidate_planes``,
-``object_metrics``); the data types (``SegmentConfig``, ``Plane``, ``Segmentation``) live in
-``scoopjax.perception.types`` and are re-exported here; the stages live in ``scoopjax.perception.planes``
-(RANSAC, plane fitting), ``scoopjax.perception.cluster`` (components, the target, its foot and layers) and
-``scoopjax.perception.plane_evidence`` (contact evidence, plane kinds); none of them imports this module.
+``object_metrics``); the result types (``Plane``, ``ObjectCluster``, ``Segmentation``) live in
+``scoopjax.perception.types`` and the settings (``SegmentConfig`` with one sub-config per step:
+``planes``, ``clusters``, ``target``, ``edges``, ``contact``, ``hidden_side``; the names above are
+their fields) in ``scoopjax.perception.config``, both re-exported here; the stages live in
+``scoopjax.perception.planes`` (RANSAC, plane fitting), ``scoopjax.perception.cluster`` (components,
+the target, its foot and layers) and ``scoopjax.perception.plane_evidence`` (contact evidence,
+plane kinds); none of them imports this module.
 """
 
 from __future__ import annotations
@@ -61,9 +64,10 @@ import numpy as np
 from scipy.spatial import cKDTree
 
 from scoopjax.perception.cluster import components, foot, layers, pick_target
+from scoopjax.perception.config import SegmentConfig
 from scoopjax.perception.plane_evidence import evidence
 from scoopjax.perception.planes import cede_edges, ransac, reassign, refit_core, rng_from
-from scoopjax.perception.types import ObjectCluster, Plane, Segmentation, SegmentConfig
+from scoopjax.perception.types import ObjectCluster, Plane, Segmentation
 from scoopjax.threads import one_blas_thread
 
 __all__ = ["ObjectCluster", "Plane", "SegmentConfig", "Segmentation", "candidate_planes", "object_metrics", "segment",
@@ -71,7 +75,7 @@ __all__ = ["ObjectCluster", "Plane", "SegmentConfig", "Segmentation", "candidate
 
 
 def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, key=None,
-            config: SegmentConfig = SegmentConfig(), target_pixel=None, target_id: int | None = None,
+            config: SegmentConfig | None = None, target_pixel=None, target_id: int | None = None,
             instances=None) -> Segmentation:
     """Find the planes, the target object's cluster and the planes it touches.
 
@@ -83,7 +87,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         nearest the axis through the viewpoint (default: the direction to the centroid of all
         valid points).
       target: optional (3,) point: pick the object cluster holding the valid point nearest to it
-        (within ``cluster_tol``) instead.
+        (within ``clusters.cluster_tol`` + ``contact.contact_tol``) instead.
       target_pixel: optional (u, v) pixel (column, row) of an organised cloud: the object
         cluster holding that pixel's point.
       target_id: optional id of the object cluster to pick (``Segmentation.objects``; ids by
@@ -100,7 +104,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         under the target is touched even where the resting contact is hidden), the slices in which
         the target's hidden side is completed, and the planes' kinds.
       key: seed of the RANSAC sampling (int, jax key or None = 0).
-      config: tolerances.
+      config: the settings (``scoopjax.perception.config.SegmentConfig``; None: the defaults).
 
     Returns:
       A ``Segmentation``. ``Segmentation.candidates`` are the candidate sliding planes, normals out of the
@@ -141,7 +145,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
         if not np.all(np.isfinite(up)) or np.linalg.norm(up) < 1e-9:
             raise ValueError(f"up must be a finite non-zero (3,) direction, got {up.tolist()}")
     rng = rng_from(key)
-    cfg = config
+    cfg = SegmentConfig() if config is None else config
     if sum(t is not None for t in (target, target_pixel, target_id)) > 1:
         raise ValueError("give at most one of target (a point), target_pixel and target_id")
     if cfg.sigma_1m is None:
@@ -179,7 +183,7 @@ def segment(points: np.ndarray, viewpoint, *, axis=None, target=None, up=None, k
     elif target is not None:
         t = np.asarray(target, dtype=float).reshape(3)
         dist, j = cKDTree(P[valid]).query(t)
-        if dist > cfg.cluster_tol + cfg.contact_tol:
+        if dist > cfg.clusters.cluster_tol + cfg.contact.contact_tol:
             raise ValueError(f"target point {t.round(3).tolist()} is {dist:.3f} m from the nearest point of the cloud: "
                              "give a point on the object (m, the cloud's frame)")
         target_index = int(np.flatnonzero(valid)[j])
@@ -232,7 +236,7 @@ def _expand(seg: Segmentation, Pg: np.ndarray, s: int, cfg: SegmentConfig) -> Se
                 best[take] = up(idx[sl])[take]
                 best_d[take] = d2[take]
     best, best_d = best.reshape(-1), best_d.reshape(-1)
-    near = best_d < cfg.cluster_tol ** 2
+    near = best_d < cfg.clusters.cluster_tol ** 2
     rep = np.maximum(best, 0)
 
     def carry(a, empty):
@@ -297,16 +301,16 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> S
     X = P[valid]
     r = np.linalg.norm(X - vp, axis=1)
     sig = cfg.sigma_1m * r * r
-    thr = cfg.k_sigma * sig + cfg.min_thr
+    thr = cfg.planes.k_sigma * sig + cfg.planes.min_thr
 
     # 1. planes by sequential RANSAC
     group = np.full(N, -1)
     models: list[tuple[np.ndarray, float]] = []
     rem = np.ones(nv, dtype=bool)  # points RANSAC still samples and scores
     free = np.ones(nv, dtype=bool)  # points on no plane yet
-    min_pts = max(cfg.min_plane_points, int(cfg.min_plane_fraction * nv))
-    for _ in range(2 * cfg.max_planes):
-        if len(models) == cfg.max_planes:
+    min_pts = max(cfg.planes.min_plane_points, int(cfg.planes.min_plane_fraction * nv))
+    for _ in range(2 * cfg.planes.max_planes):
+        if len(models) == cfg.planes.max_planes:
             break
         k = len(models)
         ri = np.flatnonzero(rem)
@@ -316,14 +320,14 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> S
         if inl.sum() < min_pts:
             break
         res = (X[ri[inl]] @ n - d) / sig[ri[inl]]
-        if np.sqrt(np.mean(res * res)) > cfg.max_rms_sigma:
+        if np.sqrt(np.mean(res * res)) > cfg.planes.max_rms_sigma:
             # before calling the band curved, refit on its core: points of another surface crossing
             # the band (a tall box's edge at the box wall it leans on) tilt a least-squares fit
             # through a real plane and spread its residuals over the band
             n2, d2 = refit_core(X[ri], sig[ri], n, d, cfg)
             inl2 = np.abs(X[ri] @ n2 - d2) < thr[ri]
             res = (X[ri[inl2]] @ n2 - d2) / sig[ri[inl2]]
-            if inl2.sum() < min_pts or np.sqrt(np.mean(res * res)) > cfg.max_rms_sigma:
+            if inl2.sum() < min_pts or np.sqrt(np.mean(res * res)) > cfg.planes.max_rms_sigma:
                 rem[ri[inl]] = False  # a curved surface inside the band, not a plane: skip it
                 continue
             n, d, inl = n2, d2, inl2
@@ -345,9 +349,9 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> S
     group[idx_valid] = reassign(X, group[idx_valid], models, thr)
 
     # split plane inliers into patches; drop small ones back to the pool
-    patch = components(P, group, shape, cfg.cluster_tol)
+    patch = components(P, group, shape, cfg.clusters.cluster_tol)
     counts = np.bincount(patch[patch >= 0]) if np.any(patch >= 0) else np.zeros(0, int)
-    small = (patch >= 0) & (counts[np.maximum(patch, 0)] < cfg.min_cluster_points)
+    small = (patch >= 0) & (counts[np.maximum(patch, 0)] < cfg.clusters.min_cluster_points)
     group[small] = -1
     patch[small] = -1
 
@@ -356,7 +360,7 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> S
     # the other surface, and left here its lever arm would tilt this plane's refit
     # (the strip leaves the patch graph: an edge of the other plane is no face of the target, and
     # re-splitting the whole image into patches would cost as much as a tenth of the segmentation)
-    ceded = cede_edges(X, group[idx_valid], patch[idx_valid], models, thr, cfg.edge_share)
+    ceded = cede_edges(X, group[idx_valid], patch[idx_valid], models, thr, cfg.planes.edge_share)
     moved = idx_valid[ceded != group[idx_valid]]
     group[idx_valid] = ceded
     patch[moved] = -1
@@ -375,7 +379,7 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> S
 
     # 2. clusters of the off-plane points
     off = np.where(valid & (group < 0), 0, -1)
-    cluster = components(P, off, shape, cfg.cluster_tol)
+    cluster = components(P, off, shape, cfg.clusters.cluster_tol)
     if inst is None:
         obj, object_index, groups, target_gi = pick_target(rng, P, X, vp, group, patch, cluster, models, axis,
                                                            target, cfg, target_index, target_id)
@@ -389,14 +393,14 @@ def _segment(rng, P, vp, axis, up, cfg, target_index, target_id, inst=None) -> S
             share = np.bincount(patch[on], minlength=len(size)) / np.maximum(size, 1)
             obj &= ~(on & (share[np.maximum(patch, 0)] < 0.5))
         # and its points far from its body are depth errors (flying pixels, gross outliers)
-        comp = components(P, np.where(obj, 0, -1), shape, cfg.cluster_tol)
+        comp = components(P, np.where(obj, 0, -1), shape, cfg.clusters.cluster_tol)
         sizes = np.bincount(comp[comp >= 0]) if obj.any() else np.zeros(0, int)
-        obj &= (comp >= 0) & (sizes[np.maximum(comp, 0)] >= cfg.min_cluster_points)
+        obj &= (comp >= 0) & (sizes[np.maximum(comp, 0)] >= cfg.clusters.min_cluster_points)
     group[obj] = -1
     patch[obj] = -1
 
     # 3. the target's foot (plane points nearer its local surface) and layers (inside its footprint)
-    if cfg.band > 0:
+    if cfg.edges.band > 0:
         give = foot(P, obj, group, models, vp, cfg)
         obj[give] = True
         group[give] = -1
@@ -432,7 +436,7 @@ synthetic renders' test noise uses and at which the synthetic suites, the datase
 fingerprints were validated (a render names its sensor; a real capture's noise is measured)."""
 
 
-def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = SegmentConfig()) -> Segmentation:
+def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig | None = None) -> Segmentation:
     """``segment`` of a ``scoopjax.data.synthetic.SceneCloud`` (organised points, its camera's axis),
     with σ = :data:`SYNTHETIC_SIGMA_1M` unless ``config`` sets ``sigma_1m`` or ``noise``.
 
@@ -440,7 +444,7 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
       cloud: a ``SceneCloud`` from ``scoopjax.data.synthetic.render``.
       target: optional (3,) world point near the object to pick.
       key: RANSAC seed.
-      config: tolerances.
+      config: the settings (``scoopjax.perception.config.SegmentConfig``; None: the defaults).
 
     Returns:
       A ``Segmentation`` whose masks are over ``cloud.points.reshape(-1, 3)``; ``up`` is the scene's +z.
@@ -455,6 +459,7 @@ def segment_scene(cloud, *, target=None, key=None, config: SegmentConfig = Segme
       (2, [0.0, 0.0, 1.0])
     """
     axis = np.asarray(cloud.camera.T_world_camera)[:3, 2]
+    config = SegmentConfig() if config is None else config
     if config.sigma_1m is None and config.noise is None:
         config = dataclasses.replace(config, sigma_1m=SYNTHETIC_SIGMA_1M)
     return segment(cloud.points, cloud.viewpoint, axis=axis, target=target, up=(0.0, 0.0, 1.0), key=key,
