@@ -24,7 +24,8 @@ Example:
   >>> import jax
   >>> from scoopjax.data import synthetic as scene
   >>> spec = scene.table_scene("apple")
-  >>> cloud = scene.render(jax.random.key(0), spec, camera=scene.Camera.kinect(spec.eye, spec.look_at, 160, 120))
+  >>> from scoopjax.data.camera import Camera
+  >>> cloud = scene.render(jax.random.key(0), spec, camera=Camera.kinect(spec.eye, spec.look_at, 160, 120))
   >>> cloud.points.shape, bool((cloud.labels == scene.Label.TARGET).sum() > 50)
   ((120, 160, 3), True)
 """
