@@ -185,7 +185,8 @@ def rotation_to_z(n: Any) -> np.ndarray:
 def quat_mul(p: Any, q: Any) -> np.ndarray:
     """(4,) Hamilton product p ⊗ q of unit quaternions (w, x, y, z) (MuJoCo's ``mju_mulQuat``).
 
-    The rotation q followed by p (p applied in the frame q leads to).
+    ``quat_matrix(quat_mul(p, q)) == quat_matrix(p) @ quat_matrix(q)``: q's rotation, then p's about
+    the fixed axes (e.g. p a yaw about world z applied to a body's orientation q).
 
     Example:
       >>> quat_mul(quat_about_z(0.25), quat_about_z(0.5)).round(12).tolist() == quat_about_z(0.75).round(12).tolist()
