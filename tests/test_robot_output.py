@@ -81,7 +81,7 @@ def test_mesh_scene_mass_frame_and_plan_transform():
     assert abs(sc.world_vertices()[:, 2].min()) < 1e-12 and abs(T[2, 3] - 0.01) < 1e-12
     with pytest.raises(ValueError, match="not both"):
         mesh_lib.scene_from_mesh(box, mass=0.1, density=800.0, cache=False)
-    R = mesh_lib.rotation_to_z([0.0, 0.6, 0.8])
+    R = spatial.rotation_to_z([0.0, 0.6, 0.8])
     np.testing.assert_allclose(R @ [0.0, 0.6, 0.8], [0, 0, 1], atol=1e-12)
     np.testing.assert_allclose(R.T @ R, np.eye(3), atol=1e-12)
 

@@ -101,7 +101,7 @@ def run(args) -> int:
 
     import scoopjax
     from scoopjax.data import synthetic as scene_lib
-    from scoopjax.perception import segment, sensors
+    from scoopjax.perception import rosbag, segment, sensors
     from scoopjax.workflows import pipeline
 
     cfg = segment.SegmentConfig(noise=args.noise)
@@ -121,7 +121,7 @@ def run(args) -> int:
     elif src is None:
         raise ValueError("give a scene: a file, KIND:OBJECT, or --depth D.png --intrinsics K.json")
     elif Path(src).exists() and (Path(src).suffix.lower() == ".bag" or (Path(src) / "metadata.yaml").exists()):
-        got = sensors.read_rosbag(src, depth_scale=1000.0 if args.depth_scale is None else args.depth_scale)
+        got = rosbag.read_rosbag(src, depth_scale=1000.0 if args.depth_scale is None else args.depth_scale)
         capture = got if isinstance(got, sensors.Capture) else None
         cloud_in = None if capture is not None else got
     if args.rgb is not None and args.depth is None:
