@@ -8,6 +8,9 @@ Each module is one workflow; none imports the CLI (``scoopjax.cli``), and the co
 * ``trajectory``: a plan as timed robot waypoints (JSON schema ``scoopjax.trajectory``).
 * ``design``: hand co-design (a hand's dimensions scored by planning and physics).
 * ``dataset``: labelled grasp datasets (scenes × planner × physics), Parquet shards.
+* ``scenario``: the one trial type (an object in a scene, the planner's inputs and the physics scene).
+* ``trials``: planning and physics of a set of trials; ``outcomes``: their counts by success rule;
+  ``records``: the JSONL trial log, summaries and machine info of a run.
 
 Importing ``scoopjax.workflows`` imports none of them.
 """
