@@ -450,10 +450,12 @@ def object_scene(name: str, other: str = "cracker_box", gap: float = 0.0, pose=N
     return SceneSpec("object", name, T, bodies, planes, _default_eye(c, -0.6, 0.45), c)
 
 
-def box_scene(name: str, gap: float = 0.0, pose=None, yaw: float = 0.0) -> SceneSpec:
+def box_scene(name: str, gap: float = 0.0, pose=None, yaw: float = 0.0,
+              inner: tuple[float, float, float] | None = None) -> SceneSpec:
     """Experiment 3b: the object inside an open box, against the box's far (+y) inner wall.
 
-    The open box has inner size ``OPEN_BOX_INNER`` and walls ``OPEN_BOX_WALL`` thick; it stands
+    The open box has inner size ``inner`` (lx, ly, height; m; None: ``OPEN_BOX_INNER``) and walls
+    ``OPEN_BOX_WALL`` thick; it stands
     on the table centred on the origin. Candidate planes: the inner floor and the four inner
     walls (only the floor and the far wall touch the target when ``gap`` is 0) and the table
     (not touched).
@@ -462,7 +464,7 @@ def box_scene(name: str, gap: float = 0.0, pose=None, yaw: float = 0.0) -> Scene
       >>> sum(p.touches for p in box_scene("gelatin_box").planes)
       2
     """
-    lx, ly, h = OPEN_BOX_INNER
+    lx, ly, h = OPEN_BOX_INNER if inner is None else inner
     w = OPEN_BOX_WALL
     X, Y = lx / 2, ly / 2
     walls = (

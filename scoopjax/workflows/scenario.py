@@ -369,16 +369,8 @@ def setup_box(key, name: str, pose: str, yaw: float, hand=None, d_max=None, fit_
     if fit_scoop_length is not None:
         ly = box_inner_length(_target_extent(spec, [0.0, 1.0, 0.0]), fit_scoop_length)
         if ly > inner[1]:
-            # box_scene reads its module's OPEN_BOX_INNER when called and has no size argument:
-            # build it with the longer box (see the report of issue 17).
-            inner = (inner[0], ly, inner[2])
-            g = scene.box_scene.__globals__
-            saved = g["OPEN_BOX_INNER"]
-            try:
-                g["OPEN_BOX_INNER"] = inner
-                spec = scene.box_scene(name, pose=pose_matrix(name, pose), yaw=yaw)
-            finally:
-                g["OPEN_BOX_INNER"] = saved
+            inner = (inner[0], ly, inner[2])  # the longer box
+            spec = scene.box_scene(name, pose=pose_matrix(name, pose), yaw=yaw, inner=inner)
     cloud = _cloud(key, spec)
     lx, ly, h = inner
     w = scene.OPEN_BOX_WALL
