@@ -14,13 +14,8 @@ the chips can, the demo's object before the closed-loop physics, is grasped in 5
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``demo`` sub-command to the ``scoopjax`` parser's sub-parsers.
-
-    Args:
-      sub: ``ArgumentParser.add_subparsers()``'s result.
-
-    Returns:
-      The sub-command's parser (its handler, :func:`run`, in ``func``).
+    """``scoopjax demo``'s parser, added to ``sub`` (``add_subparsers()``'s result); its handler,
+    :func:`run`, is in ``func``.
 
     Example:
       >>> ap = argparse.ArgumentParser(); d = add_parser(ap.add_subparsers())

@@ -11,13 +11,8 @@ from scoopjax.cli.format import EXIT_NO_GRASP, EXIT_OK, summary, write_outputs
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``grasp`` sub-command to the ``scoopjax`` parser's sub-parsers.
-
-    Args:
-      sub: ``ArgumentParser.add_subparsers()``'s result.
-
-    Returns:
-      The sub-command's parser (its handler, :func:`run`, in ``func``).
+    """``scoopjax grasp``'s parser, added to ``sub`` (``add_subparsers()``'s result); its handler,
+    :func:`run`, is in ``func``.
 
     Example:
       >>> ap = argparse.ArgumentParser(); g = add_parser(ap.add_subparsers())

@@ -8,13 +8,8 @@ from scoopjax.cli.format import EXIT_OK
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``objects`` sub-command to the ``scoopjax`` parser's sub-parsers.
-
-    Args:
-      sub: ``ArgumentParser.add_subparsers()``'s result.
-
-    Returns:
-      The sub-command's parser (its handler, :func:`run`, in ``func``).
+    """``scoopjax objects``'s parser, added to ``sub`` (``add_subparsers()``'s result); its handler,
+    :func:`run`, is in ``func``.
 
     Example:
       >>> ap = argparse.ArgumentParser(); o = add_parser(ap.add_subparsers())

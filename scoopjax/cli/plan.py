@@ -33,13 +33,8 @@ from scoopjax.cli.options import (
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``plan`` sub-command to the ``scoopjax`` parser's sub-parsers.
-
-    Args:
-      sub: ``ArgumentParser.add_subparsers()``'s result.
-
-    Returns:
-      The sub-command's parser (its handler, :func:`run`, in ``func``).
+    """``scoopjax plan``'s parser, added to ``sub`` (``add_subparsers()``'s result); its handler,
+    :func:`run`, is in ``func``.
 
     Example:
       >>> ap = argparse.ArgumentParser(); p = add_parser(ap.add_subparsers())

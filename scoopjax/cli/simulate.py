@@ -17,13 +17,8 @@ from scoopjax.spatial import quat_to_matrix
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``simulate`` sub-command to the ``scoopjax`` parser's sub-parsers.
-
-    Args:
-      sub: ``ArgumentParser.add_subparsers()``'s result.
-
-    Returns:
-      The sub-command's parser (its handler, :func:`run`, in ``func``).
+    """``scoopjax simulate``'s parser, added to ``sub`` (``add_subparsers()``'s result); its handler,
+    :func:`run`, is in ``func``.
 
     Example:
       >>> ap = argparse.ArgumentParser(); s = add_parser(ap.add_subparsers())

@@ -6,13 +6,8 @@ import argparse
 
 
 def add_parser(sub) -> argparse.ArgumentParser:
-    """Add the ``view`` sub-command to the ``scoopjax`` parser's sub-parsers.
-
-    Args:
-      sub: ``ArgumentParser.add_subparsers()``'s result.
-
-    Returns:
-      The sub-command's parser (its handler, :func:`run`, in ``func``).
+    """``scoopjax view``'s parser, added to ``sub`` (``add_subparsers()``'s result); its handler,
+    :func:`run`, is in ``func``.
 
     Example:
       >>> ap = argparse.ArgumentParser(); v = add_parser(ap.add_subparsers())
