@@ -83,23 +83,31 @@ def test_no_private_name_crosses_a_module_boundary():
     assert not new, f"private names used across scoopjax modules (make them public or keep them home): {new}"
 
 
+def _package(tmp_path: pathlib.Path, files: dict[str, str]) -> pathlib.Path:
+    """A made-up package ``scoopjax`` under ``tmp_path`` with these files (path → source)."""
+    pkg = tmp_path / "scoopjax"
+    for rel, text in {"__init__.py": "", **files}.items():
+        (pkg / rel).parent.mkdir(parents=True, exist_ok=True)
+        (pkg / rel).write_text(text)
+    return pkg
+
+
 def test_the_scan_catches_each_kind(tmp_path):
     """The scan itself, on a small made-up package (independent of the real tree)."""
-    pkg = tmp_path / "scoopjax"
-    (pkg / "sub").mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "sub" / "__init__.py").write_text("")
-    (pkg / "sub" / "a.py").write_text("def _helper(): pass\ndef public(): return _helper()\n")
-    (pkg / "sub" / "_hidden.py").write_text("x = 1\n")
-    (pkg / "b.py").write_text(
-        "from scoopjax.sub.a import _helper, public\n"
-        "from .sub import a as mod_a\n"
-        "from scoopjax.sub._hidden import x\n"
-        "import scoopjax.sub.a\n"
-        "y = mod_a._helper\n"
-        "from scoopjax.sub.a import __doc__\n"  # dunder: fine
-        "import numpy as np\nz = np._pytesttester\n"  # third party: out of scope
-    )
+    pkg = _package(tmp_path, {
+        "sub/__init__.py": "",
+        "sub/a.py": "def _helper(): pass\ndef public(): return _helper()\n",
+        "sub/_hidden.py": "x = 1\n",
+        "b.py": (
+            "from scoopjax.sub.a import _helper, public\n"
+            "from .sub import a as mod_a\n"
+            "from scoopjax.sub._hidden import x\n"
+            "import scoopjax.sub.a\n"
+            "y = mod_a._helper\n"
+            "from scoopjax.sub.a import __doc__\n"  # dunder: fine
+            "import numpy as np\nz = np._pytesttester\n"  # third party: out of scope
+        ),
+    })
     found = {what for _, what in cross_module_private_uses(pkg)}
     assert found == {"from scoopjax.sub.a import _helper", "from scoopjax.sub._hidden import ...",
                      "mod_a._helper"}
@@ -217,13 +225,12 @@ def test_no_import_cycle():
 
 def test_the_graph_sees_function_level_imports(tmp_path):
     """The graph and the cycle finder on a made-up package: a cycle hidden in a function is found."""
-    pkg = tmp_path / "scoopjax"
-    (pkg / "model").mkdir(parents=True)
-    (pkg / "__init__.py").write_text("")
-    (pkg / "model" / "__init__.py").write_text("")
-    (pkg / "model" / "a.py").write_text("def f():\n    from scoopjax.cli import main\n")
-    (pkg / "cli.py").write_text("from scoopjax.model import a\nmain = 1\n")
-    (pkg / "types.py").write_text("import numpy\n")
+    pkg = _package(tmp_path, {
+        "model/__init__.py": "",
+        "model/a.py": "def f():\n    from scoopjax.cli import main\n",
+        "cli.py": "from scoopjax.model import a\nmain = 1\n",
+        "types.py": "import numpy\n",
+    })
     g = import_graph(pkg)
     assert g["scoopjax.model.a"] == {"scoopjax.cli"} and g["scoopjax.cli"] == {"scoopjax.model.a"}
     assert cycles(g) == [["scoopjax.cli", "scoopjax.model.a"]]
