@@ -100,17 +100,12 @@ def test_the_viewer_listens_on_loopback_or_the_given_host_only(host):
     assert got == {host or "127.0.0.1"}, got  # before: {'0.0.0.0'}, every interface
 
 
-def test_view_host_warns_with_the_address(monkeypatch, tmp_path, capsys):
-    import json
-
-    from scoopjax import cli
-
-    np.save(tmp_path / "ball.npy", sphere_cloud(100))
-    plan = dict(viewer.example_plan(), source_file=str(tmp_path / "ball.npy"))
-    (tmp_path / "p.json").write_text(json.dumps(plan))
+def _stub_viewer(monkeypatch) -> dict:
+    """Replace ``viewer.Viewer`` by a stub with no socket (port 8123); returns the dict its keyword
+    arguments land in: what the command passes and prints is the point of the tests using it."""
     seen = {}
 
-    class Stub:  # no socket: what the command passes and prints is the point here
+    class Stub:
         def __init__(self, cloud, d, **kw):
             seen.update(kw)
             self.server = type("S", (), {"get_port": staticmethod(lambda: 8123)})()
@@ -119,6 +114,18 @@ def test_view_host_warns_with_the_address(monkeypatch, tmp_path, capsys):
             pass
 
     monkeypatch.setattr(viewer, "Viewer", Stub)
+    return seen
+
+
+def test_view_host_warns_with_the_address(monkeypatch, tmp_path, capsys):
+    import json
+
+    from scoopjax import cli
+
+    np.save(tmp_path / "ball.npy", sphere_cloud(100))
+    plan = dict(viewer.example_plan(), source_file=str(tmp_path / "ball.npy"))
+    (tmp_path / "p.json").write_text(json.dumps(plan))
+    seen = _stub_viewer(monkeypatch)
     assert cli.main(["view", str(tmp_path / "p.json")]) == 0
     out = capsys.readouterr()
     assert seen["host"] == "127.0.0.1" and out.err == "" and "open http://localhost:8123" in out.out
@@ -174,17 +181,7 @@ def test_any_mesh_gets_the_simulation_panel(monkeypatch, tmp_path):
     mug.export(tmp_path / "mug.stl")
     plan = dict(viewer.example_plan(), source_file=str(tmp_path / "mug.stl"))
     (tmp_path / "p.json").write_text(json.dumps(plan))
-    seen = {}
-
-    class Stub:
-        def __init__(self, cloud, d, **kw):
-            seen.update(kw)
-            self.server = type("S", (), {"get_port": staticmethod(lambda: 8123)})()
-
-        def serve_forever(self):
-            pass
-
-    monkeypatch.setattr(viewer, "Viewer", Stub)
+    seen = _stub_viewer(monkeypatch)
     assert cli.main(["view", str(tmp_path / "p.json")]) == 0
     assert callable(seen["scene"])  # before: None (the panel was left out for a mesh not already at z = 0)
 
