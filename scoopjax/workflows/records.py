@@ -203,8 +203,12 @@ def _json_default(o):
     return str(o)
 
 
-def progress():
+def progress(rate: bool = False):
     """A ``rich`` progress bar (description, bar, k/n, elapsed, remaining) for a run of trials.
+
+    Args:
+      rate: also show the task's ``rate`` field after k/n and an "ETA" label before the remaining
+        time (the dataset engines' bar; their tasks carry ``rate=...``).
 
     Example:
       >>> with progress() as prog:
@@ -212,6 +216,8 @@ def progress():
       ...     prog.advance(task, 2)
       >>> float(prog.tasks[0].completed)
       2.0
+      >>> len(progress(rate=True).columns) - len(progress().columns)  # the rate and the "ETA" label
+      2
     """
     from rich.progress import (
         BarColumn,
@@ -222,5 +228,7 @@ def progress():
         TimeRemainingColumn,
     )
 
-    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                    TimeRemainingColumn(), transient=False)
+    rated = (TextColumn("{task.fields[rate]}"),) if rate else ()
+    eta = (TextColumn("ETA"),) if rate else ()
+    return Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), *rated, TimeElapsedColumn(),
+                    *eta, TimeRemainingColumn(), transient=False)

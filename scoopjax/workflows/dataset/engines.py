@@ -36,6 +36,7 @@ import sys
 import time
 from typing import Sequence
 
+from scoopjax.workflows import records
 from scoopjax.workflows.dataset.config import JobConfig
 from scoopjax.workflows.dataset.storage import (
     FIELDS,
@@ -350,18 +351,7 @@ class _Progress:
 
     def __enter__(self):
         if self.show:
-            from rich.progress import (
-                BarColumn,
-                MofNCompleteColumn,
-                Progress,
-                TextColumn,
-                TimeElapsedColumn,
-                TimeRemainingColumn,
-            )
-
-            self.p = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                              TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TextColumn("ETA"),
-                              TimeRemainingColumn())
+            self.p = records.progress(rate=True)
             self.p.__enter__()
             self.task = self.p.add_task(f"units ({self.skipped} done before)", total=self.total, rate="")
         return self
