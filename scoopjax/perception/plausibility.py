@@ -130,13 +130,15 @@ def check_target(seg, plane, hand=None) -> str | None:
       A one-line reason, or None.
 
     Example:
-      >>> import jax
-      >>> from scoopjax.data import synthetic as scene
-      >>> from scoopjax.perception import segment
-      >>> spec = scene.table_scene("apple")
-      >>> seg = segment.segment_scene(scene.render(jax.random.key(0), spec, spec.camera(160, 120)))
-      >>> check_target(seg, seg.candidates[0]) is None
+      >>> import dataclasses
+      >>> from scoopjax.perception.types import Plane, Segmentation
+      >>> box = np.random.default_rng(0).uniform([-0.03, -0.03, 0.0], [0.03, 0.03, 0.06], (500, 3))  # 6 cm on z = 0
+      >>> seg = Segmentation((), np.full(500, -1), np.ones(500, bool), np.full(500, -1), box, np.zeros(3))
+      >>> table = Plane(np.array([0.0, 0.0, 1.0]), 0.0, 5000, 50, 0.0, True, "table")
+      >>> check_target(seg, table) is None
       True
+      >>> check_target(seg, dataclasses.replace(table, touches=False, gap=0.04))
+      'the table plane does not touch the target (robust gap 40 mm, no contact evidence): pick a plane it rests on or leans against'
     """
     why = check_points(seg.object_cloud, plane.normal, plane.offset, hand)
     if why is not None:

@@ -25,15 +25,13 @@ import numpy as np
 class Plane:
     """A detected plane: points x on it satisfy normal · x = offset.
 
+    ``scoopjax.perception.segment`` finds them in a scene cloud (its module example).
+
     Example:
-      >>> import jax
-      >>> from scoopjax.data import synthetic as scene
-      >>> from scoopjax.perception import segment
-      >>> spec = scene.wall_scene("pasta_pack")
-      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
-      >>> table = segment.segment_scene(c).planes[0]
-      >>> table.kind, table.touches, table.evidence, [round(float(v), 2) + 0.0 for v in table.normal]
-      ('table', True, 'visible', [0.0, 0.0, 1.0])
+      >>> table = Plane(np.array([0.0, 0.0, 1.0]), 0.0, n_points=5000, contact_points=40, gap=0.001, touches=True,
+      ...               kind="table", evidence="visible")
+      >>> float(table.normal @ np.array([0.3, -0.1, 0.0]) - table.offset)  # a point on the table
+      0.0
     """
 
     normal: np.ndarray
@@ -84,15 +82,13 @@ class Segmentation:
     """What segmentation finds in a scene cloud: its planes, the target object's points and the
     candidate sliding planes. Masks follow the input's point order flattened to (N,).
 
+    ``scoopjax.perception.segment.segment_scene`` makes one from a scene cloud (its module example).
+
     Example:
-      >>> import jax
-      >>> from scoopjax.data import synthetic as scene
-      >>> from scoopjax.perception import segment
-      >>> spec = scene.wall_scene("pasta_pack")
-      >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
-      >>> seg = segment.segment_scene(c)
-      >>> seg.object_mask.shape, int(seg.object_mask.sum()) == len(seg.object_cloud)
-      ((19200,), True)
+      >>> seg = Segmentation((), plane_index=np.full(4, -1), object_mask=np.array([True, True, False, False]),
+      ...                    cluster_index=np.array([0, 0, 1, -1]), object_cloud=np.zeros((2, 3)), viewpoint=np.zeros(3))
+      >>> seg.object_mask.shape, int(seg.object_mask.sum()) == len(seg.object_cloud), seg.up.tolist()
+      ((4,), True, [0.0, 0.0, 1.0])
     """
 
     planes: tuple[Plane, ...]
@@ -145,12 +141,11 @@ class Segmentation:
         """The planes the object touches, most contact evidence first.
 
         Example:
-          >>> import jax
-          >>> from scoopjax.data import synthetic as scene
-          >>> from scoopjax.perception import segment
-          >>> spec = scene.wall_scene("pasta_pack")
-          >>> c = scene.render(jax.random.key(0), spec, spec.camera(160, 120))
-          >>> sorted(p.kind for p in segment.segment_scene(c).candidates)
-          ['table', 'wall']
+          >>> up, side = np.array([0.0, 0.0, 1.0]), np.array([0.0, -1.0, 0.0])
+          >>> planes = (Plane(up, 0.0, 5000, 40, 0.001, True, "table"), Plane(side, -0.2, 900, 0, 0.3, False, "wall"),
+          ...           Plane(side, -0.05, 2000, 120, 0.002, True, "box_wall"))
+          >>> seg = Segmentation(planes, np.full(1, -1), np.ones(1, bool), np.full(1, -1), np.zeros((1, 3)), np.zeros(3))
+          >>> [p.kind for p in seg.candidates]  # touched, most contact points first
+          ['box_wall', 'table']
         """
         return tuple(sorted((p for p in self.planes if p.touches), key=lambda p: -p.contact_points))
