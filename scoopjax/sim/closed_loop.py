@@ -25,6 +25,39 @@ def _min_jerk(r: np.ndarray) -> np.ndarray:
     return r * r * r * (10.0 + r * (-15.0 + 6.0 * r))
 
 
+def object_center(obj_pos: np.ndarray, obj_quat: np.ndarray, center_local: np.ndarray) -> np.ndarray:
+    """(B, 3) the object centre in the world (m), from the measured body pose.
+
+    Args:
+      obj_pos: (B, 3) object body position (m, world).
+      obj_quat: (B, 4) object body orientation (w, x, y, z).
+      center_local: (B, 3) the centre in the body frame (m; ``Schedule.center_local``).
+
+    Example:
+      >>> object_center(np.array([[0.1, 0.0, 0.02]]), np.array([[0.7071068, 0, 0, 0.7071068]]),
+      ...               np.array([[0.01, 0.0, 0.0]])).round(3).tolist()  # body yawed by 90°: its x is world y
+      [[0.1, 0.01, 0.02]]
+    """
+    return obj_pos + np.einsum("bij,bj->bi", quat_matrix(obj_quat), center_local)
+
+
+def hinge_distance(hand_pos: np.ndarray, hand_quat: np.ndarray, center: np.ndarray) -> np.ndarray:
+    """(B,) measured D: x of the object centre in H (m), the distance from the hinge line.
+
+    Args:
+      hand_pos: (B, 3) position of H (the scoop frame) (m, world).
+      hand_quat: (B, 4) orientation of H (w, x, y, z).
+      center: (B, 3) the object centre (m, world; :func:`object_center`).
+
+    Example:
+      >>> hinge_distance(np.zeros((1, 3)), np.array([[0.7071068, 0, 0, 0.7071068]]),
+      ...                np.array([[0.0, 0.2, 0.02]])).round(4).tolist()  # H yawed by 90°: its x axis is world y
+      [0.2]
+    """
+    ex = np.ascontiguousarray(quat_matrix(hand_quat)[:, :, 0])  # H's x axis
+    return np.einsum("bi,bi->b", ex, center - hand_pos)
+
+
 @dataclasses.dataclass
 class Measurement:
     """What the controller reads at a control instant, for B rollouts (SI; world frame unless said).
@@ -64,15 +97,14 @@ class ClosedLoop:
 
     Example:
       >>> from scoopjax.model.hand import HandParams
-      >>> from scoopjax.sim import SimScene
-      >>> from scoopjax.sim.controller import as_plan
-      >>> from scoopjax.sim.rollout import box_plan
+      >>> from scoopjax.sim import SimScene, controller, rollout
       >>> from scoopjax.sim.schedule import schedule
       >>> sc = SimScene.box()
-      >>> sch = schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())
-      >>> cl = ClosedLoop([sch], PhysicsConfig(), ControllerConfig())
-      >>> cl.k, cl.phase.tolist()
-      (10, [0])
+      >>> plan = controller.as_plan(rollout.box_plan(sc))
+      >>> cl = ClosedLoop([schedule(plan, sc, hand=HandParams(), physics=PhysicsConfig(), cfg=ControllerConfig())] * 2,
+      ...                 PhysicsConfig(), ControllerConfig())  # two rollouts of one plan
+      >>> cl.k, cl.phase.tolist(), cl.target.shape  # 2 ms steps per 20 ms control period; both settling
+      (10, [0, 0], (2, 6))
     """
 
     def __init__(self, schedules: list[Schedule], physics: PhysicsConfig, cfg: ControllerConfig):
@@ -113,49 +145,6 @@ class ClosedLoop:
         self.D_once = np.zeros(B)  # the one measurement of d before the slide (d_estimate "once")
         self.slide_x0 = np.zeros((B, 2))  # wrist target (x, y) at the start of the slide
         self.t_stop = np.zeros(B)  # when the scoop stopped closing
-
-    def center(self, m: Measurement) -> np.ndarray:
-        """(B, 3) the object centre in the world (m), from the measured body pose.
-
-        Example:
-          >>> from scoopjax.model.hand import HandParams
-          >>> from scoopjax.sim import SimScene
-          >>> from scoopjax.sim.controller import as_plan
-          >>> from scoopjax.sim.rollout import box_plan
-          >>> from scoopjax.sim.schedule import schedule
-          >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
-          ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
-          >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.1, 0.0, 0.02]]),
-          ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
-          ...                 hand_quat=np.array([[1.0, 0, 0, 0]]), f_scoop=np.zeros(1), palm_contact=np.zeros(1, bool))
-          >>> cl.center(m).round(3).tolist(), cl.distance(m).round(3).tolist()
-          ([[0.1, 0.0, 0.02]], [0.1])
-        """
-        return m.obj_pos + np.einsum("bij,bj->bi", quat_matrix(m.obj_quat), self.c_local)
-
-    def distance(self, m: Measurement, center: np.ndarray | None = None) -> np.ndarray:
-        """(B,) measured D: x of the object centre in H (m), the distance from the hinge line.
-
-        Example:
-          >>> from scoopjax.model.hand import HandParams
-          >>> from scoopjax.sim import SimScene
-          >>> from scoopjax.sim.controller import as_plan
-          >>> from scoopjax.sim.rollout import box_plan
-          >>> from scoopjax.sim.schedule import schedule
-          >>> sc = SimScene.box()
-          >>> cl = ClosedLoop([schedule(as_plan(box_plan(sc)), sc, hand=HandParams(), physics=PhysicsConfig(),
-          ...                           cfg=ControllerConfig())], PhysicsConfig(), ControllerConfig())
-          >>> m = Measurement(q=np.zeros((1, 7)), wrist_force=np.zeros((1, 3)), obj_pos=np.array([[0.0, 0.2, 0.02]]),
-          ...                 obj_quat=np.array([[1.0, 0, 0, 0]]), hand_pos=np.zeros((1, 3)),
-          ...                 hand_quat=np.array([[0.7071068, 0, 0, 0.7071068]]), f_scoop=np.zeros(1),
-          ...                 palm_contact=np.zeros(1, bool))
-          >>> cl.distance(m).round(4).tolist()  # H yawed by 90°: its x axis is world y
-          [0.2]
-        """
-        ex = np.ascontiguousarray(quat_matrix(m.hand_quat)[:, :, 0])  # H's x axis
-        c = self.center(m) if center is None else center
-        return np.einsum("bi,bi->b", ex, c - m.hand_pos)
 
     def _enter(self, mask: np.ndarray, phase: int, t: float, step: int) -> None:
         self.phase[mask] = phase
@@ -199,8 +188,8 @@ class ClosedLoop:
         cfg, B = self.cfg, len(self.phase)
         ph = self.phase
         q = m.q
-        cen = self.center(m)
-        D = self.distance(m, cen)
+        cen = object_center(m.obj_pos, m.obj_quat, self.c_local)
+        D = hinge_distance(m.hand_pos, m.hand_quat, cen)
         if self.f_ref is None:
             self.f_ref = m.wrist_force.copy()
         # Each phase's update runs only when a rollout is in that phase: with none, every masked
