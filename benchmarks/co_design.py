@@ -53,6 +53,7 @@ import scoopjax  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
 from scoopjax.model.hand import HandParams  # noqa: E402
 from scoopjax.workflows import design as D  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, progress, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import Scenario, TrialSpec  # noqa: E402
 
@@ -196,11 +197,7 @@ def plot(search: list[dict], check: list[dict], out: pathlib.Path) -> None:
     ax.set_xlabel("finger length / scoop length")
     ax.set_ylim(-0.02, 1.02)
     ax.set_title("success vs finger-to-scoop ratio (colour: scoop length)")
-    fig.tight_layout()
-    tmp = out / f".{NAME}.png.tmp"
-    fig.savefig(tmp, dpi=120, format="png")
-    os.replace(tmp, out / f"{NAME}.png")
-    plt.close(fig)
+    records.save_figure(fig, out / f"{NAME}.png", dpi=120)
 
 
 def _cond_cells(r: dict) -> str:
@@ -258,9 +255,7 @@ def main(argv=None) -> None:
     ap.add_argument("--n-points", type=int, default=None, help="planner points (default 512; quick 64)")
     ap.add_argument("--ga-population", type=int, default=None, help="planner GA population (default 50; quick 8)")
     ap.add_argument("--chunk", type=int, default=4, help="problems per compiled planner call")
-    args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = records.parse_with_out(ap, argv)
     pop = args.population or (4 if args.quick else 6)
     gens = args.generations or (1 if args.quick else 4)
     n_pts = args.n_points or (64 if args.quick else 512)

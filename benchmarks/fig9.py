@@ -17,6 +17,7 @@ import sys
 import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, write_summary  # noqa: E402
 from scoopjax.workflows.trials import add_common_args  # noqa: E402
 
@@ -72,9 +73,7 @@ def plot(recs: list[dict], out: pathlib.Path, st: dict) -> None:
     ax.legend(fontsize=7)
     axes.ravel()[0].legend(fontsize=8)
     fig.suptitle(f"Fig. 9 (simulated Exp. 1): {st['successes']}/{st['n']} successes")
-    fig.tight_layout()
-    fig.savefig(out / f"{NAME}.png", dpi=110)
-    plt.close(fig)
+    records.save_figure(fig, out / f"{NAME}.png", dpi=110)
 
 
 def main(argv=None) -> None:

@@ -20,6 +20,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
@@ -69,9 +70,7 @@ def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_common_args(ap, RESULTS)
     ap.add_argument("--trials", type=int, default=None, help="trials per object and objective (default 5; quick 1)")
-    args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = records.parse_with_out(ap, argv)
     cfg, srch, batch = configs(args)
     trials = args.trials or (1 if args.quick else 5)
     store = TrialLog(out / f"{NAME}.jsonl")

@@ -32,6 +32,7 @@ import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax.model.hand import IDENTIFIED_FIT  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import reason_kind, taxonomy, taxonomy_markdown  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials  # noqa: E402
@@ -123,9 +124,7 @@ def main(argv=None) -> None:
     ap.add_argument("--experiments", default="exp1", help="exp1 and/or exp2 (comma-separated; default exp1)")
     ap.add_argument("--default-results", default=str(RESULTS / "table3_success.jsonl"),
                     help="the default hand's committed records (same trial ids)")
-    args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = records.parse_with_out(ap, argv)
     cfg, srch, batch = configs(args)
     exps = set(args.experiments.split(","))
     if not exps <= {"exp1", "exp2"}:

@@ -62,6 +62,7 @@ from identify_hand_report import markdown  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, progress, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import SETUPS, setup_table  # noqa: E402
@@ -373,12 +374,7 @@ def plot(recs: list[dict], best: dict, sens: dict, out: pathlib.Path) -> None:
     ax.set_ylabel("Table I loss (mm)")
     ax.set_title("Sensitivity")
     ax.legend(fontsize=7)
-    fig.tight_layout()
-    tmp = out / f".{NAME}.png.tmp"
-    fig.savefig(tmp, dpi=110, format="png")
-    os.chmod(tmp, 0o644)
-    os.replace(tmp, out / f"{NAME}.png")
-    plt.close(fig)
+    records.save_figure(fig, out / f"{NAME}.png", dpi=110)
 
 
 def write_atomic(path: pathlib.Path, text: str) -> None:

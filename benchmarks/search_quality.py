@@ -50,6 +50,7 @@ import scoopjax  # noqa: E402
 from scoopjax import cache  # noqa: E402
 from scoopjax.data import objects  # noqa: E402
 from scoopjax.io import atomic_path  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, progress, write_summary  # noqa: E402
 
 NAME = "search_quality"
@@ -177,10 +178,7 @@ def plot(recs: list[dict], out: pathlib.Path) -> None:
     ax.set_ylabel("best fitness / strong optimum (fo2)")
     ax.set_title("GA settings against a 2 × 20 000-evaluation optimum (Table I, 55 problems)", fontsize=9)
     ax.legend(fontsize=7, loc="lower right")
-    fig.tight_layout()
-    with atomic_path(out / f"{NAME}.png") as t:
-        fig.savefig(t, dpi=110, format="png")
-    plt.close(fig)
+    records.save_figure(fig, out / f"{NAME}.png", dpi=110)
 
 
 def report(summary: dict, recs: list[dict]) -> str:

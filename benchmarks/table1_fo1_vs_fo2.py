@@ -17,6 +17,7 @@ import time
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import VIEW_POINTS, TrialSpec  # noqa: E402
@@ -109,18 +110,14 @@ def plot(summ: dict, out: pathlib.Path) -> None:
     ax.set_ylabel("d (mm), mean ± std")
     ax.set_title("Table I: distance d between scoop and object centres")
     ax.legend(ncol=4, fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / f"{NAME}.png", dpi=120)
-    plt.close(fig)
+    records.save_figure(fig, out / f"{NAME}.png", dpi=120)
 
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     add_common_args(ap, RESULTS)
     ap.add_argument("--runs", type=int, default=None, help="planner runs per object and objective (default 5; quick 1)")
-    args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = records.parse_with_out(ap, argv)
     cfg, srch, batch = configs(args)
     runs = args.runs or (1 if args.quick else 5)
     store = TrialLog(out / f"{NAME}.jsonl")

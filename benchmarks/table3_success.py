@@ -29,6 +29,7 @@ import numpy as np
 
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from scoopjax.data import objects  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
@@ -197,9 +198,7 @@ def plot(recs: list[dict], out: pathlib.Path) -> None:
         ax.set_xlabel("success rate")
         ax.set_title(CONDITIONS[g])
     axes[0][0].legend(fontsize=8)
-    fig.tight_layout()
-    fig.savefig(out / f"{NAME}.png", dpi=120)
-    plt.close(fig)
+    records.save_figure(fig, out / f"{NAME}.png", dpi=120)
 
 
 def main(argv=None) -> None:
@@ -208,9 +207,7 @@ def main(argv=None) -> None:
     ap.add_argument("--experiments", default="exp1,exp2,exp3")
     ap.add_argument("--trials", type=int, default=None, help="Exp. 1 trials per object (default 10; quick 1)")
     ap.add_argument("--per-orientation", type=int, default=None, help="Exp. 2 trials per orientation (default 3; quick 1)")
-    args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = records.parse_with_out(ap, argv)
     cfg, srch, batch = configs(args)
     exps = set(args.experiments.split(","))
     trials1 = args.trials or (1 if args.quick else 10)

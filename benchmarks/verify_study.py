@@ -47,6 +47,7 @@ import table3_success as T3  # noqa: E402
 
 import scoopjax  # noqa: E402
 from scoopjax import sim  # noqa: E402
+from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, progress, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import replan_scenario  # noqa: E402
 from scoopjax.workflows.trials import add_common_args, config_dict, configs  # noqa: E402
@@ -165,9 +166,7 @@ def main(argv=None) -> None:
     ap.add_argument("--heldout", type=int, default=4, help="held-out true-world draws per plan (default 4)")
     ap.add_argument("--exp2-trials", type=int, default=3, choices=(1, 2, 3),
                     help="Exp. 2: the first N of the 3 trials per orientation (default 3: all)")
-    args = ap.parse_args(argv)
-    out = pathlib.Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    args, out = records.parse_with_out(ap, argv)
     cfg, srch, _ = configs(args)
     exps = set(args.experiments.split(","))
     sp = T3.specs(exps & {"exp1", "exp2", "exp3"}, args.quick, 1 if args.quick else 10, 1 if args.quick else 3)

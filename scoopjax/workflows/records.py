@@ -5,6 +5,8 @@ and the commit, and a progress bar.
   the trial ids already in it (an interrupted run loses nothing).
 * :func:`write_summary` — ``<name>_summary.json`` with :func:`git_commit`, :func:`dirty_files`
   and :func:`machine_info`, written atomically.
+* :func:`parse_with_out` and :func:`save_figure` — an experiment script's arguments and output
+  folder, and its figure written atomically.
 
 Example:
   >>> RESULTS.parts[-2:]
@@ -13,6 +15,7 @@ Example:
 
 from __future__ import annotations
 
+import argparse
 import dataclasses
 import datetime as _dt
 import json
@@ -20,6 +23,7 @@ import os
 import pathlib
 import platform
 import subprocess
+from typing import Sequence
 
 import numpy as np
 
@@ -191,6 +195,59 @@ def write_summary(out: pathlib.Path, name: str, summary: dict) -> pathlib.Path:
     with atomic_path(p) as t:  # a reader never sees half a summary
         t.write_text(json.dumps(summary, indent=2, default=_json_default) + "\n")
     return p
+
+
+def parse_with_out(ap: argparse.ArgumentParser, argv: Sequence[str] | None) -> tuple[argparse.Namespace, pathlib.Path]:
+    """Parse an experiment script's ``argv`` and create the folder its ``--out`` option names.
+
+    Args:
+      ap: the script's parser (it has an ``--out`` option).
+      argv: the arguments (None: ``sys.argv[1:]``).
+
+    Returns:
+      ``(args, out)``: the parsed arguments and ``args.out`` as a path, created if missing.
+
+    Example:
+      >>> import tempfile
+      >>> ap = argparse.ArgumentParser(); _ = ap.add_argument("--out")
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> args, out = parse_with_out(ap, ["--out", os.path.join(tmp.name, "a", "b")])
+      >>> out.is_dir(), out == pathlib.Path(args.out)
+      (True, True)
+      >>> tmp.cleanup()
+    """
+    args = ap.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    return args, out
+
+
+def save_figure(fig, path: str | os.PathLike, dpi: int) -> None:
+    """Lay out ``fig`` (``tight_layout``), write it atomically to ``path`` and close it.
+
+    Args:
+      fig: a matplotlib ``Figure``.
+      path: the image file; its suffix picks the format (``.png``).
+      dpi: resolution (dots per inch).
+
+    Example:
+      >>> import matplotlib; matplotlib.use("Agg")  # no display needed
+      >>> import tempfile, matplotlib.pyplot as plt
+      >>> fig, _ = plt.subplots()
+      >>> tmp = tempfile.TemporaryDirectory()
+      >>> save_figure(fig, pathlib.Path(tmp.name) / "f.png", dpi=50)
+      >>> os.listdir(tmp.name), plt.fignum_exists(fig.number)  # no temporary file left; closed
+      (['f.png'], False)
+      >>> tmp.cleanup()
+    """
+    import matplotlib.pyplot as plt
+
+    fig.tight_layout()
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=dpi, format=pathlib.Path(path).suffix[1:])
+    finally:
+        plt.close(fig)
 
 
 def _json_default(o):
