@@ -276,15 +276,26 @@ def test_grasp_found_is_one_rule_for_plans_and_their_records(feasible, fitness, 
     assert bool(p.grasp_found) == grasp_found(p) == grasp_found(d) == grasp_found(older) == want
 
 
+OUTSIDE = 1e-5
+"""Beyond a bound by more than the simulator's tolerance on x (1e-6, rad or m)."""
+
+
 def test_default_bounds_have_one_home():
-    """Bounds.default() is X_BOUNDS in float32, and the simulator's default bounds are the same numbers."""
+    """Bounds.default() is X_BOUNDS in float32, and the simulator accepts x exactly on each default
+    bound and refuses it just beyond (its default check is the same numbers)."""
     import math
 
     from scoopjax.model.results import X_BOUNDS
-    from scoopjax.sim import controller
+    from scoopjax.sim.controller import as_plan
 
     b = scoopjax.Bounds.default()
     np.testing.assert_array_equal(np.asarray(b.lower), np.float32([lo for lo, _ in X_BOUNDS]))
     np.testing.assert_array_equal(np.asarray(b.upper), np.float32([hi for _, hi in X_BOUNDS]))
     assert X_BOUNDS[2] == (0.0, 0.08) and X_BOUNDS[4] == (-math.radians(20), math.radians(20))
-    assert tuple(controller.DEFAULT_BOUNDS) == X_BOUNDS
+    mid = np.array([(lo + hi) / 2 for lo, hi in X_BOUNDS])
+    for i, (lo, hi) in enumerate(X_BOUNDS):
+        for edge, beyond in ((lo, lo - OUTSIDE), (hi, hi + OUTSIDE)):
+            plan = {"x": np.where(np.arange(5) == i, edge, mid), "T_world_hand": np.eye(4), "plane_normal": [0, 0, 1]}
+            as_plan(plan)  # on the bound: accepted
+            with pytest.raises(ValueError, match="outside its bounds"):
+                as_plan(dict(plan, x=np.where(np.arange(5) == i, beyond, mid)))
