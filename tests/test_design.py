@@ -36,7 +36,7 @@ def _stack(*hands):
 
 
 def test_default_d_origin_is_the_scoop_centre():
-    # Independent reference: SSG.md puts the object centre at x = L/2 + d on H's x axis.
+    # Independent reference: docs/model.md puts the object centre at x = L/2 + d on H's x axis.
     h = HandParams()
     assert h.d_offset == 0.0
     x = jnp.array([0.0, 0.0, 0.013, 0.7, 0.0])
