@@ -259,6 +259,7 @@ def refine_in_core(
       Traced with ``jax.eval_shape``, not compiled (``refine`` shows a real run):
 
       >>> import jax, jax.numpy as jnp
+      >>> from scoopjax.model import cloud as cloud_lib
       >>> from scoopjax.model.objective import Footprint
       >>> oc = cloud_lib.ObjectCloud(jnp.zeros((64, 3)), jnp.ones(64, bool), jnp.eye(3), jnp.zeros(3),
       ...                            jnp.zeros(3), jnp.asarray(0.03))
