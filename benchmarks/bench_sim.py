@@ -81,7 +81,7 @@ def workload(plans, scene, B: int, n_scenes: int):
 
     from scoopjax.workflows.verify import perturbed_scenes
 
-    worlds = perturbed_scenes(scene, jax.random.key(0), n_scenes, 0.005, 0.1)
+    worlds = perturbed_scenes(scene, jax.random.key(0), n_scenes, (0.005, 0.1))
     K = max(B // n_scenes, 1)
     return [p for p in plans[:K] for _ in worlds], [w for _ in range(K) for w in worlds]
 

@@ -334,7 +334,7 @@ def _zero_plan(feasible=False):
 
     import jax.numpy as jnp
 
-    from scoopjax.planning.planner import Plan
+    from scoopjax.model.results import Plan
 
     shapes = dict(x=(5,), contact_points=(10, 3), contact_normals=(10, 3), contact_mask=(10,), q=(2, 4),
                   T_world_hand=(4, 4), plane_normal=(3,), object_center=(3,), history=(3,))

@@ -91,7 +91,7 @@ def test_straight_fingers_point_forward_at_base_height():
 
 
 def test_flexion_direction_follows_the_dovetail_angle():
-    """SSG.md: θR = −90° bends the right finger toward +y, θL = +90° the left toward −y; θ = 0: −z."""
+    """docs/model.md: θR = −90° bends the right finger toward +y, θL = +90° the left toward −y; θ = 0: −z."""
     h = HandParams()
     q = jnp.full((2, 4), 0.3)
     for theta, finger, axis, sign in [((-np.pi / 2, np.pi / 2), 0, 1, +1), ((-np.pi / 2, np.pi / 2), 1, 1, -1),

@@ -15,7 +15,7 @@ from scoopjax.model import cloud as cl
 from scoopjax.model import objective as ob
 from scoopjax.model.config import ModelConfig
 
-AREA_RTOL = 0.05  # SSG.md: within 5 % of the analytic footprint on sphere, box, cylinder, capsule
+AREA_RTOL = 0.05  # docs/model.md: within 5 % of the analytic footprint on sphere, box, cylinder, capsule
 FIT_ATOL = 1e-4  # float32 model under rigid motions (transforms round-off moves points by ~1e-8 m)
 
 

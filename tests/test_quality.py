@@ -69,7 +69,7 @@ def ref_sv(points, center, *, contact_type="hard", unit=1.0):
     return ref.singular_values(G), ref.gii(G)
 
 
-# --- SynGrasp's reference values (SYNGRASP.md) ----------------------------------------------------
+# --- SynGrasp's reference values (docs/syngrasp.md) ----------------------------------------------------
 
 
 @pytest.mark.parametrize("impl,atol", [(jax_sv, ATOL_JAX), (ref_sv, ATOL_REF)], ids=["jax", "reference"])
@@ -98,7 +98,7 @@ def test_three_hard_fingers_at_120_degrees(impl, atol):
 
 @pytest.mark.parametrize("r_mm", [10.0, 25.0, 50.0])
 def test_three_at_120_on_radius_r_gives_one_over_r(r_mm):
-    """SYNGRASP.md: three contacts 120° apart on a circle of radius r (≥ √2, mm) give GII = 1/r."""
+    """docs/syngrasp.md: three contacts 120° apart on a circle of radius r (≥ √2, mm) give GII = 1/r."""
     pts_m = THREE_120 * r_mm * 1e-3
     _, g_ref = ref_sv(pts_m, np.zeros(3), unit=1e-3)
     _, g_jax = jax_sv(pts_m, np.zeros(3), unit=1e-3)

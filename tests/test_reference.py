@@ -1,6 +1,6 @@
 """The JAX model (``scoopjax.planning.planner.evaluate``) against the independent NumPy reference.
 
-``tests/reference.py`` re-implements, in float64 and from the words of ``SSG.md`` and the
+``tests/reference.py`` re-implements, in float64 and from the words of ``docs/model.md`` and the
 docstring of ``scoopjax/model/contact.py``, the plane frame, the forward kinematics, feasibility, the
 closing loop, the contacts, SynGrasp's grasp matrix and GII, the footprint and the fitness. Here
 both run on the same (float32-rounded) synthetic clouds at the same decision vectors.
@@ -47,7 +47,7 @@ ATOL_GII = 1e-4
 RTOL_AREA = 0.01
 """The issue's area tolerance, relative to the object's whole footprint (see ``_area_tol``)."""
 RTOL_AREA_ANALYTIC = 0.05
-"""SSG.md: the footprint 'should be within 5 % of the analytic footprint'."""
+"""docs/model.md: the footprint 'should be within 5 % of the analytic footprint'."""
 MIN_FINGER_CASES = 0.7
 """At least this fraction of the cases must have finger contacts, or the comparison is weak."""
 MIN_EXACT_CASES = 0.9
@@ -64,7 +64,7 @@ DIMS = ref.Dims.from_hand(HAND)
 
 LO = np.array([-math.pi, 0.0, 0.0, -math.pi, math.radians(-20)])
 HI = np.array([0.0, math.pi, 0.080, math.pi, math.radians(20)])
-"""The default bounds of x = [θR, θL, d, γ, α] (rad, rad, m, rad, rad), SSG.md."""
+"""The default bounds of x = [θR, θL, d, γ, α] (rad, rad, m, rad, rad), docs/model.md."""
 
 
 # --- Synthetic clouds (sampled uniformly over their surfaces, in a local frame with the plane
@@ -296,7 +296,7 @@ def test_reference_fk_matches_jax_fk():
 
 
 def test_reference_fk_follows_the_ssg_description():
-    """SSG.md: straight fingers along +x at z = 85 mm, y = ∓50 mm; θR = −90° flexes toward +y,
+    """docs/model.md: straight fingers along +x at z = 85 mm, y = ∓50 mm; θR = −90° flexes toward +y,
     θL = +90° toward −y; θ = 0 flexes toward the scoop (−z)."""
     q0 = np.zeros((2, 4))
     j = ref.fingers_u(np.zeros(2), q0, DIMS)
@@ -319,7 +319,7 @@ def test_case_matches_reference(name, i):
     assert c["dq"] <= ATOL_Q_STEP, c
     assert c["support"][0] == c["support"][1] and c["palm"][0] == c["palm"][1], c
     assert abs(c["gii"][0] - c["gii"][1]) <= ATOL_GII, c
-    # fo2's zero rule (SSG.md point 5) and its GII part; its area part is tested separately.
+    # fo2's zero rule (docs/model.md, rule 5) and its GII part; its area part is tested separately.
     assert (c["fo2"][0] > 0) == (c["fo2"][1] > 0), c
     if c["fo2"][1] > 0:
         assert abs((c["fo2"][0] - c["area"][0]) - (c["fo2"][1] - c["area"][1])) <= ATOL_GII, c
@@ -348,7 +348,7 @@ def test_wall_obstacle_changes_the_reference_closing():
 
 @pytest.mark.parametrize("name", OBJECTS)
 def test_reference_footprint_within_5pc_of_analytic(name):
-    """SSG.md: the closed footprint is within 5 % of the analytic one on these shapes."""
+    """docs/model.md: the closed footprint is within 5 % of the analytic one on these shapes."""
     d = object_data(name)
     assert abs(d["fp"].area / d["analytic"] - 1.0) <= RTOL_AREA_ANALYTIC
 

@@ -350,11 +350,11 @@ class Viewer:
           True
         """
         from scoopjax import sim
-        from scoopjax.sim.controller import DEFAULT_BOUNDS
+        from scoopjax.model.results import X_BOUNDS
 
         plan = dict(self.plan, x=self.x.tolist(), T_world_hand=self.geometry.T_world_hand.tolist())
-        lo = np.array([b[0] for b in DEFAULT_BOUNDS])
-        hi = np.array([b[1] for b in DEFAULT_BOUNDS])
+        lo = np.array([b[0] for b in X_BOUNDS])
+        hi = np.array([b[1] for b in X_BOUNDS])
         if not ((self.x >= lo - 1e-6) & (self.x <= hi + 1e-6)).all():
             self.sim_status.content = "x is outside the simulator's bounds"
             return

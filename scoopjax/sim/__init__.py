@@ -5,7 +5,7 @@ Public names: ``simulate``, ``simulate_batch``, ``SimResult``, ``ContactEvent``,
 ``plan_for``, ``box_plan``, ``agreement_plans``, ``render_keyframes``, ``render_video``.
 """
 
-from scoopjax.sim.controller import DEFAULT_BOUNDS, ControllerConfig
+from scoopjax.sim.controller import ControllerConfig
 from scoopjax.sim.mjcf import PhysicsConfig, hand_mjcf, scene_mjcf
 from scoopjax.sim.rollout import (
     BACKENDS,
@@ -21,7 +21,6 @@ from scoopjax.sim.scoring import ContactEvent, SimResult
 
 __all__ = [
     "BACKENDS",
-    "DEFAULT_BOUNDS",
     "ContactEvent",
     "ControllerConfig",
     "PhysicsConfig",

@@ -52,14 +52,7 @@ from typing import Any, Mapping
 
 import numpy as np
 
-DEFAULT_BOUNDS = (
-    (-math.pi, 0.0),
-    (0.0, math.pi),
-    (0.0, 0.080),
-    (-math.pi, math.pi),
-    (-math.radians(20.0), math.radians(20.0)),
-)
-"""Default bounds of x = [θR, θL, d, γ, α] (rad, rad, m, rad, rad), the model's (``docs/model.md``)."""
+from scoopjax.model.results import X_BOUNDS
 
 _BOUND_TOL = 1e-6
 
@@ -235,7 +228,7 @@ def as_plan(plan: Any, bounds: tuple[tuple[float, float], ...] | None = None) ->
 
     Args:
       plan: a ``Plan``-like object or a mapping with keys ``x``, ``T_world_hand``, ``plane_normal``.
-      bounds: five (lo, hi) pairs for x; default ``DEFAULT_BOUNDS``.
+      bounds: five (lo, hi) pairs for x; default ``model.results.X_BOUNDS``.
 
     Returns:
       The validated ``PlanArrays``.
@@ -269,7 +262,7 @@ def as_plan(plan: Any, bounds: tuple[tuple[float, float], ...] | None = None) ->
     for name, a in (("x", x), ("T_world_hand", T), ("plane_normal", n)):
         if not np.isfinite(a).all():
             raise ValueError(f"plan.{name} has non-finite values: {a.tolist()}")
-    bounds = DEFAULT_BOUNDS if bounds is None else bounds
+    bounds = X_BOUNDS if bounds is None else bounds
     names = ("θR", "θL", "d", "γ", "α")
     for i, (lo, hi) in enumerate(bounds):
         if not lo - _BOUND_TOL <= x[i] <= hi + _BOUND_TOL:

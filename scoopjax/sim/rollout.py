@@ -190,7 +190,7 @@ def simulate_batch(
       key: optional JAX PRNG key; if given, each rollout's object start pose is perturbed by
         normal noise of std ``pose_noise`` = (position m, yaw rad).
       hand, physics, cfg: hand dimensions, physics settings, controller settings.
-      bounds: bounds of x (default ``controller.DEFAULT_BOUNDS``).
+      bounds: bounds of x (default ``model.results.X_BOUNDS``).
       nthread: C backend threads (default: the CPUs this process may run on). With several
         scenes, up to ``max(nthread, 2)`` scene groups run at once, each on ``nthread`` threads of
         its own (the outcomes are those of one group after the other).

@@ -39,10 +39,11 @@ import jax.numpy as jnp
 import numpy as np
 
 from scoopjax.model.hand import HandParams
+from scoopjax.model.results import grasp_found
 from scoopjax.sim import simulate_batch
 from scoopjax.types import Array
 from scoopjax.workflows.scenario import Scenario
-from scoopjax.workflows.trials import grasp_found, plan_scenarios
+from scoopjax.workflows.trials import plan_scenarios
 
 
 def _traced_fields() -> list[str]:

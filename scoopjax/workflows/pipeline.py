@@ -318,7 +318,7 @@ def segment_capture(capture, *, up=None, target_pixel=None, target_id: int | Non
     """Segment a real RGB-D :class:`scoopjax.perception.sensors.Capture` (organised, its optical axis).
 
     Args:
-      capture: from ``scoopjax.perception.sensors.load_capture`` (or ``read_rosbag``).
+      capture: from ``scoopjax.perception.sensors.load_capture`` (or ``scoopjax.perception.rosbag.read_rosbag``).
       up: optional (3,) anti-gravity direction in the world frame (with a camera pose: usually
         +z; default: the normal of the largest plane the target touches).
       target_pixel: optional (u, v) pixel of the object; target_id: optional object id;

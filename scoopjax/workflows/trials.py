@@ -37,7 +37,7 @@ from scoopjax.data import synthetic as scene
 from scoopjax.model import cloud as cloud_lib
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
-from scoopjax.model.results import Bounds, check_bounds
+from scoopjax.model.results import Bounds, check_bounds, grasp_found
 from scoopjax.planning.planner import plan_core
 from scoopjax.planning.search import SearchConfig
 from scoopjax.sim import ControllerConfig, PhysicsConfig, simulate_batch
@@ -193,20 +193,6 @@ def plan_scenarios(keys: Sequence[Array], scenarios: Sequence[Scenario], hands: 
         for j in range(min(chunk, B - s0)):
             out.append(jax.tree_util.tree_map(lambda a, j=j: a[j], plans).to_dict())
     return out
-
-
-def grasp_found(plan: dict) -> bool:
-    """The plan's model found a grasp (``Plan.grasp_found``: feasible, fitness > 0, a finger
-    contact); a record of an older run without the field is judged from its fields.
-
-    Example:
-      >>> grasp_found({"grasp_found": True}), grasp_found({"feasible": True, "fitness": 0.2, "contact_kinds": ["scoop"]})
-      (True, False)
-    """
-    if "grasp_found" in plan:
-        return bool(plan["grasp_found"])
-    fingers = [k for k in plan.get("contact_kinds", []) if k.startswith("finger")]
-    return bool(plan["feasible"]) and float(plan["fitness"]) > 0 and bool(fingers)
 
 
 # ----------------------------------------------------------------------------------------------
