@@ -65,22 +65,13 @@ def _verify_option(verify: Any) -> VerifyConfig | None:
     return verify
 
 
+# The return type by ``verify`` (the other options, typed on the implementation, pass through).
 @overload
-def plan(cloud: Any, plane_normal: Any = ..., *, key: Array | None = ..., objective: str = ...,
-         hand: HandParams | None = ..., bounds: Bounds | None = ..., config: ModelConfig | None = ...,
-         search: SearchConfig | None = ..., plane_offset: float | None = ..., reference_axis: Any = ...,
-         obstacles: Any = ..., refine: Any = ..., robust: Any = ..., perturbation: Any = ...,
-         top_k: int | None = ..., top_k_tolerance: float = ..., split_population: bool = ...,
-         verify: Literal[False] | None = ...) -> Plan: ...
+def plan(cloud: Any, plane_normal: Any = ..., *, verify: Literal[False] | None = ..., **options: Any) -> Plan: ...
 
 
 @overload
-def plan(cloud: Any, plane_normal: Any = ..., *, key: Array | None = ..., objective: str = ...,
-         hand: HandParams | None = ..., bounds: Bounds | None = ..., config: ModelConfig | None = ...,
-         search: SearchConfig | None = ..., plane_offset: float | None = ..., reference_axis: Any = ...,
-         obstacles: Any = ..., refine: Any = ..., robust: Any = ..., perturbation: Any = ...,
-         top_k: int | None = ..., top_k_tolerance: float = ..., split_population: bool = ...,
-         verify: VerifyConfig | Literal[True]) -> VerifiedPlan: ...
+def plan(cloud: Any, plane_normal: Any = ..., *, verify: VerifyConfig | Literal[True], **options: Any) -> VerifiedPlan: ...
 
 
 def plan(

@@ -119,13 +119,7 @@ def rot_x(a: Array) -> Array:
 
 
 def rot_y(a: Array) -> Array:
-    """(3, 3) rotation by ``a`` rad about +y (right-hand rule).
-
-    Args:
-      a: () angle (rad).
-
-    Returns:
-      (3, 3) rotation matrix ``R`` with ``R @ p`` rotating the column vector ``p``.
+    """(3, 3) rotation by ``a`` () rad about +y (right-hand rule), as :func:`rot_x` about +x.
 
     Example:
       >>> import jax.numpy as jnp
@@ -138,13 +132,7 @@ def rot_y(a: Array) -> Array:
 
 
 def rot_z(a: Array) -> Array:
-    """(3, 3) rotation by ``a`` rad about +z (right-hand rule).
-
-    Args:
-      a: () angle (rad).
-
-    Returns:
-      (3, 3) rotation matrix ``R`` with ``R @ p`` rotating the column vector ``p``.
+    """(3, 3) rotation by ``a`` () rad about +z (right-hand rule), as :func:`rot_x` about +x.
 
     Example:
       >>> import jax.numpy as jnp
