@@ -223,3 +223,21 @@ def test_coacd_cache_lands_in_the_cache_folder(tmp_path, monkeypatch):
     monkeypatch.setenv(cache.ENV, str(tmp_path / "c"))
     assert mesh._cache_root() == tmp_path / "c" / "coacd"
     assert _mode(tmp_path / "c" / "coacd") == 0o700 and _mode(tmp_path / "c") == 0o700
+
+
+@pytest.mark.parametrize("command", [["plan", "{p}", "--plane-normal", "0", "0", "1"], ["simulate", "{p}", "--object", "box"]])
+def test_a_fresh_process_refuses_an_oversized_input_before_importing_jax(tmp_path, command):
+    """The size check runs on the parsed arguments before JAX is imported (so the refusal is quick
+    in a new process; the time is reported by the print, not asserted)."""
+    import subprocess
+    import sys
+
+    p = _sparse(tmp_path / ("huge.npy" if command[0] == "plan" else "huge.json"), BIG_MB)
+    argv = [a.format(p=p) for a in command]
+    code = ("import sys, time; t0 = time.perf_counter(); from scoopjax.cli import main; rc = main(%r); "
+            "print(rc, 'jax' in sys.modules, round(time.perf_counter() - t0, 3))" % (argv,))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    rc, jax_imported, seconds = out.stdout.split()
+    assert (int(rc), jax_imported) == (cli.EXIT_BAD_INPUT, "False"), out.stderr
+    assert out.stderr.count("\n") == 1 and "more than the limit" in out.stderr
+    print(f"{command[0]}: refused in {seconds} s in a fresh process (bound {REFUSE_S} s)")

@@ -19,6 +19,7 @@ the object in physics). JAX's persistent compilation cache is on for every comma
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 
@@ -100,6 +101,51 @@ def build_parser() -> argparse.ArgumentParser:
     return ap
 
 
+INPUT_FILES: dict[str, tuple[tuple[str, str], ...]] = {
+    "plan": (("files", "cloud"),),
+    "simulate": (("plan", "plan"),),
+    "view": (("plan", "plan"), ("cloud", "cloud")),
+    "grasp": (("scene", "cloud"), ("depth", "image"), ("rgb", "image")),
+}
+"""Command → its file arguments (argparse ``dest``) and their kind in ``scoopjax.io.MAX_INPUT_MB``."""
+
+
+def oversized_input(args: argparse.Namespace) -> str | None:
+    """The error line for the first file argument over its input size limit, or None.
+
+    Run on the parsed arguments before anything heavy (JAX) is imported, so that an oversized
+    input is refused at once; only existing files are checked (a missing file, or a built-in
+    name such as ``table:apple``, is the command's to report). The commands check again when
+    they read the file.
+
+    Example:
+      >>> import tempfile
+      >>> with tempfile.NamedTemporaryFile(suffix=".json") as f:
+      ...     _ = f.write(b"x" * 2048); f.flush()
+      ...     ok = oversized_input(argparse.Namespace(command="simulate", plan=f.name))
+      ...     os.environ["SCOOPJAX_MAX_INPUT_MB"] = "0.001"
+      ...     try:
+      ...         line = oversized_input(argparse.Namespace(command="simulate", plan=f.name))
+      ...     finally:
+      ...         del os.environ["SCOOPJAX_MAX_INPUT_MB"]
+      >>> ok is None, "more than the limit" in line or "limit" in line
+      (True, True)
+    """
+    from pathlib import Path
+
+    from scoopjax import io
+
+    for dest, kind in INPUT_FILES.get(getattr(args, "command", ""), ()):
+        value = getattr(args, dest, None)
+        for path in value if isinstance(value, list) else [value]:
+            if isinstance(path, str) and Path(path).is_file():
+                try:
+                    io.check_input_size(path, kind)
+                except ValueError as e:
+                    return " ".join(str(e).split())
+    return None
+
+
 def main(argv: list[str] | None = None, *, compile_cache: bool | None = None) -> int:
     """Entry point of the ``scoopjax`` console script.
 
@@ -137,9 +183,11 @@ def main(argv: list[str] | None = None, *, compile_cache: bool | None = None) ->
         args = build_parser().parse_args(argv)
     except SystemExit as e:  # --help, --version (0) and usage errors (2)
         return int(e.code or 0) if not isinstance(e.code, str) else EXIT_USAGE
+    too_big = oversized_input(args)  # before JAX is imported: an oversized input is refused in a fraction of a second
+    if too_big:
+        error(args.command, too_big)
+        return EXIT_BAD_INPUT
     if "jax" not in sys.modules:  # XLA's C++ log lines ("Very slow compile?") are not for the user
-        import os
-
         os.environ.setdefault("TF_CPP_MIN_LOG_LEVEL", "3")
     from scoopjax import cache
     from scoopjax.planning import parallel
