@@ -10,7 +10,6 @@ Usage: ``PYTHONPATH=. python benchmarks/fig9.py [--quick] [--out DIR]``
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 
@@ -19,7 +18,7 @@ import numpy as np
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, write_summary  # noqa: E402
-from scoopjax.workflows.trials import add_common_args  # noqa: E402
+from scoopjax.workflows.trials import experiment_parser  # noqa: E402
 
 NAME = "fig9"
 VARS = [("theta_r_deg", "θR (deg)"), ("theta_l_deg", "θL (deg)"), ("d_mm", "d (mm)"), ("gamma_deg", "γ (deg)"),
@@ -77,8 +76,7 @@ def plot(recs: list[dict], out: pathlib.Path, st: dict) -> None:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_args(ap, RESULTS)
+    ap = experiment_parser(__doc__, RESULTS)
     args = ap.parse_args(argv)
     out = pathlib.Path(args.out)
     src = out / "table3_success.jsonl"

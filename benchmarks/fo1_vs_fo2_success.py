@@ -9,7 +9,6 @@ Usage: ``PYTHONPATH=. python benchmarks/fo1_vs_fo2_success.py [--quick] [--out D
 
 from __future__ import annotations
 
-import argparse
 import math
 import pathlib
 import sys
@@ -24,7 +23,13 @@ from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
-from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials, success_config  # noqa: E402
+from scoopjax.workflows.trials import (  # noqa: E402
+    config_dict,
+    configs,
+    experiment_parser,
+    run_trials,
+    success_config,
+)
 
 NAME = "fo1_vs_fo2_success"
 OBJECTS = ("apple", "chips_can", "gelatin_box")
@@ -67,8 +72,7 @@ def markdown(recs: list[dict], note: str) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_args(ap, RESULTS)
+    ap = experiment_parser(__doc__, RESULTS)
     ap.add_argument("--trials", type=int, default=None, help="trials per object and objective (default 5; quick 1)")
     args, out = records.parse_with_out(ap, argv)
     cfg, srch, batch = configs(args)

@@ -18,7 +18,6 @@ Outputs ``identified_hand_sim.jsonl`` (one record per trial; a rerun skips those
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import os
@@ -35,7 +34,7 @@ from scoopjax.model.hand import IDENTIFIED_FIT  # noqa: E402
 from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import reason_kind, taxonomy, taxonomy_markdown  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
-from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials  # noqa: E402
+from scoopjax.workflows.trials import config_dict, configs, experiment_parser, run_trials  # noqa: E402
 
 NAME = "identified_hand_sim"
 GROUPS = ("exp1", "exp2_wall", "exp2_table")
@@ -119,8 +118,7 @@ def markdown(ident: list[dict], default: dict[str, dict], note: str) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_args(ap, RESULTS)
+    ap = experiment_parser(__doc__, RESULTS)
     ap.add_argument("--experiments", default="exp1", help="exp1 and/or exp2 (comma-separated; default exp1)")
     ap.add_argument("--default-results", default=str(RESULTS / "table3_success.jsonl"),
                     help="the default hand's committed records (same trial ids)")

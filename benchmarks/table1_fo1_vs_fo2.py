@@ -10,7 +10,6 @@ Usage: ``PYTHONPATH=. python benchmarks/table1_fo1_vs_fo2.py [--quick] [--out DI
 
 from __future__ import annotations
 
-import argparse
 import pathlib
 import sys
 import time
@@ -21,7 +20,7 @@ from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import VIEW_POINTS, TrialSpec  # noqa: E402
-from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials  # noqa: E402
+from scoopjax.workflows.trials import config_dict, configs, experiment_parser, run_trials  # noqa: E402
 
 PAPER_D_MM = {  # Table I: (mean, std) of d in mm, fo1 then fo2
     "apple": ((28.2, 4.26), (9.39, 1.45)), "metal_bowl": ((11.1, 15.1), (0.22, 2.37)),
@@ -114,8 +113,7 @@ def plot(summ: dict, out: pathlib.Path) -> None:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_args(ap, RESULTS)
+    ap = experiment_parser(__doc__, RESULTS)
     ap.add_argument("--runs", type=int, default=None, help="planner runs per object and objective (default 5; quick 1)")
     args, out = records.parse_with_out(ap, argv)
     cfg, srch, batch = configs(args)

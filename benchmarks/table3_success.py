@@ -18,7 +18,6 @@ Usage: ``PYTHONPATH=. python benchmarks/table3_success.py [--quick] [--out DIR] 
 
 from __future__ import annotations
 
-import argparse
 import math
 import pathlib
 import sys
@@ -33,7 +32,13 @@ from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
-from scoopjax.workflows.trials import add_common_args, config_dict, configs, run_trials, success_config  # noqa: E402
+from scoopjax.workflows.trials import (  # noqa: E402
+    config_dict,
+    configs,
+    experiment_parser,
+    run_trials,
+    success_config,
+)
 
 NAME = "table3_success"
 PAPER = {  # Table III: (exp1, exp2 wall, exp2 table) as (successes, trials)
@@ -202,8 +207,7 @@ def plot(recs: list[dict], out: pathlib.Path) -> None:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_args(ap, RESULTS)
+    ap = experiment_parser(__doc__, RESULTS)
     ap.add_argument("--experiments", default="exp1,exp2,exp3")
     ap.add_argument("--trials", type=int, default=None, help="Exp. 1 trials per object (default 10; quick 1)")
     ap.add_argument("--per-orientation", type=int, default=None, help="Exp. 2 trials per orientation (default 3; quick 1)")

@@ -30,7 +30,6 @@ first-N subset.
 
 from __future__ import annotations
 
-import argparse
 import math
 import os
 import pathlib
@@ -50,7 +49,7 @@ from scoopjax import sim  # noqa: E402
 from scoopjax.workflows import records  # noqa: E402
 from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, progress, write_summary  # noqa: E402
 from scoopjax.workflows.scenario import replan_scenario  # noqa: E402
-from scoopjax.workflows.trials import add_common_args, config_dict, configs  # noqa: E402
+from scoopjax.workflows.trials import config_dict, configs, experiment_parser  # noqa: E402
 from scoopjax.workflows.verify import VerifyConfig, plan_verified  # noqa: E402
 
 NAME = "verify_study"
@@ -157,8 +156,7 @@ def markdown(t, note) -> str:
 
 
 def main(argv=None) -> None:
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    add_common_args(ap, RESULTS)
+    ap = experiment_parser(__doc__, RESULTS)
     ap.add_argument("--experiments", default="exp1,exp2,exp3,fo")
     ap.add_argument("-K", type=int, default=8, help="candidates (default 8)")
     ap.add_argument("-M", type=int, default=4, help="perturbations per candidate (default 4)")

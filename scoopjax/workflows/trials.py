@@ -367,6 +367,22 @@ def add_common_args(ap, out_default: str) -> None:
                     help="execute the plans recorded in DIR/<name>.jsonl instead of planning again (with --jitter-seed)")
 
 
+def experiment_parser(doc: str, out_default: str) -> Any:
+    """An experiment script's parser: its docstring's first line as the description and the shared
+    options of :func:`add_common_args`; the script adds its own.
+
+    Example:
+      >>> ap = experiment_parser("Table I: fo1 vs fo2.\n\nMore.", "results")
+      >>> ap.description, ap.parse_args([]).out
+      ('Table I: fo1 vs fo2.', 'results')
+    """
+    import argparse
+
+    ap = argparse.ArgumentParser(description=doc.splitlines()[0])
+    add_common_args(ap, out_default)
+    return ap
+
+
 def configs(args) -> tuple[Any, Any, int]:
     """``(ModelConfig, SearchConfig, batch)`` of a script's arguments (:func:`add_common_args`).
 
