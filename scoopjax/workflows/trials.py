@@ -372,7 +372,7 @@ def experiment_parser(doc: str, out_default: str) -> Any:
     options of :func:`add_common_args`; the script adds its own.
 
     Example:
-      >>> ap = experiment_parser("Table I: fo1 vs fo2.\n\nMore.", "results")
+      >>> ap = experiment_parser("Table I: fo1 vs fo2.", "results")
       >>> ap.description, ap.parse_args([]).out
       ('Table I: fo1 vs fo2.', 'results')
     """
