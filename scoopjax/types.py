@@ -6,6 +6,7 @@ import dataclasses
 from typing import Any, TypeVar
 
 import jax
+import numpy as np
 
 Array = jax.Array
 """A JAX array."""
@@ -80,3 +81,20 @@ def replace(obj: T, **changes: Any) -> T:
       (0.01, 0.008)
     """
     return dataclasses.replace(obj, **changes)
+
+
+def batch_length(leaf: Any, single_ndim: int, what: str) -> int:
+    """The batch length of a result whose ``leaf`` has ``single_ndim`` dimensions for one item.
+
+    Raises:
+      TypeError: the result is a single item (nothing to index).
+
+    Example:
+      >>> batch_length(np.zeros((3, 5)), 1, "Plan")
+      3
+    """
+    shape = np.shape(leaf)
+    if len(shape) <= single_ndim:
+        raise TypeError(f"a single {what} has no length and cannot be indexed "
+                        "(plan_batch and a (P, 5) evaluate return batches)")
+    return int(shape[0])

@@ -21,7 +21,7 @@ import numpy as np
 from scoopjax.model import geometry
 from scoopjax.model import objective as obj_lib
 from scoopjax.model.hand import HandParams, T_plane_hand
-from scoopjax.types import Array, pytree_dataclass
+from scoopjax.types import Array, batch_length, pytree_dataclass
 
 VARIABLES = ("theta_r", "theta_l", "d", "gamma", "alpha")
 """Names of the decision variables, in order."""
@@ -76,6 +76,56 @@ class EvalResult:
     """(2, n) final flexion angles of the right and left finger (rad)."""
     T_world_hand: Array
     """(4, 4) pose of the hand frame H in the world (m)."""
+
+    def __len__(self) -> int:
+        """Number of x evaluated (a batch: :func:`evaluate` of (P, 5)); a single x has no length.
+
+        Example:
+          >>> import jax, jax.numpy as jnp
+          >>> r = EvalResult(*[jnp.zeros((4,) + s) for s in ((), (), (), (), (10, 3), (10, 3), (10,), (2, 4), (4, 4))])
+          >>> len(r), float(r[2].fitness), r[1:3].fitness.shape
+          (4, 0.0, (2,))
+        """
+        return batch_length(self.fitness, 0, "EvalResult")
+
+    def __getitem__(self, i: Any) -> "EvalResult":
+        """Result ``i`` (or a slice) of a batch of evaluations (example: :meth:`__len__`'s)."""
+        batch_length(self.fitness, 0, "EvalResult")
+        return jax.tree_util.tree_map(lambda v: v[i], self)
+
+    def __iter__(self):
+        """The results of a batch in order (a single result raises TypeError)."""
+        return (self[i] for i in range(len(self)))
+
+    def __bool__(self) -> bool:
+        """Always True, as :meth:`Plan.__bool__`."""
+        return True
+
+    def to_dict(self) -> dict[str, Any] | list[dict[str, Any]]:
+        """JSON-ready values (SI, plus labelled degree fields): fitness, gii, area_ratio, feasible,
+        the existing contacts (``contact_points_m``, ``contact_kinds``), ``finger_q_deg`` and
+        ``T_world_hand``; a list of such dicts for a batch.
+
+        Example:
+          >>> import jax.numpy as jnp
+          >>> r = EvalResult(*[jnp.zeros(s) for s in ((), (), (), (), (10, 3), (10, 3), (10,), (2, 4), (4, 4))])
+          >>> d = r.to_dict(); d["fitness"], d["feasible"], d["contact_kinds"], len(d["T_world_hand"])
+          (0.0, False, [], 4)
+        """
+        a = jax.tree_util.tree_map(np.asarray, self)
+        if a.fitness.ndim == 1:
+            return [self[i].to_dict() for i in range(a.fitness.shape[0])]
+        mask = a.contact_mask.astype(bool)
+        return {
+            "fitness": float(a.fitness),
+            "gii": float(a.gii),
+            "area_ratio": float(a.area_ratio),
+            "feasible": bool(a.feasible),
+            "contact_points_m": a.contact_points[mask].astype(float).tolist(),
+            "contact_kinds": [contact_names(a.q.shape[-1])[i] for i in np.flatnonzero(mask)],
+            "finger_q_deg": np.degrees(a.q).astype(float).tolist(),
+            "T_world_hand": a.T_world_hand.astype(float).tolist(),
+        }
 
 
 def world_fields(ev: obj_lib.Evaluation, T_world_plane: Array, x: Array, hand: HandParams) -> dict[str, Array]:
@@ -395,6 +445,36 @@ class Plan:
         if not float(a.fitness) > 0:
             return "zero fitness"
         return ""
+
+    def __len__(self) -> int:
+        """Number of plans in a batch (:func:`plan_batch`'s result); a single plan has no length.
+
+        Example:
+          >>> import jax, jax.numpy as jnp
+          >>> len(jax.tree_util.tree_map(lambda v: jnp.stack([v, v, v]), Plan.zeros()))
+          3
+        """
+        return batch_length(self.x, 1, "Plan")
+
+    def __getitem__(self, i: Any) -> "Plan":
+        """Plan ``i`` (or a slice) of a batch: ``plan_batch(...)[0]`` is the first problem's plan.
+
+        Example:
+          >>> import dataclasses, jax, jax.numpy as jnp
+          >>> pb = jax.tree_util.tree_map(lambda v: jnp.stack([v, v + 1]), Plan.zeros())
+          >>> float(pb[1].fitness), pb[1].x.shape, len(pb[:1])
+          (1.0, (5,), 1)
+        """
+        batch_length(self.x, 1, "Plan")
+        return _index(self, i)
+
+    def __iter__(self):
+        """The plans of a batch in order (a single plan raises TypeError)."""
+        return (_index(self, i) for i in range(len(self)))
+
+    def __bool__(self) -> bool:
+        """Always True: a plan is an object, not a container (``if plan:`` asks nothing of its length)."""
+        return True
 
     def to_dict(self) -> dict[str, Any] | list[dict[str, Any]]:
         """JSON-ready values: SI fields plus labelled degree and millimetre fields.

@@ -1,0 +1,57 @@
+"""Batched results index like sequences (issue 28: ``plan_batch(...)[0]``), and EvalResult has
+``to_dict``. The reference is NumPy slicing of each field; no planning runs (seconds)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from scoopjax.model.results import EvalResult, Plan
+
+
+def _batch(single, n: int, seed: int = 0):
+    """A batch of ``n`` copies of ``single`` with distinct random values in every leaf."""
+    rng = np.random.default_rng(seed)
+    return jax.tree_util.tree_map(lambda v: jnp.asarray(rng.normal(size=(n,) + np.shape(v))).astype(jnp.asarray(v).dtype),
+                                  single)
+
+
+def _eval_single() -> EvalResult:
+    shapes = {"contact_points": (10, 3), "contact_normals": (10, 3), "contact_mask": (10,), "q": (2, 4),
+              "T_world_hand": (4, 4)}
+    return EvalResult(**{f.name: jnp.zeros(shapes.get(f.name, ()), bool if f.name in ("feasible", "contact_mask")
+                                           else jnp.float32) for f in dataclasses.fields(EvalResult)})
+
+
+@pytest.mark.parametrize("kind", ["plan", "eval"])
+def test_indexing_a_batch_equals_slicing_each_field(kind):
+    single = Plan.zeros() if kind == "plan" else _eval_single()
+    pb = _batch(single, 3)
+    assert len(pb) == 3
+    for i, item in enumerate(pb):
+        for f in dataclasses.fields(pb):
+            np.testing.assert_array_equal(np.asarray(getattr(item, f.name)), np.asarray(getattr(pb, f.name))[i])
+            np.testing.assert_array_equal(np.asarray(getattr(pb[i], f.name)), np.asarray(getattr(pb, f.name))[i])
+    sl = pb[1:]
+    assert len(sl) == 2 and np.array_equal(np.asarray(sl.fitness), np.asarray(pb.fitness)[1:])
+    assert bool(single) and bool(pb)  # truthiness is not the length
+    with pytest.raises(TypeError, match="single"):
+        single[0]
+    with pytest.raises(TypeError, match="single"):
+        len(single)
+
+
+def test_eval_result_to_dict_matches_its_fields():
+    r = _batch(_eval_single(), 2, seed=1)
+    r = dataclasses.replace(r, contact_mask=jnp.zeros((2, 10), bool).at[0, 1].set(True).at[1, 8].set(True))
+    ds = r.to_dict()
+    assert [d["contact_kinds"] for d in ds] == [["finger_r2"], ["support"]]
+    for i, d in enumerate(ds):
+        assert d["fitness"] == float(np.asarray(r.fitness)[i])
+        np.testing.assert_array_equal(d["contact_points_m"], np.asarray(r.contact_points)[i][np.asarray(r.contact_mask)[i]])
+        np.testing.assert_allclose(d["finger_q_deg"], np.degrees(np.asarray(r.q)[i]), rtol=1e-6)
+        assert np.asarray(d["T_world_hand"]).shape == (4, 4)
