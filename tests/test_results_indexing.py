@@ -55,3 +55,27 @@ def test_eval_result_to_dict_matches_its_fields():
         np.testing.assert_array_equal(d["contact_points_m"], np.asarray(r.contact_points)[i][np.asarray(r.contact_mask)[i]])
         np.testing.assert_allclose(d["finger_q_deg"], np.degrees(np.asarray(r.q)[i]), rtol=1e-6)
         assert np.asarray(d["T_world_hand"]).shape == (4, 4)
+
+
+def test_sim_result_to_dict_is_strict_json_of_its_fields():
+    import json
+    import math
+
+    from scoopjax.sim.scoring import ContactEvent, SimResult
+
+    r = SimResult(False, "dropped", np.arange(3.0), np.zeros((3, 7)), np.ones((3, 7)), np.zeros((3, 3)),
+                  (ContactEvent("scoop_object", 0.5), ContactEvent("dropped", 2.25)), -0.01, float("nan"),
+                  {"step_s": 0.1}, "mujoco", start_collisions=("palm",), steps=3, disturbance=None)
+    d = json.loads(json.dumps(r.to_dict(), allow_nan=False))  # NaN would fail strict JSON
+    for f in dataclasses.fields(SimResult):
+        v = getattr(r, f.name)
+        if isinstance(v, np.ndarray) or f.name == "qpos":
+            assert f.name not in d
+        elif isinstance(v, float) and math.isnan(v):
+            assert d[f.name] is None
+        elif f.name == "contact_events":
+            assert d[f.name] == [{"name": "scoop_object", "time_s": 0.5}, {"name": "dropped", "time_s": 2.25}]
+        else:
+            assert d[f.name] == (list(v) if isinstance(v, tuple) else v), f.name
+    full = r.to_dict(arrays=True)
+    assert full["object_trajectory"] == np.zeros((3, 7)).tolist() and full["qpos"] is None

@@ -9,6 +9,7 @@ rules and their thresholds) for the verdicts and the failure kind.
 from __future__ import annotations
 
 import dataclasses
+from typing import Any
 
 import mujoco
 import numpy as np
@@ -106,6 +107,38 @@ class SimResult:
     held_at_end: bool = False
     """A hand geom (scoop, palm, finger) touched the object in the last ``SuccessConfig.hold_window``
     of the hold."""
+
+    def to_dict(self, arrays: bool = False) -> dict[str, Any]:
+        """JSON-ready values, SI units as the fields (m, rad, s, N): every scalar field (NaN → None),
+        ``contact_events`` as ``[{"name", "time_s"}]``, ``start_collisions`` as a list; with
+        ``arrays`` also ``times``, ``object_trajectory``, ``hand_trajectory``, ``wrist_force`` and
+        ``qpos`` as nested lists (large: one row per recorded step).
+
+        Example:
+          >>> r = SimResult(True, "", np.zeros(2), np.zeros((2, 7)), np.zeros((2, 7)), np.zeros((2, 3)),
+          ...               (ContactEvent("lift_off", 1.7),), 0.1, 0.002, {}, "mujoco")
+          >>> d = r.to_dict(); d["success"], d["lift"], d["push"], d["contact_events"], "times" in d
+          (True, 0.1, None, [{'name': 'lift_off', 'time_s': 1.7}], False)
+        """
+        out: dict[str, Any] = {}
+        for f in dataclasses.fields(self):
+            v = getattr(self, f.name)
+            if isinstance(v, np.ndarray) or (v is None and f.name == "qpos"):
+                if arrays:
+                    out[f.name] = None if v is None else np.asarray(v, float).tolist()
+            elif f.name == "contact_events":
+                out[f.name] = [{"name": e.name, "time_s": float(e.time)} for e in v]
+            elif isinstance(v, tuple):
+                out[f.name] = list(v)
+            elif isinstance(v, float) or isinstance(v, np.floating):
+                out[f.name] = float(v) if np.isfinite(v) else None
+            elif isinstance(v, (bool, np.bool_)):
+                out[f.name] = bool(v)
+            elif isinstance(v, (int, np.integer)):
+                out[f.name] = int(v)
+            else:
+                out[f.name] = v
+        return out
 
 
 def _sens(m: mujoco.MjModel, name: str) -> slice:
