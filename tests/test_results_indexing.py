@@ -79,3 +79,20 @@ def test_sim_result_to_dict_is_strict_json_of_its_fields():
             assert d[f.name] == (list(v) if isinstance(v, tuple) else v), f.name
     full = r.to_dict(arrays=True)
     assert full["object_trajectory"] == np.zeros((3, 7)).tolist() and full["qpos"] is None
+
+
+def test_plan_batch_takes_one_key_like_plan():
+    """``plan_batch(key=k)`` plans problem i with ``split(k, B)[i]``, the same bits as ``keys=``."""
+    from conftest import sphere_cloud
+
+    import scoopjax
+
+    cfg = scoopjax.ModelConfig(n_points=64, area_grid=32)  # tiny: plumbing, not quality
+    search = scoopjax.SearchConfig(population_size=8, max_generations=2, min_generations=1, stall_window=1)
+    pts, k = sphere_cloud(128), jax.random.key(7)
+    a = scoopjax.plan_batch([pts, pts], [0, 0, 1], key=k, config=cfg, search=search)
+    b = scoopjax.plan_batch([pts, pts], [0, 0, 1], keys=jax.random.split(k, 2), config=cfg, search=search)
+    for f in dataclasses.fields(a):
+        np.testing.assert_array_equal(np.asarray(getattr(a, f.name)), np.asarray(getattr(b, f.name)))
+    with pytest.raises(ValueError, match="either key"):
+        scoopjax.plan_batch([pts], [0, 0, 1], key=k, keys=jax.random.split(k, 1), config=cfg, search=search)

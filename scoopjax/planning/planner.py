@@ -390,6 +390,7 @@ def plan_batch(
     clouds: Any,
     plane_normals: Any = None,
     *,
+    key: Array | None = None,
     keys: Array | None = None,
     objective: str = "fo2",
     hand: HandParams | None = None,
@@ -408,8 +409,10 @@ def plan_batch(
         ``Problem.build`` (resampled to ``config.n_points`` points; plane offsets are the lowest
         point of each cloud).
       plane_normals: with clouds only: (3,) for all, or (B, 3).
-      keys: (B,) PRNG keys (default ``jax.random.split(jax.random.key(0), B)``): pass the same
-        problem B times with different keys to get B seeds.
+      key: one PRNG key for the batch, as :func:`plan`'s: problem i gets
+        ``jax.random.split(key, B)[i]`` (default ``jax.random.key(0)``).
+      keys: instead of ``key``, (B,) PRNG keys, one per problem: pass the same problem B times
+        with different keys to get B seeds.
       objective, hand, bounds, search: as in :func:`plan` (shared by all problems). ``hand`` may
         also be a batch of B designs, one per problem: a :class:`HandParams` whose traced leaves
         all have shape (B,) (e.g. ``jax.tree.map(lambda *v: jnp.stack(v), *designs)``; the
@@ -463,7 +466,9 @@ def plan_batch(
                                               config=s.config))
             except ValueError as e:
                 raise ValueError(f"cloud {i}: {e}") from None
-    keys = jax.random.split(jax.random.key(0), B) if keys is None else keys
+    if key is not None and keys is not None:
+        raise ValueError("give plan_batch either key (one for the batch) or keys (one per problem), not both")
+    keys = jax.random.split(jax.random.key(0) if key is None else key, B) if keys is None else keys
     hand_shapes = {jnp.shape(v) for v in jax.tree_util.tree_leaves(hand)}
     hand_batched = hand_shapes != {()}
     if hand_batched and hand_shapes != {(B,)}:
