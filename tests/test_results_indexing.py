@@ -1,5 +1,6 @@
-"""Batched results index like sequences (issue 28: ``plan_batch(...)[0]``), and EvalResult has
-``to_dict``. The reference is NumPy slicing of each field; no planning runs (seconds)."""
+"""Issue 28's API items: batched results index like sequences (``plan_batch(...)[0]``),
+``EvalResult``/``SimResult.to_dict``, ``plan_batch(key=)`` like ``plan``. References: NumPy slicing
+of each field, the dataclass fields, ``keys=split(key, B)``; one tiny plan compile (~45 s)."""
 
 from __future__ import annotations
 
