@@ -17,8 +17,9 @@ Where each input is checked, once:
   it to the planner);
 * the settings (objective, bounds, top-k, refine, robust): ``planning.core.settings`` and
   :func:`scoopjax.planning.planner.plan`;
-* with a cloud and a plane offset, whether the target is a graspable object on that plane at all
-  (``scoopjax.perception.plausibility``, before anything compiles).
+* with a cloud, whether the target is a graspable object on that plane at all
+  (``scoopjax.perception.plausibility``, before anything compiles): not larger than the hand or
+  the scoop, not too small or flat, touching the plane.
 
 Example:
   >>> import numpy as np
@@ -170,9 +171,10 @@ def plan(
       ValueError: a bad cloud, normal, offset, reference axis, obstacle, bound, objective or
         config (the message names the input and the fix); a ``verify`` that is not a
         VerifyConfig; ``verify`` with ``top_k`` or ``refine``; plane arguments with a Problem.
-      scoopjax.perception.plausibility.NoGrasp: (a ValueError) with a cloud and ``plane_offset``,
-        a target that is no object the hand could grasp on that plane (too few points, too small
-        or flat, larger than the hand, not touching or cut by the plane), with the reason.
+      scoopjax.perception.plausibility.NoGrasp: (a ValueError) with a cloud, a target that is no
+        object the hand could grasp on that plane (too small or flat, larger than the hand or the
+        scoop, more than 30 mm from a given plane), with the reason. A prepared Problem is not
+        checked.
 
     Example:
       >>> import numpy as np
@@ -189,7 +191,7 @@ def plan(
       ...
       ValueError: plan: verify= cannot be combined with top_k= (verification plans with top_k=verify.candidates itself)
     """
-    if plane_offset is not None and plane_normal is not None and not isinstance(cloud, Problem):
+    if plane_normal is not None and not isinstance(cloud, Problem):
         from scoopjax.perception import plausibility  # the one home of the rule (issue 27)
 
         plausibility.check_front_door(cloud, plane_normal, plane_offset, hand)

@@ -20,9 +20,15 @@ the scenes:
   (2 · (``finger_base_y`` + reach), reach = ``n_phalanges`` · ``phalanx_length`` +
   ``finger_radius``: 0.48 m). The paper's largest objects (the 159 mm metal bowl, the 182 mm
   pasta pack, the 250 mm chips can) pass;
+* **exceeds the scoop**: the footprint's narrowest width on the plane (:func:`narrowest_width`)
+  is longer than ``scoop_length`` (160 mm): whichever way γ turns the hand, the object overhangs
+  the scoop's tip, past where the closing fingers meet the scoop, so the scoop cannot carry it
+  (a 200 mm cube). The paper's widest object, the 159 mm metal bowl, fits;
 * **not touching the plane**: the target's robust lowest point (2nd percentile) along the normal
   lies more than ``finger_base_z`` above the plane (nothing of it between the scoop and the
-  finger joints), or the segmentation found no contact with it (``Plane.touches`` False);
+  finger joints), or the segmentation found no contact with it (``Plane.touches`` False). At
+  the front door, with no contact evidence, the limit is perception's hidden-contact tolerance
+  (``ContactConfig.contact_tol``, 30 mm);
 * **cut by the plane**: the 2nd percentile lies more than ``finger_radius`` behind the plane (the
   plane passes through the target: a box rim below a tall object's top).
 
@@ -42,7 +48,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["NoGrasp", "check_front_door", "check_points", "check_target"]
+__all__ = ["NoGrasp", "check_front_door", "check_points", "check_target", "narrowest_width"]
 
 
 class NoGrasp(ValueError):
@@ -61,7 +67,39 @@ class NoGrasp(ValueError):
         self.reason = reason
 
 
-def check_points(points, normal, offset: float, hand=None, *, min_points: int | None = None) -> str | None:
+def narrowest_width(points, normal, n_directions: int = 180) -> float:
+    """The narrowest width of a footprint on the plane of ``normal``: the least extent (1st to 99th
+    percentile, robust to stray points) over ``n_directions`` in-plane directions (m).
+
+    Args:
+      points: (M, 3) points (m); only their components along the plane count.
+      normal: (3,) unit normal of the plane.
+      n_directions: directions sampled over [0, π) (a 1° grid by default).
+
+    Returns:
+      The width (m): for a w × l rectangle, w (to within the percentile trim and the grid).
+
+    Example:
+      >>> import numpy as np
+      >>> rect = np.random.default_rng(0).uniform([-0.1, -0.03, 0.0], [0.1, 0.03, 0.05], (4000, 3))
+      >>> round(narrowest_width(rect, [0, 0, 1]), 2)  # 200 mm x 60 mm: 60 mm, less the 1 % trims
+      0.06
+    """
+    n = np.asarray(normal, dtype=float).reshape(3)
+    n = n / np.linalg.norm(n)
+    a = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(n, a)
+    P = np.asarray(points, dtype=float).reshape(-1, 3)
+    t = np.linspace(0.0, np.pi, int(n_directions), endpoint=False)
+    dirs = np.cos(t)[:, None] * a + np.sin(t)[:, None] * b  # (D, 3) in the plane
+    proj = P @ dirs.T  # (M, D)
+    lo, hi = np.percentile(proj, [1, 99], axis=0)
+    return float(np.min(hi - lo))
+
+
+def check_points(points, normal, offset: float, hand=None, *, min_points: int | None = None,
+                 max_gap: float | None = None) -> str | None:
     """Why these object points cannot be grasped sliding on the plane n·p = offset, or None.
 
     Args:
@@ -70,6 +108,9 @@ def check_points(points, normal, offset: float, hand=None, *, min_points: int | 
       offset: the plane's offset c of n·p = c (m).
       hand: ``HandParams`` (default ``HandParams()``).
       min_points: the fewest points (default ``scoopjax.model.cloud.MIN_POINTS``).
+      max_gap: the largest robust gap between the plane and the target's lowest points (m;
+        default ``finger_base_z``, the backstop behind the segmentation's own contact test; the
+        front door, which has no contact evidence, passes the contact tolerance).
 
     Returns:
       A one-line reason, or None when the target is plausible.
@@ -94,9 +135,13 @@ def check_points(points, normal, offset: float, hand=None, *, min_points: int | 
     s = P @ n - float(offset)
     lo, hi = np.percentile(s, [2, 98])
     r = float(h.finger_radius)
-    if lo > float(h.finger_base_z):
+    if max_gap is None and lo > float(h.finger_base_z):
         return (f"not touching the plane: its lowest point is {lo * 1e3:.0f} mm above it (above the finger joints, "
                 f"{float(h.finger_base_z) * 1e3:.0f} mm)")
+    if max_gap is not None and lo > float(max_gap):
+        return (f"not touching the plane: its lowest point is {lo * 1e3:.0f} mm above it (more than the "
+                f"{float(max_gap) * 1e3:.0f} mm contact tolerance): the scoop would slide under it; give the plane "
+                "the object rests on or leans against")
     if lo < -r:
         return f"cut by the plane: {-lo * 1e3:.0f} mm of it lies behind the plane (a plane through the object)"
     if hi - max(lo, 0.0) < r:
@@ -112,6 +157,11 @@ def check_points(points, normal, offset: float, hand=None, *, min_points: int | 
     span = 2.0 * (float(h.finger_base_y) + int(h.n_phalanges) * float(h.phalanx_length) + r)
     if e[1] > span:
         return f"larger than the hand: {e[1]:.2f} m across (more than the {span:.2f} m between the open fingertips)"
+    narrow = narrowest_width(q_in, n)
+    if narrow > float(h.scoop_length):
+        return (f"exceeds the scoop: {narrow * 1e3:.0f} mm across its narrowest side on the plane, longer than the "
+                f"{float(h.scoop_length) * 1e3:.0f} mm scoop whichever way the hand turns (it would overhang the tip, "
+                "past where the fingers close)")
     size = max(e[0], float(hi - min(lo, 0.0)))
     if size < 2 * r:
         return f"too small: {size * 1e3:.0f} mm (less than a finger's {2 * r * 1e3:.0f} mm diameter)"
@@ -149,9 +199,14 @@ def check_target(seg, plane, hand=None) -> str | None:
     return None
 
 
-def check_front_door(cloud, normal, offset, hand=None) -> None:
-    """The hook of ``scoopjax.plan`` (a cloud with a plane offset): raise :class:`NoGrasp` for a
-    target larger than the hand, too small or flat, or not touching the plane.
+def check_front_door(cloud, normal, offset=None, hand=None) -> None:
+    """The hook of ``scoopjax.plan`` (a cloud, not a prepared Problem): raise :class:`NoGrasp`
+    for a target larger than the hand or the scoop, too small or flat, or not touching the plane.
+
+    ``offset`` None is the planner's default plane, through the lowest point along the normal
+    (the target then touches it by construction). With no segmentation's contact evidence, "not
+    touching" is a robust gap above the contact tolerance perception allows for a hidden contact
+    (``ContactConfig.contact_tol``, 30 mm): a plane 5 cm below the object is no plane it rests on.
 
     Inputs the planner validates itself (not an (M, 3) finite array, too few points, points below
     the plane) pass through untouched, so that its own messages stay the ones users see.
@@ -162,17 +217,21 @@ def check_front_door(cloud, normal, offset, hand=None) -> None:
       >>> check_front_door(np.random.default_rng(0).uniform(0, 0.05, (100, 3)) + [0, 0, 0.3], [0, 0, 1], 0.0)
       Traceback (most recent call last):
       ...
-      scoopjax.perception.plausibility.NoGrasp: no grasp: not touching the plane: its lowest point is 301 mm above it (above the finger joints, 85 mm)
+      scoopjax.perception.plausibility.NoGrasp: no grasp: not touching the plane: its lowest point is 301 mm above it (more than the 30 mm contact tolerance): the scoop would slide under it; give the plane the object rests on or leans against
     """
     try:
         P = np.asarray(cloud, dtype=float)
         n = np.asarray(normal, dtype=float).reshape(3)
-        c = float(offset)
+        c = None if offset is None else float(offset)
     except (TypeError, ValueError):
         return
-    if P.ndim != 2 or P.shape[1:] != (3,) or not np.all(np.isfinite(P)) or not np.isfinite(c) \
-            or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
+    if P.ndim != 2 or P.shape[1:] != (3,) or len(P) == 0 or not np.all(np.isfinite(P)) \
+            or (c is not None and not np.isfinite(c)) or not np.all(np.isfinite(n)) or np.linalg.norm(n) < 1e-9:
         return
-    why = check_points(P, n, c, hand)
+    from scoopjax.perception.config import ContactConfig
+
+    if c is None:
+        c = float(np.min(P @ (n / np.linalg.norm(n))))
+    why = check_points(P, n, c, hand, max_gap=ContactConfig().contact_tol)
     if why is not None and not why.startswith(("too few points", "cut by the plane")):
         raise NoGrasp(why)

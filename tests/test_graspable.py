@@ -1,0 +1,90 @@
+"""Objects the hand cannot take get an honest "no grasp" with the reason, at the API and the CLI
+(issue 28): a cube wider than the scoop in every direction, an object 5 cm above the plane given
+for it; the paper's objects in every rest pose, at a table and at a wall, still pass."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import trimesh
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+import scoopjax
+from scoopjax import cli
+from scoopjax.data import objects
+from scoopjax.model.hand import HandParams
+from scoopjax.perception import plausibility
+
+WIDTH_TOL_M = 0.004  # sampling, the 1 % percentile trims and the 1° direction grid
+SEED = 0
+
+
+def _cube(side: float, n: int = 3000) -> np.ndarray:
+    m = trimesh.creation.box([side, side, side])
+    m.apply_translation([0.0, 0.0, side / 2])
+    return np.asarray(trimesh.sample.sample_surface(m, n, seed=SEED)[0])
+
+
+def _ball(offset_z: float = 0.0) -> np.ndarray:
+    m = trimesh.creation.icosphere(radius=0.035)
+    m.apply_translation([0.0, 0.0, 0.035 + offset_z])
+    return np.asarray(trimesh.sample.sample_surface(m, 2000, seed=SEED)[0])
+
+
+@settings(max_examples=30, deadline=None)
+@given(w=st.floats(0.02, 0.15), ratio=st.floats(1.2, 3.0), angle=st.floats(0.0, np.pi),
+       tilt=st.floats(-0.8, 0.8))
+def test_narrowest_width_is_the_rectangles_short_side(w, ratio, angle, tilt):
+    """Oracle: a filled w × l rectangle, turned in its plane and the plane tilted, is w wide
+    (less the 1st-99th percentile trims, 2 % of w)."""
+    rng = np.random.default_rng(SEED)
+    P = rng.uniform([-w * ratio / 2, -w / 2, 0.0], [w * ratio / 2, w / 2, 0.03], (4000, 3))
+    c, s = np.cos(angle), np.sin(angle)
+    Rz = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+    ct, st_ = np.cos(tilt), np.sin(tilt)
+    Rx = np.array([[1, 0, 0], [0, ct, -st_], [0, st_, ct]])
+    R = Rx @ Rz
+    got = plausibility.narrowest_width(P @ R.T, R @ [0, 0, 1.0])
+    assert abs(got - 0.98 * w) <= WIDTH_TOL_M
+
+
+@pytest.mark.parametrize("side", [0.2, 0.21])
+def test_a_cube_wider_than_the_scoop_is_no_grasp(side):
+    with pytest.raises(plausibility.NoGrasp, match="exceeds the scoop: 2[01]0 mm"):
+        scoopjax.plan(_cube(side), [0, 0, 1])
+    with pytest.raises(plausibility.NoGrasp, match="exceeds the scoop"):  # at a wall too
+        scoopjax.plan(_cube(side) + [0.0, 0.0, 0.0], [-1, 0, 0])
+
+
+def test_a_cube_the_scoop_holds_passes():
+    assert plausibility.check_points(_cube(0.15), [0, 0, 1], 0.0, max_gap=0.03) is None
+    assert HandParams().scoop_length == pytest.approx(0.16)
+
+
+def test_a_plane_5_cm_below_the_object_is_no_grasp():
+    with pytest.raises(plausibility.NoGrasp, match="not touching the plane: its lowest point is 5[0-9] mm"):
+        scoopjax.plan(_ball(), [0, 0, 1], plane_offset=-0.05)
+    plausibility.check_front_door(_ball(), [0, 0, 1], -0.01)  # 1 cm: a hidden contact, allowed
+
+
+@pytest.mark.parametrize("name", objects.names())
+def test_the_papers_objects_pass_in_every_rest_pose(name):
+    o = objects.load(name)
+    for pose, T in o.rest_poses.items():
+        m = o.mesh.copy()
+        m.apply_transform(np.asarray(T))
+        P = np.asarray(trimesh.sample.sample_surface(m, 3000, seed=SEED)[0])
+        P -= [0.0, 0.0, P[:, 2].min()]
+        for n in ([0, 0, 1.0], [-1.0, 0, 0]):
+            assert plausibility.check_front_door(P, n) is None, (name, pose, n)
+
+
+def test_cli_says_no_grasp_with_the_reason_and_exit_3(tmp_path, capsys):
+    np.save(tmp_path / "cube.npy", _cube(0.2))
+    np.save(tmp_path / "ball.npy", _ball())
+    assert cli.main(["plan", str(tmp_path / "cube.npy"), "--plane-normal", "0", "0", "1"]) == 3
+    assert "cube.npy: NO GRASP FOUND (exceeds the scoop: 200 mm" in capsys.readouterr().out
+    assert cli.main(["plan", str(tmp_path / "ball.npy"), "--plane-normal", "0", "0", "1",
+                     "--plane-offset", "-0.05"]) == 3
+    assert "ball.npy: NO GRASP FOUND (not touching the plane" in capsys.readouterr().out
