@@ -36,12 +36,15 @@ from __future__ import annotations
 
 from typing import Any, Literal, overload
 
+import numpy as np
+
+from scoopjax.model.cloud import check_up as cloud_check_up
 from scoopjax.model.config import ModelConfig
 from scoopjax.model.hand import HandParams
 from scoopjax.model.problem import Problem
 from scoopjax.model.results import Bounds, Plan
 from scoopjax.planning import planner
-from scoopjax.planning.planner import evaluate, plan_batch
+from scoopjax.planning.planner import evaluate
 from scoopjax.planning.search import SearchConfig
 from scoopjax.types import Array
 from scoopjax.workflows.verify import VerifiedPlan, VerifyConfig, plan_verified
@@ -95,6 +98,7 @@ def plan(
     top_k_tolerance: float = 0.02,
     split_population: bool = True,
     verify: VerifyConfig | bool | None = None,
+    up: Any = (0.0, 0.0, 1.0),
 ) -> Plan | VerifiedPlan:
     """Plan the SSG's pre-grasp configuration for a problem; optionally verify it in physics first.
 
@@ -153,6 +157,10 @@ def plan(
         ``VerifyConfig()``): sim-verified planning, K = ``verify.candidates`` candidates × M =
         ``verify.perturbations`` start-pose perturbations on the cloud model (see
         :mod:`scoopjax.workflows.verify` for the model and its limits, and for selection bias).
+      up: (3,) the world direction against gravity (default +z, MuJoCo's and most robots'
+        world). A ``plane_normal`` pointing down against it (a ceiling, almost always a flipped
+        normal) is refused, as the CLI does; give ``up`` for a cloud in a frame that is not
+        z-up, or ``None`` for a frame without gravity (no check).
 
     Returns:
       Without ``verify``: the :class:`~scoopjax.Plan` (or the (K',) batch of candidates with
@@ -169,7 +177,8 @@ def plan(
 
     Raises:
       ValueError: a bad cloud, normal, offset, reference axis, obstacle, bound, objective or
-        config (the message names the input and the fix); a ``verify`` that is not a
+        config (the message names the input and the fix); a normal pointing down against
+        ``up``; a ``verify`` that is not a
         VerifyConfig; ``verify`` with ``top_k`` or ``refine``; plane arguments with a Problem.
       scoopjax.perception.plausibility.NoGrasp: (a ValueError) with a cloud, a target that is no
         object the hand could grasp on that plane (too small or flat, larger than the hand or the
@@ -191,6 +200,8 @@ def plan(
       ...
       ValueError: plan: verify= cannot be combined with top_k= (verification plans with top_k=verify.candidates itself)
     """
+    if up is not None:
+        cloud_check_up(plane_normal if not isinstance(cloud, Problem) else np.asarray(cloud.plane_normal), up)
     if plane_normal is not None and not isinstance(cloud, Problem):
         from scoopjax.perception import plausibility  # the one home of the rule (issue 27)
 
@@ -212,3 +223,44 @@ def plan(
     return plan_verified(cloud, plane_normal, key=key, verify=vc, plane_offset=plane_offset, obstacles=obstacles,
                          hand=hand, objective=objective, top_k_tolerance=top_k_tolerance,
                          split_population=split_population, **kw)
+
+
+def plan_batch(clouds: Any, plane_normals: Any = None, *, up: Any = (0.0, 0.0, 1.0), **options: Any) -> Plan:
+    """Plan many problems in one compiled call: :func:`scoopjax.planning.planner.plan_batch`
+    (the same arguments, the same compiled program and bits) behind the front door's ``up`` check.
+
+    Args:
+      clouds: B prepared Problems, or B (M_b, 3) clouds (m, world).
+      plane_normals: with clouds only: (3,) for all, or (B, 3).
+      up: as in :func:`plan`: a normal pointing down against it is refused (``None``: no check).
+      **options: ``key`` or ``keys``, ``objective``, ``hand``, ``bounds``, ``config``, ``search``,
+        ``reference_axis``, ``obstacles``, ``batch_size`` (see the planner's ``plan_batch``).
+
+    Returns:
+      A :class:`~scoopjax.Plan` whose arrays have a leading axis B. Unlike :func:`plan`, a batch
+      is not checked for plausibility (one implausible cloud must not cost the others their
+      plans): read each entry's ``grasp_found``, or check a cloud first with
+      ``scoopjax.perception.plausibility.check_front_door``.
+
+    Raises:
+      ValueError: as the planner's, and a normal pointing down against ``up``.
+
+    Example:
+      >>> v = np.random.default_rng(0).normal(size=(256, 3)); v /= np.linalg.norm(v, axis=1, keepdims=True)
+      >>> ball = 0.0375 * v + [0, 0, 0.0375]
+      >>> pb = plan_batch([ball, ball], [0, 0, 1], config=ModelConfig(n_points=256))
+      >>> len(pb), pb.x.shape
+      (2, (2, 5))
+      >>> plan_batch([ball], [0, 0, -1])
+      Traceback (most recent call last):
+      ...
+      ValueError: plane_normal 0 0 -1 points down (against up 0 0 1): the scoop would slide under a ceiling; the normal points out of the surface toward the object, so flip it (or give up if the cloud's frame is not z-up)
+    """
+    if up is not None:
+        if plane_normals is not None:
+            normals = np.asarray(plane_normals, dtype=float)
+        else:
+            normals = np.asarray([np.asarray(c.plane_normal) for c in clouds if isinstance(c, Problem)])
+        for row in normals.reshape(-1, 3) if normals.size % 3 == 0 and normals.size else ():
+            cloud_check_up(row, up)
+    return planner.plan_batch(clouds, plane_normals, **options)

@@ -88,3 +88,22 @@ def test_cli_says_no_grasp_with_the_reason_and_exit_3(tmp_path, capsys):
     assert cli.main(["plan", str(tmp_path / "ball.npy"), "--plane-normal", "0", "0", "1",
                      "--plane-offset", "-0.05"]) == 3
     assert "ball.npy: NO GRASP FOUND (not touching the plane" in capsys.readouterr().out
+
+
+def test_a_downward_normal_is_refused_at_the_api_as_at_the_cli(capsys, tmp_path):
+    """Issue 28: the API accepted a ceiling normal the CLI refused; both now share one rule."""
+    ball = _ball()
+    with pytest.raises(ValueError, match="plane_normal 0 0 -1 points down .*flip it"):
+        scoopjax.plan(ball, [0, 0, -1])
+    with pytest.raises(ValueError, match="points down"):  # a prepared Problem is checked too
+        scoopjax.plan(scoopjax.Problem.build(-ball, [0, 0, -1]))
+    with pytest.raises(ValueError, match="up must be a finite, non-zero"):
+        scoopjax.plan(ball, [0, 0, 1], up=[0, 0, 0])
+    # a frame that is not z-up: the same cloud turned so that y is up plans with up=[0, 1, 0]
+    turned = ball[:, [0, 2, 1]] * [1, 1, -1]  # z -> y, y -> -z
+    assert bool(scoopjax.plan(turned, [0, 1, 0], up=[0, 1, 0]).grasp_found)
+    with pytest.raises(ValueError, match="points down"):
+        scoopjax.plan(turned, [0, -1, 0], up=[0, 1, 0])
+    np.save(tmp_path / "ball.npy", ball)
+    assert cli.main(["plan", str(tmp_path / "ball.npy"), "--plane-normal", "0", "0", "-1"]) == 1
+    assert "--plane-normal 0 0 -1 points down (against --up 0 0 1)" in capsys.readouterr().err

@@ -197,17 +197,12 @@ def run(args) -> int:
       (1, "ball.npy: plane_normal is zero: give the sliding plane's normal (unit vector)")
     """
     from scoopjax import io
+    from scoopjax.model import cloud as cloud_lib
     from scoopjax.perception.plausibility import NoGrasp
 
     kw = planning_kwargs(args)
     n, up = np.asarray(args.plane_normal, float), np.asarray(args.up, float)
-    if np.linalg.norm(up) == 0:
-        raise ValueError("--up 0 0 0: give the world direction against gravity (default 0 0 1)")
-    if np.linalg.norm(n) > 0 and n @ up / (np.linalg.norm(n) * np.linalg.norm(up)) < -0.7:
-        raise ValueError(
-            f"--plane-normal {' '.join(f'{v:g}' for v in n)} points down (against --up {' '.join(f'{v:g}' for v in up)}):"
-            " the scoop would slide under a ceiling; the normal points out of the surface toward the object, so flip"
-            " it (or set --up if your file's frame is not z-up)")
+    cloud_lib.check_up(n, up, names=("--plane-normal", "--up"))
     if args.verify is not None:
         if args.verify < 1 or args.verify_perturbations < 1 or args.verify_fresh < 0:
             raise ValueError(f"--verify {args.verify} --verify-perturbations {args.verify_perturbations} --verify-fresh "

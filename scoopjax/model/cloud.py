@@ -147,6 +147,52 @@ def validate(
     return pts.astype(np.float32), n.astype(np.float32)
 
 
+CEILING_COS = -0.7
+"""A sliding-plane normal whose cosine with ``up`` is below this (more than ≈ 45° past
+horizontal, pointing down) is a ceiling: no scoop slides under an object resting against one."""
+
+
+def check_up(plane_normal: Any, up: Any, *, names: tuple[str, str] = ("plane_normal", "up")) -> None:
+    """Refuse a sliding-plane normal that points down, against gravity's ``up`` (a ceiling).
+
+    The normal points out of the surface toward the object, so a table's is ``up`` and a wall's
+    is horizontal; one pointing down (cosine with ``up`` below :data:`CEILING_COS`) is almost
+    always a flipped normal or a file whose frame is not z-up.
+
+    Args:
+      plane_normal: (3,) the sliding plane's normal (any positive length; a zero or bad one is
+        left to :func:`validate`, which names it).
+      up: (3,) the world direction against gravity (any positive length).
+      names: how the message names the two inputs (the CLI passes its option names).
+
+    Raises:
+      ValueError: a downward normal, or a zero or non-finite ``up``.
+
+    Example:
+      >>> check_up([0, 0, 1], [0, 0, 1]); check_up([1, 0, 0], [0, 0, 1])  # a table, a wall
+      >>> check_up([0, 0, -1], [0, 0, 1])
+      Traceback (most recent call last):
+      ...
+      ValueError: plane_normal 0 0 -1 points down (against up 0 0 1): the scoop would slide under a ceiling; the normal points out of the surface toward the object, so flip it (or give up if the cloud's frame is not z-up)
+    """
+    u = np.asarray(up, dtype=np.float64).reshape(-1)
+    if u.shape != (3,) or not np.isfinite(u).all() or np.linalg.norm(u) < 1e-9:
+        raise ValueError(f"{names[1]} must be a finite, non-zero 3-vector: the world direction against gravity "
+                         "(default 0 0 1)")
+    try:
+        n = np.asarray(plane_normal, dtype=np.float64).reshape(-1)
+    except (TypeError, ValueError):
+        return
+    if n.shape != (3,) or not np.isfinite(n).all() or np.linalg.norm(n) < 1e-9:
+        return
+    if n @ u / (np.linalg.norm(n) * np.linalg.norm(u)) < CEILING_COS:
+        fmt = " ".join
+        raise ValueError(
+            f"{names[0]} {fmt(f'{v:g}' for v in n)} points down (against {names[1]} {fmt(f'{v:g}' for v in u)}): "
+            f"the scoop would slide under a ceiling; the normal points out of the surface toward the object, so flip "
+            f"it (or give {names[1]} if the cloud's frame is not z-up)")
+
+
 def resample_indices(m: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     """Static (host) indices that map M input points to N slots, and the slots' validity mask.
 
