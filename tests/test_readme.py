@@ -30,7 +30,7 @@ def test_readme_api_example_runs(tmp_path, monkeypatch, capsys):
     assert out[0] == "True"  # the model found a grasp of the bowl on the table
     assert float(out[2]) > 0.0  # the plan grasps something
     assert abs(float(out[3]) - float(out[2])) <= EVALUATE_RTOL * float(out[2])  # evaluate(x) = the plan's fitness
-    assert out[4] in ("True", "False")
+    assert out[4] == "True"  # the wall example finds a grasp (issue 28: it printed False)
     assert out[5] == "True"  # the example's plan succeeds in C MuJoCo by the paper's rule
     assert (tmp_path / "plan.png").stat().st_size > 10_000
 
