@@ -58,3 +58,58 @@ def test_readme_paths_exist():
     assert len(paths) >= 10
     missing = sorted(p for p in paths if not (ROOT / p).exists())
     assert not missing, missing
+
+
+def _subparsers():
+    import argparse
+
+    from scoopjax.cli import build_parser
+    from scoopjax.cli import dataset as dataset_cli
+
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    parsers = dict(sub.choices)
+    parsers["dataset"] = dataset_cli.build_parser()  # it parses its own options
+    return parsers
+
+
+def test_readme_command_table_names_real_commands_and_options():
+    """Issue 28: every command in the README's table exists, and every option it names is one
+    that command accepts (an option renamed in the CLI and not in the README fails here)."""
+    rows = [ln for ln in _section("Command line").splitlines() if ln.startswith("| `scoopjax")]
+    assert len(rows) >= 7
+    parsers = _subparsers()
+    checked = 0
+    for row in rows:
+        cell = row.split("|")[1] + row.split("|")[2]
+        for cmd, rest in re.findall(r"`scoopjax (\w[\w-]*)([^`]*)`", cell):
+            if cmd.startswith("-"):
+                continue
+            assert cmd in parsers or cmd == "COMMAND", (cmd, row)
+            if cmd == "COMMAND":
+                continue
+            known = {o for a in parsers[cmd]._actions for o in a.option_strings}
+            for opt in re.findall(r"(?<![\w-])(--[a-z][\w-]*)", rest + cell):
+                assert opt in known, f"the README names {opt} for `scoopjax {cmd}`, which has no such option"
+                checked += 1
+    assert checked >= 20
+
+
+def test_readme_demo_command_prints_and_writes_what_it_says(tmp_path):
+    """The first of the two commands, as a user runs it (the installed entry point, a fresh
+    folder): it plans the metal bowl, prints the plan in degrees and mm with GRASP FOUND, exits 0
+    and writes the files the README names."""
+    import shutil
+    import subprocess
+    import sys
+
+    text = _section("Two commands")
+    folder, stem, *exts = re.search(r"writes `(\w+)/(\w+)\.\{(\w+),(\w+)\}`", text).groups()
+    assert "metal bowl" in text
+    exe = shutil.which("scoopjax") or str(pathlib.Path(sys.executable).with_name("scoopjax"))
+    r = subprocess.run([exe, "demo"], cwd=tmp_path, capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "metal_bowl" in r.stdout and "GRASP FOUND" in r.stdout and "NO GRASP" not in r.stdout
+    assert " deg" in r.stdout and " mm" in r.stdout
+    for ext in exts:
+        f = tmp_path / folder / f"{stem}.{ext}"
+        assert f.stat().st_size > 100, f
