@@ -113,3 +113,20 @@ def test_readme_demo_command_prints_and_writes_what_it_says(tmp_path):
     for ext in exts:
         f = tmp_path / folder / f"{stem}.{ext}"
         assert f.stat().st_size > 100, f
+
+
+def test_readme_built_in_scenes_are_grasped(tmp_path, monkeypatch, capsys):
+    """Issue 28: the built-in scenes the README's table names as examples of `scoopjax grasp SCENE`
+    are grasped with the defaults (``wall:banana`` found no grasp at seeds 1 and 2 before the
+    command retried with the larger search; ``object:candy_tube`` never did and was replaced)."""
+    from scoopjax import cli
+
+    row = next(ln for ln in _section("Command line").splitlines() if ln.startswith("| `scoopjax grasp"))
+    scenes = re.findall(r"`((?:table|wall|object|box):\w+)`", row)
+    assert len(scenes) == 4, scenes
+    monkeypatch.chdir(tmp_path)
+    for scene in scenes:
+        for seed in (("0", "1") if scene.startswith("wall") else ("0",)):
+            rc = cli.main(["grasp", scene, "--seed", seed, "--json", "", "--png", ""])
+            out = capsys.readouterr().out
+            assert rc == 0 and "GRASP FOUND" in out and "NO GRASP FOUND" not in out, (scene, seed, out)

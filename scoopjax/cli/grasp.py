@@ -22,7 +22,7 @@ def add_parser(sub) -> argparse.ArgumentParser:
     """
     g = sub.add_parser("grasp", help="segment a scene, plan on each candidate plane, keep the best")
     g.add_argument("scene", nargs="?", help="scene cloud file (an organised (H, W, 3) .npy, a .pcd/.ply/..., a ROS bag), "
-                   "or a built-in scene KIND:OBJECT (table:apple, wall:banana, object:candy_tube, box:box); or --depth")
+                   "or a built-in scene KIND:OBJECT (table:apple, wall:banana, object:apple, box:box); or --depth")
     g.add_argument("--depth", help="depth image (16-bit PNG in --depth-scale units, or .npy; 0 = no return)")
     g.add_argument("--intrinsics", help="pinhole intrinsics: JSON/YAML with fx fy cx cy (pixels), or K / P (ROS CameraInfo)")
     g.add_argument("--depth-scale", type=float, default=None,
@@ -44,6 +44,10 @@ def add_parser(sub) -> argparse.ArgumentParser:
     g.add_argument("--plane", default="auto", help="auto, a plane kind (table, wall, ...) or an index")
     g.add_argument("--viewpoint", nargs=3, type=float, default=(0.0, 0.0, 0.0), metavar=("X", "Y", "Z"),
                    help="camera position in the scene file's frame (m; default 0 0 0, the camera frame's origin)")
+    g.add_argument("--thorough", action="store_true",
+                   help="plan with the 4x larger search from the start (population 200, 10 generations; "
+                        "SearchConfig.thorough). Without it, that search is tried only when the default one finds "
+                        "no grasp on any plane")
     g.add_argument("--seed", type=int, default=0,
                    help="PRNG seed of a built-in scene's rendering and of the search (default 0)")
     g.add_argument("--json", default="grasp_plan.json",
@@ -191,23 +195,36 @@ def run(args) -> int:
             planes = [pl for pl in planes if pl.kind == args.plane]
             if not planes:
                 raise ValueError(f"no candidate plane of kind {args.plane!r}; candidates: {', '.join(kinds)}")
+    from scoopjax.planning.search import SearchConfig
+
     cloud = seg.object_cloud
     reasons = pipeline.check_planes(seg, planes)
     best = None
-    for i, (pl, why) in enumerate(zip(planes, reasons, strict=True)):
-        head = f"plane {i} ({pl.kind}, {pl.evidence} contact): normal {np.round(pl.normal, 3).tolist()}"
-        if why is not None:
-            print(f"{head}, not planned: {why}")
-            continue
-        # The other surfaces the object touches bound the hand: its fingers, scoop and palm must
-        # stay on their free (object) side while sliding on this one.
-        others = [[*q.normal, q.offset] for q in seg.candidates if q is not pl]
-        p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed), obstacles=others or None)
-        found = bool(p.grasp_found)
-        print(f"{head}, fitness {float(p.fitness):.4f}, {'grasp' if found else 'no grasp (' + p.no_grasp_reason + ')'}")
-        rank = (found, float(p.fitness))
-        if best is None or rank > best[0]:
-            best = (rank, pl, p, others)
+    # The default search first; where it finds no grasp on any plane, the 4x larger one (a narrow
+    # feasible region, e.g. an object lying against a wall, is often missed by 50 x 10 samples).
+    searches = [SearchConfig.thorough()] if args.thorough else [None, SearchConfig.thorough()]
+    for attempt, search in enumerate(searches):
+        if attempt:
+            if best is None or best[0][0]:
+                break
+            print("no grasp with the default search: trying the 4x larger one (--thorough)")
+        for i, (pl, why) in enumerate(zip(planes, reasons, strict=True)):
+            head = f"plane {i} ({pl.kind}, {pl.evidence} contact): normal {np.round(pl.normal, 3).tolist()}"
+            if why is not None:
+                if not attempt:
+                    print(f"{head}, not planned: {why}")
+                continue
+            # The other surfaces the object touches bound the hand: its fingers, scoop and palm must
+            # stay on their free (object) side while sliding on this one.
+            others = [[*q.normal, q.offset] for q in seg.candidates if q is not pl]
+            p = scoopjax.plan(cloud, pl.normal, key=jax.random.key(args.seed), obstacles=others or None,
+                              search=search)
+            found = bool(p.grasp_found)
+            print(f"{head}, fitness {float(p.fitness):.4f}, "
+                  f"{'grasp' if found else 'no grasp (' + p.no_grasp_reason + ')'}")
+            rank = (found, float(p.fitness))
+            if best is None or rank > best[0]:
+                best = (rank, pl, p, others)
     if best is None:
         why = "; ".join(f"{pl.kind}: {r}" for pl, r in zip(planes, reasons, strict=True))
         print(f"NO GRASP FOUND ({why}): the target is not an object the hand can grasp on these planes")
