@@ -392,7 +392,7 @@ def test_many_files_in_one_call_with_top_k_and_robot_output(tmp_path, capsys):
         cands = d["candidates"]
         assert 1 <= len(cands) <= 3 and cands[0]["x"] == d["x"]
         assert all(a["fitness"] >= b["fitness"] - 1e-6 for a, b in itertools.pairwise(cands))
-        pose = d["pregrasp_pose"]
+        pose = d["hand_pose"]
         T = np.asarray(d["T_world_hand"])
         np.testing.assert_allclose(_quat_to_matrix(pose["quaternion_wxyz"]), T[:3, :3], atol=ATOL_POSE)
         np.testing.assert_allclose(pose["position_m"], T[:3, 3], atol=ATOL_POSE)

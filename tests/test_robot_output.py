@@ -242,3 +242,64 @@ def test_stored_plan_program_is_bit_identical_and_loaded_without_compiling(tmp_p
     for p in (a, b):
         for x, y in zip(jax.tree_util.tree_leaves(p), jax.tree_util.tree_leaves(ref), strict=True):
             np.testing.assert_array_equal(np.asarray(x), np.asarray(y))
+
+
+POSE_TOL_M = 1e-4
+"""Issue 28: the trajectory's robot poses agree with the simulated hand's H to 0.1 mm."""
+ROT_TOL_RAD = math.radians(0.1)
+
+
+@pytest.mark.parametrize("alpha, d", [(0.0, 0.02), (0.2, 0.04)])
+def test_replaying_the_trajectorys_poses_on_the_mujoco_hand_reaches_each(alpha, d):
+    """Replay the JSON's ``poses`` (approach, pregrasp, slide_end, lift) as wrist set-points on the
+    MuJoCo hand (gravity on, the object moved out of reach) and read back the palm frame H: each
+    pose is reached to 0.1 mm and 0.1°, the scoop plate's underside on the plane at the pregrasp
+    and the slide's end (the plan JSON's old ``pregrasp_pose`` was the slide's end, 1.5 mm low)."""
+    import mujoco
+
+    from scoopjax.sim.controller import as_plan
+    from scoopjax.sim.rollout import WRIST_JOINTS, _qadr, build_model
+    from scoopjax.sim.schedule import schedule
+
+    sc = SimScene.box()
+    plan = box_plan(sc, alpha=alpha, d=d)
+    traj = json.loads(json.dumps(trajectory.from_plan(plan, sc.world_vertices())))  # through JSON, as a driver reads it
+    poses = traj["poses"]
+    assert list(poses) == ["approach", "pregrasp", "slide_end", "lift"]
+    assert [poses[k]["t_s"] for k in poses] == sorted(poses[k]["t_s"] for k in poses)
+    # the slide starts where the simulated controller starts it (one home of that geometry)
+    hand, cfg = HandParams(), ControllerConfig()
+    sch = schedule(as_plan(plan), sc, hand=hand, physics=None, cfg=cfg)
+    R_wp, o = sc.R_world_plane, np.asarray(sc.plane_origin, float)
+    np.testing.assert_allclose((R_wp.T @ (np.asarray(poses["approach"]["position_m"]) - o)), sch.wrist0[:3],
+                               atol=1e-9)
+    m = build_model(sc)
+    data = mujoco.MjData(m)
+    a_obj = _qadr(m, "object")
+    data.qpos[a_obj:a_obj + 3] = [5.0, 5.0, 5.0]  # out of the hand's way (it falls freely, touching nothing)
+    act = {mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i): i for i in range(m.nu)}
+    palm = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "palm")
+    for name, v in zip(WRIST_JOINTS, sch.wrist0, strict=True):
+        data.qpos[_qadr(m, name)] = v
+    data.qpos[_qadr(m, "dove_r")], data.qpos[_qadr(m, "dove_l")] = sch.theta
+    data.ctrl[act["dove_r"]], data.ctrl[act["dove_l"]] = sch.theta
+    for name, pose in poses.items():
+        T = np.asarray(pose["T_world_hand"])
+        p_P = R_wp.T @ (T[:3, 3] - o)
+        x_P = R_wp.T @ T[:3, 0]
+        target = [p_P[0], p_P[1], p_P[2], math.atan2(x_P[1], x_P[0]), 0.0, 0.0]
+        for _ in range(int(1.5 / m.opt.timestep)):
+            for jn, v in zip(WRIST_JOINTS, target, strict=True):
+                # the arm's gravity feed-forward, as a robot's controller has: the simulated wrist
+                # servo is compliant (its kp sags ~1.8 mm under the fingers' weight in free air)
+                dof = m.jnt_dofadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, jn)]
+                data.ctrl[act[jn]] = v + (data.qfrc_bias[dof] - data.qfrc_gravcomp[dof]) / m.actuator_gainprm[act[jn], 0]
+            mujoco.mj_step(m, data)
+        got_p = data.xpos[palm]
+        got_R = data.xmat[palm].reshape(3, 3)
+        assert np.linalg.norm(got_p - T[:3, 3]) <= POSE_TOL_M, (name, (got_p - T[:3, 3]) * 1e3)
+        angle = math.acos(min(1.0, (np.trace(got_R.T @ T[:3, :3]) - 1) / 2))
+        assert angle <= ROT_TOL_RAD, (name, math.degrees(angle))
+        if name in ("pregrasp", "slide_end"):  # the plate's underside on the plane
+            n = sc.unit_normal
+            assert abs((T[:3, 3] - o) @ n - hand.scoop_thickness) <= 1e-9

@@ -164,7 +164,8 @@ def write_outputs(cloud, plan, json_out, png_out, extra=None, *, candidates=None
     Args:
       cloud: (N, 3) the object cloud (m), for the picture and the trajectory.
       plan: the ``scoopjax.Plan``.
-      json_out: the plan JSON's path (``plan.to_dict()`` plus ``extra`` and ``candidates``), or None.
+      json_out: the plan JSON's path (``plan.to_dict()``, with a grasp the robot's ``robot_poses``
+        (the trajectory's ``poses``), plus ``extra`` and ``candidates``), or None.
       png_out: the plan report picture's path (``viz.plot_report``), or None.
       extra: more JSON fields (the source file, the verification, the simulation).
       candidates: a batched ``Plan`` of ranked candidates, written as the JSON's ``candidates``.
@@ -188,6 +189,10 @@ def write_outputs(cloud, plan, json_out, png_out, extra=None, *, candidates=None
 
     if json_out:
         d = plan.to_dict()
+        if bool(plan.grasp_found):  # the robot's poses need the cloud: where the slide starts
+            from scoopjax.workflows import trajectory
+
+            d["robot_poses"] = trajectory.from_plan(plan, cloud, up=up)["poses"]
         if extra:
             d.update(extra)
         if candidates is not None:

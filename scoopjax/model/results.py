@@ -483,9 +483,11 @@ class Plan:
           A dict of Python floats, ints, bools, strings and lists: ``x`` (SI) with
           ``x_units``, ``theta_r_deg`` … ``alpha_deg`` and ``d_mm``, the scores, the existing
           contacts (``contact_points_m``, ``contact_kinds``), ``finger_q_deg``, the poses
-          (``T_world_hand`` and ``pregrasp_pose``: ``position_m``, ``quaternion_wxyz`` — a unit
+          (``T_world_hand`` and ``hand_pose``: ``position_m``, ``quaternion_wxyz`` — a unit
           Hamilton quaternion (w, x, y, z) of H's rotation in the world — and the 4 × 4
-          ``matrix``), the verdict (``grasp_found``, ``no_grasp_reason``) and the finite part of
+          ``matrix``: H in the planning model at the end of the slide, d = d*, its scoop of no
+          thickness on the plane; the poses to command a robot, the plate's thickness included,
+          are the trajectory's ``poses``, ``scoopjax.workflows.trajectory``), the verdict (``grasp_found``, ``no_grasp_reason``) and the finite part of
           the history (``best_fitness_per_generation``, ``initial_best_fitness``,
           ``improvement_over_initial``). A list of such dicts for a batched plan.
 
@@ -499,7 +501,7 @@ class Plan:
           (-45.0, 20.0, ['support'], 'rad, rad, m, rad, rad')
           >>> d["grasp_found"], d["no_grasp_reason"]  # support alone, and feasible is False here
           (False, 'infeasible')
-          >>> d["pregrasp_pose"]["quaternion_wxyz"], d["pregrasp_pose"]["position_m"]  # H at the origin, unrotated
+          >>> d["hand_pose"]["quaternion_wxyz"], d["hand_pose"]["position_m"]  # H at the origin, unrotated
           ([1.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0])
           >>> [round(r["d_mm"], 1) for r in jax.tree_util.tree_map(lambda v: jnp.stack([v, v]), p).to_dict()]  # a batch
           [20.0, 20.0]
@@ -528,7 +530,7 @@ class Plan:
             "contact_kinds": [contact_names(a.q.shape[-1])[i] for i in np.flatnonzero(mask)],
             "finger_q_deg": np.degrees(a.q).astype(float).tolist(),
             "T_world_hand": a.T_world_hand.astype(float).tolist(),
-            "pregrasp_pose": _pose_fields(a.T_world_hand),
+            "hand_pose": _pose_fields(a.T_world_hand),
             "plane_normal": a.plane_normal.astype(float).tolist(),
             "object_center_m": a.object_center.astype(float).tolist(),
             "generations": int(a.generations),

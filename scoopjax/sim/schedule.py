@@ -123,6 +123,63 @@ class Schedule:
         return k * int(math.ceil(n / k))
 
 
+def slide_geometry(T_world_hand: np.ndarray, R_world_plane: np.ndarray, plane_origin: np.ndarray, plane_normal: np.ndarray,
+                   vertices: np.ndarray, center: np.ndarray, hand: HandParams, cfg: ControllerConfig) -> dict:
+    """Where the slide starts and ends, in the arm-base frame P: the one home of that geometry,
+    used by the simulated controller (:func:`schedule`) and the robot trajectory
+    (``scoopjax.workflows.trajectory``) alike.
+
+    The planning model's scoop has no thickness (H on the plane); the plate's top is at z = 0 of
+    H, its bottom at −thickness, so the executed H sits ``hand.scoop_thickness`` above the plane.
+    The slide starts where the hand's leading point (the scoop tip, or the straight fingertips
+    when the object reaches the fingers' height) is ``cfg.start_gap`` short of the object's
+    nearest point along the slide, and at least ``cfg.min_slide`` before the pre-grasp pose.
+
+    Args:
+      T_world_hand: (4, 4) the plan's H in the world (the planning model's, on the plane).
+      R_world_plane: (3, 3) the plane frame P in the world (columns x, y, z = normal).
+      plane_origin: (3,) P's origin in the world, a point of the plane (m).
+      plane_normal: (3,) the unit plane normal in the world (P's z).
+      vertices: (V, 3) the object's points in the world (m).
+      center: (3,) the object's centre in the world (m).
+      hand: the hand (``scoop_thickness``, ``scoop_length``, the fingers).
+      cfg: the controller settings (``start_gap``, ``min_slide``).
+
+    Returns:
+      A dict, positions of H in P (m): ``p_pre`` (3,) at the end of the slide (d = d*),
+      ``p_start`` (3,) at its start, ``x_a`` (3,) the unit slide direction in the plane,
+      ``slide_length`` s (m), ``D_star`` (m, hinge line to the object centre at d*).
+
+    Example:
+      >>> T = np.eye(4); T[:3, 3] = [0.1, 0.0, 0.0]
+      >>> box = np.array([[0.2, -0.02, 0.0], [0.24, 0.02, 0.04]])
+      >>> g = slide_geometry(T, np.eye(3), np.zeros(3), np.array([0, 0, 1.0]), box, box.mean(0), HandParams(),
+      ...                    ControllerConfig())
+      >>> g["p_pre"].round(4).tolist(), round(g["slide_length"], 4)  # 1.5 mm plate; tip 15 mm short of x = 0.2
+      ([0.1, 0.0, 0.0015], 0.075)
+    """
+    R_wp, o, T = np.asarray(R_world_plane, float), np.asarray(plane_origin, float), np.asarray(T_world_hand, float)
+    n = np.asarray(plane_normal, float)
+    t_sc = float(hand.scoop_thickness)
+    p_pre = R_wp.T @ (T[:3, 3] + t_sc * n - o)
+    p_pre[2] = t_sc  # on the plane, whatever T's offset along the normal
+    x_a = R_wp.T @ T[:3, 0]
+    x_a[2] = 0.0
+    x_a /= np.linalg.norm(x_a)
+    verts = (np.asarray(vertices, float) - o) @ R_wp
+    c = (np.asarray(center, float) - o) @ R_wp
+    x_min = float(((verts - p_pre) @ x_a).min())
+    L = float(hand.scoop_length)
+    # The hand's leading point: the scoop tip, or the straight fingertips (188 mm ahead of the hinge
+    # by default) when the object is tall enough to reach the fingers' height above the plane.
+    r = float(hand.finger_radius)
+    tall = float(verts[:, 2].max()) >= float(hand.finger_base_z) - r
+    lead = max(L, int(hand.n_phalanges) * float(hand.phalanx_length) + r) if tall else L
+    s = max(lead - x_min + cfg.start_gap, cfg.min_slide)
+    D_star = max(float((c - p_pre) @ x_a), 0.03)
+    return {"p_pre": p_pre, "p_start": p_pre - s * x_a, "x_a": x_a, "slide_length": s, "D_star": D_star}
+
+
 def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, physics: PhysicsConfig,
              cfg: ControllerConfig) -> Schedule:
     """The plan's start pose, slide geometry and set-points in the arm-base frame (see module docstring).
@@ -154,30 +211,12 @@ def schedule(plan: PlanArrays, scene: SimScene, *, hand: HandParams, physics: Ph
     n = scene.unit_normal
     if plan.plane_normal @ n < math.cos(math.radians(5.0)):
         raise ValueError("the plan's plane_normal differs from the scene's sliding plane normal")
-    T = plan.T_world_hand
-    # The planning model's scoop has no thickness (H on the plane); the MJCF plate's top is at
-    # z = 0 of H, its bottom at −thickness, so the simulated H sits `thickness` above the plane.
     t_sc = float(hand.scoop_thickness)
-    p_pre = R_wp.T @ (T[:3, 3] + t_sc * n - o)
-    p_pre[2] = t_sc  # on the plane, whatever T's offset along the normal
-    x_a = R_wp.T @ T[:3, 0]
-    x_a[2] = 0.0
-    x_a /= np.linalg.norm(x_a)
+    c_w = scene.object_center()
+    g = slide_geometry(plan.T_world_hand, R_wp, o, n, scene.world_vertices(), c_w, hand, cfg)
+    p_start, x_a, s, D_star = g["p_start"], g["x_a"], g["slide_length"], g["D_star"]
     y_a = np.array([-x_a[1], x_a[0], 0.0])
     yaw = math.atan2(x_a[1], x_a[0])
-    verts = (scene.world_vertices() - o) @ R_wp
-    c_w = scene.object_center()
-    c = (c_w - o) @ R_wp
-    x_min = float(((verts - p_pre) @ x_a).min())
-    L = float(hand.scoop_length)
-    # The hand's leading point: the scoop tip, or the straight fingertips (188 mm ahead of the hinge
-    # by default) when the object is tall enough to reach the fingers' height above the plane.
-    r = float(hand.finger_radius)
-    tall = float(verts[:, 2].max()) >= float(hand.finger_base_z) - r
-    lead = max(L, int(hand.n_phalanges) * float(hand.phalanx_length) + r) if tall else L
-    s = max(lead - x_min + cfg.start_gap, cfg.min_slide)
-    D_star = max(float((c - p_pre) @ x_a), 0.03)
-    p_start = p_pre - s * x_a
     up, move = lift_and_transport(R_wp, x_a, y_a, cfg)
     R_wo = quat_matrix(scene.object_quat)
     center_local = R_wo.T @ (c_w - np.asarray(scene.object_pos, dtype=float))

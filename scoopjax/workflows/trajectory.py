@@ -20,6 +20,14 @@ Schema ``scoopjax.trajectory`` version 1 (:data:`SCHEMA_VERSION`), one JSON obje
 - ``quaternion_convention``: ``"wxyz"``: unit Hamilton quaternion (w, x, y, z), the rotation of
   H in the world (it maps H's axes to world axes, as the 4 × 4 does).
 - ``plane``: ``normal`` (3,) and ``point_m`` (3,) of the sliding plane.
+- ``poses``: the four poses a robot program needs, each ``t_s`` (nominal), ``position_m``,
+  ``quaternion_wxyz``, ``T_world_hand``: ``approach`` (above the slide's start by
+  ``approach_height``, where the approach down to the plane begins), ``pregrasp`` (the scoop's
+  underside on the plane at the slide's start, before the slide), ``slide_end`` (at d = d*,
+  where the fingers flex; the upper hand is tilted by α about the scoop hinge, H is not), ``lift``
+  (``lift_height`` above ``slide_end`` against gravity). The slide's start is the simulated
+  controller's (``scoopjax.sim.schedule.slide_geometry``): a replay of these poses on the MuJoCo
+  hand puts its H on each within 0.1 mm (``tests/test_robot_output.py``). Added within version 1.
 - ``plan``: ``x`` [θR, θL, d, γ, α] (rad, rad, m, rad, rad), ``grasp_found``, ``no_grasp_reason``.
 - ``waypoints``: list, time ascending, each with ``t_s`` (nominal time from the start),
   ``phase`` (settle, approach, press, slide, flex, scoop, lift, move, hold, end),
@@ -85,8 +93,10 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
       >>> round(s[0]["tilt_rad"], 6), round(s[-1]["tilt_rad"], 6) == round(traj["plan"]["x"][4], 6)
       (0.0, True)
     """
+    from scoopjax.model.geometry import plane_frame_np
     from scoopjax.model.hand import HandParams
     from scoopjax.sim.controller import ControllerConfig
+    from scoopjax.sim.schedule import slide_geometry
     from scoopjax.sim.success import SuccessConfig
 
     cfg = ControllerConfig() if controller is None else controller
@@ -106,16 +116,15 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
     up = np.asarray(up, np.float64)
     up = up / np.linalg.norm(up)
     R = T[:3, :3]
-    x_a = R[:, 0] - (R[:, 0] @ n) * n
-    x_a /= np.linalg.norm(x_a)
-    t_sc = float(hand.scoop_thickness)
-    p_pre = T[:3, 3] + t_sc * n  # the plate's underside on the plane
-    x_min = float(((pts - p_pre) @ x_a).min())
-    s = max(float(hand.scoop_length) - x_min + cfg.start_gap, cfg.min_slide)
-    center = pts.mean(0)
-    D_star = max(float((center - p_pre) @ x_a), 0.03)
+    # The slide's geometry is the simulated controller's own (sim.schedule.slide_geometry), in the
+    # plane frame P through the plan's H; the object centre is the cloud's mean (what a robot has).
+    R_wp, o = plane_frame_np(n), T[:3, 3]
+    g = slide_geometry(T, R_wp, o, n, pts, pts.mean(0), hand, cfg)
+    x_a = R_wp @ g["x_a"]
+    p_pre = o + R_wp @ g["p_pre"]  # the plate's underside on the plane
+    s, D_star = float(g["slide_length"]), float(g["D_star"])
     D0 = D_star + s
-    p_start = p_pre - s * x_a
+    p_start = o + R_wp @ g["p_start"]
     th_r, th_l, alpha = float(x[0]), float(x[1]), float(x[4])
     v = float(cfg.slide_speed)
 
@@ -204,6 +213,12 @@ def from_plan(plan: Any, cloud: Any, *, up: Any = (0.0, 0.0, 1.0), controller: A
                  "no_grasp_reason": reason},
         "tendon_force_n": float(cfg.tendon_force),
         "slide_length_m": s,
+        "poses": {
+            "approach": {"t_s": round(float(cfg.t_settle), 6), **pose_dict(pose_at(above))},
+            "pregrasp": {"t_s": round(t_touch, 6), **pose_dict(pose_at(p_start))},
+            "slide_end": {"t_s": round(t_dstar, 6), **pose_dict(pose_at(p_pre))},
+            "lift": {"t_s": round(t_lifted, 6), **pose_dict(pose_at(p_up))},
+        },
         "waypoints": wps,
         "events": [
             {"t_s": round(t_touch, 6), "event": "plane_contact",
