@@ -506,13 +506,16 @@ def _read(p: Path, suf: str, n_samples: int, seed: int) -> np.ndarray:
     return np.asarray(geom.vertices)
 
 
-def check_extent(points: Any, path: str | os.PathLike, max_extent: float = MAX_EXTENT_M) -> None:
+def check_extent(points: Any, path: str | os.PathLike, max_extent: float = MAX_EXTENT_M,
+                 limit_is: str = "the hand can hold") -> None:
     """Refuse a cloud larger than the hand can hold, naming ``--scale`` (host-side).
 
     Args:
       points: (M, 3) points after scaling (m).
       path: the file they came from (for the message).
       max_extent: the largest accepted bounding-box side (m).
+      limit_is: what the limit is, for the message (``plan`` passes a unit mix-up limit: a real
+        object between the hand's size and that gets "no grasp: larger than the hand", exit 3).
 
     Raises:
       ValueError: the largest side exceeds ``max_extent``; the message gives the ``--scale``
@@ -528,9 +531,9 @@ def check_extent(points: Any, path: str | os.PathLike, max_extent: float = MAX_E
     pts = np.asarray(points, np.float64)
     ext = float((pts.max(0) - pts.min(0)).max()) if len(pts) else 0.0
     if ext > max_extent:
-        k = 10.0 ** np.ceil(np.log10(ext / max_extent))
+        k = 10.0 ** np.ceil(np.log10(ext / min(max_extent, MAX_EXTENT_M)))  # the scale that fits the hand
         raise ValueError(
-            f"{path}: the object is {ext:.3g} m across, more than the hand can hold ({max_extent:g} m); if the file "
+            f"{path}: the object is {ext:.3g} m across, more than {limit_is} ({max_extent:g} m); if the file "
             f"is not in metres give --scale (1e-3 for millimetres, 1e-2 for centimetres; here --scale {1 / k:g} would make "
             f"it {ext / k:.3g} m)"
         )

@@ -300,7 +300,6 @@ def test_bad_inputs_exit_1_with_one_line(tmp_path, capsys):
     cases = [
         (["plan", str(tmp_path / "missing.ply"), "--plane-normal", "0", "0", "1"], "missing.ply: no such file"),
         (["plan", str(tmp_path / "empty_dir"), "--plane-normal", "0", "0", "1"], "holds no cloud or mesh file"),
-        (["plan", str(big), "--plane-normal", "0", "0", "1"], "--scale"),
         (["plan", str(tmp_path / "bad.ply"), "--plane-normal", "0", "0", "1"], "bad.ply: not a readable PLY"),
         (["plan", str(ball), "--plane-normal", "0", "0", "1", "--obstacle", "0", "0", "0", "0", "0", "0"], "normal"),
         (["plan", str(ball), "--plane-normal", "0", "0", "-1"], "points down"),
@@ -315,6 +314,14 @@ def test_bad_inputs_exit_1_with_one_line(tmp_path, capsys):
         assert cli.main(argv) == cli.EXIT_BAD_INPUT, argv
         line = _one_error_line(capsys.readouterr().err, needle)
         assert line.startswith(f"scoopjax {argv[0]}: error: "), line
+    # Issue 28: a 1.65 m mesh may be a real object larger than the hand: "no grasp" (exit 3) with the
+    # reason and the --scale that would fit, not bad input; 200 m (a file in mm) is bad input.
+    assert cli.main(["plan", str(big), "--plane-normal", "0", "0", "1"]) == cli.EXIT_NO_GRASP
+    out = capsys.readouterr().out
+    assert "duck.stl: NO GRASP FOUND (exceeds the scoop" in out and "--scale 0.1 would make it 0.165 m" in out
+    trimesh.creation.box(extents=(165.0, 40.0, 50.0)).export(big)
+    assert cli.main(["plan", str(big), "--plane-normal", "0", "0", "1"]) == cli.EXIT_BAD_INPUT
+    assert "--scale 0.001 would make it 0.165 m" in _one_error_line(capsys.readouterr().err, "duck.stl")
 
 
 def test_mp4_without_ffmpeg_is_an_error_not_a_gif(tmp_path, capsys):

@@ -220,7 +220,8 @@ def run(args) -> int:
         try:
             n_samples = max(4096, args.points)
             cloud = io.load_points(f, scale=args.scale, n_samples=n_samples)
-            io.check_extent(cloud, f)
+            # only a unit mix-up is bad input; a real object larger than the hand is "no grasp" (exit 3)
+            io.check_extent(cloud, f, cloud_lib.MAX_EXTENT_M, "any real object to grasp")
             _plane_below_warning(cloud, args.plane_normal, kw)
             try:
                 p, cands, note, verified = _plan_one(cloud, args.plane_normal, kw, args)
@@ -232,7 +233,13 @@ def run(args) -> int:
                     msg += " (pass --scale 1e-3 for a file in mm)"
                 raise ValueError(f"{f.name}: {msg}") from None
         except NoGrasp as e:  # the target is no object the hand could grasp on this plane: said so, exit 3
-            print(f"{f.name}: NO GRASP FOUND ({e.reason})", flush=True)
+            hint = ""
+            ext = float(np.ptp(np.asarray(cloud, float), axis=0).max())
+            if ext > io.MAX_EXTENT_M:  # a real large object, or a file in other units: say how to tell
+                k = 10.0 ** np.ceil(np.log10(ext / io.MAX_EXTENT_M))
+                hint = (f"; the file reads {ext:.3g} m across: if it is not in metres give --scale (here --scale "
+                        f"{1 / k:g} would make it {ext / k:.3g} m)")
+            print(f"{f.name}: NO GRASP FOUND ({e.reason}){hint}", flush=True)
             codes.append(EXIT_NO_GRASP)
             continue
         except ValueError as e:

@@ -40,8 +40,11 @@ Example:
   >>> box = rng.uniform([-0.03, -0.03, 0.0], [0.03, 0.03, 0.06], (500, 3))  # 6 cm on z = 0
   >>> check_points(box, [0, 0, 1], 0.0) is None
   True
-  >>> check_points(box * [8, 8, 1], [0, 0, 1], 0.0)  # 0.48 m square: 0.55 m along its diagonal
-  'larger than the hand: 0.55 m along the plane (the scoop and fingers reach 0.34 m)'
+  >>> check_points(box * [4, 1, 1], [0, 0, 1], 0.0)  # 0.24 m x 6 cm: fits the scoop across
+  >>> check_points(box * [8, 1, 1], [0, 0, 1], 0.0)  # 0.48 m long
+  'larger than the hand: 0.47 m along the plane (the scoop and fingers reach 0.34 m)'
+  >>> check_points(box * [4, 4, 1], [0, 0, 1], 0.0)[:64]  # 0.24 m square
+  'exceeds the scoop: 234 mm across its narrowest side on the plane'
 """
 
 from __future__ import annotations
@@ -152,16 +155,16 @@ def check_points(points, normal, offset: float, hand=None, *, min_points: int | 
     _, _, vt = np.linalg.svd(q_in, full_matrices=False)
     e = [float(np.percentile(q_in @ v, 99) - np.percentile(q_in @ v, 1)) for v in vt[:2]]
     reach = float(h.scoop_length) + int(h.n_phalanges) * float(h.phalanx_length)
-    if e[0] > reach:
-        return f"larger than the hand: {e[0]:.2f} m along the plane (the scoop and fingers reach {reach:.2f} m)"
-    span = 2.0 * (float(h.finger_base_y) + int(h.n_phalanges) * float(h.phalanx_length) + r)
-    if e[1] > span:
-        return f"larger than the hand: {e[1]:.2f} m across (more than the {span:.2f} m between the open fingertips)"
     narrow = narrowest_width(q_in, n)
     if narrow > float(h.scoop_length):
         return (f"exceeds the scoop: {narrow * 1e3:.0f} mm across its narrowest side on the plane, longer than the "
                 f"{float(h.scoop_length) * 1e3:.0f} mm scoop whichever way the hand turns (it would overhang the tip, "
                 "past where the fingers close)")
+    if e[0] > reach:
+        return f"larger than the hand: {e[0]:.2f} m along the plane (the scoop and fingers reach {reach:.2f} m)"
+    span = 2.0 * (float(h.finger_base_y) + int(h.n_phalanges) * float(h.phalanx_length) + r)
+    if e[1] > span:
+        return f"larger than the hand: {e[1]:.2f} m across (more than the {span:.2f} m between the open fingertips)"
     size = max(e[0], float(hi - min(lo, 0.0)))
     if size < 2 * r:
         return f"too small: {size * 1e3:.0f} mm (less than a finger's {2 * r * 1e3:.0f} mm diameter)"

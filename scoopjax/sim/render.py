@@ -75,7 +75,7 @@ def side_view(slide_dir, plane_normal) -> tuple[float, float]:
     v = np.cross(np.asarray(slide_dir, float), np.asarray(plane_normal, float))
     if np.linalg.norm(v[:2]) < 1e-6:  # degenerate: the old oblique view
         return -135.0, -25.0
-    return float(np.degrees(np.arctan2(v[1], v[0]))), SIDE_ELEVATION_DEG
+    return float(np.degrees(np.arctan2(v[1] + 0.0, v[0]))), SIDE_ELEVATION_DEG  # + 0.0: no -180 for -0.0
 
 
 def _camera(m: mujoco.MjModel, scene: SimScene, q_slide: np.ndarray) -> mujoco.MjvCamera:
