@@ -107,3 +107,18 @@ def test_a_downward_normal_is_refused_at_the_api_as_at_the_cli(capsys, tmp_path)
     np.save(tmp_path / "ball.npy", ball)
     assert cli.main(["plan", str(tmp_path / "ball.npy"), "--plane-normal", "0", "0", "-1"]) == 1
     assert "--plane-normal 0 0 -1 points down (against --up 0 0 1)" in capsys.readouterr().err
+
+
+def test_an_object_over_the_scoops_payload_is_named_before_it_is_simulated(tmp_path, capsys):
+    """Issue 28 (too heavy): the paper's payload bound, its 510 g pasta pack, is said before the run."""
+    from scoopjax import io, sim
+    from scoopjax.cli.format import payload_note
+    from scoopjax.model.hand import SCOOP_PAYLOAD_KG
+
+    assert payload_note(SCOOP_PAYLOAD_KG) is None and payload_note(SCOOP_PAYLOAD_KG + 0.01) is not None
+    assert objects.load("pasta_pack").mass_kg > SCOOP_PAYLOAD_KG > max(
+        objects.load(n).mass_kg for n in objects.names() if n != "pasta_pack")
+    path = tmp_path / "p.json"
+    io.write_json(path, sim.box_plan(sim.SimScene.from_object("pasta_pack")))
+    cli.main(["simulate", str(path), "--object", "pasta_pack", "--force"])
+    assert "weighs 510 g, more than the scoop's payload" in capsys.readouterr().err

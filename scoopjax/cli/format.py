@@ -157,6 +157,24 @@ def candidates_table(cands) -> str:
     return "\n".join(rows)
 
 
+def payload_note(mass_kg: float) -> str | None:
+    """The warning line for an object heavier than the scoop's payload, or None.
+
+    Example:
+      >>> payload_note(0.2) is None
+      True
+      >>> payload_note(0.8)
+      'note: the object weighs 800 g, more than the scoop\'s payload (~500 g: the paper\'s 510 g pasta pack exceeded it in 6 of 16 failed grasps); expect it to slip or drop'
+    """
+    from scoopjax.model.hand import SCOOP_PAYLOAD_KG
+
+    if float(mass_kg) <= SCOOP_PAYLOAD_KG:
+        return None
+    return (f"note: the object weighs {float(mass_kg) * 1e3:.0f} g, more than the scoop's payload "
+            f"(~{SCOOP_PAYLOAD_KG * 1e3:.0f} g: the paper's 510 g pasta pack exceeded it in 6 of 16 failed grasps); "
+            "expect it to slip or drop")
+
+
 def write_outputs(cloud, plan, json_out, png_out, extra=None, *, candidates=None, obstacles=None,
                   trajectory_out=None, up=(0.0, 0.0, 1.0)):
     """Write a plan's files, each only when its path is given, and print ``wrote PATH`` for each.

@@ -18,6 +18,7 @@ from scoopjax.cli.format import (
     candidates_table,
     error,
     one_line,
+    payload_note,
     sim_line,
     summary,
     worst,
@@ -300,5 +301,8 @@ def _simulate_mesh(plan_dict: dict, mesh_file: Path, args):
     sc, T = mesh_lib.scene_from_mesh(m, mass=args.mass, density=args.density, plane_normal=plan_dict["plane_normal"],
                                      name=mesh_file.stem, **collision_kw(args, mesh_file.name, indent="  "))
     print(f"  {len(sc.parts)} convex parts, mass {sc.mass * 1e3:.0f} g")
+    note = payload_note(sc.mass)
+    if note:
+        print(f"  {note}", file=sys.stderr)
     return sim.simulate(mesh_lib.transform_plan(plan_dict, T), sc, backend=getattr(args, "backend", "mujoco"))
 

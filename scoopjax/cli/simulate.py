@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from scoopjax.cli.format import EXIT_OK, EXIT_SIM_FAILED
+from scoopjax.cli.format import EXIT_OK, EXIT_SIM_FAILED, payload_note
 from scoopjax.cli.options import add_collision_options, add_mesh_options, collision_kw
 from scoopjax.spatial import quat_to_matrix
 
@@ -316,6 +316,9 @@ def run(args) -> int:
         wall = {"table": None, "wall": 0.0}[args.scene]
         sc = sim.SimScene.from_object(args.object, pose=args.pose, wall=wall)
         _settle_source(p, why, contact_gap_m(d, _scene_surface(sc)), args.force, repr(args.object))
+    note = payload_note(sc.mass)
+    if note:
+        print(note, file=sys.stderr)
     try:
         r = sim.simulate(d, sc, backend=args.backend)
     except ValueError as e:

@@ -146,6 +146,12 @@ class HandParams:
         return cls(**IDENTIFIED_FIT["hand_m"])
 
 
+SCOOP_PAYLOAD_KG = 0.5
+"""The scoop's payload (kg), as the paper bounds it: its heaviest object, the 510 g pasta pack,
+exceeded the payload in 6 of the 16 failed grasps, and its lighter objects lie within it. Objects
+heavier than this are at or beyond what the SSG lifts on its scoop (host constant, not traced)."""
+
+
 IDENTIFIED_FIT = {
     "hand_m": {"scoop_length": 0.0825, "scoop_half_width": 0.0436, "phalanx_length": 0.0221,
                "finger_base_y": 0.0456, "finger_base_z": 0.0800, "d_offset": -0.0159},
