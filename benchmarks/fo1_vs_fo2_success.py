@@ -11,25 +11,16 @@ from __future__ import annotations
 
 import math
 import pathlib
-import sys
 import time
 from collections import Counter
 
 import numpy as np
 
-sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
-from scoopjax.data import objects  # noqa: E402
-from scoopjax.workflows import records  # noqa: E402
-from scoopjax.workflows.outcomes import mean_std, reason_kind, rule_counts, taxonomy, taxonomy_markdown  # noqa: E402
-from scoopjax.workflows.records import RESULTS, TrialLog, git_commit, machine_info, write_summary  # noqa: E402
-from scoopjax.workflows.scenario import TrialSpec  # noqa: E402
-from scoopjax.workflows.trials import (  # noqa: E402
-    config_dict,
-    configs,
-    experiment_parser,
-    run_trials,
-    success_config,
-)
+from scoopjax.data import objects
+from scoopjax.workflows import outcomes, records
+from scoopjax.workflows.records import RESULTS, TrialLog
+from scoopjax.workflows.scenario import TrialSpec
+from scoopjax.workflows.trials import config_dict, configs, experiment_parser, run_trials, success_config
 
 NAME = "fo1_vs_fo2_success"
 OBJECTS = ("apple", "chips_can", "gelatin_box")
@@ -60,13 +51,13 @@ def markdown(recs: list[dict], note: str) -> str:
             q = [r for r in rs if r["object"] == nm]
             per.append(f"{sum(r['success'] for r in q)}/{len(q)}" if q else "–")
         L.append(f"| {obj} | {PAPER[obj][0]}/{PAPER[obj][1]} | **{sum(r['success'] for r in rs)}/{len(rs)}** | "
-                 + " | ".join(per) + f" | {mean_std(r['d_mm'] for r in rs)[0]:.1f} |")
+                 + " | ".join(per) + f" | {outcomes.mean_std(r['d_mm'] for r in rs)[0]:.1f} |")
     L += ["", "Previous release (open-loop execution, success without the finger rule): fo1 3/15, fo2 7/15.", "",
           "Failure taxonomy (see `table3_success.md` for the kinds):", ""]
-    L += taxonomy_markdown([(obj, [r for r in recs if r["objective"] == obj]) for obj in ("fo1", "fo2")])
+    L += outcomes.taxonomy_markdown([(obj, [r for r in recs if r["objective"] == obj]) for obj in ("fo1", "fo2")])
     L += ["", "| objective | failure reason | trials |", "|---|---|---|"]
     for obj in ("fo1", "fo2"):
-        for why, k in Counter(reason_kind(r["reason"]) for r in recs if r["objective"] == obj and not r["success"]).most_common():
+        for why, k in Counter(outcomes.reason_kind(r["reason"]) for r in recs if r["objective"] == obj and not r["success"]).most_common():
             L.append(f"| {obj} | {why} | {k} |")
     return "\n".join(L) + "\n"
 
@@ -85,8 +76,8 @@ def main(argv=None) -> None:
                      plans_from=TrialLog(pathlib.Path(args.plans_from) / f"{NAME}.jsonl") if args.plans_from else None)
     wall = time.perf_counter() - t0
     recs = [store.records[s.id] for s in sp]
-    mi = machine_info()
-    note = (f"Produced by `benchmarks/fo1_vs_fo2_success.py{' --quick' if args.quick else ''}` (commit `{git_commit()}`, "
+    mi = records.machine_info()
+    note = (f"Produced by `benchmarks/fo1_vs_fo2_success.py{' --quick' if args.quick else ''}` (commit `{records.git_commit()}`, "
             f"{mi['cpu_count']} CPUs, {mi['cpu']}). {trials} trials per object and objective, random rest pose and "
             f"yaw on the open table, paired scenes; GA population {srch.population_size}, {cfg.n_points} model points; "
             f"C MuJoCo execution. 'box' is the gelatin box. Success = the paper's rule (picked up ≥ 5 cm, held at the "
@@ -95,11 +86,11 @@ def main(argv=None) -> None:
     md = markdown(recs, note)
     (out / f"{NAME}.md").write_text(md)
     counts = {obj: {"total": f"{sum(r['success'] for r in recs if r['objective'] == obj)}/{sum(r['objective'] == obj for r in recs)}",
-                    **rule_counts([r for r in recs if r["objective"] == obj])} for obj in ("fo1", "fo2")}
-    write_summary(out, NAME, {"config": {**config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick,
+                    **outcomes.rule_counts([r for r in recs if r["objective"] == obj])} for obj in ("fo1", "fo2")}
+    records.write_summary(out, NAME, {"config": {**config_dict(cfg, srch, batch), "trials": trials, "quick": args.quick,
                                            "jitter_seed": args.jitter_seed},
                                 "n_trials": len(recs), "this_run_wall_s": wall, "_records": recs, "counts": counts,
-                                "taxonomy": {o: taxonomy([r for r in recs if r["objective"] == o]) for o in ("fo1", "fo2")},
+                                "taxonomy": {o: outcomes.taxonomy([r for r in recs if r["objective"] == o]) for o in ("fo1", "fo2")},
                                 "previous": {"fo1": "3/15", "fo2": "7/15"},
                                 "paper": {k: "{}/{}".format(*v) for k, v in PAPER.items()}})
     print(md)

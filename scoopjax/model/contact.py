@@ -267,10 +267,8 @@ def slab_count(x: Array, points_plane: Array, mask: Array, hand: HandParams) -> 
     exactly the result over all N points.
 
     Args:
-      x: (5,) decision vector [θR, θL, d, γ, α] (rad, rad, m, rad, rad).
-      points_plane: (N, 3) object points in P (m).
-      mask: (N,) bool validity of the points.
-      hand: the hand.
+      x, mask, hand: as in :func:`feasible`.
+      points_plane: (N, 3) object points in P (m), not in H.
 
     Returns:
       () int32, the larger of the two fingers' counts.

@@ -113,9 +113,15 @@ def rot_x(a: Array) -> Array:
       >>> (jnp.round(rot_x(jnp.pi / 2) @ jnp.array([0.0, 1.0, 0.0]), 6) + 0.0).tolist()
       [0.0, 0.0, 1.0]
     """
+    return _axis_rotation(a, ("o z z", "z c -s", "z s c"))
+
+
+def _axis_rotation(a: Array, rows: tuple[str, str, str]) -> Array:
+    """(3, 3) rotation about a coordinate axis from its rows' pattern of cos ``c``, sin ``s``, ``-s``,
+    one ``o`` and zero ``z`` (exact: only those entries, stacked)."""
     c, s = jnp.cos(a), jnp.sin(a)
-    o, z = jnp.ones_like(a), jnp.zeros_like(a)
-    return jnp.stack([jnp.stack([o, z, z]), jnp.stack([z, c, -s]), jnp.stack([z, s, c])])
+    e = {"c": c, "s": s, "-s": -s, "o": jnp.ones_like(a), "z": jnp.zeros_like(a)}
+    return jnp.stack([jnp.stack([e[k] for k in row.split()]) for row in rows])
 
 
 def rot_y(a: Array) -> Array:
@@ -126,9 +132,7 @@ def rot_y(a: Array) -> Array:
       >>> (jnp.round(rot_y(jnp.pi / 2) @ jnp.array([0.0, 0.0, 1.0]), 6) + 0.0).tolist()
       [1.0, 0.0, 0.0]
     """
-    c, s = jnp.cos(a), jnp.sin(a)
-    o, z = jnp.ones_like(a), jnp.zeros_like(a)
-    return jnp.stack([jnp.stack([c, z, s]), jnp.stack([z, o, z]), jnp.stack([-s, z, c])])
+    return _axis_rotation(a, ("c z s", "z o z", "-s z c"))
 
 
 def rot_z(a: Array) -> Array:
@@ -136,12 +140,11 @@ def rot_z(a: Array) -> Array:
 
     Example:
       >>> import jax.numpy as jnp
-      >>> (jnp.round(rot_z(jnp.pi / 2) @ jnp.array([1.0, 0.0, 0.0]), 6) + 0.0).tolist()
+      >>> R = rot_z(jnp.pi / 2)
+      >>> (jnp.round(R[:, 0], 6) + 0.0).tolist()  # its first column: where x goes, to y
       [0.0, 1.0, 0.0]
     """
-    c, s = jnp.cos(a), jnp.sin(a)
-    o, z = jnp.ones_like(a), jnp.zeros_like(a)
-    return jnp.stack([jnp.stack([c, -s, z]), jnp.stack([s, c, z]), jnp.stack([z, z, o])])
+    return _axis_rotation(a, ("c -s z", "s c z", "z z o"))
 
 
 def plane_frame(normal: Array, reference_axis: Array | None = None) -> Array:

@@ -83,11 +83,9 @@ class PaperGA(PopulationBasedAlgorithm):
 
     Example:
       >>> import jax, jax.numpy as jnp
-      >>> ga = PaperGA(population_size=8, solution=jnp.zeros(2))
-      >>> key = jax.random.key(0)
+      >>> ga, key = PaperGA(population_size=8, solution=jnp.zeros(2)), jax.random.key(0)
       >>> pop = jax.random.uniform(key, (8, 2))
-      >>> state = ga.init(key, pop, jnp.sum(pop**2, 1), ga.default_params)
-      >>> x, state = ga.ask(key, state, ga.default_params)
+      >>> x, state = ga.ask(key, ga.init(key, pop, jnp.sum(pop**2, 1), ga.default_params), ga.default_params)
       >>> x.shape, bool(jnp.all((x >= 0) & (x <= 1)))
       ((8, 2), True)
     """
