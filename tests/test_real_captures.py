@@ -36,7 +36,7 @@ KNOWN_FAILURES: dict[tuple[str, str], str] = {
     ("plane", "ucn_demo_000005"): "the default target (the long box merged with the coffee table's near edge down to "
                                   "the floor, 0.35 m) touches the carpet floor, so the floor is its support and is "
                                   "labelled the table (0.48 m below the real one, which becomes 'other')",
-    ("object", "ucn_demo_000005"): "that 0.35 m merged target is rejected as larger than the hand (0.34 m): no grasp",
+    ("object", "ucn_demo_000005"): "that 0.35 m merged target is rejected as larger than the hand (or the scoop): no grasp",
     ("plane", "ucn_demo_000006"): "the target (the R2-D2 can merged with the red box) is supported by a 2.2 cm-high "
                                   "plane through the low objects' tops, labelled the table (2.0 deg, 2.3 cm off the "
                                   "reference); the real table becomes 'other'",

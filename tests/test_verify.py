@@ -155,12 +155,14 @@ def test_verifier_records_match_a_direct_simulation():
 
 def test_plan_is_the_planners_signature_plus_verify():
     """scoopjax.plan (the front door, scoopjax.api.plan) keeps every parameter of the planner (names,
-    kinds, defaults) and adds verify; its return type follows verify."""
+    kinds, defaults) and adds verify and the front door's gravity direction up; its return type
+    follows verify."""
     import inspect
 
     a = inspect.signature(planner.plan).parameters
     b = inspect.signature(scoopjax.plan).parameters
-    assert list(b) == list(a) + ["verify"] and b["verify"].default is None
+    assert list(b) == list(a) + ["verify", "up"] and b["verify"].default is None
+    assert b["up"].default == (0.0, 0.0, 1.0)
     assert all((a[k].kind, a[k].default) == (b[k].kind, b[k].default) for k in a)
     doc = scoopjax.plan.__doc__
     assert all(f"{k}:" in doc or f"{k}," in doc for k in b)  # every argument documented
