@@ -249,20 +249,33 @@ POSE_TOL_M = 1e-4
 ROT_TOL_RAD = math.radians(0.1)
 
 
-@pytest.mark.parametrize("alpha, d", [(0.0, 0.02), (0.2, 0.04)])
-def test_replaying_the_trajectorys_poses_on_the_mujoco_hand_reaches_each(alpha, d):
+@pytest.mark.parametrize("alpha, d, scene", [(0.0, 0.02, "table"), (0.2, 0.04, "table"), (0.1, 0.02, "wall"),
+                                              (0.0, 0.03, "tall")])
+def test_replaying_the_trajectorys_poses_on_the_mujoco_hand_reaches_each(alpha, d, scene):
     """Replay the JSON's ``poses`` (approach, pregrasp, slide_end, lift) as wrist set-points on the
-    MuJoCo hand (gravity on, the object moved out of reach) and read back the palm frame H: each
-    pose is reached to 0.1 mm and 0.1°, the scoop plate's underside on the plane at the pregrasp
-    and the slide's end (the plan JSON's old ``pregrasp_pose`` was the slide's end, 1.5 mm low)."""
+    MuJoCo hand (gravity on, contacts off: a kinematic replay; the object moved away) and read back
+    the palm frame H: each pose is reached to 0.1 mm and 0.1°, the scoop plate's underside on the
+    plane at the pregrasp and the slide's end (the plan JSON's old ``pregrasp_pose`` was the
+    slide's end, 1.5 mm low); on a table, down a wall, and for a tall object (fingertips lead)."""
     import mujoco
 
     from scoopjax.sim.controller import as_plan
     from scoopjax.sim.rollout import WRIST_JOINTS, _qadr, build_model
     from scoopjax.sim.schedule import schedule
 
-    sc = SimScene.box()
-    plan = box_plan(sc, alpha=alpha, d=d)
+    if scene == "wall":  # a slide down a wall (normal -y), the gelatin box standing at it
+        import jax
+
+        from scoopjax.workflows.scenario import setup_wall
+
+        sc = setup_wall(jax.random.key(0), "gelatin_box", "default", 0.0, "wall").sim_scene
+        down = sc.R_world_plane.T @ [0.0, 0.0, -1.0]  # γ that heads the scoop down the wall
+        gamma = math.atan2(down[1], down[0])
+    elif scene == "tall":  # tall enough that the fingertips, not the scoop tip, lead the slide
+        sc = SimScene.from_object("cracker_box")
+    else:
+        sc = SimScene.box()
+    plan = box_plan(sc, alpha=alpha, d=d, gamma=gamma if scene == "wall" else 0.0)
     traj = json.loads(json.dumps(trajectory.from_plan(plan, sc.world_vertices())))  # through JSON, as a driver reads it
     poses = traj["poses"]
     assert list(poses) == ["approach", "pregrasp", "slide_end", "lift"]
@@ -274,6 +287,8 @@ def test_replaying_the_trajectorys_poses_on_the_mujoco_hand_reaches_each(alpha, 
     np.testing.assert_allclose((R_wp.T @ (np.asarray(poses["approach"]["position_m"]) - o)), sch.wrist0[:3],
                                atol=1e-9)
     m = build_model(sc)
+    m.geom_contype[:] = 0  # kinematics: where H goes when commanded (contacts are the rollout's business)
+    m.geom_conaffinity[:] = 0
     data = mujoco.MjData(m)
     a_obj = _qadr(m, "object")
     data.qpos[a_obj:a_obj + 3] = [5.0, 5.0, 5.0]  # out of the hand's way (it falls freely, touching nothing)
