@@ -122,3 +122,15 @@ def test_an_object_over_the_scoops_payload_is_named_before_it_is_simulated(tmp_p
     io.write_json(path, sim.box_plan(sim.SimScene.from_object("pasta_pack")))
     cli.main(["simulate", str(path), "--object", "pasta_pack", "--force"])
     assert "weighs 510 g, more than the scoop's payload" in capsys.readouterr().err
+
+
+def test_simulate_names_the_scene_from_mesh_pair_instead_of_counting_it():
+    """Issue 28: passing scene_from_mesh's (scene, T) pair to simulate said "got 1 plans but 2 scenes"."""
+    from scoopjax import sim
+    from scoopjax.sim import mesh as mesh_lib
+
+    pair = mesh_lib.scene_from_mesh(trimesh.creation.box([0.06, 0.06, 0.04]), density=500.0, cache=False)
+    with pytest.raises(ValueError, match=r"\(scene, T_sim_file\) pair of sim.mesh.scene_from_mesh.*transform_plan"):
+        sim.simulate(sim.box_plan(pair[0]), pair)
+    with pytest.raises(ValueError, match="scenes must be SimScene objects .* got str"):
+        sim.simulate_batch([sim.box_plan(pair[0])], ["box"])

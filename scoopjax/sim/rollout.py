@@ -222,6 +222,12 @@ def simulate_batch(
     if isinstance(scenes, SimScene):
         scenes = [scenes] * len(pa)
     scenes = list(scenes)
+    if len(scenes) == 2 and isinstance(scenes[0], SimScene) and np.shape(scenes[1]) == (4, 4):
+        raise ValueError("scene is the (scene, T_sim_file) pair of sim.mesh.scene_from_mesh: pass its scene and the "
+                         "plan moved into the simulator's frame, sim.mesh.transform_plan(plan, T_sim_file)")
+    bad = [type(sc).__name__ for sc in scenes if not isinstance(sc, SimScene)]
+    if bad:
+        raise ValueError(f"scenes must be SimScene objects (e.g. SimScene.from_object(name)), got {bad[0]}")
     if len(scenes) != len(pa):
         raise ValueError(f"got {len(pa)} plans but {len(scenes)} scenes")
     noise = _noise(key, len(pa), pose_noise)
