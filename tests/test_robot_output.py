@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import itertools
 import json
 import math
@@ -286,7 +287,7 @@ def test_replaying_the_trajectorys_poses_on_the_mujoco_hand_reaches_each(alpha, 
     R_wp, o = sc.R_world_plane, np.asarray(sc.plane_origin, float)
     np.testing.assert_allclose((R_wp.T @ (np.asarray(poses["approach"]["position_m"]) - o)), sch.wrist0[:3],
                                atol=1e-9)
-    m = build_model(sc)
+    m = copy.deepcopy(build_model(sc))  # a copy: build_model's cached model is shared by every later rollout
     m.geom_contype[:] = 0  # kinematics: where H goes when commanded (contacts are the rollout's business)
     m.geom_conaffinity[:] = 0
     data = mujoco.MjData(m)
