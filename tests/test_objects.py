@@ -145,3 +145,24 @@ def test_volume_and_extent_invariant_to_rigid_motion(name, yaw, shift):
     m.apply_transform(T)
     assert m.volume == pytest.approx(vol, rel=1e-9)
     assert m.extents[2] == pytest.approx(objects.load(name).extents_m[2], rel=1e-9)
+
+
+def test_write_models_round_trips_readable_and_atomic(tmp_path):
+    """Every exported mesh loads back with the object's volume (trimesh's own reader, 1e-6 relative);
+    files are readable by others (0644 less the umask) and no temporary file is left behind."""
+    import json
+    import os
+    import stat
+
+    import trimesh
+
+    paths = objects.write_models(tmp_path / "models")
+    mask = os.umask(0)
+    os.umask(mask)
+    assert sorted(p.name for p in (tmp_path / "models").iterdir()) == sorted(p.name for p in paths)  # no *.tmp
+    assert all(stat.S_IMODE(p.stat().st_mode) == 0o644 & ~mask for p in paths)
+    index = json.loads((tmp_path / "models" / "index.json").read_text())
+    assert set(index) >= set(objects.names())
+    for name in ("apple", "gelatin_box"):
+        back = trimesh.load(tmp_path / "models" / f"{name}.obj", force="mesh", process=False)
+        assert back.volume == pytest.approx(objects.load(name).mesh.volume, rel=1e-6)

@@ -45,6 +45,7 @@ from types import MappingProxyType
 import numpy as np
 import trimesh
 
+from scoopjax import io
 from scoopjax.data import convex, shapes
 
 MAX_HULL_VERTICES = 100
@@ -438,17 +439,19 @@ def write_models(directory: str | pathlib.Path) -> list[pathlib.Path]:
     d = pathlib.Path(directory)
     d.mkdir(parents=True, exist_ok=True)
     written = []
+
+    def export(mesh, p: pathlib.Path, file_type: str) -> None:
+        with io.atomic_path(p) as tmp:  # a reader never sees a half-written mesh
+            mesh.export(tmp, file_type=file_type)
+        written.append(p)
+
     for n in names():
         o = load(n)
-        p = d / f"{n}.obj"
-        o.mesh.export(p)
-        written.append(p)
+        export(o.mesh, d / f"{n}.obj", "obj")
         for k, part in enumerate(o.parts):
-            q = d / f"{n}_part{k:03d}.stl"
-            part.export(q)
-            written.append(q)
+            export(part, d / f"{n}_part{k:03d}.stl", "stl")
     idx = d / "index.json"
-    idx.write_text(json.dumps(metadata(), indent=1))
+    io.write_json(idx, metadata())
     return written + [idx]
 
 
