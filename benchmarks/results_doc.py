@@ -152,6 +152,7 @@ def paper_section() -> list[str]:
     out += table(["", "paper (real robot)", "paper rule", "with finger", "disturbance", "no grasp found"], rows)
     out += ["", source(t3, "table3_success_summary.json") + " " + source(fo, "fo1_vs_fo2_success_summary.json"),
             f"Per object: {link('table3_success.md')}, {link('fo1_vs_fo2_success.md')}.", ""]
+    out += seed_noise(t3, fo)
 
     out += ["Failures by the paper rule (a trial counts once, by its first failure; *planner*: no grasp found):", ""]
     out += failure_table([(label, t3["counts"][key]["taxonomy"]["failures"]) for key, label in EXPERIMENTS])
@@ -174,6 +175,22 @@ def paper_section() -> list[str]:
     out += ["", source(t1, "table1_fo1_vs_fo2_summary.json") + " " + source(f9, "fig9_summary.json"),
             f"The discussion of each result and what was tried: {link('REPRODUCING.md')}, {link('sim_fidelity.md')}.", ""]
     return out
+
+
+def seed_noise(t3: dict, fo: dict) -> list[str]:
+    """The same trials planned with another GA key: the verification study's plans without verification."""
+    v = load("verify_study_summary.json")["tally"]
+    mine = {key: num(t3["counts"][key]["paper"]) for key, _ in EXPERIMENTS}
+    mine |= {k: num(fo["counts"][k]["paper"]) for k in ("fo1", "fo2")}
+    other = {k: v[k]["without"] for k in mine}
+    diff = max(abs(mine[k] - other[k]) for k in mine)
+    names = ["Exp. 1", "wall slides", "table slides", "cracker box", "open box", "fo1", "fo2"]
+    counts = ", ".join(f"{n} {other[k]} (above: {mine[k]})" for n, k in zip(names, mine, strict=True))
+    lead = other["fo2"] - other["fo1"]
+    return [f"**Another GA seed.** The verification study (below) plans the same trials on the same clouds "
+            f"with another key; its plans without verification, paper rule: {counts}. The GA seed moves a "
+            f"count by up to {diff}, more than the start-pose jitter, and fo2's lead over fo1 there is {lead:+d} "
+            f"of 15: our simulation does not establish fo2 > fo1 (the paper's 14 vs 9 is real-robot data).", ""]
 
 
 def verify_section() -> list[str]:
