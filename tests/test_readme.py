@@ -130,3 +130,15 @@ def test_readme_built_in_scenes_are_grasped(tmp_path, monkeypatch, capsys):
             rc = cli.main(["grasp", scene, "--seed", seed, "--json", "", "--png", ""])
             out = capsys.readouterr().out
             assert rc == 0 and "GRASP FOUND" in out and "NO GRASP FOUND" not in out, (scene, seed, out)
+
+
+def test_readme_tells_how_to_reach_the_viewer_safely():
+    """Issue 30: the viewer listens on loopback; the README says how to view it from elsewhere
+    (an SSH tunnel to the viewer's default port) and that ``--host`` exposes it."""
+    text = README.read_text()
+    view = _subparsers()["view"]
+    port = next(a.default for a in view._actions if "--port" in a.option_strings)
+    host = next(a.default for a in view._actions if "--host" in a.option_strings)
+    assert host == "127.0.0.1" and "127.0.0.1" in text
+    assert f"ssh -N -L {port}:localhost:{port}" in text and f"http://localhost:{port}" in text
+    assert "--host" in text and "docs/security.md" in text
