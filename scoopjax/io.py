@@ -531,12 +531,22 @@ def check_extent(points: Any, path: str | os.PathLike, max_extent: float = MAX_E
     pts = np.asarray(points, np.float64)
     ext = float((pts.max(0) - pts.min(0)).max()) if len(pts) else 0.0
     if ext > max_extent:
-        k = 10.0 ** np.ceil(np.log10(ext / min(max_extent, MAX_EXTENT_M)))  # the scale that fits the hand
         raise ValueError(
             f"{path}: the object is {ext:.3g} m across, more than {limit_is} ({max_extent:g} m); if the file "
-            f"is not in metres give --scale (1e-3 for millimetres, 1e-2 for centimetres; here --scale {1 / k:g} would make "
-            f"it {ext / k:.3g} m)"
+            f"is not in metres give --scale (1e-3 for millimetres, 1e-2 for centimetres; {scale_hint(ext, min(max_extent, MAX_EXTENT_M))})"
         )
+
+
+def scale_hint(extent: float, limit: float = MAX_EXTENT_M) -> str:
+    """The ``--scale`` (a power of ten) that would bring an object ``extent`` m across within ``limit``
+    (m; default the hand's size).
+
+    Example:
+      >>> scale_hint(1.65), scale_hint(165.0)
+      ('here --scale 0.1 would make it 0.165 m', 'here --scale 0.001 would make it 0.165 m')
+    """
+    k = 10.0 ** np.ceil(np.log10(float(extent) / float(limit)))
+    return f"here --scale {1 / k:g} would make it {float(extent) / k:.3g} m"
 
 
 def write_json(path: str | os.PathLike, data: Any) -> None:

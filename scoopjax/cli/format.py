@@ -166,7 +166,7 @@ def payload_note(mass_kg: float) -> str | None:
       >>> print(payload_note(0.8))
       note: the object weighs 800 g, more than the scoop's payload (~500 g: the paper's 510 g pasta pack exceeded it in 6 of 16 failed grasps); expect it to slip or drop
     """
-    from scoopjax.model.hand import SCOOP_PAYLOAD_KG
+    from scoopjax.model.hand import SCOOP_PAYLOAD_KG  # here: the CLI's startup must not import JAX
 
     if float(mass_kg) <= SCOOP_PAYLOAD_KG:
         return None

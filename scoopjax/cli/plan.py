@@ -237,9 +237,7 @@ def run(args) -> int:
             hint = ""
             ext = float(np.ptp(np.asarray(cloud, float), axis=0).max())
             if ext > io.MAX_EXTENT_M:  # a real large object, or a file in other units: say how to tell
-                k = 10.0 ** np.ceil(np.log10(ext / io.MAX_EXTENT_M))
-                hint = (f"; the file reads {ext:.3g} m across: if it is not in metres give --scale (here --scale "
-                        f"{1 / k:g} would make it {ext / k:.3g} m)")
+                hint = f"; the file reads {ext:.3g} m across: if it is not in metres give --scale ({io.scale_hint(ext)})"
             print(f"{f.name}: NO GRASP FOUND ({e.reason}){hint}", flush=True)
             codes.append(EXIT_NO_GRASP)
             continue

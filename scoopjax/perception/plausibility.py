@@ -96,16 +96,9 @@ def narrowest_width(points, normal, n_directions: int = 180) -> float:
     P = np.asarray(points, dtype=float).reshape(-1, 3)
     t = np.linspace(0.0, np.pi, int(n_directions), endpoint=False)
     dirs = np.cos(t)[:, None] * a + np.sin(t)[:, None] * b  # (D, 3) in the plane
-    proj = dirs @ P.T  # (D, M): one row per direction, contiguous for the partition
-    # np.percentile's linear rule at 1 % and 99 %, from one partition of each row
-    m = proj.shape[1]
-    pos = np.array([0.01, 0.99]) * (m - 1)
-    k = np.floor(pos).astype(int)
-    kk = np.unique(np.concatenate([k, np.minimum(k + 1, m - 1)]))
-    part = np.partition(proj, kk, axis=1)
-    frac = pos - k
-    q = part[:, k] + (part[:, np.minimum(k + 1, m - 1)] - part[:, k]) * frac  # (D, 2)
-    return float(np.min(q[:, 1] - q[:, 0]))
+    proj = dirs @ P.T  # (D, M): one contiguous row per direction (the fast layout for percentile)
+    lo, hi = np.percentile(proj, [1, 99], axis=1)
+    return float(np.min(hi - lo))
 
 
 def check_points(points, normal, offset: float, hand=None, *, min_points: int | None = None,
