@@ -474,11 +474,23 @@ def close_hand(
                   posture_ok=posture_ok)
 
 
-def support_contact(points_h: np.ndarray, dims: Dims, margin: float = 0.003) -> np.ndarray | None:
-    """Centroid (3,) of the points within ``margin`` above the scoop whose projection is on it."""
+def support_contact(points_h: np.ndarray, dims: Dims, margin: float = 0.003, *, footprint: bool = True,
+                    gap: float = 0.03) -> np.ndarray | None:
+    """The scoop's support contact (3,), or None.
+
+    ``footprint`` (the default model): the object is its view extruded down to the sliding plane, so
+    if it rests on the plane (lowest point within ``gap``) the points' shadows on the plane
+    (x, y, 0) that fall on the scoop rectangle carry it; the contact is their mean. Otherwise: the
+    mean of the points within ``margin`` above the scoop that lie over the rectangle.
+    """
     x, y, z = points_h.T
-    # Every point is at or above the plane by construction (P's offset is the lowest point).
-    on = (z <= margin) & (x >= 0.0) & (x <= dims.scoop_length) & (np.abs(y) <= dims.scoop_half_width)
+    over = (x >= 0.0) & (x <= dims.scoop_length) & (np.abs(y) <= dims.scoop_half_width)
+    if footprint:
+        if z.min() > gap or not over.any():
+            return None
+        shadows = np.c_[x, y, np.zeros_like(z)]
+        return shadows[over].mean(axis=0)
+    on = (z <= margin) & over
     return points_h[on].mean(axis=0) if on.any() else None
 
 

@@ -19,6 +19,7 @@ Agreement, defined precisely (the issue's criteria):
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 
 import numpy as np
@@ -262,6 +263,9 @@ CASES = [(name, i) for name in OBJECTS for i in range(N_RANDOM + len(PICKED[name
 def test_settings_match_the_jax_defaults():
     """The reference runs with the JAX model's step and dimensions (else nothing below means much)."""
     assert CONFIG.closing_step == STEP
+    sig = inspect.signature(ref.support_contact).parameters
+    assert CONFIG.support_footprint is sig["footprint"].default
+    assert CONFIG.support_gap == sig["gap"].default and CONFIG.contact_margin == sig["margin"].default
     assert DIMS == ref.Dims.from_hand(HandParams())
     assert math.isclose(DIMS.flex_max, HAND.flex_max)
 

@@ -34,7 +34,18 @@ class ModelConfig:
     closing_step: float = 0.05
     """Flexion increment per closing sweep (rad); SynGrasp's planner uses 0.1."""
     contact_margin: float = 0.003
-    """Support (scoop) and palm contacts use object points within this distance (m)."""
+    """Palm contacts (and support contacts without ``support_footprint``) use object points within
+    this distance (m)."""
+    support_footprint: bool = True
+    """Support contact from the object's footprint on the scoop: the hidden side is the visible
+    silhouette extruded onto the sliding plane (the physics check's cloud model; the paper closes
+    the cluster into a surface with the Crust algorithm before planning). A camera never sees the
+    face an object rests on: against a wall the nearest view-cloud points of the Table III objects
+    lie 3–9 mm off it, so the visible-points rule (False) finds no support contact there."""
+    support_gap: float = 0.03
+    """The object rests on the sliding plane, and its footprint supports it, when its lowest valid
+    point lies within this of the plane (m): perception's hidden-contact tolerance
+    (``ContactConfig.contact_tol``), the gap a hidden resting contact leaves in a view cloud."""
     length_unit: float = 1e-3
     """Length unit of the grasp matrix (m): 1e-3 reproduces SynGrasp's mm; see quality.gii."""
     normalize_length: bool = False

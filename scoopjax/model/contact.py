@@ -44,9 +44,17 @@ step)`` sweeps:
    its axis. Later touches of the same link add nothing.
 
 After K sweeps every joint is frozen or at its limit. **Contacts** (fixed size ``2n + 2`` with a
-mask): the finger contacts (one slot per link); one support contact at the centroid of the valid
-points within ``contact_margin`` above the scoop whose projection lies on the scoop rectangle; one
-palm contact at the valid point closest to the palm's front face if within ``contact_margin``.
+mask): the finger contacts (one slot per link); one support contact (normal +z_H) on the scoop;
+one palm contact at the valid point closest to the palm's front face if within ``contact_margin``.
+
+**Support contact.** With ``config.support_footprint`` (the default), the object's hidden side is
+its visible silhouette extruded onto the sliding plane, as the physics check's cloud model builds
+it (``scoopjax.sim.cloud_model.extrude_to_plane``): when the lowest valid point lies within
+``config.support_gap`` of the plane (the object rests on it), the support contact is the centroid
+of the projections (x_H, y_H, 0) of the valid points whose projection lies on the scoop rectangle.
+Without it, it is the centroid of the valid points within ``contact_margin`` above the scoop whose
+projection lies on the rectangle (the visible points only: none where the face on the plane is
+hidden, as on a wall).
 """
 
 from __future__ import annotations
@@ -454,18 +462,19 @@ def close_hand(
     _, tpar = jax.vmap(geometry.point_segment_sqdist)(cp, a_h, b_h)
     fn = geometry.normalize(cp - (a_h + tpar[:, None] * (b_h - a_h)))
 
-    # Support contact: centroid of the points resting on the scoop.
+    # Support contact: centroid of the footprint on the scoop, or of the visible points resting on it.
     xh, yh, zh = p_h
-    on_scoop = (
-        mask
-        & (zh <= config.contact_margin)
-        & (xh >= 0.0)
-        & (xh <= hand.scoop_length)
-        & (jnp.abs(yh) <= hand.scoop_half_width)
-    )
+    over_scoop = mask & (xh >= 0.0) & (xh <= hand.scoop_length) & (jnp.abs(yh) <= hand.scoop_half_width)
+    if config.support_footprint:
+        rests = jnp.min(jnp.where(mask, zh, jnp.inf)) <= config.support_gap
+        on_scoop = over_scoop & rests
+        zs = jnp.zeros_like(zh)
+    else:
+        on_scoop = over_scoop & (zh <= config.contact_margin)
+        zs = zh
     w = on_scoop.astype(jnp.float32)
     cnt = jnp.maximum(w.sum(), 1.0)
-    sup = jnp.stack([(xh * w).sum(), (yh * w).sum(), (zh * w).sum()]) / cnt
+    sup = jnp.stack([(xh * w).sum(), (yh * w).sum(), (zs * w).sum()]) / cnt
     has_sup = w.sum() > 0
 
     # Palm contact: the point closest to the palm's front-face rectangle (x_U = 0).

@@ -411,15 +411,16 @@ def soft_close(
 
     xh, yh, zh = p_h
     m = config.contact_margin
-    w_sup = (
-        mask
-        * _sig((m - zh) / tau)
-        * _sig(xh / tau)
-        * _sig((hand.scoop_length - xh) / tau)
-        * _sig((hand.scoop_half_width - jnp.abs(yh)) / tau)
-    )
+    over = mask * _sig(xh / tau) * _sig((hand.scoop_length - xh) / tau) * _sig((hand.scoop_half_width - jnp.abs(yh)) / tau)
+    if config.support_footprint:  # the footprint's projections (the exact layer's rule)
+        zmin = jnp.min(jnp.where(mask > 0, zh, jnp.inf))
+        w_sup = over * _sig((config.support_gap - zmin) / tau)
+        P_sup = P_h * jnp.array([1.0, 1.0, 0.0], jnp.float32)
+    else:
+        w_sup = over * _sig((m - zh) / tau)
+        P_sup = P_h
     S = w_sup.sum()
-    sup = (P_h * w_sup[:, None]).sum(0) / jnp.where(S > 1e-9, S, 1.0)
+    sup = (P_sup * w_sup[:, None]).sum(0) / jnp.where(S > 1e-9, S, 1.0)
     has_sup = jnp.minimum(S, 1.0)
 
     d2_palm = jnp.where(mask, distances.palm_face_sqdist(p_u, hand), _BIG_SQ)
