@@ -294,3 +294,36 @@ def test_preclosed_fingers_sweep_differently_and_an_impossible_posture_is_infeas
     assert np.all(tips_z < h.finger_radius)  # the pre-closed θ = 0 tips are below the scoop's surface
     into_scoop, _ = _close(jnp.zeros(5), sphere_cloud(256, 0.02), h, _wall_case(0.15))
     assert not bool(into_scoop.feasible)
+
+
+SUPPORT_KIND = 2 * HandParams().n_phalanges  # slot of the support contact (fingers first)
+
+
+@pytest.mark.parametrize("lift", [0.0, 0.005, 0.02])
+def test_support_is_the_footprint_centroid_when_the_object_rests_on_the_plane(lift):
+    """A view cloud whose face on the plane is hidden (the lowest visible point ``lift`` above it):
+    the support contact is the analytic centroid of the points' shadows on the scoop, at z_H = 0;
+    the visible-points rule has none once the gap exceeds contact_margin."""
+    rng = np.random.default_rng(3)
+    # The top and the +y side of a 60 × 40 × 50 mm box resting on z = 0, seen from above and the side.
+    top = np.c_[rng.uniform(-0.03, 0.03, 300), rng.uniform(-0.02, 0.02, 300), np.full(300, 0.05)]
+    side = np.c_[rng.uniform(-0.03, 0.03, 200), np.full(200, 0.02), rng.uniform(lift, 0.05, 200)]
+    pts = np.r_[top, side]
+    x = [0.0, 0.0, 0.0, 0.0, 0.0]  # the scoop's centre under the object's centroid
+    res, oc = _close(x, pts)
+    p_h = np.asarray(res.contacts.points_h)[SUPPORT_KIND]
+    assert bool(np.asarray(res.contacts.mask)[SUPPORT_KIND])
+    # Reference: shadows of the valid points, in H (P's origin is the centroid's foot, γ = 0).
+    P = np.asarray(oc.points_plane)[np.asarray(oc.mask)]
+    xh = P[:, 0] + HandParams().d_origin_x
+    on = (xh >= 0) & (xh <= HandParams().scoop_length) & (np.abs(P[:, 1]) <= HandParams().scoop_half_width)
+    np.testing.assert_allclose(p_h, [xh[on].mean(), P[on, 1].mean(), 0.0], atol=ATOL_F32)
+    old, _ = _close(x, pts, cfg=ModelConfig(n_points=256, support_footprint=False))
+    assert bool(np.asarray(old.contacts.mask)[SUPPORT_KIND]) == (lift <= CFG.contact_margin)
+
+
+def test_no_support_contact_when_the_object_does_not_rest_on_the_plane():
+    """An object floating more than support_gap above the sliding plane gets no footprint support."""
+    pts = box_cloud(256, (0.06, 0.04, 0.05)) + [0.0, 0.0, CFG.support_gap + 0.01]
+    res, _ = _close([0.0, 0.0, 0.0, 0.0, 0.0], pts)
+    assert not bool(np.asarray(res.contacts.mask)[SUPPORT_KIND])
