@@ -296,7 +296,10 @@ def test_preclosed_fingers_sweep_differently_and_an_impossible_posture_is_infeas
     assert not bool(into_scoop.feasible)
 
 
-SUPPORT_KIND = 2 * HandParams().n_phalanges  # slot of the support contact (fingers first)
+def _support_slot(res) -> int:
+    """The support contact's slot in a Closure's contacts."""
+    (slot,) = np.flatnonzero(np.asarray(res.contacts.kind) == contact.KIND_SUPPORT)
+    return int(slot)
 
 
 @pytest.mark.parametrize("lift", [0.0, 0.005, 0.02])
@@ -311,19 +314,20 @@ def test_support_is_the_footprint_centroid_when_the_object_rests_on_the_plane(li
     pts = np.r_[top, side]
     x = [0.0, 0.0, 0.0, 0.0, 0.0]  # the scoop's centre under the object's centroid
     res, oc = _close(x, pts)
-    p_h = np.asarray(res.contacts.points_h)[SUPPORT_KIND]
-    assert bool(np.asarray(res.contacts.mask)[SUPPORT_KIND])
+    slot = _support_slot(res)
+    p_h = np.asarray(res.contacts.points_h)[slot]
+    assert bool(np.asarray(res.contacts.mask)[slot])
     # Reference: shadows of the valid points, in H (P's origin is the centroid's foot, γ = 0).
     P = np.asarray(oc.points_plane)[np.asarray(oc.mask)]
     xh = P[:, 0] + HandParams().d_origin_x
     on = (xh >= 0) & (xh <= HandParams().scoop_length) & (np.abs(P[:, 1]) <= HandParams().scoop_half_width)
     np.testing.assert_allclose(p_h, [xh[on].mean(), P[on, 1].mean(), 0.0], atol=ATOL_F32)
     old, _ = _close(x, pts, cfg=ModelConfig(n_points=256, support_footprint=False))
-    assert bool(np.asarray(old.contacts.mask)[SUPPORT_KIND]) == (lift <= CFG.contact_margin)
+    assert bool(np.asarray(old.contacts.mask)[_support_slot(old)]) == (lift <= CFG.contact_margin)
 
 
 def test_no_support_contact_when_the_object_does_not_rest_on_the_plane():
-    """An object floating more than support_gap above the sliding plane gets no footprint support."""
-    pts = box_cloud(256, (0.06, 0.04, 0.05)) + [0.0, 0.0, CFG.support_gap + 0.01]
+    """An object floating more than hidden_contact_tol above the sliding plane gets no footprint support."""
+    pts = box_cloud(256, (0.06, 0.04, 0.05)) + [0.0, 0.0, CFG.hidden_contact_tol + 0.01]
     res, _ = _close([0.0, 0.0, 0.0, 0.0, 0.0], pts)
-    assert not bool(np.asarray(res.contacts.mask)[SUPPORT_KIND])
+    assert not bool(np.asarray(res.contacts.mask)[_support_slot(res)])

@@ -265,7 +265,7 @@ def test_settings_match_the_jax_defaults():
     assert CONFIG.closing_step == STEP
     sig = inspect.signature(ref.support_contact).parameters
     assert CONFIG.support_footprint is sig["footprint"].default
-    assert CONFIG.support_gap == sig["gap"].default and CONFIG.contact_margin == sig["margin"].default
+    assert CONFIG.hidden_contact_tol == sig["gap"].default and CONFIG.contact_margin == sig["margin"].default
     assert DIMS == ref.Dims.from_hand(HandParams())
     assert math.isclose(DIMS.flex_max, HAND.flex_max)
 

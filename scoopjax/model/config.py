@@ -42,10 +42,10 @@ class ModelConfig:
     the cluster into a surface with the Crust algorithm before planning). A camera never sees the
     face an object rests on: against a wall the nearest view-cloud points of the Table III objects
     lie 3–9 mm off it, so the visible-points rule (False) finds no support contact there."""
-    support_gap: float = 0.03
-    """The object rests on the sliding plane, and its footprint supports it, when its lowest valid
-    point lies within this of the plane (m): perception's hidden-contact tolerance
-    (``ContactConfig.contact_tol``), the gap a hidden resting contact leaves in a view cloud."""
+    hidden_contact_tol: float = 0.03
+    """The gap a hidden resting contact leaves in a view cloud (m): the object rests on the sliding
+    plane, and its footprint supports it, when its lowest valid point lies within this of the
+    plane. Perception's contact tolerance (``ContactConfig.contact_tol``) defaults to it."""
     length_unit: float = 1e-3
     """Length unit of the grasp matrix (m): 1e-3 reproduces SynGrasp's mm; see quality.gii."""
     normalize_length: bool = False

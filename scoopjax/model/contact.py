@@ -50,7 +50,7 @@ one palm contact at the valid point closest to the palm's front face if within `
 **Support contact.** With ``config.support_footprint`` (the default), the object's hidden side is
 its visible silhouette extruded onto the sliding plane, as the physics check's cloud model builds
 it (``scoopjax.sim.cloud_model.extrude_to_plane``): when the lowest valid point lies within
-``config.support_gap`` of the plane (the object rests on it), the support contact is the centroid
+``config.hidden_contact_tol`` of the plane (the object rests on it), the support contact is the centroid
 of the projections (x_H, y_H, 0) of the valid points whose projection lies on the scoop rectangle.
 Without it, it is the centroid of the valid points within ``contact_margin`` above the scoop whose
 projection lies on the rectangle (the visible points only: none where the face on the plane is
@@ -465,16 +465,14 @@ def close_hand(
     # Support contact: centroid of the footprint on the scoop, or of the visible points resting on it.
     xh, yh, zh = p_h
     over_scoop = mask & (xh >= 0.0) & (xh <= hand.scoop_length) & (jnp.abs(yh) <= hand.scoop_half_width)
-    if config.support_footprint:
-        rests = jnp.min(jnp.where(mask, zh, jnp.inf)) <= config.support_gap
-        on_scoop = over_scoop & rests
-        zs = jnp.zeros_like(zh)
+    if config.support_footprint:  # the shadows on the plane (z_H = 0); zh does not depend on x
+        on_scoop = over_scoop & (jnp.min(jnp.where(mask, zh, jnp.inf)) <= config.hidden_contact_tol)
     else:
         on_scoop = over_scoop & (zh <= config.contact_margin)
-        zs = zh
     w = on_scoop.astype(jnp.float32)
     cnt = jnp.maximum(w.sum(), 1.0)
-    sup = jnp.stack([(xh * w).sum(), (yh * w).sum(), (zs * w).sum()]) / cnt
+    sup_z = jnp.float32(0.0) if config.support_footprint else (zh * w).sum()
+    sup = jnp.stack([(xh * w).sum(), (yh * w).sum(), sup_z]) / cnt
     has_sup = w.sum() > 0
 
     # Palm contact: the point closest to the palm's front-face rectangle (x_U = 0).

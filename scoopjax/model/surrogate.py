@@ -414,7 +414,7 @@ def soft_close(
     over = mask * _sig(xh / tau) * _sig((hand.scoop_length - xh) / tau) * _sig((hand.scoop_half_width - jnp.abs(yh)) / tau)
     if config.support_footprint:  # the footprint's projections (the exact layer's rule)
         zmin = jnp.min(jnp.where(mask > 0, zh, jnp.inf))
-        w_sup = over * _sig((config.support_gap - zmin) / tau)
+        w_sup = over * _sig((config.hidden_contact_tol - zmin) / tau)
         P_sup = P_h * jnp.array([1.0, 1.0, 0.0], jnp.float32)
     else:
         w_sup = over * _sig((m - zh) / tau)

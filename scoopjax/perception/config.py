@@ -29,6 +29,8 @@ from __future__ import annotations
 
 import dataclasses
 
+from scoopjax.model.config import ModelConfig
+
 
 @dataclasses.dataclass(frozen=True)
 class PlaneConfig:
@@ -148,9 +150,10 @@ class ContactConfig:
       (0.03, 0.02)
     """
 
-    contact_tol: float = 0.03
+    contact_tol: float = ModelConfig.hidden_contact_tol
     """Target points within this (m) of a plane are contact evidence; the target touches a plane
-    whose robust gap is below it (the real contact is usually hidden from the camera). A target
+    whose robust gap is below it (the real contact is usually hidden from the camera; the planning
+    model's ``ModelConfig.hidden_contact_tol``). A target
     point given to ``segment`` must lie within ``cluster_tol`` + this of the cloud."""
     support_radius: float = 0.06
     """Contact evidence must lie within this (m) of one of the plane's own points."""
